@@ -1,0 +1,64 @@
+cmake_minimum_required(VERSION 3.25)
+project(radiosity VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+
+# RAD_SANITIZE=ON builds only the core library and its unit tests with ASan/UBSan
+# (make test runs this as a second, small configuration).
+option(RAD_SANITIZE "Build core unit tests with AddressSanitizer and UBSan" OFF)
+option(RAD_BUILD_GL "Build the GL baker and its tests" ON)
+
+# Warnings as errors for the project's own code only (third-party headers are SYSTEM).
+set(RAD_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wno-missing-field-initializers -Werror)
+if(RAD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+  set(RAD_BUILD_GL OFF)
+endif()
+
+# Version and commit go into every report.
+execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
+                OUTPUT_VARIABLE RAD_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT RAD_GIT_COMMIT)
+  set(RAD_GIT_COMMIT "unknown")
+endif()
+
+find_package(Protobuf REQUIRED)            # MODULE mode: Debian ships no config package
+find_package(absl CONFIG REQUIRED)
+find_package(spdlog CONFIG REQUIRED)
+find_package(glm CONFIG REQUIRED)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(tinyobjloader CONFIG REQUIRED)
+find_package(TinyGLTF CONFIG REQUIRED)
+find_package(OpenImageIO CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(GTest CONFIG REQUIRED)
+find_package(Threads REQUIRED)
+
+# OpenImageIO's imported target names a missing /usr/include/opencv4: drop it.
+foreach(prop INTERFACE_INCLUDE_DIRECTORIES INTERFACE_SYSTEM_INCLUDE_DIRECTORIES)
+  get_target_property(dirs OpenImageIO::OpenImageIO ${prop})
+  if(dirs)
+    list(FILTER dirs EXCLUDE REGEX "opencv")
+    set_target_properties(OpenImageIO::OpenImageIO PROPERTIES ${prop} "${dirs}")
+  endif()
+endforeach()
+
+enable_testing()
+
+add_subdirectory(proto)
+add_subdirectory(core)
+if(RAD_BUILD_GL)
+  find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
+  find_package(benchmark CONFIG REQUIRED)
+  add_subdirectory(worker)
+  add_subdirectory(tests)
+  add_subdirectory(bench)
+endif()

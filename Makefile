@@ -1,0 +1,56 @@
+# Quick start on a fresh Debian 12 machine:  make demo   and   make test
+# Everything builds into build/ (binaries in build/bin/); the demo writes out/cornell_box/.
+
+SHELL := /bin/bash
+BUILD ?= build
+ASAN_BUILD ?= build-asan
+JOBS ?= $(shell nproc)
+
+# Debian packages the build and tests need (installed with --no-install-recommends).
+DEPS := cmake ninja-build g++ pkg-config git \
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev \
+  libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
+  libtinyobjloader-dev libtinygltf-dev libcli11-dev \
+  libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
+  libgtest-dev libgmock-dev libbenchmark-dev
+
+.PHONY: deps build test demo bench format clean asan
+
+deps:
+	@missing=$$(for p in $(DEPS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q "install ok installed" || echo $$p; done); \
+	if [ -n "$$missing" ]; then \
+	  echo "installing: $$missing"; \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
+	else echo "deps: all present"; fi
+
+$(BUILD)/build.ninja:
+	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
+
+build: deps $(BUILD)/build.ninja
+	cmake --build $(BUILD) -j $(JOBS)
+
+# Core unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (no GL, so no
+# Mesa leak suppressions are needed there; GL tests use tests/lsan.supp).
+asan: deps
+	@[ -f $(ASAN_BUILD)/build.ninja ] || cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Debug -DRAD_SANITIZE=ON
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/core_tests
+
+test: build asan
+	cd $(BUILD) && ctest --output-on-failure -j 2 --timeout 1200
+
+demo: build
+	@mkdir -p out/cornell_box
+	$(BUILD)/bin/rad-baker bake scenes/cornell_box/cornell_box.obj --spec scenes/cornell_box/demo_spec.json --out out/cornell_box
+	@echo "demo: lightmaps, baked scene and report in out/cornell_box/"
+
+bench: build
+	@mkdir -p out/bench
+	$(BUILD)/bin/rad-bench bake --out out/bench
+
+format:
+	clang-format -i $$(git ls-files '*.h' '*.cc')
+
+clean:
+	rm -rf $(BUILD) $(ASAN_BUILD) out

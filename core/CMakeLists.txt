@@ -1,0 +1,28 @@
+add_library(rad_core STATIC
+  atlas.cc
+  baked_scene.cc
+  job_spec.cc
+  lightmap.cc
+  probes.cc
+  radiosity_solver.cc
+  scene.cc
+  scene_loader.cc)
+target_include_directories(rad_core PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_options(rad_core PRIVATE ${RAD_WARNINGS})
+target_link_libraries(rad_core PUBLIC rad_proto absl::status absl::statusor absl::strings glm::glm
+  nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF
+  spdlog::spdlog)
+target_compile_definitions(rad_core PUBLIC RAD_VERSION="${PROJECT_VERSION}" RAD_GIT_COMMIT="${RAD_GIT_COMMIT}")
+
+# Unit tests next to the code (no GL): also built with ASan/UBSan by `make test`.
+add_executable(core_tests
+  atlas_test.cc
+  job_spec_test.cc
+  lightmap_test.cc
+  radiosity_solver_test.cc
+  scene_loader_test.cc)
+target_compile_options(core_tests PRIVATE ${RAD_WARNINGS})
+target_link_libraries(core_tests PRIVATE rad_core GTest::gtest_main)
+target_compile_definitions(core_tests PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+include(GoogleTest)
+gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)

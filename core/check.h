@@ -1,0 +1,36 @@
+// Invariant checks that print the values involved (pbrt's CHECK_EQ style). For programmer
+// errors only: expected failures (bad input) return absl::Status instead.
+#pragma once
+
+#include <cstdio>
+#include <cstdlib>
+#include <sstream>
+#include <string>
+
+namespace rad::internal {
+[[noreturn]] inline void CheckFailed(const char* file, int line, const std::string& what) {
+  std::fprintf(stderr, "%s:%d: CHECK failed: %s\n", file, line, what.c_str());
+  std::fflush(stderr);
+  std::abort();
+}
+template <typename A, typename B>
+std::string CheckMessage(const char* expr, const A& a, const B& b) {
+  std::ostringstream s;
+  s << expr << " (" << a << " vs. " << b << ")";
+  return s.str();
+}
+}  // namespace rad::internal
+
+#define RAD_CHECK(cond) \
+  ((cond) ? (void)0 : ::rad::internal::CheckFailed(__FILE__, __LINE__, #cond))
+#define RAD_CHECK_OP(a, op, b)                                                             \
+  (((a)op(b)) ? (void)0                                                                    \
+              : ::rad::internal::CheckFailed(__FILE__, __LINE__,                           \
+                                             ::rad::internal::CheckMessage(#a " " #op " " #b, \
+                                                                           (a), (b))))
+#define RAD_CHECK_EQ(a, b) RAD_CHECK_OP(a, ==, b)
+#define RAD_CHECK_NE(a, b) RAD_CHECK_OP(a, !=, b)
+#define RAD_CHECK_LT(a, b) RAD_CHECK_OP(a, <, b)
+#define RAD_CHECK_LE(a, b) RAD_CHECK_OP(a, <=, b)
+#define RAD_CHECK_GT(a, b) RAD_CHECK_OP(a, >, b)
+#define RAD_CHECK_GE(a, b) RAD_CHECK_OP(a, >=, b)

@@ -1,0 +1,92 @@
+// Hemicube gathering on OpenGL 4.5 (the Gatherer of core/radiosity_solver.h).
+//
+// Per sample point: the scene is drawn five times (front face N x N, four side half-faces
+// N x N/2) into one layer of an RGBA32F array texture (3N x N per hemicube), each surface
+// drawn with Ke + Kd * H of the previous pass; back faces write alpha = 1 and no radiance.
+// A compute shader multiplies by the Lambert-and-perspective weight map (normalised in double
+// so the float weights sum to 1 within 1e-7; the residual is divided out in double) and sums
+// each hemicube in double; one readback per batch. Every hemicube renders at the same
+// viewport origin in its own layer, so its result is bit-identical whatever batch it is in.
+// Depth: reversed Z with an infinite far plane and a float depth buffer; the near plane and the
+// offset of the eye along the normal are fixed fractions of the scene's diagonal, so the
+// 0.1 mm light gap of the Cornell box is resolved at any scale.
+// Culling: triangles are sorted in Morton order into chunks of 128 with bounding boxes; a face
+// draws only the chunks that touch its frustum.
+// Thread-safety: one thread (the one whose EGL context is current).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/atlas.h"
+#include "core/radiosity_solver.h"
+#include "core/scene.h"
+
+namespace rad {
+
+struct GlGathererOptions {
+  int hemicube_resolution = 64;  // N, even
+  int batch_size = 320;          // hemicubes per readback
+  // Eye offset along the normal and near plane, as fractions of the scene's diagonal.
+  double offset_fraction = 2e-6;
+  double near_fraction = 1e-6;
+  int albedo_texture_size = 256;  // Kd textures are resampled to this for the gather
+  // Direct light from the exact point-to-polygon form factor of every emitter triangle,
+  // scaled by the hemicube's visibility of the emitters (visible / unoccluded emitter
+  // radiance, per channel). Removes the hemicube's aliasing of small emitters (10% at N = 64
+  // for the Cornell light seen from the back wall). Off: plain hemicube. Only used while the
+  // scene has at most `max_analytic_emitters` emitting triangles.
+  bool analytic_direct = true;
+  int max_analytic_emitters = 4096;
+};
+
+struct GlGathererStats {
+  int64_t hemicubes = 0;
+  int64_t chunks_drawn = 0, chunks_culled = 0;
+  int64_t batches = 0;
+  bool analytic_direct = false;  // whether the analytic direct term was in use
+};
+
+class GlGatherer final : public Gatherer {
+ public:
+  // Needs a current GL 4.5 context (EglContext).
+  static absl::StatusOr<std::unique_ptr<GlGatherer>> Create(const Scene& scene, const Atlas& atlas,
+                                                            const GlGathererOptions& options);
+  ~GlGatherer() override;
+
+  absl::Status SetLightmap(const Lightmap& h) override;
+  absl::Status Gather(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out) override;
+  std::string Renderer() const override { return renderer_; }
+  const GlGathererStats& stats() const { return stats_; }
+
+ private:
+  GlGatherer() = default;
+  struct Chunk {
+    Aabb box;
+    int first = 0, count = 0;  // vertices
+  };
+  GlGathererOptions opt_;
+  std::string renderer_;
+  float offset_ = 0, near_ = 0;
+  std::vector<Chunk> chunks_;
+  std::vector<Chunk> groups_;  // 32 chunks each: first/count index chunks_
+  struct Emitter {
+    dvec3 v[3];
+    vec3 ke;
+  };
+  std::vector<Emitter> emitters_;
+  int emitter_first_ = 0, emitter_count_ = 0;  // vertex range of the emitter-only pass
+  // Exact direct term sum over emitters of Ke * F(point -> triangle), front sides only.
+  vec3 AnalyticDirect(const GatherPoint& p) const;
+  double weight_sum_ = 1.0;    // double sum of the float weights
+  int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
+  unsigned vao_ = 0, vbo_ = 0, material_ssbo_ = 0, result_ssbo_ = 0;
+  unsigned albedo_tex_ = 0, h_tex_ = 0, weight_tex_ = 0, color_tex_ = 0, emit_tex_ = 0, depth_tex_ = 0, fbo_ = 0;
+  unsigned draw_prog_ = 0, reduce_prog_ = 0;
+  int loc_mat_ = -1, loc_eye_ = -1, loc_emitters_only_ = -1;
+  GlGathererStats stats_;
+};
+
+}  // namespace rad
