@@ -37,9 +37,8 @@ absl::Status IntRange(const std::string& field, int64_t v, int64_t lo, int64_t h
 }  // namespace
 
 int DefaultBatchSize(int n) {
-  const int per_row = std::max(1, 2048 / (3 * n));
-  const int rows = std::max(1, 2048 / n);
-  return per_row * rows;
+  // A hemicube layer is 3N x 2N texels of RGBA32F (twice) + DEPTH32F = 216 N^2 bytes.
+  return std::max(1, static_cast<int>((128ll << 20) / (216ll * n * n)));
 }
 
 absl::StatusOr<JobSpec> ParseJobSpecJson(const std::string& json, const std::string& source) {

@@ -23,7 +23,7 @@ struct BakeSettings {
   double interpolation_threshold = 0.02;
   int adaptive_step = 4;             // power of two; 1 = no adaptive grid
   int max_page_size = 2048;          // texels
-  int batch_size = 0;                // hemicubes per batch; 0 = fit a 2048^2 target
+  int batch_size = 0;                // hemicubes per batch; 0 = DefaultBatchSize
   bool extrapolate = true;
 };
 
@@ -67,7 +67,7 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const radiosity::v1::JobSpec& spec,
 // The settings actually used, for report.json (snake_case, the JobSpec field names).
 nlohmann::json SettingsToJson(const JobSettings& s);
 
-// Hemicubes per batch that fit a 2048 x 2048 target (each hemicube takes 3N x N pixels).
+// Hemicubes per batch whose render targets fit in 128 MiB (216 N^2 bytes each).
 int DefaultBatchSize(int hemicube_resolution);
 
 }  // namespace rad

@@ -1,1 +1,10 @@
-
+# GL tests (Mesa llvmpipe through EGL; no GPU needed) and whole-process tests.
+function(rad_gl_test name)
+  add_executable(${name} ${name}.cc)
+  target_compile_options(${name} PRIVATE ${RAD_WARNINGS})
+  target_link_libraries(${name} PRIVATE rad_bake GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS gl TIMEOUT 900)
+endfunction()
+include(GoogleTest)
+rad_gl_test(gl_form_factor_test)

@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/check.h"
+#include "core/job_spec.h"
 
 namespace rad {
 namespace {
@@ -229,7 +230,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &max_layers);
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
   if (3 * n > max_size) return absl::InvalidArgumentError(absl::StrCat("bake.hemicube_resolution=", n, ": over this GL's texture size"));
-  g->opt_.batch_size = std::clamp(options.batch_size, 1, max_layers);
+  g->opt_.batch_size = std::clamp(options.batch_size > 0 ? options.batch_size : DefaultBatchSize(n), 1, max_layers);
 
   // Triangles in Morton order of their centroids, in chunks with bounding boxes.
   const size_t ntri = scene.TriangleCount();

@@ -28,7 +28,7 @@ namespace rad {
 
 struct GlGathererOptions {
   int hemicube_resolution = 64;  // N, even
-  int batch_size = 320;          // hemicubes per readback
+  int batch_size = 0;            // hemicubes per readback; 0 = DefaultBatchSize (128 MiB)
   // Eye offset along the normal and near plane, as fractions of the scene's diagonal.
   double offset_fraction = 2e-6;
   double near_fraction = 1e-6;

@@ -1,0 +1,140 @@
+// Single hemicubes against closed-form configuration factors (Howell B-3; REFERENCES.md).
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "tests/gl_fixture.h"
+#include "tests/test_scenes.h"
+
+namespace rad::testing {
+namespace {
+
+// Howell B-3: point to a parallel rectangle a x b at distance c, normal through a corner.
+double B3(double a, double b, double c) {
+  const double x = a / c, y = b / c;
+  return (x / std::sqrt(1 + x * x) * std::atan(y / std::sqrt(1 + x * x)) +
+          y / std::sqrt(1 + y * y) * std::atan(x / std::sqrt(1 + y * y))) /
+         (2 * kPi);
+}
+
+TEST(ClosedForms, B3CheckValues) {
+  EXPECT_NEAR(B3(1, 1, 1), 0.1385316, 1e-7);
+  EXPECT_NEAR(B3(1, 2, 1), 0.167375, 1e-6);
+  EXPECT_NEAR(B3(2, 3, 1), 0.217575, 1e-6);
+  EXPECT_NEAR(4 * B3(0.5, 0.5, 1), 0.239456, 1e-6);
+}
+
+// Receiver at the origin facing +z; emitter rectangle [0,a] x [0,b] at height c facing down,
+// rotated by `rot` about z (B-3 is invariant under it); optional black blocker at height c/2
+// hiding the emitter's x < a/2 half (as seen from the origin).
+Scene RectangleScene(double a, double b, double c, double rot, bool blocker) {
+  Scene s;
+  const uint32_t recv = AddMaterial(&s, "receiver", vec3(0.5f), vec3(0.0f));
+  const uint32_t light = AddMaterial(&s, "light", vec3(0.0f), vec3(1.0f));
+  const uint32_t black = AddMaterial(&s, "blocker", vec3(0.0f), vec3(0.0f));
+  const float cr = static_cast<float>(std::cos(rot)), sr = static_cast<float>(std::sin(rot));
+  auto R = [&](double x, double y, double z) {
+    return vec3(static_cast<float>(cr * x - sr * y), static_cast<float>(sr * x + cr * y), static_cast<float>(z));
+  };
+  AddQuadFacing(&s, R(-0.01, -0.01, 0), R(0.01, -0.01, 0), R(0.01, 0.01, 0), R(-0.01, 0.01, 0), vec3(0, 0, 1), recv);
+  AddQuadFacing(&s, R(0, 0, c), R(a, 0, c), R(a, b, c), R(0, b, c), vec3(0, 0, 0), light);
+  if (blocker) {
+    // At height c/2, x in [-a, a/4] covers emitter points with x < a/2.
+    AddQuadFacing(&s, R(-a, -b, c / 2), R(a / 4, -b, c / 2), R(a / 4, 2 * b, c / 2), R(-a, 2 * b, c / 2),
+                  vec3(0, 0, 0), black);
+  }
+  Finish(&s);
+  return s;
+}
+
+double GatherAtOrigin(const Scene& s, int n, bool analytic) {
+  AtlasOptions ao;
+  ao.texel_size = 0.01;
+  auto atlas = BuildAtlas(s, ao);
+  EXPECT_TRUE(atlas.ok()) << atlas.status();
+  GlGathererOptions go;
+  go.hemicube_resolution = n;
+  go.analytic_direct = analytic;
+  auto g = GlGatherer::Create(s, *atlas, go);
+  EXPECT_TRUE(g.ok()) << g.status();
+  std::vector<GatherValue> out;
+  EXPECT_TRUE((*g)->Gather({GatherPoint{vec3(0.0f), vec3(0, 0, 1)}}, &out).ok());
+  EXPECT_EQ(out[0].h.r, out[0].h.g);
+  return out[0].h.r;
+}
+
+struct Case {
+  double a, b, c;
+};
+const Case kCases[] = {{1, 1, 1}, {1, 2, 1}, {2, 3, 1}, {0.3, 0.2, 1}};
+
+TEST(HemicubeFormFactor, PlainHemicubeConvergesWithResolution) {
+  RAD_REQUIRE_GL();
+  // Relative error bounds per resolution, for large patches (the first three cases) and a
+  // small one (0.3 x 0.2 at distance 1, a few pixels at N = 16: aliasing dominates). About
+  // twice the errors measured on llvmpipe (docs/accuracy.md lists them).
+  const int kN[] = {16, 32, 64, 128, 256};
+  const double kLarge[] = {0.06, 0.006, 0.002, 0.002, 0.0015};
+  const double kSmall[] = {0.1, 0.08, 0.015, 0.01, 0.004};
+  for (size_t c = 0; c < std::size(kCases); ++c) {
+    const Case& k = kCases[c];
+    const double exact = B3(k.a, k.b, k.c);
+    for (size_t i = 0; i < std::size(kN); ++i) {
+      const double got = GatherAtOrigin(RectangleScene(k.a, k.b, k.c, 0.3, false), kN[i], false);
+      const double err = std::fabs(got - exact) / exact;
+      std::printf("plain hemicube: a=%g b=%g c=%g N=%d F=%.7f exact=%.7f rel_err=%.2e\n", k.a, k.b, k.c, kN[i], got, exact, err);
+      EXPECT_LT(err, c < 3 ? kLarge[i] : kSmall[i]) << "a=" << k.a << " b=" << k.b << " N=" << kN[i];
+    }
+  }
+}
+
+TEST(HemicubeFormFactor, AnalyticDirectIsExactWhenUnoccluded) {
+  RAD_REQUIRE_GL();
+  for (const Case& k : kCases) {
+    for (int n : {16, 64}) {
+      const double exact = B3(k.a, k.b, k.c);
+      EXPECT_NEAR(GatherAtOrigin(RectangleScene(k.a, k.b, k.c, 0.3, false), n, true), exact, 1e-5 * exact)
+          << "a=" << k.a << " b=" << k.b << " N=" << n;
+    }
+  }
+}
+
+TEST(HemicubeFormFactor, PartialOcclusion) {
+  RAD_REQUIRE_GL();
+  // Visible part [a/2, a] x [0, b]: B3(a, b) - B3(a/2, b).
+  for (const Case& k : {Case{1, 1, 1}, Case{2, 3, 1}}) {
+    const double exact = B3(k.a, k.b, k.c) - B3(k.a / 2, k.b, k.c);
+    for (bool analytic : {false, true}) {
+      const double got = GatherAtOrigin(RectangleScene(k.a, k.b, k.c, 0.3, true), 128, analytic);
+      EXPECT_NEAR(got, exact, 0.01 * exact) << "a=" << k.a << " analytic=" << analytic;
+    }
+  }
+}
+
+TEST(HemicubeFormFactor, WeightsSumToOne) {
+  RAD_REQUIRE_GL();
+  // An emitter enclosing the whole hemisphere (the furnace's first gather): H = Le exactly.
+  for (int n : {8, 64, 256}) {
+    Scene s = FurnaceCube(1, 0.5f, 1.0f);
+    AtlasOptions ao;
+    ao.texel_size = 0.25;
+    auto atlas = BuildAtlas(s, ao);
+    ASSERT_TRUE(atlas.ok());
+    GlGathererOptions go;
+    go.hemicube_resolution = n;
+    go.analytic_direct = false;
+    auto g = GlGatherer::Create(s, *atlas, go);
+    ASSERT_TRUE(g.ok()) << g.status();
+    std::vector<GatherValue> out;
+    ASSERT_TRUE((*g)->Gather({GatherPoint{vec3(0.5f, 0.0f, 0.5f), vec3(0, 1, 0)},
+                              GatherPoint{vec3(0.01f, 0.0f, 0.02f), vec3(0, 1, 0)}}, &out).ok());
+    for (const GatherValue& v : out) {
+      EXPECT_NEAR(v.h.r, 1.0, 2e-7) << "N=" << n;
+      EXPECT_LE(v.h.r, 1.0f + 2e-7f);
+      EXPECT_EQ(v.backface, 0.0f);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace rad::testing
