@@ -12,6 +12,8 @@ namespace {
 // (~1e-7) is amplified by 1/(1-r) in the tail; shrinking r by 1e-5 keeps the tail an
 // underestimate (the furnace at albedo 0.999 then converges from below, never above).
 constexpr double kRatioMargin = 1e-5;
+// Plain passes between extrapolations: the two-step ratio needs D_k and D_{k-2}.
+constexpr int kPlainPassesPerExtrapolation = 4;
 
 absl::Status GatherSharded(Gatherer* g, const std::vector<GatherPoint>& pts, int shards,
                            std::vector<GatherValue>* out) {
@@ -39,7 +41,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
   SolveResult res;
   res.h.assign(n, vec3(0.0f));
   res.valid.assign(n, 1);
-  std::vector<vec3> d_prev(n, vec3(0.0f));
+  std::vector<vec3> d_prev(n, vec3(0.0f)), d_prev2(n, vec3(0.0f));  // d_{k-1}, d_{k-2}
   if (!scene.HasEmitters()) {
     res.stop_reason = "no_emitters";
     res.lightmap = BuildLightmap(atlas, res.h, res.valid);
@@ -60,8 +62,12 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     return true;
   };
 
-  dvec3 l1_prev_d(0.0);
-  bool prev_plain = false;
+  // L1 norms (per channel) of the two-step increments D_j = d_j + d_{j-1}, by pass.
+  std::vector<dvec3> pair_l1(settings.max_passes + 2, dvec3(0.0));
+  int plain_run = 0;  // plain passes since the last extrapolation (or the start)
+  const double rho_top = std::max({rho_max.r, rho_max.g, rho_max.b});
+  // Float32 lightmaps: each pass rounds H by about 2^-24; amplified by 1/(1 - rho).
+  const double precision_floor = std::ldexp(1.0, -23) / (1.0 - rho_top);
   std::vector<vec3> y(n);
   std::vector<uint8_t> known(n), skip(n), conv(n);
   std::vector<GatherPoint> batch;
@@ -74,11 +80,14 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     res.lightmap = BuildLightmap(atlas, res.h, res.valid);
     if (auto st = gatherer->SetLightmap(res.lightmap); !st.ok()) return st;
     // Which texels keep their value this pass.
-    if (pass >= 3) {
+    // Converged: lit, and changed by under tolerance/10 in each of the last two passes (one
+    // pass is not enough: between facing surfaces light arrives every other pass).
+    if (pass >= 4) {
       for (size_t i = 0; i < n; ++i) {
         const float mag = res.h[i].r + res.h[i].g + res.h[i].b;
-        const float chg = std::fabs(d_prev[i].r) + std::fabs(d_prev[i].g) + std::fabs(d_prev[i].b);
-        conv[i] = chg <= 0.1 * settings.tolerance * mag;
+        const vec3 a = glm::abs(d_prev[i]), b = glm::abs(d_prev2[i]);
+        const double limit = 0.1 * settings.tolerance * mag;
+        conv[i] = mag > 0 && a.r + a.g + a.b <= limit && b.r + b.g + b.b <= limit;
       }
     }
     for (size_t i = 0; i < n; ++i) {
@@ -88,7 +97,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
         skip[i] = 1;
         y[i] = vec3(0.0f);
         ++ps.skipped_invalid;
-      } else if (pass >= 3 && settings.tolerance > 0 && neighbours_converged(i, conv)) {
+      } else if (pass >= 4 && settings.tolerance > 0 && neighbours_converged(i, conv)) {
         skip[i] = 1;
         known[i] = 1;
         y[i] = res.h[i];
@@ -182,28 +191,41 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
       break;
     }
     ps.residual = sum_y > 0 ? (l1_d.r + l1_d.g + l1_d.b) / sum_y : 0;
-    ps.ratio_measured = prev_plain;
+    // Two-step increments D_k = d_k + d_{k-1} see through the oscillating (-lambda) modes of
+    // facing surfaces, which a one-step ratio extrapolates wrongly.
+    ++plain_run;
+    dvec3 l1_pair(0.0);
+    for (size_t i = 0; i < n; ++i) l1_pair += glm::abs(dvec3(d[i]) + dvec3(d_prev[i]));
+    pair_l1[pass] = l1_pair;
+    const bool measured = plain_run >= kPlainPassesPerExtrapolation;
+    ps.ratio_measured = measured;
     double err = 0;
+    vec3 tail_factor(0.0f);
     for (int c = 0; c < 3; ++c) {
-      double r = rho_max[c];
-      if (prev_plain && l1_prev_d[c] > 0) r = std::min(r, l1_d[c] / l1_prev_d[c]);
-      ps.ratio[c] = static_cast<float>(r);
-      err += l1_d[c] * r / (1 - r);
-    }
-    ps.estimated_error = sum_y > 0 ? err / sum_y : 0;
-    const bool extrapolate = settings.extrapolate && prev_plain;
-    if (extrapolate) {
-      vec3 tail;
-      for (int c = 0; c < 3; ++c) {
-        const double r = ps.ratio[c] * (1 - kRatioMargin);
-        tail[c] = static_cast<float>(r / (1 - r));
+      if (measured && pair_l1[pass - 2][c] > 0) {
+        // mu = lambda^2, clamped by the albedo bound; error = |D_k| mu / (1 - mu).
+        const double mu = std::min(static_cast<double>(rho_max[c]) * rho_max[c], l1_pair[c] / pair_l1[pass - 2][c]);
+        ps.ratio[c] = static_cast<float>(std::sqrt(mu));
+        err += l1_pair[c] * mu / (1 - mu);
+        const double m = mu * (1 - kRatioMargin);
+        tail_factor[c] = static_cast<float>(m / (1 - m));
+      } else {
+        // The bound: the gather contracts by at most the largest albedo.
+        ps.ratio[c] = rho_max[c];
+        err += l1_d[c] * rho_max[c] / (1 - rho_max[c]);
       }
-      for (size_t i = 0; i < n; ++i) y[i] = glm::max(y[i] + d[i] * tail, vec3(0.0f));
-      ps.extrapolated = true;
     }
-    prev_plain = !extrapolate;
-    l1_prev_d = l1_d;
+    // Never claim better than float32 lightmaps can hold.
+    const double estimate = sum_y > 0 ? err / sum_y : 0;
+    ps.estimated_error = std::max(estimate, precision_floor);
+    const bool extrapolate = settings.extrapolate && measured;
+    if (extrapolate) {
+      for (size_t i = 0; i < n; ++i) y[i] = glm::max(y[i] + (d[i] + d_prev[i]) * tail_factor, vec3(0.0f));
+      ps.extrapolated = true;
+      plain_run = 0;
+    }
     res.h = y;
+    d_prev2.swap(d_prev);
     d_prev = d;
     ps.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     res.total_gathered += ps.gathered;
@@ -213,6 +235,10 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     if (options.on_pass) options.on_pass(ps);
     if (ps.estimated_error < settings.tolerance) {
       res.stop_reason = "tolerance";
+      break;
+    }
+    if (estimate < precision_floor && !ps.extrapolated) {
+      res.stop_reason = "precision_floor";  // float32 lightmaps cannot get closer
       break;
     }
     if (pass == settings.max_passes) res.stop_reason = "max_passes";

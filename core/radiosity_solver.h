@@ -7,14 +7,18 @@
 // between gathered ones of the same chart are interpolated where those agree within
 // bake.interpolation_threshold (relative, per channel), gathered otherwise; then the next finer
 // level, down to single texels.
-// Convergence: the increment d_k = H_k - H_{k-1} falls by a ratio r (measured per channel,
-// clamped to the largest albedo, which bounds it); the remaining error of H_k is estimated as
-// |d_k| r/(1-r) (relative L1). Every second pass the clamped tail d_k r/(1-r) is added
-// (extrapolation), which is exact for uniform decay (the furnace) and never overshoots there.
+// Convergence: the gather contracts by at most the largest albedo rho, so the remaining error
+// of H_k is at most |d_k| rho/(1-rho) (d_k = H_k - H_{k-1}, relative L1): the estimate until
+// a ratio is measured. After 4 plain passes the two-step ratio mu = |D_k|/|D_{k-2}|
+// (D_k = d_k + d_{k-1}; two steps, so the oscillating modes of facing surfaces decay too) is
+// clamped to rho^2, the error estimated as |D_k| mu/(1-mu) and that tail added
+// (extrapolation); exact for uniform decay (the furnace), shrunk by 1e-5 so it never
+// overshoots there. The stop rule uses the estimate; float32 lightmaps put a floor of about
+// 2^-23/(1-rho) under it ("precision_floor").
 // Skips: no emitters at all (no gather); texels whose hemicube sees mostly back faces in pass 1
 // are inside geometry (marked invalid, filled from neighbours, never gathered again); from
-// pass 3 texels whose neighbourhood changed by under tolerance/10 in the last pass keep their
-// value.
+// pass 4 lit texels whose neighbourhood changed by under tolerance/10 in each of the last two
+// passes keep their value.
 #pragma once
 
 #include <functional>
@@ -74,7 +78,8 @@ struct SolveResult {
   std::vector<uint8_t> valid;   // 0 = inside geometry (filled from neighbours)
   Lightmap lightmap;            // filled and dilated pages
   std::vector<PassStats> passes;
-  std::string stop_reason;      // "tolerance", "max_passes", "no_emitters", "no_emitter_reachable"
+  // "tolerance", "max_passes", "precision_floor", "no_emitters", "no_emitter_reachable"
+  std::string stop_reason;
   int64_t invalid_texels = 0;
   int64_t total_gathered = 0, total_interpolated = 0, total_skipped = 0;
 };
