@@ -9,8 +9,8 @@ namespace rad {
 namespace {
 
 // Safety margin on the measured decay ratio before extrapolating: float noise in the ratio
-// (~1e-7) is amplified by 1/(1-r) in the tail; shrinking r by 1e-5 keeps the tail an
-// underestimate (the furnace at albedo 0.999 then converges from below, never above).
+// (~1e-7 over many texels) is amplified by 1/(1-mu) in the tail; shrinking mu by 1e-5 keeps
+// the tail an underestimate (on llvmpipe the furnace at albedo 0.999 converges from below).
 constexpr double kRatioMargin = 1e-5;
 // Plain passes between extrapolations: the two-step ratio needs D_k and D_{k-2}.
 constexpr int kPlainPassesPerExtrapolation = 4;
