@@ -233,6 +233,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     res.total_skipped += ps.skipped_converged + ps.skipped_invalid;
     res.passes.push_back(ps);
     if (options.on_pass) options.on_pass(ps);
+    if (options.on_pass_lightmap) options.on_pass_lightmap(ps, BuildLightmap(atlas, res.h, res.valid));
     if (ps.estimated_error < settings.tolerance) {
       res.stop_reason = "tolerance";
       break;

@@ -71,6 +71,9 @@ struct SolveOptions {
   // (the service shards the same way across workers); results do not change.
   int shards = 1;
   std::function<void(const PassStats&)> on_pass;  // progress, after every pass
+  // The lightmap as it stands after every pass (benchmarks: error against passes). Costs one
+  // extra fill and dilation per pass when set.
+  std::function<void(const PassStats&, const Lightmap&)> on_pass_lightmap;
 };
 
 struct SolveResult {

@@ -1,0 +1,90 @@
+# Renders the Cornell box reference with Blender 3.4.1 Cycles (CPU), linear and unbiased
+# (settings from TOOLCHAIN.md). Run from the project root (Blender never runs in CI):
+#   blender -b --factory-startup -P bench/cycles/render_cornell.py -- OUT.exr WIDTH HEIGHT SPP
+# Scene: scenes/cornell_box/cornell_box.obj in its own coordinates (mm, y up), the standard
+# camera (278, 273, -800) looking +z, vertical FOV 39.3077 deg. The light emits from its front
+# face only (as in the project); every other surface is Lambertian with the MTL's Kd.
+import math
+import sys
+
+import bpy
+
+argv = sys.argv[sys.argv.index("--") + 1:]
+out, width, height, spp = argv[0], int(argv[1]), int(argv[2]), int(argv[3])
+
+bpy.ops.wm.read_factory_settings(use_empty=True)
+bpy.ops.import_scene.obj(filepath="scenes/cornell_box/cornell_box.obj", axis_forward="Y", axis_up="Z",
+                         use_split_objects=True, use_split_groups=False)
+
+kd = {"white": (0.725, 0.71, 0.68), "red": (0.63, 0.065, 0.05), "green": (0.14, 0.45, 0.091)}
+for obj in bpy.context.scene.objects:
+    if obj.type != "MESH":
+        continue
+    for slot in obj.material_slots:
+        name = slot.material.name.split(".")[0]
+        mat = bpy.data.materials.new(name + "_ref")
+        mat.use_nodes = True
+        nodes, links = mat.node_tree.nodes, mat.node_tree.links
+        nodes.clear()
+        output = nodes.new("ShaderNodeOutputMaterial")
+        if name == "light":
+            emission = nodes.new("ShaderNodeEmission")
+            emission.inputs["Color"].default_value = (17.0, 12.0, 4.0, 1.0)
+            emission.inputs["Strength"].default_value = 1.0
+            geometry = nodes.new("ShaderNodeNewGeometry")
+            transparent = nodes.new("ShaderNodeBsdfTransparent")
+            black = nodes.new("ShaderNodeBsdfDiffuse")
+            black.inputs["Color"].default_value = (0, 0, 0, 1)
+            mix = nodes.new("ShaderNodeMixShader")  # back face: black, no emission
+            links.new(geometry.outputs["Backfacing"], mix.inputs["Fac"])
+            links.new(emission.outputs["Emission"], mix.inputs[1])
+            links.new(black.outputs["BSDF"], mix.inputs[2])
+            links.new(mix.outputs["Shader"], output.inputs["Surface"])
+            mat.cycles.sample_as_light = False  # 3.4.1 NEE reads ~1% low at grazing angles
+            del transparent
+        else:
+            diffuse = nodes.new("ShaderNodeBsdfDiffuse")
+            diffuse.inputs["Color"].default_value = (*kd[name], 1.0)
+            diffuse.inputs["Roughness"].default_value = 0.0
+            links.new(diffuse.outputs["BSDF"], output.inputs["Surface"])
+        slot.material = mat
+
+cam_data = bpy.data.cameras.new("camera")
+cam_data.sensor_fit = "VERTICAL"
+cam_data.angle_y = math.radians(39.3077)
+cam_data.clip_start = 1.0
+cam_data.clip_end = 10000.0
+cam = bpy.data.objects.new("camera", cam_data)
+cam.location = (278.0, 273.0, -800.0)
+cam.rotation_mode = "XYZ"
+cam.rotation_euler = (0.0, math.pi, 0.0)  # local -Z -> +z, local +Y -> +y
+bpy.context.scene.collection.objects.link(cam)
+
+scene = bpy.context.scene
+scene.camera = cam
+scene.render.engine = "CYCLES"
+scene.cycles.device = "CPU"
+scene.cycles.samples = spp
+scene.cycles.use_adaptive_sampling = False
+scene.cycles.use_denoising = False
+scene.cycles.sample_clamp_direct = 0.0
+scene.cycles.sample_clamp_indirect = 0.0
+scene.cycles.blur_glossy = 0.0
+scene.cycles.light_sampling_threshold = 0.0
+for attr in ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces", "volume_bounces",
+             "transparent_max_bounces"):
+    setattr(scene.cycles, attr, 64)
+scene.cycles.filter_width = 0.01  # ~box filter over the pixel
+scene.cycles.seed = 1
+scene.world = bpy.data.worlds.new("black")
+scene.world.color = (0, 0, 0)
+scene.view_settings.view_transform = "Standard"
+scene.view_settings.look = "None"
+scene.render.resolution_x = width
+scene.render.resolution_y = height
+scene.render.resolution_percentage = 100
+scene.render.image_settings.file_format = "OPEN_EXR"
+scene.render.image_settings.color_depth = "32"
+scene.render.image_settings.color_mode = "RGB"
+scene.render.filepath = out
+bpy.ops.render.render(write_still=True)

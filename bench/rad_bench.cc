@@ -1,0 +1,469 @@
+// rad-bench: benchmarks that measure run time against error (make bench; not in CI).
+//   rad-bench bake [--out DIR] [--reference EXR] [--quick]
+//     Sweeps hemicube resolution x interpolation threshold x passes on the Cornell box
+//     (error against a Cycles reference rendered with bench/cycles/render_cornell.py, and
+//     against the closed-form direct light) and on an analytic case (the inside of a sphere,
+//     closed-form mean), then measures the adaptive-sampling speed-up and the peak memory of a
+//     2048 x 2048 lightmap. Writes DIR/bake.csv, DIR/bake_pareto.png, DIR/bake_summary.json.
+//   rad-bench bake-memory   one pass on a 2048 x 2048 lightmap, prints peak_memory_bytes=N
+// Protobuf (via baker.h) before OpenImageIO: OIIO's byte-swap helpers hide <byteswap.h>'s.
+#include "worker/bake/baker.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <CLI/CLI.hpp>
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/probes.h"
+#include "core/scene_loader.h"
+#include "tests/test_scenes.h"
+
+namespace rad {
+namespace {
+
+using nlohmann::json;
+
+std::string CpuModel() {
+  std::ifstream f("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  return "unknown CPU";
+}
+
+struct Row {
+  std::string scene;
+  int n = 0;
+  double threshold = 0;
+  int pass = 0;
+  double seconds = 0;  // cumulative bake time up to this pass
+  int64_t hemicubes = 0;
+  double error_reference = NAN;    // Cornell: relative L1 against Cycles; sphere: mean vs closed form
+  double error_closed_form = NAN;  // Cornell pass 1: direct light probes vs form factors
+};
+
+// Pixel blocks of the reference that see one planar surface, with the hit points of their
+// pixel centres (same pinhole camera as the Cycles script).
+struct Block {
+  std::vector<ProbeSpec> points;
+  vec3 reference{0.0f};
+};
+
+bool RayHit(const Scene& s, const dvec3& o, const dvec3& d, size_t* tri, dvec3* p) {
+  double best = 1e300;
+  bool hit = false;
+  for (size_t t = 0; t < s.TriangleCount(); ++t) {
+    const dvec3 a(s.positions[3 * t]), b(s.positions[3 * t + 1]), c(s.positions[3 * t + 2]);
+    const dvec3 e1 = b - a, e2 = c - a, pv = glm::cross(d, e2);
+    const double det = glm::dot(e1, pv);
+    if (std::fabs(det) < 1e-300) continue;
+    const dvec3 tv = o - a;
+    const double u = glm::dot(tv, pv) / det;
+    if (u < 0 || u > 1) continue;
+    const dvec3 q = glm::cross(tv, e1);
+    const double v = glm::dot(d, q) / det;
+    if (v < 0 || u + v > 1) continue;
+    const double dist = glm::dot(e2, q) / det;
+    if (dist > 1e-6 && dist < best) {
+      best = dist;
+      *tri = t;
+      hit = true;
+    }
+  }
+  *p = o + best * d;
+  return hit;
+}
+
+std::vector<Block> ReferenceBlocks(const Scene& s, const std::string& exr, int block) {
+  OIIO::ImageBuf img(exr);
+  std::vector<Block> out;
+  if (!img.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
+    std::fprintf(stderr, "rad-bench: cannot read the Cycles reference %s: %s\n", exr.c_str(), img.geterror().c_str());
+    return out;
+  }
+  const int w = img.spec().width, h = img.spec().height;
+  const dvec3 eye(278, 273, -800), fwd(0, 0, 1), up(0, 1, 0), right = glm::cross(fwd, up);
+  const double t = std::tan(0.5 * 39.3077 * kPi / 180.0), aspect = double(w) / h;
+  for (int by = 0; by + block <= h; by += block)
+    for (int bx = 0; bx + block <= w; bx += block) {
+      Block b;
+      dvec3 plane_n(0.0);
+      bool same = true;
+      double plane_d = 0;
+      for (int y = by; y < by + block && same; ++y)
+        for (int x = bx; x < bx + block && same; ++x) {
+          const double px = (2 * (x + 0.5) / w - 1) * t * aspect, py = (1 - 2 * (y + 0.5) / h) * t;
+          const dvec3 dir = glm::normalize(fwd + px * right + py * up);
+          size_t tri;
+          dvec3 p;
+          if (!RayHit(s, eye, dir, &tri, &p)) {
+            same = false;
+            break;
+          }
+          const dvec3 n(s.GeometricNormal(tri));
+          if (b.points.empty()) {
+            plane_n = n;
+            plane_d = glm::dot(n, p);
+          } else if (glm::dot(n, plane_n) < 0.9999 || std::fabs(glm::dot(plane_n, p) - plane_d) > 1.0) {
+            same = false;
+          }
+          b.points.push_back({p, n});
+          float rgb[3];
+          img.getpixel(x, y, rgb, 3);
+          b.reference += vec3(rgb[0], rgb[1], rgb[2]);
+        }
+      if (!same) continue;
+      b.reference /= static_cast<float>(b.points.size());
+      if (b.reference.r + b.reference.g + b.reference.b <= 0) continue;
+      out.push_back(std::move(b));
+    }
+  return out;
+}
+
+double BlockError(const Scene& s, const Atlas& a, const Lightmap& lm, const std::vector<Block>& blocks) {
+  double err = 0;
+  int count = 0;
+  for (const Block& b : blocks) {
+    vec3 ours(0.0f);
+    for (const ProbeSpec& p : b.points) ours += EvaluateProbe(s, a, lm, p, 1.0).radiance;
+    ours /= static_cast<float>(b.points.size());
+    for (int c = 0; c < 3; ++c) {
+      err += std::fabs(ours[c] - b.reference[c]) / b.reference[c];
+      ++count;
+    }
+  }
+  return count ? err / count : NAN;
+}
+
+double CornellDirectError(const Scene& s, const Atlas& a, const Lightmap& lm) {
+  struct C {
+    dvec3 p, n;
+    double f;
+    vec3 kd;
+  };
+  const C cs[] = {{{278, 450, 559.2}, {0, 0, -1}, 0.0157380, {0.725f, 0.71f, 0.68f}},
+                  {{0, 450, 279.5}, {1, 0, 0}, 0.0165890, {0.14f, 0.45f, 0.091f}},
+                  {{500, 0, 100}, {0, 1, 0}, 0.0089010, {0.725f, 0.71f, 0.68f}}};
+  const vec3 le(17, 12, 4);
+  double err = 0;
+  for (const C& c : cs) {
+    const ProbeResult r = EvaluateProbe(s, a, lm, {c.p, c.n}, 10.0);
+    for (int k = 0; k < 3; ++k) err += std::fabs(r.radiance[k] - c.kd[k] * le[k] * c.f) / (c.kd[k] * le[k] * c.f);
+  }
+  return err / 9;
+}
+
+struct Sweep {
+  std::vector<Row> rows;
+  std::string renderer;
+};
+
+// One bake with max_passes and no early stop; a row per pass.
+void RunCase(const std::string& name, const Scene& s, double texel, int n, double thr, int passes,
+             const std::function<void(Row*, const Atlas&, const Lightmap&)>& measure, Sweep* out) {
+  AtlasOptions ao;
+  ao.texel_size = texel;
+  auto atlas = BuildAtlas(s, ao);
+  if (!atlas.ok()) return;
+  GlGathererOptions go;
+  go.hemicube_resolution = n;
+  auto g = GlGatherer::Create(s, *atlas, go);
+  if (!g.ok()) {
+    std::fprintf(stderr, "rad-bench: %s\n", std::string(g.status().message()).c_str());
+    return;
+  }
+  out->renderer = (*g)->Renderer();
+  BakeSettings b;
+  b.texel_size = texel;
+  b.hemicube_resolution = n;
+  b.max_passes = passes;
+  b.tolerance = 0;
+  b.interpolation_threshold = thr;
+  b.adaptive_step = thr > 0 ? 4 : 1;
+  SolveOptions so;
+  double seconds = 0;
+  int64_t hemicubes = 0;
+  so.on_pass_lightmap = [&](const PassStats& p, const Lightmap& lm) {
+    seconds += p.seconds;
+    hemicubes += p.gathered;
+    Row r{name, n, thr, p.pass, seconds, hemicubes};
+    measure(&r, *atlas, lm);
+    std::printf("%s N=%d threshold=%g pass=%d seconds=%.2f hemicubes=%lld error=%.4g closed_form_error=%.4g\n",
+                name.c_str(), n, thr, p.pass, seconds, static_cast<long long>(hemicubes), r.error_reference,
+                r.error_closed_form);
+    std::fflush(stdout);
+    out->rows.push_back(r);
+  };
+  auto res = SolveRadiosity(s, *atlas, b, g->get(), so);
+  if (!res.ok()) std::fprintf(stderr, "rad-bench: %s\n", std::string(res.status().message()).c_str());
+}
+
+// Pareto front (time ascending, error strictly falling).
+std::vector<Row> Pareto(std::vector<Row> rows) {
+  std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.seconds < b.seconds; });
+  std::vector<Row> front;
+  double best = 1e300;
+  for (const Row& r : rows)
+    if (std::isfinite(r.error_reference) && r.error_reference < best) {
+      best = r.error_reference;
+      front.push_back(r);
+    }
+  return front;
+}
+
+void Plot(const std::vector<Row>& rows, const std::string& title, const std::string& path) {
+  const int W = 900, H = 640, L = 90, R = 30, T = 60, B = 70;
+  OIIO::ImageBuf img(OIIO::ImageSpec(W, H, 3, OIIO::TypeDesc::FLOAT));
+  const float white[3] = {1, 1, 1}, black[3] = {0, 0, 0}, grey[3] = {0.8f, 0.8f, 0.8f};
+  OIIO::ImageBufAlgo::fill(img, white);
+  double x0 = 1e300, x1 = -1e300, y0 = 1e300, y1 = -1e300;
+  for (const Row& r : rows) {
+    if (!std::isfinite(r.error_reference) || r.error_reference <= 0 || r.seconds <= 0) continue;
+    x0 = std::min(x0, std::log10(r.seconds));
+    x1 = std::max(x1, std::log10(r.seconds));
+    y0 = std::min(y0, std::log10(r.error_reference));
+    y1 = std::max(y1, std::log10(r.error_reference));
+  }
+  if (x0 > x1) return;
+  x0 = std::floor(x0);
+  x1 = std::ceil(x1);
+  y0 = std::floor(y0);
+  y1 = std::ceil(y1);
+  auto px = [&](double s) { return L + static_cast<int>((std::log10(s) - x0) / (x1 - x0) * (W - L - R)); };
+  auto py = [&](double e) { return H - B - static_cast<int>((std::log10(e) - y0) / (y1 - y0) * (H - T - B)); };
+  const std::string font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+  const bool text = std::filesystem::exists(font);
+  for (double d = x0; d <= x1; d += 1) {
+    const int x = L + static_cast<int>((d - x0) / (x1 - x0) * (W - L - R));
+    OIIO::ImageBufAlgo::render_line(img, x, T, x, H - B, grey);
+    if (text) OIIO::ImageBufAlgo::render_text(img, x - 20, H - B + 22, absl::StrCat("1e", d, " s"), 14, font, black);
+  }
+  for (double d = y0; d <= y1; d += 1) {
+    const int y = H - B - static_cast<int>((d - y0) / (y1 - y0) * (H - T - B));
+    OIIO::ImageBufAlgo::render_line(img, L, y, W - R, y, grey);
+    if (text) OIIO::ImageBufAlgo::render_text(img, 10, y + 5, absl::StrCat("1e", d), 14, font, black);
+  }
+  OIIO::ImageBufAlgo::render_box(img, L, T, W - R, H - B, black);
+  const std::map<int, std::array<float, 3>> colours = {{16, {0.9f, 0.6f, 0.0f}}, {32, {0.0f, 0.6f, 0.9f}},
+                                                       {64, {0.0f, 0.6f, 0.3f}}, {128, {0.8f, 0.1f, 0.1f}},
+                                                       {256, {0.5f, 0.0f, 0.6f}}};
+  for (const Row& r : rows) {
+    if (!std::isfinite(r.error_reference) || r.error_reference <= 0) continue;
+    auto it = colours.find(r.n);
+    const float* c = it != colours.end() ? it->second.data() : black;
+    const int x = px(r.seconds), y = py(r.error_reference);
+    if (r.threshold > 0) {
+      OIIO::ImageBufAlgo::render_box(img, x - 4, y - 4, x + 4, y + 4, OIIO::cspan<float>(c, 3), true);
+    } else {
+      OIIO::ImageBufAlgo::render_box(img, x - 4, y - 4, x + 4, y + 4, OIIO::cspan<float>(c, 3), false);
+    }
+  }
+  const std::vector<Row> front = Pareto(rows);
+  for (size_t i = 1; i < front.size(); ++i)
+    OIIO::ImageBufAlgo::render_line(img, px(front[i - 1].seconds), py(front[i - 1].error_reference),
+                                    px(front[i].seconds), py(front[i].error_reference), black);
+  if (text) {
+    OIIO::ImageBufAlgo::render_text(img, L, 24, title, 15, font, black);
+    OIIO::ImageBufAlgo::render_text(img, L, 46,
+                                    "x: bake time  y: relative L1 vs Cycles  colour: N (16 orange, 32 blue, 64 green, 128 red)"
+                                    "  filled: adaptive  line: Pareto front", 12, font, black);
+  }
+  img.write(path);
+}
+
+int BakeMemory() {
+  // A 2040 x 2040 world-unit receiver at texel size 1 fills one 2048 x 2048 page (the small
+  // emitter above it fits beside it on a second, tiny page); one pass.
+  Scene s;
+  const uint32_t e = testing::AddMaterial(&s, "emitter", vec3(0.0f), vec3(1.0f));
+  const uint32_t r = testing::AddMaterial(&s, "receiver", vec3(0.5f), vec3(0.0f));
+  testing::AddQuadFacing(&s, {0, 0, 0}, {2040, 0, 0}, {2040, 2040, 0}, {0, 2040, 0}, {1020, 1020, 100}, r);
+  testing::AddQuadFacing(&s, {920, 920, 400}, {1120, 920, 400}, {1120, 1120, 400}, {920, 1120, 400}, {1020, 1020, 0}, e);
+  testing::Finish(&s);
+  auto ctx = EglContext::Create({});
+  if (!ctx.ok()) return 3;
+  AtlasOptions ao;
+  ao.texel_size = 1;
+  ao.max_page_size = 2048;
+  auto atlas = BuildAtlas(s, ao);
+  if (!atlas.ok()) return 1;
+  GlGathererOptions go;
+  go.hemicube_resolution = 16;
+  auto g = GlGatherer::Create(s, *atlas, go);
+  if (!g.ok()) return 3;
+  BakeSettings b;
+  b.texel_size = 1;
+  b.hemicube_resolution = 16;
+  b.max_passes = 1;
+  b.interpolation_threshold = 0.02;
+  b.adaptive_step = 8;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto res = SolveRadiosity(s, *atlas, b, g->get(), {});
+  if (!res.ok()) return 3;
+  std::printf("lightmap=%dx%dx%d texels=%zu gathered=%lld interpolated=%lld seconds=%.1f\n", atlas->page_width,
+              atlas->page_height, atlas->page_count, atlas->texels.size(), static_cast<long long>(res->total_gathered),
+              static_cast<long long>(res->total_interpolated),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  std::printf("peak_memory_bytes=%lld\n", static_cast<long long>(PeakMemoryBytes()));
+  return 0;
+}
+
+// The default bake with and without adaptive sampling: time ratio and probe agreement.
+json AdaptiveSpeedup(const std::string& scene_path) {
+  json out;
+  std::map<std::string, std::vector<vec3>> probes;
+  std::map<std::string, double> seconds;
+  const std::vector<ProbeSpec> points = {{{278, 450, 559.2}, {0, 0, -1}}, {{0, 450, 279.5}, {1, 0, 0}},
+                                         {{500, 0, 100}, {0, 1, 0}},      {{278, 548.8, 100}, {0, -1, 0}},
+                                         {{400, 300, 559.2}, {0, 0, -1}}, {{552, 200, 300}, {-1, 0, 0}},
+                                         {{100, 0, 450}, {0, 1, 0}},      {{185, 165, 169}, {0, 1, 0}}};
+  auto ctx = EglContext::Create({});
+  if (!ctx.ok()) return out;
+  for (const char* mode : {"every_texel", "adaptive"}) {
+    BakeJob job;
+    job.scene_path = scene_path;
+    if (std::string(mode) == "every_texel") job.spec.mutable_bake()->set_interpolation_threshold(0);
+    for (const ProbeSpec& p : points) {
+      auto* pr = job.spec.add_probes();
+      for (int k = 0; k < 3; ++k) {
+        pr->add_position(p.position[k]);
+        pr->add_normal(p.normal[k]);
+      }
+    }
+    auto run = RunBake(job, ctx->get());
+    if (!run.ok()) {
+      std::fprintf(stderr, "rad-bench: %s\n", std::string(run.status().message()).c_str());
+      return out;
+    }
+    seconds[mode] = run->report["timing"]["bake_seconds"].get<double>();
+    for (const ProbeResult& p : run->probes) probes[mode].push_back(p.radiance);
+    out[mode] = {{"bake_seconds", seconds[mode]},
+                 {"passes", run->solve.passes.size()},
+                 {"hemicubes_rendered", run->solve.total_gathered},
+                 {"texels_interpolated", run->solve.total_interpolated},
+                 {"hemicubes_per_second", run->report["hemicubes"]["per_second"]}};
+  }
+  double worst = 0;
+  for (size_t i = 0; i < points.size(); ++i)
+    for (int c = 0; c < 3; ++c)
+      worst = std::max(worst, static_cast<double>(std::fabs(probes["adaptive"][i][c] - probes["every_texel"][i][c]) /
+                                                  probes["every_texel"][i][c]));
+  out["speedup"] = seconds["every_texel"] / seconds["adaptive"];
+  out["worst_probe_difference"] = worst;
+  std::printf("adaptive_speedup=%.2f worst_probe_difference=%.4f\n", out["speedup"].get<double>(), worst);
+  return out;
+}
+
+int Bake(const std::string& out_dir, const std::string& reference, bool quick, const std::string& self) {
+  std::filesystem::create_directories(out_dir);
+  const std::string cornell_path = std::string(RAD_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.obj";
+  auto cornell = LoadScene(cornell_path);
+  if (!cornell.ok()) return 1;
+  auto ctx = EglContext::Create({});
+  if (!ctx.ok()) {
+    std::fprintf(stderr, "rad-bench: %s\n", std::string(ctx.status().message()).c_str());
+    return 3;
+  }
+  const std::string device = absl::StrCat((*ctx)->renderer(), " on ", CpuModel());
+  std::printf("device: GL_RENDERER=%s CPU=%s\n", (*ctx)->renderer().c_str(), CpuModel().c_str());
+  const std::vector<Block> blocks = ReferenceBlocks(*cornell, reference, 8);
+  std::printf("reference: %s, %zu planar 8x8 pixel blocks\n", reference.c_str(), blocks.size());
+  Sweep sweep;
+  const std::vector<int> ns = quick ? std::vector<int>{16, 32} : std::vector<int>{16, 32, 64, 128};
+  const std::vector<double> thresholds = quick ? std::vector<double>{0, 0.05} : std::vector<double>{0, 0.02, 0.1};
+  const int passes = quick ? 3 : 6;
+  for (int n : ns)
+    for (double thr : thresholds)
+      RunCase("cornell", *cornell, 20.0, n, thr, passes,
+              [&](Row* r, const Atlas& a, const Lightmap& lm) {
+                r->error_reference = blocks.empty() ? NAN : BlockError(*cornell, a, lm, blocks);
+                if (r->pass == 1) r->error_closed_form = CornellDirectError(*cornell, a, lm);
+              },
+              &sweep);
+  // Analytic: inside a sphere, the area-mean H has a closed form (REFERENCES.md).
+  const Scene sphere = testing::SphereInterior(16, 32, 1.0f, 30.0f, 0.5f, 1.0f);
+  double area = 0, cap = 0;
+  for (size_t t = 0; t < sphere.TriangleCount(); ++t) {
+    area += sphere.Area(t);
+    if (sphere.materials[sphere.material[t]].Emissive()) cap += sphere.Area(t);
+  }
+  const double sphere_exact = cap / area / 0.5;
+  for (int n : ns)
+    for (double thr : thresholds)
+      RunCase("sphere", sphere, 0.1, n, thr, passes + 4,
+              [&](Row* r, const Atlas& a, const Lightmap& lm) {
+                std::vector<double> cov(sphere.TriangleCount(), 0.0);
+                for (const Texel& t : a.texels) cov[t.triangle] += t.coverage;
+                double mean = 0;
+                for (const Texel& t : a.texels)
+                  mean += t.coverage * sphere.Area(t.triangle) / cov[t.triangle] * lm.At(t.page, t.x, t.y).r;
+                r->error_closed_form = std::fabs(mean / area - sphere_exact) / sphere_exact;
+              },
+              &sweep);
+  std::ofstream csv(std::filesystem::path(out_dir) / "bake.csv");
+  csv << "device,scene,hemicube_resolution,interpolation_threshold,pass,seconds,hemicubes,hemicubes_per_second,"
+         "error_vs_cycles,error_vs_closed_form\n";
+  for (const Row& r : sweep.rows)
+    csv << '"' << device << "\"," << r.scene << ',' << r.n << ',' << r.threshold << ',' << r.pass << ',' << r.seconds
+        << ',' << r.hemicubes << ',' << (r.seconds > 0 ? r.hemicubes / r.seconds : 0) << ',' << r.error_reference << ','
+        << r.error_closed_form << '\n';
+  std::vector<Row> cornell_rows;
+  for (const Row& r : sweep.rows)
+    if (r.scene == "cornell") cornell_rows.push_back(r);
+  Plot(cornell_rows, "rad-bench bake: Cornell box, time vs error against Cycles -- " + device,
+       (std::filesystem::path(out_dir) / "bake_pareto.png").string());
+  json summary;
+  summary["device"] = {{"gl_renderer", (*ctx)->renderer()}, {"cpu", CpuModel()}};
+  json front = json::array();
+  for (const Row& r : Pareto(cornell_rows))
+    front.push_back({{"hemicube_resolution", r.n}, {"interpolation_threshold", r.threshold}, {"pass", r.pass},
+                     {"seconds", r.seconds}, {"error_vs_cycles", r.error_reference}});
+  summary["cornell_pareto_front"] = front;
+  ctx->reset();
+  summary["adaptive"] = AdaptiveSpeedup(cornell_path);
+  // Peak memory of one pass on a 2048 x 2048 lightmap, in a fresh process.
+  FILE* p = popen((self + " bake-memory").c_str(), "r");
+  std::string mem_out;
+  char buf[512];
+  while (p && std::fgets(buf, sizeof(buf), p)) mem_out += buf;
+  if (p) pclose(p);
+  std::printf("%s", mem_out.c_str());
+  const size_t at = mem_out.find("peak_memory_bytes=");
+  if (at != std::string::npos) summary["lightmap_2048_peak_memory_bytes"] = std::stoll(mem_out.substr(at + 18));
+  std::ofstream(std::filesystem::path(out_dir) / "bake_summary.json") << summary.dump(2) << "\n";
+  std::printf("wrote %s/bake.csv, bake_pareto.png, bake_summary.json\n", out_dir.c_str());
+  return 0;
+}
+
+}  // namespace
+}  // namespace rad
+
+int main(int argc, char** argv) {
+  CLI::App app{"rad-bench: run time against error"};
+  app.require_subcommand(1);
+  auto* bake = app.add_subcommand("bake", "hemicube resolution x interpolation threshold x passes");
+  std::string out = "out/bench", reference = std::string(RAD_SOURCE_DIR) + "/bench/cycles/cornell_reference.exr";
+  bool quick = false;
+  bake->add_option("--out", out, "output directory");
+  bake->add_option("--reference", reference, "Cycles reference EXR of the Cornell box (128 x 128)");
+  bake->add_flag("--quick", quick, "a small sweep (smoke test)");
+  app.add_subcommand("bake-memory", "one pass on a 2048 x 2048 lightmap; prints peak_memory_bytes");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  spdlog::set_level(spdlog::level::warn);
+  if (app.got_subcommand("bake-memory")) return rad::BakeMemory();
+  return rad::Bake(out, reference, quick, argv[0]);
+}
