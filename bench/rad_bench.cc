@@ -189,7 +189,7 @@ void RunCase(const std::string& name, const Scene& s, double texel, int n, doubl
   b.max_passes = passes;
   b.tolerance = 0;
   b.interpolation_threshold = thr;
-  b.adaptive_step = thr > 0 ? 4 : 1;
+  b.adaptive_step = thr > 0 ? 8 : 1;
   SolveOptions so;
   double seconds = 0;
   int64_t hemicubes = 0;
@@ -380,7 +380,7 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick, c
   std::printf("reference: %s, %zu planar 8x8 pixel blocks\n", reference.c_str(), blocks.size());
   Sweep sweep;
   const std::vector<int> ns = quick ? std::vector<int>{16, 32} : std::vector<int>{16, 32, 64, 128};
-  const std::vector<double> thresholds = quick ? std::vector<double>{0, 0.05} : std::vector<double>{0, 0.02, 0.1};
+  const std::vector<double> thresholds = quick ? std::vector<double>{0, 0.05} : std::vector<double>{0, 0.04, 0.1};
   const int passes = quick ? 3 : 6;
   for (int n : ns)
     for (double thr : thresholds)

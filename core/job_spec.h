@@ -20,8 +20,8 @@ struct BakeSettings {
   int hemicube_resolution = 64;      // pixels, even
   int max_passes = 64;
   double tolerance = 1e-3;           // relative L1 remaining-error target
-  double interpolation_threshold = 0.02;
-  int adaptive_step = 4;             // power of two; 1 = no adaptive grid
+  double interpolation_threshold = 0.04;
+  int adaptive_step = 8;             // power of two; 1 = no adaptive grid
   int max_page_size = 2048;          // texels
   int batch_size = 0;                // hemicubes per batch; 0 = DefaultBatchSize
   bool extrapolate = true;

@@ -136,5 +136,55 @@ TEST(HemicubeFormFactor, WeightsSumToOne) {
   }
 }
 
+TEST(Culling, ChunksOutsideAFaceAreSkippedWithoutChangingTheResult) {
+  RAD_REQUIRE_GL();
+  // A room of finely tessellated walls (4800 triangles, ~38 chunks) and a light.
+  Scene s;
+  const uint32_t wall = AddMaterial(&s, "wall", vec3(0.6f), vec3(0.0f));
+  const uint32_t light = AddMaterial(&s, "light", vec3(0.0f), vec3(5.0f));
+  const int k = 20;
+  const vec3 c(0.5f);
+  for (int axis = 0; axis < 3; ++axis)
+    for (float side : {0.0f, 1.0f})
+      for (int i = 0; i < k; ++i)
+        for (int j = 0; j < k; ++j) {
+          auto p = [&](float u, float v) {
+            vec3 q;
+            q[axis] = side;
+            q[(axis + 1) % 3] = u;
+            q[(axis + 2) % 3] = v;
+            return q;
+          };
+          const float u0 = float(i) / k, u1 = float(i + 1) / k, v0 = float(j) / k, v1 = float(j + 1) / k;
+          AddQuadFacing(&s, p(u0, v0), p(u1, v0), p(u1, v1), p(u0, v1), c, wall);
+        }
+  AddQuadFacing(&s, {0.4f, 0.99f, 0.4f}, {0.6f, 0.99f, 0.4f}, {0.6f, 0.99f, 0.6f}, {0.4f, 0.99f, 0.6f}, c, light);
+  Finish(&s);
+  AtlasOptions ao;
+  ao.texel_size = 0.05;
+  auto atlas = BuildAtlas(s, ao);
+  ASSERT_TRUE(atlas.ok());
+  std::vector<GatherPoint> pts;
+  for (int i = 0; i < 40; ++i) pts.push_back({atlas->texels[i * 97 % atlas->texels.size()].position, atlas->texels[i * 97 % atlas->texels.size()].normal});
+  std::vector<GatherValue> culled, full;
+  GlGathererOptions go;
+  go.hemicube_resolution = 32;
+  auto g1 = GlGatherer::Create(s, *atlas, go);
+  ASSERT_TRUE(g1.ok());
+  ASSERT_TRUE((*g1)->Gather(pts, &culled).ok());
+  go.cull = false;
+  auto g2 = GlGatherer::Create(s, *atlas, go);
+  ASSERT_TRUE(g2.ok());
+  ASSERT_TRUE((*g2)->Gather(pts, &full).ok());
+  EXPECT_GT((*g1)->stats().chunks_culled, (*g1)->stats().chunks_drawn / 2);
+  EXPECT_EQ((*g2)->stats().chunks_culled, 0);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    EXPECT_EQ(culled[i].h, full[i].h) << i;
+    EXPECT_EQ(culled[i].backface, full[i].backface) << i;
+  }
+  std::printf("culling: drawn %lld culled %lld chunks\n", static_cast<long long>((*g1)->stats().chunks_drawn),
+              static_cast<long long>((*g1)->stats().chunks_culled));
+}
+
 }  // namespace
 }  // namespace rad::testing

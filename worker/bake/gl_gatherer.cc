@@ -460,13 +460,13 @@ absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points, std::vec
         firsts.clear();
         counts.clear();
         for (const Chunk& grp : groups_) {
-          if (!BoxVisible(grp.box, eye, face, near_)) {
+          if (opt_.cull && !BoxVisible(grp.box, eye, face, near_)) {
             stats_.chunks_culled += grp.count;
             continue;
           }
           for (int c = grp.first; c < grp.first + grp.count; ++c) {
             const Chunk& ch = chunks_[c];
-            if (!BoxVisible(ch.box, eye, face, near_)) {
+            if (opt_.cull && !BoxVisible(ch.box, eye, face, near_)) {
               ++stats_.chunks_culled;
               continue;
             }

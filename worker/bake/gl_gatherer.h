@@ -39,6 +39,9 @@ struct GlGathererOptions {
   // for the Cornell light seen from the back wall). Off: plain hemicube. Only used while the
   // scene has at most `max_analytic_emitters` emitting triangles.
   bool analytic_direct = true;
+  // Frustum culling of triangle chunks per face; off draws everything (for tests: the result
+  // is the same, only slower).
+  bool cull = true;
   int max_analytic_emitters = 4096;
 };
 
