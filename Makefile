@@ -14,10 +14,14 @@ DEPS := cmake ninja-build g++ pkg-config git \
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
   libgtest-dev libgmock-dev libbenchmark-dev
 
-.PHONY: deps build test demo bench format clean asan
+# rad-bench's plot labels use DejaVu Sans.
+BENCH_DEPS := fonts-dejavu-core
 
-deps:
-	@missing=$$(for p in $(DEPS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q "install ok installed" || echo $$p; done); \
+.PHONY: deps bench-deps build test demo bench format clean asan
+
+deps bench-deps: PKGS = $(if $(filter bench-deps,$@),$(BENCH_DEPS),$(DEPS))
+deps bench-deps:
+	@missing=$$(for p in $(PKGS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q "install ok installed" || echo $$p; done); \
 	if [ -n "$$missing" ]; then \
 	  echo "installing: $$missing"; \
 	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
@@ -45,7 +49,7 @@ demo: build
 	$(BUILD)/bin/rad-baker bake scenes/cornell_box/cornell_box.obj --spec scenes/cornell_box/demo_spec.json --out out/cornell_box
 	@echo "demo: lightmaps, baked scene and report in out/cornell_box/"
 
-bench: build
+bench: build bench-deps
 	@mkdir -p out/bench
 	$(BUILD)/bin/rad-bench bake --out out/bench
 

@@ -17,11 +17,11 @@
 #include <map>
 #include <sstream>
 
-#include <CLI/CLI.hpp>
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "core/probes.h"
@@ -48,7 +48,7 @@ struct Row {
   int pass = 0;
   double seconds = 0;  // cumulative bake time up to this pass
   int64_t hemicubes = 0;
-  double error_reference = NAN;    // Cornell: relative L1 against Cycles; sphere: mean vs closed form
+  double error_reference = NAN;  // Cornell: relative L1 against Cycles; sphere: mean vs closed form
   double error_closed_form = NAN;  // Cornell pass 1: direct light probes vs form factors
 };
 
@@ -88,7 +88,8 @@ std::vector<Block> ReferenceBlocks(const Scene& s, const std::string& exr, int b
   OIIO::ImageBuf img(exr);
   std::vector<Block> out;
   if (!img.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
-    std::fprintf(stderr, "rad-bench: cannot read the Cycles reference %s: %s\n", exr.c_str(), img.geterror().c_str());
+    std::fprintf(stderr, "rad-bench: cannot read the Cycles reference %s: %s\n", exr.c_str(),
+                 img.geterror().c_str());
     return out;
   }
   const int w = img.spec().width, h = img.spec().height;
@@ -114,7 +115,8 @@ std::vector<Block> ReferenceBlocks(const Scene& s, const std::string& exr, int b
           if (b.points.empty()) {
             plane_n = n;
             plane_d = glm::dot(n, p);
-          } else if (glm::dot(n, plane_n) < 0.9999 || std::fabs(glm::dot(plane_n, p) - plane_d) > 1.0) {
+          } else if (glm::dot(n, plane_n) < 0.9999 ||
+                     std::fabs(glm::dot(plane_n, p) - plane_d) > 1.0) {
             same = false;
           }
           b.points.push_back({p, n});
@@ -130,7 +132,8 @@ std::vector<Block> ReferenceBlocks(const Scene& s, const std::string& exr, int b
   return out;
 }
 
-double BlockError(const Scene& s, const Atlas& a, const Lightmap& lm, const std::vector<Block>& blocks) {
+double BlockError(const Scene& s, const Atlas& a, const Lightmap& lm,
+                  const std::vector<Block>& blocks) {
   double err = 0;
   int count = 0;
   for (const Block& b : blocks) {
@@ -158,7 +161,8 @@ double CornellDirectError(const Scene& s, const Atlas& a, const Lightmap& lm) {
   double err = 0;
   for (const C& c : cs) {
     const ProbeResult r = EvaluateProbe(s, a, lm, {c.p, c.n}, 10.0);
-    for (int k = 0; k < 3; ++k) err += std::fabs(r.radiance[k] - c.kd[k] * le[k] * c.f) / (c.kd[k] * le[k] * c.f);
+    for (int k = 0; k < 3; ++k)
+      err += std::fabs(r.radiance[k] - c.kd[k] * le[k] * c.f) / (c.kd[k] * le[k] * c.f);
   }
   return err / 9;
 }
@@ -198,19 +202,23 @@ void RunCase(const std::string& name, const Scene& s, double texel, int n, doubl
     hemicubes += p.gathered;
     Row r{name, n, thr, p.pass, seconds, hemicubes};
     measure(&r, *atlas, lm);
-    std::printf("%s N=%d threshold=%g pass=%d seconds=%.2f hemicubes=%lld error=%.4g closed_form_error=%.4g\n",
-                name.c_str(), n, thr, p.pass, seconds, static_cast<long long>(hemicubes), r.error_reference,
-                r.error_closed_form);
+    std::printf(
+        "%s N=%d threshold=%g pass=%d seconds=%.2f hemicubes=%lld error=%.4g "
+        "closed_form_error=%.4g\n",
+        name.c_str(), n, thr, p.pass, seconds, static_cast<long long>(hemicubes), r.error_reference,
+        r.error_closed_form);
     std::fflush(stdout);
     out->rows.push_back(r);
   };
   auto res = SolveRadiosity(s, *atlas, b, g->get(), so);
-  if (!res.ok()) std::fprintf(stderr, "rad-bench: %s\n", std::string(res.status().message()).c_str());
+  if (!res.ok())
+    std::fprintf(stderr, "rad-bench: %s\n", std::string(res.status().message()).c_str());
 }
 
 // Pareto front (time ascending, error strictly falling).
 std::vector<Row> Pareto(std::vector<Row> rows) {
-  std::sort(rows.begin(), rows.end(), [](const Row& a, const Row& b) { return a.seconds < b.seconds; });
+  std::sort(rows.begin(), rows.end(),
+            [](const Row& a, const Row& b) { return a.seconds < b.seconds; });
   std::vector<Row> front;
   double best = 1e300;
   for (const Row& r : rows)
@@ -239,23 +247,32 @@ void Plot(const std::vector<Row>& rows, const std::string& title, const std::str
   x1 = std::ceil(x1);
   y0 = std::floor(y0);
   y1 = std::ceil(y1);
-  auto px = [&](double s) { return L + static_cast<int>((std::log10(s) - x0) / (x1 - x0) * (W - L - R)); };
-  auto py = [&](double e) { return H - B - static_cast<int>((std::log10(e) - y0) / (y1 - y0) * (H - T - B)); };
+  auto px = [&](double s) {
+    return L + static_cast<int>((std::log10(s) - x0) / (x1 - x0) * (W - L - R));
+  };
+  auto py = [&](double e) {
+    return H - B - static_cast<int>((std::log10(e) - y0) / (y1 - y0) * (H - T - B));
+  };
   const std::string font = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
   const bool text = std::filesystem::exists(font);
   for (double d = x0; d <= x1; d += 1) {
     const int x = L + static_cast<int>((d - x0) / (x1 - x0) * (W - L - R));
     OIIO::ImageBufAlgo::render_line(img, x, T, x, H - B, grey);
-    if (text) OIIO::ImageBufAlgo::render_text(img, x - 20, H - B + 22, absl::StrCat("1e", d, " s"), 14, font, black);
+    if (text)
+      OIIO::ImageBufAlgo::render_text(img, x - 20, H - B + 22, absl::StrCat("1e", d, " s"), 14,
+                                      font, black);
   }
   for (double d = y0; d <= y1; d += 1) {
     const int y = H - B - static_cast<int>((d - y0) / (y1 - y0) * (H - T - B));
     OIIO::ImageBufAlgo::render_line(img, L, y, W - R, y, grey);
-    if (text) OIIO::ImageBufAlgo::render_text(img, 10, y + 5, absl::StrCat("1e", d), 14, font, black);
+    if (text)
+      OIIO::ImageBufAlgo::render_text(img, 10, y + 5, absl::StrCat("1e", d), 14, font, black);
   }
   OIIO::ImageBufAlgo::render_box(img, L, T, W - R, H - B, black);
-  const std::map<int, std::array<float, 3>> colours = {{16, {0.9f, 0.6f, 0.0f}}, {32, {0.0f, 0.6f, 0.9f}},
-                                                       {64, {0.0f, 0.6f, 0.3f}}, {128, {0.8f, 0.1f, 0.1f}},
+  const std::map<int, std::array<float, 3>> colours = {{16, {0.9f, 0.6f, 0.0f}},
+                                                       {32, {0.0f, 0.6f, 0.9f}},
+                                                       {64, {0.0f, 0.6f, 0.3f}},
+                                                       {128, {0.8f, 0.1f, 0.1f}},
                                                        {256, {0.5f, 0.0f, 0.6f}}};
   for (const Row& r : rows) {
     if (!std::isfinite(r.error_reference) || r.error_reference <= 0) continue;
@@ -263,9 +280,11 @@ void Plot(const std::vector<Row>& rows, const std::string& title, const std::str
     const float* c = it != colours.end() ? it->second.data() : black;
     const int x = px(r.seconds), y = py(r.error_reference);
     if (r.threshold > 0) {
-      OIIO::ImageBufAlgo::render_box(img, x - 4, y - 4, x + 4, y + 4, OIIO::cspan<float>(c, 3), true);
+      OIIO::ImageBufAlgo::render_box(img, x - 4, y - 4, x + 4, y + 4, OIIO::cspan<float>(c, 3),
+                                     true);
     } else {
-      OIIO::ImageBufAlgo::render_box(img, x - 4, y - 4, x + 4, y + 4, OIIO::cspan<float>(c, 3), false);
+      OIIO::ImageBufAlgo::render_box(img, x - 4, y - 4, x + 4, y + 4, OIIO::cspan<float>(c, 3),
+                                     false);
     }
   }
   const std::vector<Row> front = Pareto(rows);
@@ -274,9 +293,11 @@ void Plot(const std::vector<Row>& rows, const std::string& title, const std::str
                                     px(front[i].seconds), py(front[i].error_reference), black);
   if (text) {
     OIIO::ImageBufAlgo::render_text(img, L, 24, title, 15, font, black);
-    OIIO::ImageBufAlgo::render_text(img, L, 46,
-                                    "x: bake time  y: relative L1 vs Cycles  colour: N (16 orange, 32 blue, 64 green, 128 red)"
-                                    "  filled: adaptive  line: Pareto front", 12, font, black);
+    OIIO::ImageBufAlgo::render_text(
+        img, L, 46,
+        "x: bake time  y: relative L1 vs Cycles  colour: N (16 orange, 32 blue, 64 green, 128 red)"
+        "  filled: adaptive  line: Pareto front",
+        12, font, black);
   }
   img.write(path);
 }
@@ -287,8 +308,10 @@ int BakeMemory() {
   Scene s;
   const uint32_t e = testing::AddMaterial(&s, "emitter", vec3(0.0f), vec3(1.0f));
   const uint32_t r = testing::AddMaterial(&s, "receiver", vec3(0.5f), vec3(0.0f));
-  testing::AddQuadFacing(&s, {0, 0, 0}, {2040, 0, 0}, {2040, 2040, 0}, {0, 2040, 0}, {1020, 1020, 100}, r);
-  testing::AddQuadFacing(&s, {920, 920, 400}, {1120, 920, 400}, {1120, 1120, 400}, {920, 1120, 400}, {1020, 1020, 0}, e);
+  testing::AddQuadFacing(&s, {0, 0, 0}, {2040, 0, 0}, {2040, 2040, 0}, {0, 2040, 0},
+                         {1020, 1020, 100}, r);
+  testing::AddQuadFacing(&s, {920, 920, 400}, {1120, 920, 400}, {1120, 1120, 400}, {920, 1120, 400},
+                         {1020, 1020, 0}, e);
   testing::Finish(&s);
   auto ctx = EglContext::Create({});
   if (!ctx.ok()) return 3;
@@ -310,8 +333,9 @@ int BakeMemory() {
   const auto t0 = std::chrono::steady_clock::now();
   auto res = SolveRadiosity(s, *atlas, b, g->get(), {});
   if (!res.ok()) return 3;
-  std::printf("lightmap=%dx%dx%d texels=%zu gathered=%lld interpolated=%lld seconds=%.1f\n", atlas->page_width,
-              atlas->page_height, atlas->page_count, atlas->texels.size(), static_cast<long long>(res->total_gathered),
+  std::printf("lightmap=%dx%dx%d texels=%zu gathered=%lld interpolated=%lld seconds=%.1f\n",
+              atlas->page_width, atlas->page_height, atlas->page_count, atlas->texels.size(),
+              static_cast<long long>(res->total_gathered),
               static_cast<long long>(res->total_interpolated),
               std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   std::printf("peak_memory_bytes=%lld\n", static_cast<long long>(PeakMemoryBytes()));
@@ -323,10 +347,11 @@ json AdaptiveSpeedup(const std::string& scene_path) {
   json out;
   std::map<std::string, std::vector<vec3>> probes;
   std::map<std::string, double> seconds;
-  const std::vector<ProbeSpec> points = {{{278, 450, 559.2}, {0, 0, -1}}, {{0, 450, 279.5}, {1, 0, 0}},
-                                         {{500, 0, 100}, {0, 1, 0}},      {{278, 548.8, 100}, {0, -1, 0}},
-                                         {{400, 300, 559.2}, {0, 0, -1}}, {{552, 200, 300}, {-1, 0, 0}},
-                                         {{100, 0, 450}, {0, 1, 0}},      {{185, 165, 169}, {0, 1, 0}}};
+  const std::vector<ProbeSpec> points = {
+      {{278, 450, 559.2}, {0, 0, -1}}, {{0, 450, 279.5}, {1, 0, 0}},
+      {{500, 0, 100}, {0, 1, 0}},      {{278, 548.8, 100}, {0, -1, 0}},
+      {{400, 300, 559.2}, {0, 0, -1}}, {{552, 200, 300}, {-1, 0, 0}},
+      {{100, 0, 450}, {0, 1, 0}},      {{185, 165, 169}, {0, 1, 0}}};
   auto ctx = EglContext::Create({});
   if (!ctx.ok()) return out;
   for (const char* mode : {"every_texel", "adaptive"}) {
@@ -356,17 +381,21 @@ json AdaptiveSpeedup(const std::string& scene_path) {
   double worst = 0;
   for (size_t i = 0; i < points.size(); ++i)
     for (int c = 0; c < 3; ++c)
-      worst = std::max(worst, static_cast<double>(std::fabs(probes["adaptive"][i][c] - probes["every_texel"][i][c]) /
+      worst = std::max(worst, static_cast<double>(std::fabs(probes["adaptive"][i][c] -
+                                                            probes["every_texel"][i][c]) /
                                                   probes["every_texel"][i][c]));
   out["speedup"] = seconds["every_texel"] / seconds["adaptive"];
   out["worst_probe_difference"] = worst;
-  std::printf("adaptive_speedup=%.2f worst_probe_difference=%.4f\n", out["speedup"].get<double>(), worst);
+  std::printf("adaptive_speedup=%.2f worst_probe_difference=%.4f\n", out["speedup"].get<double>(),
+              worst);
   return out;
 }
 
-int Bake(const std::string& out_dir, const std::string& reference, bool quick, const std::string& self) {
+int Bake(const std::string& out_dir, const std::string& reference, bool quick,
+         const std::string& self) {
   std::filesystem::create_directories(out_dir);
-  const std::string cornell_path = std::string(RAD_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.obj";
+  const std::string cornell_path =
+      std::string(RAD_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.obj";
   auto cornell = LoadScene(cornell_path);
   if (!cornell.ok()) return 1;
   auto ctx = EglContext::Create({});
@@ -380,16 +409,18 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick, c
   std::printf("reference: %s, %zu planar 8x8 pixel blocks\n", reference.c_str(), blocks.size());
   Sweep sweep;
   const std::vector<int> ns = quick ? std::vector<int>{16, 32} : std::vector<int>{16, 32, 64, 128};
-  const std::vector<double> thresholds = quick ? std::vector<double>{0, 0.05} : std::vector<double>{0, 0.04, 0.1};
+  const std::vector<double> thresholds =
+      quick ? std::vector<double>{0, 0.05} : std::vector<double>{0, 0.04, 0.1};
   const int passes = quick ? 3 : 6;
   for (int n : ns)
     for (double thr : thresholds)
-      RunCase("cornell", *cornell, 20.0, n, thr, passes,
-              [&](Row* r, const Atlas& a, const Lightmap& lm) {
-                r->error_reference = blocks.empty() ? NAN : BlockError(*cornell, a, lm, blocks);
-                if (r->pass == 1) r->error_closed_form = CornellDirectError(*cornell, a, lm);
-              },
-              &sweep);
+      RunCase(
+          "cornell", *cornell, 20.0, n, thr, passes,
+          [&](Row* r, const Atlas& a, const Lightmap& lm) {
+            r->error_reference = blocks.empty() ? NAN : BlockError(*cornell, a, lm, blocks);
+            if (r->pass == 1) r->error_closed_form = CornellDirectError(*cornell, a, lm);
+          },
+          &sweep);
   // Analytic: inside a sphere, the area-mean H has a closed form (REFERENCES.md).
   const Scene sphere = testing::SphereInterior(16, 32, 1.0f, 30.0f, 0.5f, 1.0f);
   double area = 0, cap = 0;
@@ -400,22 +431,26 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick, c
   const double sphere_exact = cap / area / 0.5;
   for (int n : ns)
     for (double thr : thresholds)
-      RunCase("sphere", sphere, 0.1, n, thr, passes + 4,
-              [&](Row* r, const Atlas& a, const Lightmap& lm) {
-                std::vector<double> cov(sphere.TriangleCount(), 0.0);
-                for (const Texel& t : a.texels) cov[t.triangle] += t.coverage;
-                double mean = 0;
-                for (const Texel& t : a.texels)
-                  mean += t.coverage * sphere.Area(t.triangle) / cov[t.triangle] * lm.At(t.page, t.x, t.y).r;
-                r->error_closed_form = std::fabs(mean / area - sphere_exact) / sphere_exact;
-              },
-              &sweep);
+      RunCase(
+          "sphere", sphere, 0.1, n, thr, passes + 4,
+          [&](Row* r, const Atlas& a, const Lightmap& lm) {
+            std::vector<double> cov(sphere.TriangleCount(), 0.0);
+            for (const Texel& t : a.texels) cov[t.triangle] += t.coverage;
+            double mean = 0;
+            for (const Texel& t : a.texels)
+              mean += t.coverage * sphere.Area(t.triangle) / cov[t.triangle] *
+                      lm.At(t.page, t.x, t.y).r;
+            r->error_closed_form = std::fabs(mean / area - sphere_exact) / sphere_exact;
+          },
+          &sweep);
   std::ofstream csv(std::filesystem::path(out_dir) / "bake.csv");
-  csv << "device,scene,hemicube_resolution,interpolation_threshold,pass,seconds,hemicubes,hemicubes_per_second,"
+  csv << "device,scene,hemicube_resolution,interpolation_threshold,pass,seconds,hemicubes,"
+         "hemicubes_per_second,"
          "error_vs_cycles,error_vs_closed_form\n";
   for (const Row& r : sweep.rows)
-    csv << '"' << device << "\"," << r.scene << ',' << r.n << ',' << r.threshold << ',' << r.pass << ',' << r.seconds
-        << ',' << r.hemicubes << ',' << (r.seconds > 0 ? r.hemicubes / r.seconds : 0) << ',' << r.error_reference << ','
+    csv << '"' << device << "\"," << r.scene << ',' << r.n << ',' << r.threshold << ',' << r.pass
+        << ',' << r.seconds << ',' << r.hemicubes << ','
+        << (r.seconds > 0 ? r.hemicubes / r.seconds : 0) << ',' << r.error_reference << ','
         << r.error_closed_form << '\n';
   std::vector<Row> cornell_rows;
   for (const Row& r : sweep.rows)
@@ -426,8 +461,11 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick, c
   summary["device"] = {{"gl_renderer", (*ctx)->renderer()}, {"cpu", CpuModel()}};
   json front = json::array();
   for (const Row& r : Pareto(cornell_rows))
-    front.push_back({{"hemicube_resolution", r.n}, {"interpolation_threshold", r.threshold}, {"pass", r.pass},
-                     {"seconds", r.seconds}, {"error_vs_cycles", r.error_reference}});
+    front.push_back({{"hemicube_resolution", r.n},
+                     {"interpolation_threshold", r.threshold},
+                     {"pass", r.pass},
+                     {"seconds", r.seconds},
+                     {"error_vs_cycles", r.error_reference}});
   summary["cornell_pareto_front"] = front;
   ctx->reset();
   summary["adaptive"] = AdaptiveSpeedup(cornell_path);
@@ -439,7 +477,8 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick, c
   if (p) pclose(p);
   std::printf("%s", mem_out.c_str());
   const size_t at = mem_out.find("peak_memory_bytes=");
-  if (at != std::string::npos) summary["lightmap_2048_peak_memory_bytes"] = std::stoll(mem_out.substr(at + 18));
+  if (at != std::string::npos)
+    summary["lightmap_2048_peak_memory_bytes"] = std::stoll(mem_out.substr(at + 18));
   std::ofstream(std::filesystem::path(out_dir) / "bake_summary.json") << summary.dump(2) << "\n";
   std::printf("wrote %s/bake.csv, bake_pareto.png, bake_summary.json\n", out_dir.c_str());
   return 0;
@@ -452,7 +491,8 @@ int main(int argc, char** argv) {
   CLI::App app{"rad-bench: run time against error"};
   app.require_subcommand(1);
   auto* bake = app.add_subcommand("bake", "hemicube resolution x interpolation threshold x passes");
-  std::string out = "out/bench", reference = std::string(RAD_SOURCE_DIR) + "/bench/cycles/cornell_reference.exr";
+  std::string out = "out/bench",
+              reference = std::string(RAD_SOURCE_DIR) + "/bench/cycles/cornell_reference.exr";
   bool quick = false;
   bake->add_option("--out", out, "output directory");
   bake->add_option("--reference", reference, "Cycles reference EXR of the Cornell box (128 x 128)");

@@ -141,10 +141,10 @@ absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options
       const double h = std::ceil(hi.y) - std::floor(lo.y) + 2 * options.padding;
       if (!given_uvs && (w > limit || h > limit)) {
         if (ch.triangles.empty())
-          return absl::ResourceExhaustedError(absl::StrCat(
-              "triangle ", tri, " needs ", w, " x ", h, " texels at bake.texel_size=",
-              options.texel_size, ", over bake.max_page_size=", limit,
-              ": raise bake.texel_size or bake.max_page_size"));
+          return absl::ResourceExhaustedError(
+              absl::StrCat("triangle ", tri, " needs ", w, " x ", h, " texels at bake.texel_size=",
+                           options.texel_size, ", over bake.max_page_size=", limit,
+                           ": raise bake.texel_size or bake.max_page_size"));
         chart_of[tri] = -1;  // left for a later chart
         continue;
       }
@@ -175,7 +175,8 @@ absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options
       const dvec2 a(scene.uv1[3 * t]), b(scene.uv1[3 * t + 1]), c(scene.uv1[3 * t + 2]);
       uv_area += 0.5 * std::fabs((b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x));
     }
-    if (!(uv_area > 0)) return absl::InvalidArgumentError("TEXCOORD_1: all lightmap UV triangles have zero area");
+    if (!(uv_area > 0))
+      return absl::InvalidArgumentError("TEXCOORD_1: all lightmap UV triangles have zero area");
     double size = std::sqrt(world_area / uv_area) / options.texel_size;
     size = std::clamp(std::ceil(size / 4) * 4, 4.0, static_cast<double>(limit));
     atlas.page_width = atlas.page_height = static_cast<int>(size);
@@ -232,8 +233,9 @@ absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options
     atlas.page_height = (used_h + 3) / 4 * 4;
     for (size_t ci = 0; ci < charts.size(); ++ci) {
       ChartBuild& ch = charts[ci];
-      const dvec2 shift = dvec2(atlas.charts[ci].x0 + options.padding, atlas.charts[ci].y0 + options.padding) -
-                          glm::floor(ch.lo);
+      const dvec2 shift =
+          dvec2(atlas.charts[ci].x0 + options.padding, atlas.charts[ci].y0 + options.padding) -
+          glm::floor(ch.lo);
       for (auto& c : ch.coords)
         for (auto& v : c) v += shift;
     }
@@ -257,7 +259,8 @@ absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options
       atlas.triangle_page[tri] = page;
       for (int j = 0; j < 3; ++j)
         atlas.uv1[3 * tri + j] = vec2(c[j].x / atlas.page_width, c[j].y / atlas.page_height);
-      const dvec2 lo = glm::min(c[0], glm::min(c[1], c[2])), hi = glm::max(c[0], glm::max(c[1], c[2]));
+      const dvec2 lo = glm::min(c[0], glm::min(c[1], c[2])),
+                  hi = glm::max(c[0], glm::max(c[1], c[2]));
       const int x0 = std::max(0, static_cast<int>(std::floor(lo.x)));
       const int y0 = std::max(0, static_cast<int>(std::floor(lo.y)));
       const int x1 = std::min(atlas.page_width - 1, static_cast<int>(std::floor(hi.x)));
@@ -290,7 +293,8 @@ absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options
         if (bt.claims > 0) ++atlas.overlapping_texels;
         // Barycentrics of the centroid in the owning triangle's texel-space corners.
         const ChartBuild& ch = charts[bt.chart];
-        const size_t k = std::find(ch.triangles.begin(), ch.triangles.end(), bt.tri) - ch.triangles.begin();
+        const size_t k =
+            std::find(ch.triangles.begin(), ch.triangles.end(), bt.tri) - ch.triangles.begin();
         const auto& c = ch.coords[k];
         const dvec2 e1 = c[1] - c[0], e2 = c[2] - c[0], d = bt.centroid - c[0];
         const double det = e1.x * e2.y - e1.y * e2.x;
@@ -303,7 +307,8 @@ absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options
         tx.y = y;
         tx.triangle = bt.tri;
         tx.chart = bt.chart;
-        const dvec3 p0(scene.positions[3 * bt.tri]), p1(scene.positions[3 * bt.tri + 1]), p2(scene.positions[3 * bt.tri + 2]);
+        const dvec3 p0(scene.positions[3 * bt.tri]), p1(scene.positions[3 * bt.tri + 1]),
+            p2(scene.positions[3 * bt.tri + 2]);
         tx.position = vec3(p0 + b1 * (p1 - p0) + b2 * (p2 - p0));
         tx.normal = scene.GeometricNormal(bt.tri);
         tx.b1 = static_cast<float>(b1);

@@ -21,22 +21,22 @@
 namespace rad {
 
 struct AtlasOptions {
-  double texel_size = 1.0;      // world units per texel edge, > 0
-  int max_page_size = 2048;     // texels per page edge
-  int padding = 2;              // empty texels around each chart, filled by dilation
-  double max_chart_angle_deg = 10.0;  // "near-coplanar"
+  double texel_size = 1.0;             // world units per texel edge, > 0
+  int max_page_size = 2048;            // texels per page edge
+  int padding = 2;                     // empty texels around each chart, filled by dilation
+  double max_chart_angle_deg = 10.0;   // "near-coplanar"
   uint64_t max_texels = 256ull << 20;  // total page texels (resource limit)
 };
 
 struct Texel {
   uint32_t page = 0;
-  uint32_t x = 0, y = 0;   // texel column/row on the page (row 0 = v in [0, 1/height))
-  uint32_t triangle = 0;   // owning triangle
+  uint32_t x = 0, y = 0;  // texel column/row on the page (row 0 = v in [0, 1/height))
+  uint32_t triangle = 0;  // owning triangle
   uint32_t chart = 0;
-  vec3 position{0.0f};     // sample point on the triangle
-  vec3 normal{0.0f};       // the triangle's geometric normal
-  float b1 = 0, b2 = 0;    // barycentrics of the sample point in the owning triangle
-  float coverage = 0;      // fraction of the texel's area inside the chart's triangles
+  vec3 position{0.0f};   // sample point on the triangle
+  vec3 normal{0.0f};     // the triangle's geometric normal
+  float b1 = 0, b2 = 0;  // barycentrics of the sample point in the owning triangle
+  float coverage = 0;    // fraction of the texel's area inside the chart's triangles
 };
 
 struct Chart {
@@ -48,12 +48,12 @@ struct Atlas {
   int page_width = 0, page_height = 0, page_count = 0;
   int padding = 2;
   double texel_size = 0;
-  std::vector<Texel> texels;          // ordered by page, row, column
-  std::vector<int32_t> texel_at;      // page_count * height * width: index into texels or -1
+  std::vector<Texel> texels;      // ordered by page, row, column
+  std::vector<int32_t> texel_at;  // page_count * height * width: index into texels or -1
   std::vector<Chart> charts;
-  std::vector<vec2> uv1;              // per triangle corner: page uv in [0, 1]
+  std::vector<vec2> uv1;                // per triangle corner: page uv in [0, 1]
   std::vector<uint32_t> triangle_page;  // per triangle
-  int64_t overlapping_texels = 0;     // texels claimed by more than one chart (given UVs only)
+  int64_t overlapping_texels = 0;       // texels claimed by more than one chart (given UVs only)
 
   int32_t TexelAt(uint32_t page, int x, int y) const {
     if (x < 0 || y < 0 || x >= page_width || y >= page_height) return -1;

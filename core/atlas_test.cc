@@ -36,7 +36,8 @@ TEST(Atlas, CornellChartsCoverEveryTexelOnceAndSampleInsideTriangles) {
   o.texel_size = 10;
   auto a = BuildAtlas(s, o);
   ASSERT_TRUE(a.ok()) << a.status();
-  EXPECT_EQ(a->charts.size(), 16u);  // 16 planar quads (the red wall's two halves are within 10 deg)
+  EXPECT_EQ(a->charts.size(),
+            16u);  // 16 planar quads (the red wall's two halves are within 10 deg)
   EXPECT_EQ(a->page_count, 1);
   // Each page texel maps to at most one texel record and back.
   std::vector<int> seen(a->texels.size(), 0);
@@ -60,7 +61,8 @@ TEST(Atlas, CornellChartsCoverEveryTexelOnceAndSampleInsideTriangles) {
     ASSERT_GE(t.b1, 0.0f);
     ASSERT_GE(t.b2, 0.0f);
     ASSERT_LE(t.b1 + t.b2, 1.0f + 1e-6f);
-    const vec3 p0 = s.positions[3 * t.triangle], p1 = s.positions[3 * t.triangle + 1], p2 = s.positions[3 * t.triangle + 2];
+    const vec3 p0 = s.positions[3 * t.triangle], p1 = s.positions[3 * t.triangle + 1],
+               p2 = s.positions[3 * t.triangle + 2];
     const vec3 q = p0 + t.b1 * (p1 - p0) + t.b2 * (p2 - p0);
     ASSERT_LT(glm::length(q - t.position), 1e-3f);
     ASSERT_GT(t.coverage, 0.0f);
@@ -81,8 +83,8 @@ TEST(Atlas, ChartsNeverOverlapAndRespectThePageLimit) {
     for (size_t j = i + 1; j < a->charts.size(); ++j) {
       const Chart &p = a->charts[i], &q = a->charts[j];
       if (p.page != q.page) continue;
-      const bool disjoint = p.x0 + p.width <= q.x0 || q.x0 + q.width <= p.x0 || p.y0 + p.height <= q.y0 ||
-                            q.y0 + q.height <= p.y0;
+      const bool disjoint = p.x0 + p.width <= q.x0 || q.x0 + q.width <= p.x0 ||
+                            p.y0 + p.height <= q.y0 || q.y0 + q.height <= p.y0;
       ASSERT_TRUE(disjoint) << i << " " << j;
     }
   EXPECT_EQ(a->overlapping_texels, 0);

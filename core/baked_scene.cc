@@ -14,7 +14,8 @@
 namespace rad {
 
 absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
-                            const std::vector<std::string>& lightmap_files, const std::string& dir) {
+                            const std::vector<std::string>& lightmap_files,
+                            const std::string& dir) {
   using nlohmann::json;
   namespace fs = std::filesystem;
   std::error_code ec;
@@ -48,12 +49,14 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
                 {{"baseColorFactor", {m.kd.r, m.kd.g, m.kd.b, 1.0}},
                  {"metallicFactor", m.metallic},
                  {"roughnessFactor", m.roughness}}}};
-    if (m.kd_texture >= 0) jm["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", m.kd_texture}};
+    if (m.kd_texture >= 0)
+      jm["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", m.kd_texture}};
     const float peak = std::max({m.ke.r, m.ke.g, m.ke.b});
     if (peak > 0) {
       const float s = std::max(peak, 1.0f);
       jm["emissiveFactor"] = {m.ke.r / s, m.ke.g / s, m.ke.b / s};
-      if (s > 1) jm["extensions"] = {{"KHR_materials_emissive_strength", {{"emissiveStrength", s}}}};
+      if (s > 1)
+        jm["extensions"] = {{"KHR_materials_emissive_strength", {{"emissiveStrength", s}}}};
     }
     materials.push_back(jm);
   }
@@ -97,10 +100,13 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
     const size_t a_uv0 = add_view(uv0.data(), np * 8, 2, false, nullptr, nullptr, np);
     const size_t a_uv1 = add_view(uv1.data(), np * 8, 2, false, nullptr, nullptr, np);
     primitives.push_back(
-        {{"attributes", {{"POSITION", a_pos}, {"NORMAL", a_nrm}, {"TEXCOORD_0", a_uv0}, {"TEXCOORD_1", a_uv1}}},
+        {{"attributes",
+          {{"POSITION", a_pos}, {"NORMAL", a_nrm}, {"TEXCOORD_0", a_uv0}, {"TEXCOORD_1", a_uv1}}},
          {"material", key.second},
          {"mode", 4},
-         {"extras", {{"lightmap", absl::StrCat("lightmaps/", lightmap_files.at(key.first))}, {"lightmap_page", key.first}}}});
+         {"extras",
+          {{"lightmap", absl::StrCat("lightmaps/", lightmap_files.at(key.first))},
+           {"lightmap_page", key.first}}}});
   }
   doc["buffers"] = json::array({{{"uri", "scene.bin"}, {"byteLength", bin.size()}}});
   doc["bufferViews"] = views;
@@ -114,14 +120,17 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
     doc["images"] = images;
     doc["textures"] = textures;
   }
-  doc["extras"] = {{"lightmap_quantity", "H = irradiance / pi, linear float; outgoing diffuse radiance = Ke + Kd * H"},
+  doc["extras"] = {{"lightmap_quantity",
+                    "H = irradiance / pi, linear float; outgoing diffuse radiance = Ke + Kd * H"},
                    {"lightmaps", json::array()}};
-  for (const std::string& f : lightmap_files) doc["extras"]["lightmaps"].push_back(absl::StrCat("lightmaps/", f));
+  for (const std::string& f : lightmap_files)
+    doc["extras"]["lightmaps"].push_back(absl::StrCat("lightmaps/", f));
   std::ofstream bf(fs::path(dir) / "scene.bin", std::ios::binary);
   bf.write(bin.data(), static_cast<std::streamsize>(bin.size()));
   std::ofstream gf(fs::path(dir) / "scene.gltf");
   gf << doc.dump(1) << "\n";
-  if (!bf || !gf) return absl::InternalError(absl::StrCat(dir, ": cannot write scene.gltf/scene.bin"));
+  if (!bf || !gf)
+    return absl::InternalError(absl::StrCat(dir, ": cannot write scene.gltf/scene.bin"));
   return absl::OkStatus();
 }
 

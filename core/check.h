@@ -21,13 +21,12 @@ std::string CheckMessage(const char* expr, const A& a, const B& b) {
 }
 }  // namespace rad::internal
 
-#define RAD_CHECK(cond) \
-  ((cond) ? (void)0 : ::rad::internal::CheckFailed(__FILE__, __LINE__, #cond))
-#define RAD_CHECK_OP(a, op, b)                                                             \
-  (((a)op(b)) ? (void)0                                                                    \
-              : ::rad::internal::CheckFailed(__FILE__, __LINE__,                           \
-                                             ::rad::internal::CheckMessage(#a " " #op " " #b, \
-                                                                           (a), (b))))
+#define RAD_CHECK(cond) ((cond) ? (void)0 : ::rad::internal::CheckFailed(__FILE__, __LINE__, #cond))
+#define RAD_CHECK_OP(a, op, b)                            \
+  (((a)op(b))                                             \
+       ? (void)0                                          \
+       : ::rad::internal::CheckFailed(__FILE__, __LINE__, \
+                                      ::rad::internal::CheckMessage(#a " " #op " " #b, (a), (b))))
 #define RAD_CHECK_EQ(a, b) RAD_CHECK_OP(a, ==, b)
 #define RAD_CHECK_NE(a, b) RAD_CHECK_OP(a, !=, b)
 #define RAD_CHECK_LT(a, b) RAD_CHECK_OP(a, <, b)

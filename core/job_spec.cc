@@ -21,16 +21,19 @@ absl::StatusOr<dvec3> Vec3Field(const google::protobuf::RepeatedField<double>& f
                                 const std::string& name, const dvec3& fallback) {
   if (f.empty()) return fallback;
   if (f.size() != 3)
-    return absl::InvalidArgumentError(absl::StrCat(name, ": needs exactly 3 numbers, got ", f.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat(name, ": needs exactly 3 numbers, got ", f.size()));
   dvec3 v(f[0], f[1], f[2]);
   for (int k = 0; k < 3; ++k)
-    if (!std::isfinite(v[k])) return absl::InvalidArgumentError(absl::StrCat(name, "[", k, "] is not finite"));
+    if (!std::isfinite(v[k]))
+      return absl::InvalidArgumentError(absl::StrCat(name, "[", k, "] is not finite"));
   return v;
 }
 
 absl::Status IntRange(const std::string& field, int64_t v, int64_t lo, int64_t hi) {
   if (v < lo || v > hi)
-    return absl::InvalidArgumentError(absl::StrCat(field, "=", v, ": must be in [", lo, ", ", hi, "]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, "=", v, ": must be in [", lo, ", ", hi, "]"));
   return absl::OkStatus();
 }
 
@@ -71,19 +74,27 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
   bk.texel_size = b.has_texel_size() ? b.texel_size() : (diag > 0 ? diag / 128.0 : 1.0);
   if (!(bk.texel_size > 0) || !std::isfinite(bk.texel_size))
     return FieldError("bake.texel_size", bk.texel_size, "must be a finite number > 0");
-  if (b.has_hemicube_resolution()) bk.hemicube_resolution = static_cast<int>(b.hemicube_resolution());
-  if (auto st = IntRange("bake.hemicube_resolution", b.has_hemicube_resolution() ? b.hemicube_resolution() : bk.hemicube_resolution, 8, 1024); !st.ok()) return st;
+  if (b.has_hemicube_resolution())
+    bk.hemicube_resolution = static_cast<int>(b.hemicube_resolution());
+  if (auto st = IntRange(
+          "bake.hemicube_resolution",
+          b.has_hemicube_resolution() ? b.hemicube_resolution() : bk.hemicube_resolution, 8, 1024);
+      !st.ok())
+    return st;
   if (bk.hemicube_resolution % 2 != 0)
-    return FieldError("bake.hemicube_resolution", bk.hemicube_resolution, "must be even (side faces are N x N/2)");
+    return FieldError("bake.hemicube_resolution", bk.hemicube_resolution,
+                      "must be even (side faces are N x N/2)");
   if (b.has_max_passes()) {
     if (auto st = IntRange("bake.max_passes", b.max_passes(), 1, 10000); !st.ok()) return st;
     bk.max_passes = static_cast<int>(b.max_passes());
   }
   if (b.has_tolerance()) bk.tolerance = b.tolerance();
-  if (!(bk.tolerance >= 0 && bk.tolerance <= 1)) return FieldError("bake.tolerance", bk.tolerance, "must be in [0, 1]");
+  if (!(bk.tolerance >= 0 && bk.tolerance <= 1))
+    return FieldError("bake.tolerance", bk.tolerance, "must be in [0, 1]");
   if (b.has_interpolation_threshold()) bk.interpolation_threshold = b.interpolation_threshold();
   if (!(bk.interpolation_threshold >= 0 && bk.interpolation_threshold <= 10))
-    return FieldError("bake.interpolation_threshold", bk.interpolation_threshold, "must be in [0, 10]");
+    return FieldError("bake.interpolation_threshold", bk.interpolation_threshold,
+                      "must be in [0, 10]");
   if (b.has_adaptive_step()) {
     if (auto st = IntRange("bake.adaptive_step", b.adaptive_step(), 1, 64); !st.ok()) return st;
     bk.adaptive_step = static_cast<int>(b.adaptive_step());
@@ -121,27 +132,50 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
   cam.look_at = *look;
   cam.up = *up;
   const dvec3 dir = cam.look_at - cam.position;
-  if (!(glm::length(dir) > 0)) return absl::InvalidArgumentError("camera.look_at: must differ from camera.position");
-  if (!(glm::length(cam.up) > 0) || glm::length(glm::cross(glm::normalize(dir), glm::normalize(cam.up))) < 1e-6)
-    return absl::InvalidArgumentError("camera.up: must be non-zero and not parallel to the view direction");
+  if (!(glm::length(dir) > 0))
+    return absl::InvalidArgumentError("camera.look_at: must differ from camera.position");
+  if (!(glm::length(cam.up) > 0) ||
+      glm::length(glm::cross(glm::normalize(dir), glm::normalize(cam.up))) < 1e-6)
+    return absl::InvalidArgumentError(
+        "camera.up: must be non-zero and not parallel to the view direction");
 
   const auto& im = spec.image();
   if (im.has_width()) s.image.width = static_cast<int>(im.width());
   if (im.has_height()) s.image.height = static_cast<int>(im.height());
-  if (im.has_samples_per_pixel()) s.image.samples_per_pixel = static_cast<int>(im.samples_per_pixel());
-  if (auto st = IntRange("image.width", im.has_width() ? im.width() : s.image.width, 1, 16384); !st.ok()) return st;
-  if (auto st = IntRange("image.height", im.has_height() ? im.height() : s.image.height, 1, 16384); !st.ok()) return st;
+  if (im.has_samples_per_pixel())
+    s.image.samples_per_pixel = static_cast<int>(im.samples_per_pixel());
+  if (auto st = IntRange("image.width", im.has_width() ? im.width() : s.image.width, 1, 16384);
+      !st.ok())
+    return st;
+  if (auto st = IntRange("image.height", im.has_height() ? im.height() : s.image.height, 1, 16384);
+      !st.ok())
+    return st;
   if (static_cast<int64_t>(s.image.width) * s.image.height > (64ll << 20))
-    return absl::ResourceExhaustedError(absl::StrCat("image.width x image.height = ", s.image.width, " x ", s.image.height, ": over 64 Mpixel"));
-  if (auto st = IntRange("image.samples_per_pixel", im.has_samples_per_pixel() ? im.samples_per_pixel() : s.image.samples_per_pixel, 1, 65536); !st.ok()) return st;
+    return absl::ResourceExhaustedError(absl::StrCat("image.width x image.height = ", s.image.width,
+                                                     " x ", s.image.height, ": over 64 Mpixel"));
+  if (auto st =
+          IntRange("image.samples_per_pixel",
+                   im.has_samples_per_pixel() ? im.samples_per_pixel() : s.image.samples_per_pixel,
+                   1, 65536);
+      !st.ok())
+    return st;
 
   const auto& tr = spec.trace();
   if (tr.has_max_depth()) s.trace.max_depth = static_cast<int>(tr.max_depth());
   if (tr.has_glossy_rays()) s.trace.glossy_rays = static_cast<int>(tr.glossy_rays());
   if (tr.has_tile_size()) s.trace.tile_size = static_cast<int>(tr.tile_size());
-  if (auto st = IntRange("trace.max_depth", tr.has_max_depth() ? tr.max_depth() : s.trace.max_depth, 0, 64); !st.ok()) return st;
-  if (auto st = IntRange("trace.glossy_rays", tr.has_glossy_rays() ? tr.glossy_rays() : s.trace.glossy_rays, 1, 1024); !st.ok()) return st;
-  if (auto st = IntRange("trace.tile_size", tr.has_tile_size() ? tr.tile_size() : s.trace.tile_size, 1, 4096); !st.ok()) return st;
+  if (auto st = IntRange("trace.max_depth", tr.has_max_depth() ? tr.max_depth() : s.trace.max_depth,
+                         0, 64);
+      !st.ok())
+    return st;
+  if (auto st = IntRange("trace.glossy_rays",
+                         tr.has_glossy_rays() ? tr.glossy_rays() : s.trace.glossy_rays, 1, 1024);
+      !st.ok())
+    return st;
+  if (auto st = IntRange("trace.tile_size", tr.has_tile_size() ? tr.tile_size() : s.trace.tile_size,
+                         1, 4096);
+      !st.ok())
+    return st;
 
   for (int i = 0; i < spec.probes_size(); ++i) {
     const std::string name = absl::StrCat("probes[", i, "]");
@@ -149,8 +183,10 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
     if (!p.ok()) return p.status();
     auto n = Vec3Field(spec.probes(i).normal(), name + ".normal", dvec3(0.0));
     if (!n.ok()) return n.status();
-    if (spec.probes(i).position_size() != 3) return absl::InvalidArgumentError(name + ".position: required (3 numbers)");
-    if (!(glm::length(*n) > 0)) return absl::InvalidArgumentError(name + ".normal: must be 3 numbers, not all zero");
+    if (spec.probes(i).position_size() != 3)
+      return absl::InvalidArgumentError(name + ".position: required (3 numbers)");
+    if (!(glm::length(*n) > 0))
+      return absl::InvalidArgumentError(name + ".normal: must be 3 numbers, not all zero");
     s.probes.push_back({*p, glm::normalize(*n)});
   }
   s.seed = spec.seed();
@@ -162,10 +198,18 @@ nlohmann::json SettingsToJson(const JobSettings& s) {
   using nlohmann::json;
   auto v3 = [](const dvec3& v) { return json::array({v.x, v.y, v.z}); };
   json probes = json::array();
-  for (const ProbeSpec& p : s.probes) probes.push_back({{"position", v3(p.position)}, {"normal", v3(p.normal)}});
+  for (const ProbeSpec& p : s.probes)
+    probes.push_back({{"position", v3(p.position)}, {"normal", v3(p.normal)}});
   return {
-      {"camera", {{"position", v3(s.camera.position)}, {"look_at", v3(s.camera.look_at)}, {"up", v3(s.camera.up)}, {"vertical_fov_deg", s.camera.vertical_fov_deg}}},
-      {"image", {{"width", s.image.width}, {"height", s.image.height}, {"samples_per_pixel", s.image.samples_per_pixel}}},
+      {"camera",
+       {{"position", v3(s.camera.position)},
+        {"look_at", v3(s.camera.look_at)},
+        {"up", v3(s.camera.up)},
+        {"vertical_fov_deg", s.camera.vertical_fov_deg}}},
+      {"image",
+       {{"width", s.image.width},
+        {"height", s.image.height},
+        {"samples_per_pixel", s.image.samples_per_pixel}}},
       {"bake",
        {{"texel_size", s.bake.texel_size},
         {"hemicube_resolution", s.bake.hemicube_resolution},
@@ -176,7 +220,10 @@ nlohmann::json SettingsToJson(const JobSettings& s) {
         {"max_page_size", s.bake.max_page_size},
         {"batch_size", s.bake.batch_size},
         {"extrapolate", s.bake.extrapolate}}},
-      {"trace", {{"max_depth", s.trace.max_depth}, {"glossy_rays", s.trace.glossy_rays}, {"tile_size", s.trace.tile_size}}},
+      {"trace",
+       {{"max_depth", s.trace.max_depth},
+        {"glossy_rays", s.trace.glossy_rays},
+        {"tile_size", s.trace.tile_size}}},
       {"probes", probes},
       {"seed", s.seed},
       {"bake_only", s.bake_only},

@@ -16,14 +16,14 @@
 namespace rad {
 
 struct BakeSettings {
-  double texel_size = 0;             // world units per texel edge
-  int hemicube_resolution = 64;      // pixels, even
+  double texel_size = 0;         // world units per texel edge
+  int hemicube_resolution = 64;  // pixels, even
   int max_passes = 64;
-  double tolerance = 1e-3;           // relative L1 remaining-error target
+  double tolerance = 1e-3;  // relative L1 remaining-error target
   double interpolation_threshold = 0.04;
-  int adaptive_step = 8;             // power of two; 1 = no adaptive grid
-  int max_page_size = 2048;          // texels
-  int batch_size = 0;                // hemicubes per batch; 0 = DefaultBatchSize
+  int adaptive_step = 8;     // power of two; 1 = no adaptive grid
+  int max_page_size = 2048;  // texels
+  int batch_size = 0;        // hemicubes per batch; 0 = DefaultBatchSize
   bool extrapolate = true;
 };
 

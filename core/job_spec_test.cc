@@ -74,7 +74,8 @@ TEST(JobSpec, ExplicitZeroIsHonouredAndRangesNameTheField) {
   for (const Case& c : cases) {
     auto s = Resolve(c.json);
     ASSERT_FALSE(s.ok()) << c.json;
-    EXPECT_NE(s.status().message().find(c.field), std::string::npos) << c.json << " -> " << s.status();
+    EXPECT_NE(s.status().message().find(c.field), std::string::npos)
+        << c.json << " -> " << s.status();
   }
   // 0 where 0 is allowed is kept, not replaced by the default.
   auto zero = Resolve(R"({"bake": {"interpolation_threshold": 0, "tolerance": 0}})");
@@ -85,7 +86,8 @@ TEST(JobSpec, ExplicitZeroIsHonouredAndRangesNameTheField) {
 }
 
 TEST(JobSpec, SettingsRoundTripThroughTheReport) {
-  auto s = Resolve(R"({"bake": {"texel_size": 4}, "seed": 7, "probes": [{"position": [1,2,3], "normal": [0,2,0]}]})");
+  auto s = Resolve(
+      R"({"bake": {"texel_size": 4}, "seed": 7, "probes": [{"position": [1,2,3], "normal": [0,2,0]}]})");
   ASSERT_TRUE(s.ok());
   const nlohmann::json j = SettingsToJson(*s);
   EXPECT_EQ(j["bake"]["texel_size"], 4.0);

@@ -61,7 +61,8 @@ Lightmap BuildLightmap(const Atlas& atlas, const std::vector<vec3>& values,
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dx = -1; dx <= 1; ++dx) {
           const int xx = x + dx, yy = y + dy;
-          if ((dx == 0 && dy == 0) || xx < 0 || yy < 0 || xx >= lm.width || yy >= lm.height) continue;
+          if ((dx == 0 && dy == 0) || xx < 0 || yy < 0 || xx >= lm.width || yy >= lm.height)
+            continue;
           const size_t q = index(page, xx, yy);
           if (!known[q]) continue;
           if (same_chart_only && chart[q] != chart[p]) continue;
@@ -96,7 +97,8 @@ Lightmap BuildLightmap(const Atlas& atlas, const std::vector<vec3>& values,
   return lm;
 }
 
-absl::StatusOr<std::vector<std::string>> WriteLightmapExr(const Lightmap& lm, const std::string& dir) {
+absl::StatusOr<std::vector<std::string>> WriteLightmapExr(const Lightmap& lm,
+                                                          const std::string& dir) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return absl::PermissionDeniedError(absl::StrCat(dir, ": ", ec.message()));
@@ -109,8 +111,10 @@ absl::StatusOr<std::vector<std::string>> WriteLightmapExr(const Lightmap& lm, co
     if (!out) return absl::InternalError(absl::StrCat(path, ": ", OIIO::geterror()));
     OIIO::ImageSpec spec(lm.width, lm.height, 3, OIIO::TypeDesc::FLOAT);
     spec.attribute("compression", "zip");
-    spec.attribute("radiosity:quantity", "H = irradiance / pi (cosine-weighted mean incident radiance)");
-    if (!out->open(path, spec)) return absl::InternalError(absl::StrCat(path, ": ", out->geterror()));
+    spec.attribute("radiosity:quantity",
+                   "H = irradiance / pi (cosine-weighted mean incident radiance)");
+    if (!out->open(path, spec))
+      return absl::InternalError(absl::StrCat(path, ": ", out->geterror()));
     const float* data = &lm.texels[static_cast<size_t>(page) * lm.width * lm.height].x;
     if (!out->write_image(OIIO::TypeDesc::FLOAT, data) || !out->close())
       return absl::InternalError(absl::StrCat(path, ": ", out->geterror()));
@@ -129,7 +133,8 @@ absl::StatusOr<Lightmap> ReadLightmapExr(const std::vector<std::string>& files) 
       lm.width = spec.width;
       lm.height = spec.height;
     } else if (spec.width != lm.width || spec.height != lm.height) {
-      return absl::InvalidArgumentError(absl::StrCat(path, ": page size differs from the first page"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ": page size differs from the first page"));
     }
     std::vector<float> px(static_cast<size_t>(spec.width) * spec.height * 3);
     if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, px.data()))

@@ -32,7 +32,8 @@ Lightmap BuildLightmap(const Atlas& atlas, const std::vector<vec3>& values,
                        const std::vector<uint8_t>& valid);
 
 // One linear float RGB OpenEXR file per page: DIR/page_000.exr, ... Returns the file names.
-absl::StatusOr<std::vector<std::string>> WriteLightmapExr(const Lightmap& lm, const std::string& dir);
+absl::StatusOr<std::vector<std::string>> WriteLightmapExr(const Lightmap& lm,
+                                                          const std::string& dir);
 absl::StatusOr<Lightmap> ReadLightmapExr(const std::vector<std::string>& files);
 
 }  // namespace rad

@@ -49,9 +49,11 @@ TEST(Lightmap, BilinearLookupsInsideTrianglesNeverReadUnlitTexels) {
           b1 = k == 1;
           b2 = k == 2;
         }
-        const vec2 uv = (1 - b1 - b2) * f.atlas.uv1[3 * t] + b1 * f.atlas.uv1[3 * t + 1] + b2 * f.atlas.uv1[3 * t + 2];
+        const vec2 uv = (1 - b1 - b2) * f.atlas.uv1[3 * t] + b1 * f.atlas.uv1[3 * t + 1] +
+                        b2 * f.atlas.uv1[3 * t + 2];
         const vec3 v = lm.Sample(f.atlas.triangle_page[t], uv);
-        ASSERT_NEAR(v.r, 1.0f, 1e-6f) << "triangle " << t << " b=" << b1 << "," << b2 << " texel " << texel;
+        ASSERT_NEAR(v.r, 1.0f, 1e-6f)
+            << "triangle " << t << " b=" << b1 << "," << b2 << " texel " << texel;
       }
     }
   }

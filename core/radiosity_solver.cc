@@ -56,7 +56,8 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     const Texel& t = atlas.texels[i];
     for (int dy = -1; dy <= 1; ++dy)
       for (int dx = -1; dx <= 1; ++dx) {
-        const int32_t j = atlas.TexelAt(t.page, static_cast<int>(t.x) + dx, static_cast<int>(t.y) + dy);
+        const int32_t j =
+            atlas.TexelAt(t.page, static_cast<int>(t.x) + dx, static_cast<int>(t.y) + dy);
         if (j >= 0 && atlas.texels[j].chart == t.chart && !conv[j]) return false;
       }
     return true;
@@ -122,12 +123,27 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
           int px[4], py[4], np = 0;
           const bool ox = lx % (2 * s) != 0, oy = ly % (2 * s) != 0;
           if (ox && !oy) {
-            px[0] = lx - s; py[0] = ly; px[1] = lx + s; py[1] = ly; np = 2;
+            px[0] = lx - s;
+            py[0] = ly;
+            px[1] = lx + s;
+            py[1] = ly;
+            np = 2;
           } else if (!ox && oy) {
-            px[0] = lx; py[0] = ly - s; px[1] = lx; py[1] = ly + s; np = 2;
+            px[0] = lx;
+            py[0] = ly - s;
+            px[1] = lx;
+            py[1] = ly + s;
+            np = 2;
           } else {
-            px[0] = lx - s; py[0] = ly - s; px[1] = lx + s; py[1] = ly - s;
-            px[2] = lx - s; py[2] = ly + s; px[3] = lx + s; py[3] = ly + s; np = 4;
+            px[0] = lx - s;
+            py[0] = ly - s;
+            px[1] = lx + s;
+            py[1] = ly - s;
+            px[2] = lx - s;
+            py[2] = ly + s;
+            px[3] = lx + s;
+            py[3] = ly + s;
+            np = 4;
           }
           vec3 vals[4];
           bool all = true;
@@ -143,7 +159,8 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
             bool agree = true;
             for (int k = 0; k < np && agree; ++k)
               for (int c = 0; c < 3; ++c)
-                agree &= std::fabs(vals[k][c] - mean[c]) <= settings.interpolation_threshold * mean[c];
+                agree &=
+                    std::fabs(vals[k][c] - mean[c]) <= settings.interpolation_threshold * mean[c];
             if (agree) {
               y[i] = mean;
               known[i] = 1;
@@ -204,7 +221,8 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     for (int c = 0; c < 3; ++c) {
       if (measured && pair_l1[pass - 2][c] > 0) {
         // mu = lambda^2, clamped by the albedo bound; error = |D_k| mu / (1 - mu).
-        const double mu = std::min(static_cast<double>(rho_max[c]) * rho_max[c], l1_pair[c] / pair_l1[pass - 2][c]);
+        const double mu = std::min(static_cast<double>(rho_max[c]) * rho_max[c],
+                                   l1_pair[c] / pair_l1[pass - 2][c]);
         ps.ratio[c] = static_cast<float>(std::sqrt(mu));
         err += l1_pair[c] * mu / (1 - mu);
         const double m = mu * (1 - kRatioMargin);
@@ -220,7 +238,8 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     ps.estimated_error = std::max(estimate, precision_floor);
     const bool extrapolate = settings.extrapolate && measured;
     if (extrapolate) {
-      for (size_t i = 0; i < n; ++i) y[i] = glm::max(y[i] + (d[i] + d_prev[i]) * tail_factor, vec3(0.0f));
+      for (size_t i = 0; i < n; ++i)
+        y[i] = glm::max(y[i] + (d[i] + d_prev[i]) * tail_factor, vec3(0.0f));
       ps.extrapolated = true;
       plain_run = 0;
     }
@@ -233,7 +252,8 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     res.total_skipped += ps.skipped_converged + ps.skipped_invalid;
     res.passes.push_back(ps);
     if (options.on_pass) options.on_pass(ps);
-    if (options.on_pass_lightmap) options.on_pass_lightmap(ps, BuildLightmap(atlas, res.h, res.valid));
+    if (options.on_pass_lightmap)
+      options.on_pass_lightmap(ps, BuildLightmap(atlas, res.h, res.valid));
     if (ps.estimated_error < settings.tolerance) {
       res.stop_reason = "tolerance";
       break;

@@ -77,9 +77,9 @@ struct SolveOptions {
 };
 
 struct SolveResult {
-  std::vector<vec3> h;          // per atlas texel
-  std::vector<uint8_t> valid;   // 0 = inside geometry (filled from neighbours)
-  Lightmap lightmap;            // filled and dilated pages
+  std::vector<vec3> h;         // per atlas texel
+  std::vector<uint8_t> valid;  // 0 = inside geometry (filled from neighbours)
+  Lightmap lightmap;           // filled and dilated pages
   std::vector<PassStats> passes;
   // "tolerance", "max_passes", "precision_floor", "no_emitters", "no_emitter_reachable"
   std::string stop_reason;

@@ -22,7 +22,8 @@ class FurnaceGatherer : public Gatherer {
     mean_h_ = sum / atlas_.texels.size();
     return absl::OkStatus();
   }
-  absl::Status Gather(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out) override {
+  absl::Status Gather(const std::vector<GatherPoint>& points,
+                      std::vector<GatherValue>* out) override {
     out->assign(points.size(), GatherValue{vec3(static_cast<float>(ke_ + kd_ * mean_h_)), 0.0f});
     calls_ += points.empty() ? 0 : 1;
     return absl::OkStatus();
@@ -95,7 +96,8 @@ TEST(Solver, PlainJacobiIncrementsFallByTheAlbedo) {
   ASSERT_EQ(r->passes.size(), 8u);
   EXPECT_EQ(r->stop_reason, "max_passes");
   for (const PassStats& p : r->passes) {
-    const double hk = (1 - std::pow(0.7, p.pass)) / 0.3, hk1 = (1 - std::pow(0.7, p.pass - 1)) / 0.3;
+    const double hk = (1 - std::pow(0.7, p.pass)) / 0.3,
+                 hk1 = (1 - std::pow(0.7, p.pass - 1)) / 0.3;
     EXPECT_NEAR(p.residual, (hk - hk1) / hk, 1e-5);
     // The bound-based estimate is never below the true remaining error.
     const double true_err = (1 / 0.3 - hk) / hk;
@@ -116,7 +118,8 @@ TEST(Solver, AdaptiveSamplingInterpolatesAgreeingTexels) {
   ASSERT_TRUE(r.ok());
   // Uniform values everywhere: all but the coarse grid and chart borders are interpolated.
   EXPECT_GT(r->total_interpolated, r->total_gathered);
-  EXPECT_EQ(r->total_interpolated + r->total_gathered, static_cast<int64_t>(2 * f.atlas.texels.size()));
+  EXPECT_EQ(r->total_interpolated + r->total_gathered,
+            static_cast<int64_t>(2 * f.atlas.texels.size()));
   for (const vec3& h : r->h) EXPECT_NEAR(h.r, 1.5f, 1e-6f);
 }
 

@@ -24,8 +24,8 @@ struct Texture {
 
 struct Material {
   std::string name;
-  vec3 kd{0.8f};      // diffuse albedo (glTF base colour), linear, each channel in [0, 1)
-  vec3 ke{0.0f};      // emitted radiance from the front face, scene units, >= 0
+  vec3 kd{0.8f};        // diffuse albedo (glTF base colour), linear, each channel in [0, 1)
+  vec3 ke{0.0f};        // emitted radiance from the front face, scene units, >= 0
   int kd_texture = -1;  // index into Scene::textures, multiplies kd
   // Specular parameters (used by the tracer; the baker treats every surface as diffuse).
   vec3 ks{0.0f};

@@ -1,28 +1,28 @@
 #include "core/scene_loader.h"
 
+#include <array>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <array>
-#include <cstring>
 #include <functional>
 #include <map>
 #include <sstream>
 
-#include <glm/gtc/matrix_transform.hpp>
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 #include <tiny_gltf.h>
 #include <tiny_obj_loader.h>
+#include <glm/gtc/matrix_transform.hpp>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
-#include "absl/strings/string_view.h"
-#include "core/check.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/string_view.h"
+#include "core/check.h"
 
 namespace rad {
 namespace {
@@ -31,12 +31,13 @@ namespace fs = std::filesystem;
 
 absl::Status CheckFileSize(const std::string& path, const SceneLimits& limits) {
   std::error_code ec;
-  if (!fs::is_regular_file(path, ec)) return absl::NotFoundError(absl::StrCat(path, ": no such file"));
+  if (!fs::is_regular_file(path, ec))
+    return absl::NotFoundError(absl::StrCat(path, ": no such file"));
   const uint64_t size = fs::file_size(path, ec);
   if (ec) return absl::NotFoundError(absl::StrCat(path, ": ", ec.message()));
   if (size > limits.max_file_bytes)
-    return absl::ResourceExhaustedError(absl::StrCat(path, ": ", size, " bytes is over the limit of ",
-                                                     limits.max_file_bytes, " bytes"));
+    return absl::ResourceExhaustedError(absl::StrCat(
+        path, ": ", size, " bytes is over the limit of ", limits.max_file_bytes, " bytes"));
   return absl::OkStatus();
 }
 
@@ -87,7 +88,8 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
       const float v = px[i * spec.nchannels + std::min(k, spec.nchannels - 1)];
       c[k] = srgb ? SrgbToLinear(v) : v;
       if (!std::isfinite(c[k]) || c[k] < 0)
-        return absl::InvalidArgumentError(absl::StrCat("texture ", name, ": non-finite or negative texel"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("texture ", name, ": non-finite or negative texel"));
     }
     t.texels[i] = c;
   }
@@ -110,7 +112,8 @@ absl::Status PrescanObj(const std::string& path, const SceneLimits& limits) {
     ++lineno;
     absl::string_view s = absl::StripAsciiWhitespace(line);
     if (s.empty() || s[0] == '#') continue;
-    std::vector<absl::string_view> tok = absl::StrSplit(s, absl::ByAnyChar(" \t"), absl::SkipEmpty());
+    std::vector<absl::string_view> tok =
+        absl::StrSplit(s, absl::ByAnyChar(" \t"), absl::SkipEmpty());
     const absl::string_view kw = tok[0];
     if (kw == "v" || kw == "vt" || kw == "vn") {
       const size_t need = kw == "vt" ? 2 : 3;
@@ -154,8 +157,8 @@ absl::Status PrescanObj(const std::string& path, const SceneLimits& limits) {
       }
       nfaces += static_cast<int64_t>(tok.size()) - 3;
       if (static_cast<uint64_t>(nfaces) > limits.max_triangles)
-        return absl::ResourceExhaustedError(absl::StrCat(
-            path, ":", lineno, ": more than ", limits.max_triangles, " triangles"));
+        return absl::ResourceExhaustedError(
+            absl::StrCat(path, ":", lineno, ": more than ", limits.max_triangles, " triangles"));
     }
   }
   if (nfaces == 0) return absl::InvalidArgumentError(absl::StrCat(path, ": no faces"));
@@ -175,8 +178,7 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
   // tinyobjloader reports a missing material library only as a warning; emitters live there.
   for (absl::string_view w : absl::StrSplit(reader.Warning(), '\n')) {
     if (w.empty()) continue;
-    if (absl::StrContains(w, "not found"))
-      return absl::NotFoundError(absl::StrCat(path, ": ", w));
+    if (absl::StrContains(w, "not found")) return absl::NotFoundError(absl::StrCat(path, ": ", w));
     scene->warnings.push_back(absl::StrCat(path, ": ", w));
   }
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
@@ -195,8 +197,8 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
     }
     if (!m.diffuse_texname.empty()) {
       const std::string tex_path = (fs::path(dir) / m.diffuse_texname).string();
-      auto tex = DecodeTexture(absl::StrCat("map_Kd of material '", m.name, "'"), tex_path,
-                               nullptr, limits);
+      auto tex = DecodeTexture(absl::StrCat("map_Kd of material '", m.name, "'"), tex_path, nullptr,
+                               limits);
       if (!tex.ok()) return tex.status();
       mat.kd_texture = static_cast<int>(scene->textures.size());
       scene->textures.push_back(*std::move(tex));
@@ -262,15 +264,21 @@ void ReadAccessor(const tinygltf::Model& model, const tinygltf::Accessor& acc, s
   for (int k = 0; k < n; ++k) {
     const unsigned char* q = p + k * comp_size;
     switch (acc.componentType) {
-      case TINYGLTF_COMPONENT_TYPE_FLOAT: std::memcpy(&out[k], q, 4); break;
-      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: out[k] = *q / 255.0f; break;
+      case TINYGLTF_COMPONENT_TYPE_FLOAT:
+        std::memcpy(&out[k], q, 4);
+        break;
+      case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+        out[k] = *q / 255.0f;
+        break;
       case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
         uint16_t v;
         std::memcpy(&v, q, 2);
         out[k] = v / 65535.0f;
         break;
       }
-      default: out[k] = 0; break;
+      default:
+        out[k] = 0;
+        break;
     }
   }
 }
@@ -282,7 +290,8 @@ uint32_t ReadIndex(const tinygltf::Model& model, const tinygltf::Accessor& acc, 
   const size_t stride = acc.ByteStride(view) > 0 ? acc.ByteStride(view) : comp_size;
   const unsigned char* p = buf.data.data() + view.byteOffset + acc.byteOffset + i * stride;
   switch (acc.componentType) {
-    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE: return *p;
+    case TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE:
+      return *p;
     case TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT: {
       uint16_t v;
       std::memcpy(&v, p, 2);
@@ -302,7 +311,8 @@ absl::Status ValidateAccessor(const tinygltf::Model& model, int index, const std
     return absl::InvalidArgumentError(absl::StrCat(where, ": accessor ", index, " does not exist"));
   const tinygltf::Accessor& acc = model.accessors[index];
   const std::string w = absl::StrCat(where, " (accessor ", index, ")");
-  if (acc.sparse.isSparse) return absl::InvalidArgumentError(absl::StrCat(w, ": sparse accessors are not supported"));
+  if (acc.sparse.isSparse)
+    return absl::InvalidArgumentError(absl::StrCat(w, ": sparse accessors are not supported"));
   if (want_type != -1 && acc.type != want_type)
     return absl::InvalidArgumentError(absl::StrCat(w, ": wrong element type"));
   const bool is_float = acc.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT;
@@ -321,8 +331,10 @@ absl::Status ValidateAccessor(const tinygltf::Model& model, int index, const std
   const int n = tinygltf::GetNumComponentsInType(acc.type);
   if (comp <= 0 || n <= 0) return absl::InvalidArgumentError(absl::StrCat(w, ": bad type"));
   const size_t stride = acc.ByteStride(view) > 0 ? acc.ByteStride(view) : comp * n;
-  const size_t need = acc.count == 0 ? 0 : view.byteOffset + acc.byteOffset + (acc.count - 1) * stride + comp * n;
-  if (need > model.buffers[view.buffer].data.size() || acc.byteOffset + (acc.count == 0 ? 0 : (acc.count - 1) * stride + comp * n) > view.byteLength)
+  const size_t need =
+      acc.count == 0 ? 0 : view.byteOffset + acc.byteOffset + (acc.count - 1) * stride + comp * n;
+  if (need > model.buffers[view.buffer].data.size() ||
+      acc.byteOffset + (acc.count == 0 ? 0 : (acc.count - 1) * stride + comp * n) > view.byteLength)
     return absl::InvalidArgumentError(absl::StrCat(w, ": reads past the end of its buffer"));
   return absl::OkStatus();
 }
@@ -339,12 +351,14 @@ glm::dmat4 NodeTransform(const tinygltf::Node& node) {
     t[3] = glm::dvec4(node.translation[0], node.translation[1], node.translation[2], 1.0);
   }
   if (node.rotation.size() == 4) {
-    const double x = node.rotation[0], y = node.rotation[1], z = node.rotation[2], w = node.rotation[3];
+    const double x = node.rotation[0], y = node.rotation[1], z = node.rotation[2],
+                 w = node.rotation[3];
     r = glm::dmat4(glm::dmat3(1 - 2 * (y * y + z * z), 2 * (x * y + z * w), 2 * (x * z - y * w),
                               2 * (x * y - z * w), 1 - 2 * (x * x + z * z), 2 * (y * z + x * w),
                               2 * (x * z + y * w), 2 * (y * z - x * w), 1 - 2 * (x * x + y * y)));
   }
-  if (node.scale.size() == 3) s = glm::scale(glm::dmat4(1.0), glm::dvec3(node.scale[0], node.scale[1], node.scale[2]));
+  if (node.scale.size() == 3)
+    s = glm::scale(glm::dmat4(1.0), glm::dvec3(node.scale[0], node.scale[1], node.scale[2]));
   return t * r * s;
 }
 
@@ -364,8 +378,11 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
         std::string ext = image->mimeType == "image/jpeg" ? ".jpg" : ".png";
         if (!image->uri.empty() && image->uri.rfind("data:", 0) != 0)
           ext = fs::path(image->uri).extension().string();
-        if (c->decoded.size() <= static_cast<size_t>(index)) c->decoded.resize(index + 1, absl::UnknownError("image not loaded"));
-        c->decoded[index] = DecodeTexture(absl::StrCat("glTF images[", index, "]"), name + (image->uri.empty() ? ext : ""), &data, *c->limits);
+        if (c->decoded.size() <= static_cast<size_t>(index))
+          c->decoded.resize(index + 1, absl::UnknownError("image not loaded"));
+        c->decoded[index] =
+            DecodeTexture(absl::StrCat("glTF images[", index, "]"),
+                          name + (image->uri.empty() ? ext : ""), &data, *c->limits);
         if (c->decoded[index].ok()) c->decoded[index]->path = name;
         return true;
       },
@@ -376,18 +393,22 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
                          : loader.LoadASCIIFromFile(&model, &err, &warn, path);
   if (!ok || !err.empty()) {
-    if (absl::StrContains(err, "File not found") || absl::StrContains(err, "Failed to load external"))
+    if (absl::StrContains(err, "File not found") ||
+        absl::StrContains(err, "Failed to load external"))
       return absl::NotFoundError(absl::StrCat(path, ": ", absl::StripTrailingAsciiWhitespace(err)));
-    return absl::InvalidArgumentError(absl::StrCat(path, ": ", absl::StripTrailingAsciiWhitespace(err)));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": ", absl::StripTrailingAsciiWhitespace(err)));
   }
   if (!warn.empty()) scene->warnings.push_back(absl::StrCat(path, ": ", warn));
   for (size_t i = 0; i < model.images.size(); ++i) {
-    if (i >= ctx.decoded.size()) return absl::NotFoundError(absl::StrCat(path, ": images[", i, "] was not loaded"));
+    if (i >= ctx.decoded.size())
+      return absl::NotFoundError(absl::StrCat(path, ": images[", i, "] was not loaded"));
   }
   auto texture_for = [&](int texture_index, const std::string& where) -> absl::StatusOr<int> {
     if (texture_index < 0) return -1;
     if (texture_index >= static_cast<int>(model.textures.size()))
-      return absl::InvalidArgumentError(absl::StrCat(path, ": ", where, ": texture ", texture_index, " does not exist"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ": ", where, ": texture ", texture_index, " does not exist"));
     const int src = model.textures[texture_index].source;
     if (src < 0 || src >= static_cast<int>(ctx.decoded.size()))
       return absl::InvalidArgumentError(absl::StrCat(path, ": ", where, ": texture has no image"));
@@ -404,12 +425,14 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
     m.metallic = static_cast<float>(pbr.metallicFactor);
     m.roughness = static_cast<float>(pbr.roughnessFactor);
     float strength = 1.0f;
-    if (auto it = gm.extensions.find("KHR_materials_emissive_strength"); it != gm.extensions.end()) {
+    if (auto it = gm.extensions.find("KHR_materials_emissive_strength");
+        it != gm.extensions.end()) {
       const tinygltf::Value& v = it->second.Get("emissiveStrength");
       if (v.IsNumber()) strength = static_cast<float>(v.GetNumberAsDouble());
     }
     m.ke = strength * vec3(gm.emissiveFactor[0], gm.emissiveFactor[1], gm.emissiveFactor[2]);
-    auto tex = texture_for(pbr.baseColorTexture.index, absl::StrCat("materials[", i, "].baseColorTexture"));
+    auto tex = texture_for(pbr.baseColorTexture.index,
+                           absl::StrCat("materials[", i, "].baseColorTexture"));
     if (!tex.ok()) return tex.status();
     m.kd_texture = *tex;
     scene->materials.push_back(m);
@@ -420,36 +443,48 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
   std::function<absl::Status(int, const glm::dmat4&, int)> visit =
       [&](int node_index, const glm::dmat4& parent, int depth) -> absl::Status {
     if (node_index < 0 || node_index >= static_cast<int>(model.nodes.size()) || depth > 64)
-      return absl::InvalidArgumentError(absl::StrCat(path, ": nodes[", node_index, "] is invalid or the hierarchy is cyclic"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ": nodes[", node_index, "] is invalid or the hierarchy is cyclic"));
     const tinygltf::Node& node = model.nodes[node_index];
     const glm::dmat4 world = parent * NodeTransform(node);
     if (node.mesh >= 0) {
       if (node.mesh >= static_cast<int>(model.meshes.size()))
-        return absl::InvalidArgumentError(absl::StrCat(path, ": nodes[", node_index, "].mesh does not exist"));
+        return absl::InvalidArgumentError(
+            absl::StrCat(path, ": nodes[", node_index, "].mesh does not exist"));
       const glm::dmat3 normal_m = glm::transpose(glm::inverse(glm::dmat3(world)));
       const bool flip = glm::determinant(glm::dmat3(world)) < 0;
       const tinygltf::Mesh& mesh = model.meshes[node.mesh];
       for (size_t p = 0; p < mesh.primitives.size(); ++p) {
         const tinygltf::Primitive& prim = mesh.primitives[p];
-        const std::string where = absl::StrCat(path, ": meshes[", node.mesh, "].primitives[", p, "]");
+        const std::string where =
+            absl::StrCat(path, ": meshes[", node.mesh, "].primitives[", p, "]");
         if (prim.mode != TINYGLTF_MODE_TRIANGLES && prim.mode != TINYGLTF_MODE_TRIANGLE_STRIP &&
             prim.mode != TINYGLTF_MODE_TRIANGLE_FAN && prim.mode != -1) {
-          scene->warnings.push_back(absl::StrCat(where, ": not triangles (mode ", prim.mode, "), skipped"));
+          scene->warnings.push_back(
+              absl::StrCat(where, ": not triangles (mode ", prim.mode, "), skipped"));
           continue;
         }
         auto pos_it = prim.attributes.find("POSITION");
         if (pos_it == prim.attributes.end())
           return absl::InvalidArgumentError(absl::StrCat(where, ": no POSITION"));
-        if (auto st = ValidateAccessor(model, pos_it->second, where + ".POSITION", TINYGLTF_TYPE_VEC3, false); !st.ok()) return st;
+        if (auto st = ValidateAccessor(model, pos_it->second, where + ".POSITION",
+                                       TINYGLTF_TYPE_VEC3, false);
+            !st.ok())
+          return st;
         const tinygltf::Accessor& pos = model.accessors[pos_it->second];
-        auto optional_attr = [&](const char* name, int type, const tinygltf::Accessor** out) -> absl::Status {
+        auto optional_attr = [&](const char* name, int type,
+                                 const tinygltf::Accessor** out) -> absl::Status {
           *out = nullptr;
           auto it = prim.attributes.find(name);
           if (it == prim.attributes.end()) return absl::OkStatus();
-          if (auto st = ValidateAccessor(model, it->second, absl::StrCat(where, ".", name), type, true); !st.ok()) return st;
+          if (auto st =
+                  ValidateAccessor(model, it->second, absl::StrCat(where, ".", name), type, true);
+              !st.ok())
+            return st;
           *out = &model.accessors[it->second];
           if ((*out)->count != pos.count)
-            return absl::InvalidArgumentError(absl::StrCat(where, ".", name, ": count differs from POSITION"));
+            return absl::InvalidArgumentError(
+                absl::StrCat(where, ".", name, ": count differs from POSITION"));
           return absl::OkStatus();
         };
         const tinygltf::Accessor *nrm, *tc0, *tc1;
@@ -460,14 +495,18 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
         all_uv1 &= tc1 != nullptr;
         std::vector<uint32_t> idx;
         if (prim.indices >= 0) {
-          if (auto st = ValidateAccessor(model, prim.indices, where + ".indices", TINYGLTF_TYPE_SCALAR, false); !st.ok()) return st;
+          if (auto st = ValidateAccessor(model, prim.indices, where + ".indices",
+                                         TINYGLTF_TYPE_SCALAR, false);
+              !st.ok())
+            return st;
           const tinygltf::Accessor& ia = model.accessors[prim.indices];
           idx.resize(ia.count);
           for (size_t i = 0; i < ia.count; ++i) {
             idx[i] = ReadIndex(model, ia, i);
             if (idx[i] >= pos.count)
               return absl::InvalidArgumentError(absl::StrCat(where, ".indices[", i, "] = ", idx[i],
-                                                             " is out of range (", pos.count, " vertices)"));
+                                                             " is out of range (", pos.count,
+                                                             " vertices)"));
           }
         } else {
           idx.resize(pos.count);
@@ -482,14 +521,18 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
           for (size_t i = 2; i < idx.size(); ++i) tris.push_back({idx[0], idx[i - 1], idx[i]});
         } else {
           if (idx.size() % 3 != 0)
-            return absl::InvalidArgumentError(absl::StrCat(where, ": ", idx.size(), " indices is not a multiple of 3"));
-          for (size_t i = 0; i + 2 < idx.size(); i += 3) tris.push_back({idx[i], idx[i + 1], idx[i + 2]});
+            return absl::InvalidArgumentError(
+                absl::StrCat(where, ": ", idx.size(), " indices is not a multiple of 3"));
+          for (size_t i = 0; i + 2 < idx.size(); i += 3)
+            tris.push_back({idx[i], idx[i + 1], idx[i + 2]});
         }
         if (scene->TriangleCount() + tris.size() > limits.max_triangles)
-          return absl::ResourceExhaustedError(absl::StrCat(where, ": more than ", limits.max_triangles, " triangles"));
+          return absl::ResourceExhaustedError(
+              absl::StrCat(where, ": more than ", limits.max_triangles, " triangles"));
         int mid = prim.material;
         if (mid >= static_cast<int>(model.materials.size()))
-          return absl::InvalidArgumentError(absl::StrCat(where, ".material ", mid, " does not exist"));
+          return absl::InvalidArgumentError(
+              absl::StrCat(where, ".material ", mid, " does not exist"));
         if (mid < 0) used_default = true;
         for (auto tri : tris) {
           if (flip) std::swap(tri[1], tri[2]);
@@ -498,12 +541,14 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
             ReadAccessor(model, pos, vi, 3, v);
             for (float c : v)
               if (!std::isfinite(c))
-                return absl::InvalidArgumentError(absl::StrCat(where, ".POSITION[", vi, "] is not finite"));
+                return absl::InvalidArgumentError(
+                    absl::StrCat(where, ".POSITION[", vi, "] is not finite"));
             const glm::dvec4 wp = world * glm::dvec4(v[0], v[1], v[2], 1.0);
             for (int k = 0; k < 3; ++k)
               if (!std::isfinite(wp[k]) || std::fabs(wp[k]) > limits.max_abs_coordinate)
-                return absl::InvalidArgumentError(absl::StrCat(where, ".POSITION[", vi, "] = ", wp[k],
-                                                               " is beyond +-", limits.max_abs_coordinate));
+                return absl::InvalidArgumentError(absl::StrCat(where, ".POSITION[", vi,
+                                                               "] = ", wp[k], " is beyond +-",
+                                                               limits.max_abs_coordinate));
             scene->positions.emplace_back(wp);
             vec3 n(0.0f);
             if (nrm) {
@@ -547,7 +592,9 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
     scene->materials.push_back(def);
   }
   if (!all_uv1 || !any_uv1) {
-    if (any_uv1) scene->warnings.push_back(absl::StrCat(path, ": TEXCOORD_1 is on some primitives only; building a new lightmap atlas"));
+    if (any_uv1)
+      scene->warnings.push_back(absl::StrCat(
+          path, ": TEXCOORD_1 is on some primitives only; building a new lightmap atlas"));
     scene->uv1.clear();
   }
   return absl::OkStatus();
@@ -560,7 +607,8 @@ absl::Status Finalize(const SceneLimits& limits, Scene* scene) {
   size_t out = 0;
   const bool has_uv1 = !scene->uv1.empty();
   for (size_t t = 0; t < n; ++t) {
-    const dvec3 a(scene->positions[3 * t]), b(scene->positions[3 * t + 1]), c(scene->positions[3 * t + 2]);
+    const dvec3 a(scene->positions[3 * t]), b(scene->positions[3 * t + 1]),
+        c(scene->positions[3 * t + 2]);
     const double cross = glm::length(glm::cross(b - a, c - a));
     const double longest = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
     // Zero area, or an area lost in float noise relative to its size: no usable normal.
@@ -571,7 +619,8 @@ absl::Status Finalize(const SceneLimits& limits, Scene* scene) {
     for (int k = 0; k < 3; ++k) {
       scene->positions[3 * out + k] = scene->positions[3 * t + k];
       vec3 nrm = scene->normals[3 * t + k];
-      if (!(glm::length(nrm) > 0.5f) || !IsFinite(nrm)) nrm = vec3(glm::normalize(glm::cross(b - a, c - a)));
+      if (!(glm::length(nrm) > 0.5f) || !IsFinite(nrm))
+        nrm = vec3(glm::normalize(glm::cross(b - a, c - a)));
       scene->normals[3 * out + k] = nrm;
       scene->uv0[3 * out + k] = scene->uv0[3 * t + k];
       if (has_uv1) scene->uv1[3 * out + k] = scene->uv1[3 * t + k];
@@ -585,21 +634,25 @@ absl::Status Finalize(const SceneLimits& limits, Scene* scene) {
   if (has_uv1) scene->uv1.resize(3 * out);
   scene->material.resize(out);
   if (scene->degenerate_dropped > 0)
-    scene->warnings.push_back(absl::StrCat(scene->source_path, ": dropped ", scene->degenerate_dropped,
-                                           " degenerate triangle(s)"));
+    scene->warnings.push_back(absl::StrCat(scene->source_path, ": dropped ",
+                                           scene->degenerate_dropped, " degenerate triangle(s)"));
   if (out == 0)
     return absl::InvalidArgumentError(absl::StrCat(scene->source_path, ": no usable triangles (",
-                                                   scene->degenerate_dropped, " degenerate dropped)"));
+                                                   scene->degenerate_dropped,
+                                                   " degenerate dropped)"));
   if (out > limits.max_triangles)
-    return absl::ResourceExhaustedError(absl::StrCat(scene->source_path, ": ", out, " triangles is over the limit of ", limits.max_triangles));
+    return absl::ResourceExhaustedError(absl::StrCat(
+        scene->source_path, ": ", out, " triangles is over the limit of ", limits.max_triangles));
   for (const Material& m : scene->materials) {
     for (int k = 0; k < 3; ++k) {
       if (!std::isfinite(m.kd[k]) || m.kd[k] < 0 || m.kd[k] > 1)
         return absl::InvalidArgumentError(absl::StrCat(scene->source_path, ": material '", m.name,
-                                                       "': diffuse albedo ", m.kd[k], " is outside [0, 1]"));
+                                                       "': diffuse albedo ", m.kd[k],
+                                                       " is outside [0, 1]"));
       if (!std::isfinite(m.ke[k]) || m.ke[k] < 0)
         return absl::InvalidArgumentError(absl::StrCat(scene->source_path, ": material '", m.name,
-                                                       "': emission ", m.ke[k], " must be finite and >= 0"));
+                                                       "': emission ", m.ke[k],
+                                                       " must be finite and >= 0"));
     }
   }
   for (const vec3& p : scene->positions) scene->bounds.Extend(p);
@@ -619,8 +672,8 @@ absl::StatusOr<Scene> LoadScene(const std::string& path, const SceneLimits& limi
   } else if (ext == ".gltf" || ext == ".glb") {
     st = LoadGltf(path, limits, &scene);
   } else {
-    return absl::InvalidArgumentError(absl::StrCat(path, ": unknown scene format '", ext,
-                                                   "' (expected .obj, .gltf or .glb)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": unknown scene format '", ext, "' (expected .obj, .gltf or .glb)"));
   }
   if (!st.ok()) return st;
   if (auto fs_st = Finalize(limits, &scene); !fs_st.ok()) return fs_st;

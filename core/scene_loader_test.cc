@@ -28,12 +28,13 @@ const char* kMtl = "newmtl white\nKd 0.5 0.5 0.5\nnewmtl light\nKd 0 0 0\nKe 10 
 
 std::string Obj(const std::string& body) { return "mtllib ok.mtl\nusemtl white\n" + body; }
 
-void ExpectError(const std::string& path, absl::StatusCode code, const std::vector<std::string>& parts,
-                 const SceneLimits& limits = {}) {
+void ExpectError(const std::string& path, absl::StatusCode code,
+                 const std::vector<std::string>& parts, const SceneLimits& limits = {}) {
   auto s = LoadScene(path, limits);
   ASSERT_FALSE(s.ok()) << path;
   EXPECT_EQ(s.status().code(), code) << s.status();
-  for (const std::string& p : parts) EXPECT_NE(s.status().message().find(p), std::string::npos) << s.status() << " lacks " << p;
+  for (const std::string& p : parts)
+    EXPECT_NE(s.status().message().find(p), std::string::npos) << s.status() << " lacks " << p;
 }
 
 class SceneLoader : public ::testing::Test {
@@ -65,35 +66,51 @@ TEST_F(SceneLoader, CornellBox) {
 }
 
 TEST_F(SceneLoader, QuadsAreTriangulated) {
-  auto s = LoadScene(Write("quad.obj", Obj("v 0 0 0\nv 1 0 0\nv 1.5 1 0\nv 0.5 1.8 0\nv -0.5 1 0\nf 1 2 3 4 5\n")));
+  auto s = LoadScene(Write(
+      "quad.obj", Obj("v 0 0 0\nv 1 0 0\nv 1.5 1 0\nv 0.5 1.8 0\nv -0.5 1 0\nf 1 2 3 4 5\n")));
   ASSERT_TRUE(s.ok()) << s.status();
   EXPECT_EQ(s->TriangleCount(), 3u);
 }
 
 TEST_F(SceneLoader, BadObjInputsNameFileAndLine) {
   using C = absl::StatusCode;
-  ExpectError(Write("nan.obj", Obj("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument, {"nan.obj:4:", "not finite"});
-  ExpectError(Write("inf.obj", Obj("v 0 0 0\nv 1 inf 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument, {"inf.obj:4:", "not finite"});
-  ExpectError(Write("ovf.obj", Obj("v 0 0 1e39\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument, {"ovf.obj:3:"});
-  ExpectError(Write("big.obj", Obj("v 0 0 1e20\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument, {"big.obj:3:", "beyond"});
-  ExpectError(Write("abc.obj", Obj("v 0 abc 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument, {"abc.obj:3:", "not a number"});
-  ExpectError(Write("idx.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")), C::kInvalidArgument, {"idx.obj:6:", "out of range"});
-  ExpectError(Write("neg.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n")), C::kInvalidArgument, {"neg.obj:6:", "out of range"});
-  ExpectError(Write("zero.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n")), C::kInvalidArgument, {"zero.obj:6:"});
-  ExpectError(Write("vt.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3/1\n")), C::kInvalidArgument, {"vt.obj:6:", "texture coordinate"});
+  ExpectError(Write("nan.obj", Obj("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"nan.obj:4:", "not finite"});
+  ExpectError(Write("inf.obj", Obj("v 0 0 0\nv 1 inf 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"inf.obj:4:", "not finite"});
+  ExpectError(Write("ovf.obj", Obj("v 0 0 1e39\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"ovf.obj:3:"});
+  ExpectError(Write("big.obj", Obj("v 0 0 1e20\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"big.obj:3:", "beyond"});
+  ExpectError(Write("abc.obj", Obj("v 0 abc 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"abc.obj:3:", "not a number"});
+  ExpectError(Write("idx.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")), C::kInvalidArgument,
+              {"idx.obj:6:", "out of range"});
+  ExpectError(Write("neg.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n")), C::kInvalidArgument,
+              {"neg.obj:6:", "out of range"});
+  ExpectError(Write("zero.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n")), C::kInvalidArgument,
+              {"zero.obj:6:"});
+  ExpectError(Write("vt.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3/1\n")),
+              C::kInvalidArgument, {"vt.obj:6:", "texture coordinate"});
   ExpectError(Write("noface.obj", Obj("v 0 0 0\n")), C::kInvalidArgument, {"no faces"});
-  ExpectError(Write("degen.obj", Obj("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n")), C::kInvalidArgument, {"no usable triangles", "2 degenerate"});
-  ExpectError(Write("nomtl.obj", "mtllib missing.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), C::kNotFound, {"missing.mtl"});
+  ExpectError(Write("degen.obj", Obj("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n")),
+              C::kInvalidArgument, {"no usable triangles", "2 degenerate"});
+  ExpectError(Write("nomtl.obj", "mtllib missing.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+              C::kNotFound, {"missing.mtl"});
   Write("tex.mtl", "newmtl t\nKd 1 1 1\nmap_Kd nothere.png\n");
-  ExpectError(Write("notex.obj", "mtllib tex.mtl\nusemtl t\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), C::kNotFound, {"map_Kd", "nothere.png"});
+  ExpectError(Write("notex.obj", "mtllib tex.mtl\nusemtl t\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+              C::kNotFound, {"map_Kd", "nothere.png"});
   Write("bright.mtl", "newmtl b\nKd 1.5 0.5 0.5\n");
-  ExpectError(Write("bright.obj", "mtllib bright.mtl\nusemtl b\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"), C::kInvalidArgument, {"'b'", "outside [0, 1]"});
+  ExpectError(
+      Write("bright.obj", "mtllib bright.mtl\nusemtl b\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+      C::kInvalidArgument, {"'b'", "outside [0, 1]"});
   ExpectError(Write("scene.fbx", "x"), C::kInvalidArgument, {"unknown scene format"});
   ExpectError((fs::path(Dir()) / "absent.obj").string(), C::kNotFound, {"absent.obj"});
 }
 
 TEST_F(SceneLoader, DegenerateTrianglesAreDroppedAndCounted) {
-  auto s = LoadScene(Write("somedegen.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 3 3 3\n")));
+  auto s = LoadScene(Write("somedegen.obj",
+                           Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 3 3 3\n")));
   ASSERT_TRUE(s.ok()) << s.status();
   EXPECT_EQ(s->TriangleCount(), 1u);
   EXPECT_EQ(s->degenerate_dropped, 2);
@@ -102,7 +119,8 @@ TEST_F(SceneLoader, DegenerateTrianglesAreDroppedAndCounted) {
 }
 
 TEST_F(SceneLoader, ResourceLimits) {
-  const std::string path = Write("limits.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n"));
+  const std::string path =
+      Write("limits.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n"));
   SceneLimits bytes;
   bytes.max_file_bytes = 10;
   ExpectError(path, absl::StatusCode::kResourceExhausted, {"bytes"}, bytes);
@@ -118,7 +136,9 @@ TEST_F(SceneLoader, TexturesAreDecodedFromSrgb) {
   ASSERT_TRUE(out && out->open(png, OIIO::ImageSpec(4, 4, 3, OIIO::TypeDesc::UINT8)));
   ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
   Write("grey.mtl", "newmtl g\nKd 1 1 1\nmap_Kd grey.png\n");
-  auto s = LoadScene(Write("grey.obj", "mtllib grey.mtl\nusemtl g\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nf 1/1 2/2 3/3\n"));
+  auto s = LoadScene(Write("grey.obj",
+                           "mtllib grey.mtl\nusemtl g\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 "
+                           "0\nvt 0 1\nf 1/1 2/2 3/3\n"));
   ASSERT_TRUE(s.ok()) << s.status();
   ASSERT_EQ(s->textures.size(), 1u);
   // sRGB 128/255 = 0.2158605 linear.
@@ -149,13 +169,15 @@ std::string Gltf(const float pos[9], const uint16_t idx[3], const std::string& e
   bin.append(reinterpret_cast<const char*>(idx), 6);
   bin.append(2, '\0');
   return R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
-    "nodes": [{"mesh": 0 )" + extra_node + R"(}],
+    "nodes": [{"mesh": 0 )" +
+         extra_node + R"(}],
     "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
     "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.25, 0.125, 1]},
                    "emissiveFactor": [1, 0.5, 0],
                    "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 40}}}],
     "extensionsUsed": ["KHR_materials_emissive_strength"],
-    "buffers": [{"byteLength": 44, "uri": "data:application/octet-stream;base64,)" + Base64(bin) + R"("}],
+    "buffers": [{"byteLength": 44, "uri": "data:application/octet-stream;base64,)" +
+         Base64(bin) + R"("}],
     "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6}],
     "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0,0,0], "max": [1,1,0]},
                   {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}]})";
@@ -164,7 +186,8 @@ std::string Gltf(const float pos[9], const uint16_t idx[3], const std::string& e
 TEST_F(SceneLoader, GltfTransformsMaterialsAndEmissiveStrength) {
   const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const uint16_t idx[3] = {0, 1, 2};
-  auto s = LoadScene(Write("tri.gltf", Gltf(pos, idx, R"(, "translation": [10, 0, 0], "scale": [2, 2, 2])")));
+  auto s = LoadScene(
+      Write("tri.gltf", Gltf(pos, idx, R"(, "translation": [10, 0, 0], "scale": [2, 2, 2])")));
   ASSERT_TRUE(s.ok()) << s.status();
   ASSERT_EQ(s->TriangleCount(), 1u);
   EXPECT_EQ(s->positions[1], vec3(12, 0, 0));
@@ -185,8 +208,10 @@ TEST_F(SceneLoader, BadGltfInputsNameTheElement) {
               {"meshes[0].primitives[0].indices[2] = 7", "out of range"});
   const float nan_pos[9] = {0, 0, 0, std::nanf(""), 0, 0, 0, 1, 0};
   const uint16_t idx[3] = {0, 1, 2};
-  ExpectError(Write("nan.gltf", Gltf(nan_pos, idx)), absl::StatusCode::kInvalidArgument, {"POSITION[1]", "not finite"});
-  ExpectError(Write("garbage.gltf", "{ this is not json"), absl::StatusCode::kInvalidArgument, {"garbage.gltf"});
+  ExpectError(Write("nan.gltf", Gltf(nan_pos, idx)), absl::StatusCode::kInvalidArgument,
+              {"POSITION[1]", "not finite"});
+  ExpectError(Write("garbage.gltf", "{ this is not json"), absl::StatusCode::kInvalidArgument,
+              {"garbage.gltf"});
 }
 
 }  // namespace

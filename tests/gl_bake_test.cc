@@ -46,7 +46,8 @@ TEST(Furnace, PlainJacobiFollowsTheClosedFormPassByPass) {
   // H_k = Le (1 - rho^k) / (1 - rho): residual_k = (H_k - H_{k-1}) / H_k.
   double prev_inc = 1e300;
   for (const PassStats& p : k.result.passes) {
-    const double hk = (1 - std::pow(rho, p.pass)) / (1 - rho), hk1 = (1 - std::pow(rho, p.pass - 1)) / (1 - rho);
+    const double hk = (1 - std::pow(rho, p.pass)) / (1 - rho),
+                 hk1 = (1 - std::pow(rho, p.pass - 1)) / (1 - rho);
     EXPECT_NEAR(p.residual, (hk - hk1) / hk, 1e-5) << "pass " << p.pass;
     const double inc = p.residual * hk;
     EXPECT_LT(inc, prev_inc);
@@ -71,8 +72,9 @@ TEST(Furnace, ConvergesInFewPassesAndNeverExceedsTheClosedForm) {
       EXPECT_LE(v.r, exact * (1 + 1e-6)) << "rho=" << c.rho;  // float storage: half an ulp
       worst = std::max(worst, std::fabs(v.r - exact) / exact);
     }
-    std::printf("furnace rho=%g passes=%zu stop=%s max_rel_err=%.2e (plain Jacobi needs ~%.0f)\n", c.rho,
-                k.result.passes.size(), k.result.stop_reason.c_str(), worst, std::log(1e-6) / std::log(c.rho));
+    std::printf("furnace rho=%g passes=%zu stop=%s max_rel_err=%.2e (plain Jacobi needs ~%.0f)\n",
+                c.rho, k.result.passes.size(), k.result.stop_reason.c_str(), worst,
+                std::log(1e-6) / std::log(c.rho));
     // Float32 lightmaps bound the accuracy at about 2^-23 / (1 - rho) (1.2e-4 at 0.999).
     const double floor = std::ldexp(1.0, -23) / (1 - c.rho);
     EXPECT_TRUE(k.result.stop_reason == "tolerance" || k.result.stop_reason == "precision_floor")
@@ -130,8 +132,10 @@ TEST(Sphere, InteriorIrradianceIsUniform) {
     }
   }
   mean /= wsum;
-  std::printf("sphere: exact=%.6f (true sphere 0.133975) mean=%.6f min=%.6f max=%.6f (y<-0.5: %.6f..%.6f) passes=%zu\n",
-              exact, mean, lo, hi, far_lo, far_hi, k.result.passes.size());
+  std::printf(
+      "sphere: exact=%.6f (true sphere 0.133975) mean=%.6f min=%.6f max=%.6f (y<-0.5: %.6f..%.6f) "
+      "passes=%zu\n",
+      exact, mean, lo, hi, far_lo, far_hi, k.result.passes.size());
   // Closed-scene identity: the area mean is exact for any closed shape of uniform albedo.
   // Measured -0.45% (texel sample points vs area weights on 10-degree charts).
   EXPECT_NEAR(mean, exact, 0.01 * exact);
@@ -160,8 +164,10 @@ TEST(Plates, LargeParallelPlatesMatchTheInfiniteCase) {
   Baked k = Bake(s, Settings(1.0, 32, 40, 1e-5));
   ExpectAllFinite(k.result);
   const double probe_r = 0.01 * s.bounds.Diagonal();
-  const ProbeResult p1 = EvaluateProbe(s, k.atlas, k.result.lightmap, {dvec3(0.5, 0.5, 0), dvec3(0, 0, 1)}, probe_r);
-  const ProbeResult p2 = EvaluateProbe(s, k.atlas, k.result.lightmap, {dvec3(0.5, 0.5, 1), dvec3(0, 0, -1)}, probe_r);
+  const ProbeResult p1 =
+      EvaluateProbe(s, k.atlas, k.result.lightmap, {dvec3(0.5, 0.5, 0), dvec3(0, 0, 1)}, probe_r);
+  const ProbeResult p2 =
+      EvaluateProbe(s, k.atlas, k.result.lightmap, {dvec3(0.5, 0.5, 1), dvec3(0, 0, -1)}, probe_r);
   ASSERT_TRUE(p1.error.empty() && p2.error.empty());
   EXPECT_NEAR(p1.radiance.r, 4.0 / 3.0, 0.01 * 4.0 / 3.0);
   EXPECT_NEAR(p2.radiance.r, 2.0 / 3.0, 0.01 * 2.0 / 3.0);
@@ -195,14 +201,15 @@ void CheckCornellDirect(float scale, float light_scale, double tol) {
   Baked k = Bake(s, Settings(15.0 * scale, 64, 1, 0));
   ExpectAllFinite(k.result);
   for (const CornellCheck& c : kCornellDirect) {
-    const ProbeResult p = EvaluateProbe(s, k.atlas, k.result.lightmap, {c.position * double(scale), c.normal},
-                                        0.01 * s.bounds.Diagonal());
+    const ProbeResult p =
+        EvaluateProbe(s, k.atlas, k.result.lightmap, {c.position * double(scale), c.normal},
+                      0.01 * s.bounds.Diagonal());
     ASSERT_TRUE(p.error.empty()) << p.error;
     for (int ch = 0; ch < 3; ++ch) {
       const double exact = c.albedo[ch] * kLight[ch] * light_scale * c.form_factor;
       EXPECT_NEAR(p.radiance[ch], exact, tol * exact)
-          << "probe " << c.position.x << "," << c.position.y << "," << c.position.z << " channel " << ch
-          << " scale " << scale << " light x" << light_scale;
+          << "probe " << c.position.x << "," << c.position.y << "," << c.position.z << " channel "
+          << ch << " scale " << scale << " light x" << light_scale;
     }
   }
 }
@@ -235,7 +242,8 @@ TEST(Cornell, LightGapDoesNotLeakAndIncrementsFall) {
   // the light's edge must match those a little farther away (no leak, no dark seam).
   const double r = 0.01 * s.bounds.Diagonal();
   auto ceiling = [&](double x, double z) {
-    const ProbeResult p = EvaluateProbe(s, k.atlas, k.result.lightmap, {dvec3(x, 548.8, z), dvec3(0, -1, 0)}, r);
+    const ProbeResult p =
+        EvaluateProbe(s, k.atlas, k.result.lightmap, {dvec3(x, 548.8, z), dvec3(0, -1, 0)}, r);
     EXPECT_TRUE(p.error.empty());
     return p.radiance;
   };
@@ -252,7 +260,8 @@ TEST(Cornell, LightGapDoesNotLeakAndIncrementsFall) {
   for (size_t i = 0; i < one.atlas.texels.size(); ++i) {
     const Texel& t = one.atlas.texels[i];
     if (std::fabs(t.position.y - 548.8f) < 1e-3f && t.normal.y < -0.9f) {
-      ASSERT_EQ(one.result.h[i].r, 0.0f) << "ceiling texel at " << t.position.x << "," << t.position.z;
+      ASSERT_EQ(one.result.h[i].r, 0.0f)
+          << "ceiling texel at " << t.position.x << "," << t.position.z;
     }
   }
 }
@@ -275,7 +284,8 @@ TEST(Stability, SliverAndDegenerateTrianglesKeepAccuracy) {
   Finish(&s);
   Baked k = Bake(s, Settings(1.0, 32, 40, 1e-5));
   ExpectAllFinite(k.result);
-  const ProbeResult p2 = EvaluateProbe(s, k.atlas, k.result.lightmap, {dvec3(0.5, 0.5, 1), dvec3(0, 0, -1)}, 1.0);
+  const ProbeResult p2 =
+      EvaluateProbe(s, k.atlas, k.result.lightmap, {dvec3(0.5, 0.5, 1), dvec3(0, 0, -1)}, 1.0);
   ASSERT_TRUE(p2.error.empty());
   EXPECT_NEAR(p2.radiance.r, 2.0 / 3.0, 0.01 * 2.0 / 3.0);
   for (size_t i = 0; i < k.atlas.texels.size(); ++i) ASSERT_TRUE(IsFinite(k.result.h[i]));
@@ -293,7 +303,8 @@ TEST(Properties, ShardingGivesBitIdenticalLightmaps) {
   EXPECT_EQ(std::memcmp(one.result.lightmap.texels.data(), many.result.lightmap.texels.data(),
                         one.result.lightmap.texels.size() * sizeof(vec3)),
             0);
-  std::printf("sharding: renderer=%s texels=%zu identical\n", one.renderer.c_str(), one.atlas.texels.size());
+  std::printf("sharding: renderer=%s texels=%zu identical\n", one.renderer.c_str(),
+              one.atlas.texels.size());
 }
 
 TEST(Adaptive, InterpolationSavesHemicubesAndKeepsProbesWithinOnePercent) {
@@ -307,13 +318,17 @@ TEST(Adaptive, InterpolationSavesHemicubesAndKeepsProbesWithinOnePercent) {
                              {{500, 0, 100}, {0, 1, 0}},      {{278, 548.8, 100}, {0, -1, 0}},
                              {{400, 300, 559.2}, {0, 0, -1}}, {{552, 200, 300}, {-1, 0, 0}}};
   for (const auto& p : probes) {
-    const ProbeResult a = EvaluateProbe(s, adaptive.atlas, adaptive.result.lightmap, {p[0], p[1]}, 10);
+    const ProbeResult a =
+        EvaluateProbe(s, adaptive.atlas, adaptive.result.lightmap, {p[0], p[1]}, 10);
     const ProbeResult f = EvaluateProbe(s, full.atlas, full.result.lightmap, {p[0], p[1]}, 10);
     ASSERT_TRUE(a.error.empty() && f.error.empty());
-    for (int c = 0; c < 3; ++c) EXPECT_NEAR(a.radiance[c], f.radiance[c], 0.01 * f.radiance[c]) << p[0].x << "," << p[0].y << "," << p[0].z;
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(a.radiance[c], f.radiance[c], 0.01 * f.radiance[c])
+          << p[0].x << "," << p[0].y << "," << p[0].z;
   }
   std::printf("adaptive: gathered %lld vs %lld, interpolated %lld\n",
-              static_cast<long long>(adaptive.result.total_gathered), static_cast<long long>(full.result.total_gathered),
+              static_cast<long long>(adaptive.result.total_gathered),
+              static_cast<long long>(full.result.total_gathered),
               static_cast<long long>(adaptive.result.total_interpolated));
 }
 

@@ -29,9 +29,10 @@ inline EglContext* SharedGl() {
   return ctx.get();
 }
 
-#define RAD_REQUIRE_GL()                                                     \
-  do {                                                                       \
-    if (::rad::testing::SharedGl() == nullptr) GTEST_FAIL() << "no EGL/GL 4.5 context (Mesa llvmpipe expected)"; \
+#define RAD_REQUIRE_GL()                                                \
+  do {                                                                  \
+    if (::rad::testing::SharedGl() == nullptr)                          \
+      GTEST_FAIL() << "no EGL/GL 4.5 context (Mesa llvmpipe expected)"; \
   } while (0)
 
 struct Baked {
@@ -40,7 +41,8 @@ struct Baked {
   std::string renderer;
 };
 
-inline Baked Bake(const Scene& scene, const BakeSettings& bs, GlGathererOptions go = {}, int shards = 1) {
+inline Baked Bake(const Scene& scene, const BakeSettings& bs, GlGathererOptions go = {},
+                  int shards = 1) {
   Baked b;
   AtlasOptions ao;
   ao.texel_size = bs.texel_size;

@@ -34,14 +34,16 @@ Scene RectangleScene(double a, double b, double c, double rot, bool blocker) {
   const uint32_t black = AddMaterial(&s, "blocker", vec3(0.0f), vec3(0.0f));
   const float cr = static_cast<float>(std::cos(rot)), sr = static_cast<float>(std::sin(rot));
   auto R = [&](double x, double y, double z) {
-    return vec3(static_cast<float>(cr * x - sr * y), static_cast<float>(sr * x + cr * y), static_cast<float>(z));
+    return vec3(static_cast<float>(cr * x - sr * y), static_cast<float>(sr * x + cr * y),
+                static_cast<float>(z));
   };
-  AddQuadFacing(&s, R(-0.01, -0.01, 0), R(0.01, -0.01, 0), R(0.01, 0.01, 0), R(-0.01, 0.01, 0), vec3(0, 0, 1), recv);
+  AddQuadFacing(&s, R(-0.01, -0.01, 0), R(0.01, -0.01, 0), R(0.01, 0.01, 0), R(-0.01, 0.01, 0),
+                vec3(0, 0, 1), recv);
   AddQuadFacing(&s, R(0, 0, c), R(a, 0, c), R(a, b, c), R(0, b, c), vec3(0, 0, 0), light);
   if (blocker) {
     // At height c/2, x in [-a, a/4] covers emitter points with x < a/2.
-    AddQuadFacing(&s, R(-a, -b, c / 2), R(a / 4, -b, c / 2), R(a / 4, 2 * b, c / 2), R(-a, 2 * b, c / 2),
-                  vec3(0, 0, 0), black);
+    AddQuadFacing(&s, R(-a, -b, c / 2), R(a / 4, -b, c / 2), R(a / 4, 2 * b, c / 2),
+                  R(-a, 2 * b, c / 2), vec3(0, 0, 0), black);
   }
   Finish(&s);
   return s;
@@ -82,8 +84,10 @@ TEST(HemicubeFormFactor, PlainHemicubeConvergesWithResolution) {
     for (size_t i = 0; i < std::size(kN); ++i) {
       const double got = GatherAtOrigin(RectangleScene(k.a, k.b, k.c, 0.3, false), kN[i], false);
       const double err = std::fabs(got - exact) / exact;
-      std::printf("plain hemicube: a=%g b=%g c=%g N=%d F=%.7f exact=%.7f rel_err=%.2e\n", k.a, k.b, k.c, kN[i], got, exact, err);
-      EXPECT_LT(err, c < 3 ? kLarge[i] : kSmall[i]) << "a=" << k.a << " b=" << k.b << " N=" << kN[i];
+      std::printf("plain hemicube: a=%g b=%g c=%g N=%d F=%.7f exact=%.7f rel_err=%.2e\n", k.a, k.b,
+                  k.c, kN[i], got, exact, err);
+      EXPECT_LT(err, c < 3 ? kLarge[i] : kSmall[i])
+          << "a=" << k.a << " b=" << k.b << " N=" << kN[i];
     }
   }
 }
@@ -93,7 +97,8 @@ TEST(HemicubeFormFactor, AnalyticDirectIsExactWhenUnoccluded) {
   for (const Case& k : kCases) {
     for (int n : {16, 64}) {
       const double exact = B3(k.a, k.b, k.c);
-      EXPECT_NEAR(GatherAtOrigin(RectangleScene(k.a, k.b, k.c, 0.3, false), n, true), exact, 1e-5 * exact)
+      EXPECT_NEAR(GatherAtOrigin(RectangleScene(k.a, k.b, k.c, 0.3, false), n, true), exact,
+                  1e-5 * exact)
           << "a=" << k.a << " b=" << k.b << " N=" << n;
     }
   }
@@ -127,7 +132,9 @@ TEST(HemicubeFormFactor, WeightsSumToOne) {
     ASSERT_TRUE(g.ok()) << g.status();
     std::vector<GatherValue> out;
     ASSERT_TRUE((*g)->Gather({GatherPoint{vec3(0.5f, 0.0f, 0.5f), vec3(0, 1, 0)},
-                              GatherPoint{vec3(0.01f, 0.0f, 0.02f), vec3(0, 1, 0)}}, &out).ok());
+                              GatherPoint{vec3(0.01f, 0.0f, 0.02f), vec3(0, 1, 0)}},
+                             &out)
+                    .ok());
     for (const GatherValue& v : out) {
       EXPECT_NEAR(v.h.r, 1.0, 2e-7) << "N=" << n;
       EXPECT_LE(v.h.r, 1.0f + 2e-7f);
@@ -155,17 +162,21 @@ TEST(Culling, ChunksOutsideAFaceAreSkippedWithoutChangingTheResult) {
             q[(axis + 2) % 3] = v;
             return q;
           };
-          const float u0 = float(i) / k, u1 = float(i + 1) / k, v0 = float(j) / k, v1 = float(j + 1) / k;
+          const float u0 = float(i) / k, u1 = float(i + 1) / k, v0 = float(j) / k,
+                      v1 = float(j + 1) / k;
           AddQuadFacing(&s, p(u0, v0), p(u1, v0), p(u1, v1), p(u0, v1), c, wall);
         }
-  AddQuadFacing(&s, {0.4f, 0.99f, 0.4f}, {0.6f, 0.99f, 0.4f}, {0.6f, 0.99f, 0.6f}, {0.4f, 0.99f, 0.6f}, c, light);
+  AddQuadFacing(&s, {0.4f, 0.99f, 0.4f}, {0.6f, 0.99f, 0.4f}, {0.6f, 0.99f, 0.6f},
+                {0.4f, 0.99f, 0.6f}, c, light);
   Finish(&s);
   AtlasOptions ao;
   ao.texel_size = 0.05;
   auto atlas = BuildAtlas(s, ao);
   ASSERT_TRUE(atlas.ok());
   std::vector<GatherPoint> pts;
-  for (int i = 0; i < 40; ++i) pts.push_back({atlas->texels[i * 97 % atlas->texels.size()].position, atlas->texels[i * 97 % atlas->texels.size()].normal});
+  for (int i = 0; i < 40; ++i)
+    pts.push_back({atlas->texels[i * 97 % atlas->texels.size()].position,
+                   atlas->texels[i * 97 % atlas->texels.size()].normal});
   std::vector<GatherValue> culled, full;
   GlGathererOptions go;
   go.hemicube_resolution = 32;
@@ -182,7 +193,8 @@ TEST(Culling, ChunksOutsideAFaceAreSkippedWithoutChangingTheResult) {
     EXPECT_EQ(culled[i].h, full[i].h) << i;
     EXPECT_EQ(culled[i].backface, full[i].backface) << i;
   }
-  std::printf("culling: drawn %lld culled %lld chunks\n", static_cast<long long>((*g1)->stats().chunks_drawn),
+  std::printf("culling: drawn %lld culled %lld chunks\n",
+              static_cast<long long>((*g1)->stats().chunks_drawn),
               static_cast<long long>((*g1)->stats().chunks_culled));
 }
 

@@ -74,7 +74,8 @@ inline Scene SphereInterior(int stacks, int slices, float r, float cap_deg, floa
   const uint32_t cap = AddMaterial(&s, "cap", vec3(albedo), vec3(cap_emission));
   auto pt = [&](int i, int j) {
     const double th = kPi * i / stacks, ph = 2 * kPi * j / slices;
-    return vec3(static_cast<float>(r * std::sin(th) * std::cos(ph)), static_cast<float>(r * std::cos(th)),
+    return vec3(static_cast<float>(r * std::sin(th) * std::cos(ph)),
+                static_cast<float>(r * std::cos(th)),
                 static_cast<float>(r * std::sin(th) * std::sin(ph)));
   };
   for (int i = 0; i < stacks; ++i)

@@ -64,9 +64,11 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
   SolveOptions so;
   so.shards = job.shards;
   so.on_pass = [&](const PassStats& p) {
-    spdlog::info("pass={} residual={:.3e} estimated_error={:.3e} gathered={} interpolated={} skipped={} seconds={:.2f}",
-                 p.pass, p.residual, p.estimated_error, p.gathered, p.interpolated,
-                 p.skipped_converged + p.skipped_invalid, p.seconds);
+    spdlog::info(
+        "pass={} residual={:.3e} estimated_error={:.3e} gathered={} interpolated={} skipped={} "
+        "seconds={:.2f}",
+        p.pass, p.residual, p.estimated_error, p.gathered, p.interpolated,
+        p.skipped_converged + p.skipped_invalid, p.seconds);
     if (job.on_pass) job.on_pass(p);
   };
   auto solved = SolveRadiosity(run.scene, run.atlas, bs, gatherer->get(), so);
@@ -81,7 +83,8 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
 
   // NaN/Inf never reaches an output.
   for (const vec3& v : run.solve.lightmap.texels)
-    if (!IsFinite(v)) return absl::InternalError("non-finite lightmap value (a bug: please report with the scene)");
+    if (!IsFinite(v))
+      return absl::InternalError("non-finite lightmap value (a bug: please report with the scene)");
 
   json report;
   report["project"] = {{"name", "radiosity"}, {"version", RAD_VERSION}, {"commit", RAD_GIT_COMMIT}};
@@ -94,13 +97,12 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
                      {"bounds_max", V3(run.scene.bounds.hi)},
                      {"lightmap_uvs", run.scene.uv1.empty() ? "atlas" : "TEXCOORD_1"}};
   report["settings"] = SettingsToJson(run.settings);
-  report["atlas"] = {{"pages", run.atlas.page_count},
-                     {"page_width", run.atlas.page_width},
-                     {"page_height", run.atlas.page_height},
-                     {"charts", run.atlas.charts.size()},
-                     {"texels", run.atlas.texels.size()},
-                     {"overlapping_texels", run.atlas.overlapping_texels}};
-  report["gl"] = {{"renderer", gl->renderer()}, {"version", gl->version()}, {"platform", gl->platform()}};
+  report["atlas"] = {
+      {"pages", run.atlas.page_count},        {"page_width", run.atlas.page_width},
+      {"page_height", run.atlas.page_height}, {"charts", run.atlas.charts.size()},
+      {"texels", run.atlas.texels.size()},    {"overlapping_texels", run.atlas.overlapping_texels}};
+  report["gl"] = {
+      {"renderer", gl->renderer()}, {"version", gl->version()}, {"platform", gl->platform()}};
   json passes = json::array();
   for (const PassStats& p : run.solve.passes)
     passes.push_back({{"pass", p.pass},
@@ -116,7 +118,8 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
                       {"seconds", p.seconds}});
   report["passes"] = passes;
   report["stop_reason"] = run.solve.stop_reason;
-  report["estimated_remaining_error"] = run.solve.passes.empty() ? 0.0 : run.solve.passes.back().estimated_error;
+  report["estimated_remaining_error"] =
+      run.solve.passes.empty() ? 0.0 : run.solve.passes.back().estimated_error;
   report["hemicubes"] = {{"rendered", run.solve.total_gathered},
                          {"interpolated", run.solve.total_interpolated},
                          {"skipped", run.solve.total_skipped},
@@ -125,18 +128,31 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
                          {"octree_chunks_culled", run.gl.chunks_culled}};
   json skipped = json::array();
   if (run.solve.stop_reason == "no_emitters")
-    skipped.push_back({{"what", "gather"}, {"reason", "no emitting material in the scene: lightmaps are zero"}, {"count", run.atlas.texels.size()}});
+    skipped.push_back({{"what", "gather"},
+                       {"reason", "no emitting material in the scene: lightmaps are zero"},
+                       {"count", run.atlas.texels.size()}});
   if (run.solve.stop_reason == "no_emitter_reachable")
-    skipped.push_back({{"what", "passes after 1"}, {"reason", "no texel sees an emitter"}, {"count", bs.max_passes - 1}});
+    skipped.push_back({{"what", "passes after 1"},
+                       {"reason", "no texel sees an emitter"},
+                       {"count", bs.max_passes - 1}});
   int64_t conv = 0, inside = 0;
   for (const PassStats& p : run.solve.passes) {
     conv += p.skipped_converged;
     inside += p.skipped_invalid;
   }
-  skipped.push_back({{"what", "texel gathers"}, {"reason", "neighbourhood converged in the previous pass"}, {"count", conv}});
-  skipped.push_back({{"what", "texel gathers"}, {"reason", "inside or facing closed geometry (hemicube saw mostly back faces in pass 1)"}, {"count", inside}});
-  skipped.push_back({{"what", "texel gathers"}, {"reason", "interpolated between agreeing neighbours (adaptive sampling)"}, {"count", run.solve.total_interpolated}});
-  skipped.push_back({{"what", "octree chunks"}, {"reason", "outside a hemicube face's frustum"}, {"count", run.gl.chunks_culled}});
+  skipped.push_back({{"what", "texel gathers"},
+                     {"reason", "neighbourhood converged in the previous pass"},
+                     {"count", conv}});
+  skipped.push_back(
+      {{"what", "texel gathers"},
+       {"reason", "inside or facing closed geometry (hemicube saw mostly back faces in pass 1)"},
+       {"count", inside}});
+  skipped.push_back({{"what", "texel gathers"},
+                     {"reason", "interpolated between agreeing neighbours (adaptive sampling)"},
+                     {"count", run.solve.total_interpolated}});
+  skipped.push_back({{"what", "octree chunks"},
+                     {"reason", "outside a hemicube face's frustum"},
+                     {"count", run.gl.chunks_culled}});
   report["skipped"] = skipped;
   report["invalid_texels"] = run.solve.invalid_texels;
   json probes = json::array();
@@ -155,18 +171,24 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
   report["probes"] = probes;
   report["warnings"] = run.scene.warnings;
   if (run.atlas.overlapping_texels > 0)
-    report["warnings"].push_back(absl::StrCat(run.atlas.overlapping_texels, " lightmap texels are claimed by overlapping TEXCOORD_1 charts"));
+    report["warnings"].push_back(
+        absl::StrCat(run.atlas.overlapping_texels,
+                     " lightmap texels are claimed by overlapping TEXCOORD_1 charts"));
 
   if (!job.out_dir.empty()) {
     namespace fs = std::filesystem;
-    auto files = WriteLightmapExr(run.solve.lightmap, (fs::path(job.out_dir) / "lightmaps").string());
+    auto files =
+        WriteLightmapExr(run.solve.lightmap, (fs::path(job.out_dir) / "lightmaps").string());
     if (!files.ok()) return files.status();
     if (auto st = WriteBakedGltf(run.scene, run.atlas, *files, job.out_dir); !st.ok()) return st;
     json lm = json::array();
     for (const std::string& f : *files) lm.push_back(absl::StrCat("lightmaps/", f));
     report["outputs"] = {{"lightmaps", lm}, {"scene", "scene.gltf"}};
   }
-  report["timing"] = {{"load_seconds", t_load}, {"atlas_seconds", t_atlas}, {"bake_seconds", t_bake}, {"total_seconds", Since(t_start)}};
+  report["timing"] = {{"load_seconds", t_load},
+                      {"atlas_seconds", t_atlas},
+                      {"bake_seconds", t_bake},
+                      {"total_seconds", Since(t_start)}};
   report["peak_memory_bytes"] = PeakMemoryBytes();
   if (!job.out_dir.empty()) {
     std::ofstream f(std::filesystem::path(job.out_dir) / "report.json");

@@ -25,7 +25,8 @@ absl::StatusOr<std::unique_ptr<EglContext>> EglContext::Create(const EglOptions&
   auto query_devices =
       reinterpret_cast<PFNEGLQUERYDEVICESEXTPROC>(eglGetProcAddress("eglQueryDevicesEXT"));
   if (!get_platform_display)
-    return absl::UnavailableError("EGL: eglGetPlatformDisplayEXT is missing (no EGL_EXT_platform_base)");
+    return absl::UnavailableError(
+        "EGL: eglGetPlatformDisplayEXT is missing (no EGL_EXT_platform_base)");
   std::unique_ptr<EglContext> ctx(new EglContext());
   EGLDisplay dpy = EGL_NO_DISPLAY;
   const char* client_ext = eglQueryString(EGL_NO_DISPLAY, EGL_EXTENSIONS);
@@ -38,7 +39,8 @@ absl::StatusOr<std::unique_ptr<EglContext>> EglContext::Create(const EglOptions&
     std::vector<EGLDeviceEXT> devices(count);
     query_devices(count, devices.data(), &count);
     if (index >= count)
-      return absl::InvalidArgumentError(absl::StrCat("--gpu ", index, ": only ", count, " EGL device(s)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("--gpu ", index, ": only ", count, " EGL device(s)"));
     dpy = get_platform_display(EGL_PLATFORM_DEVICE_EXT, devices[index], nullptr);
     ctx->platform_ = absl::StrCat("device ", index);
     return absl::OkStatus();
@@ -56,8 +58,12 @@ absl::StatusOr<std::unique_ptr<EglContext>> EglContext::Create(const EglOptions&
   if (!eglInitialize(dpy, &major, &minor)) return absl::UnavailableError(EglError("eglInitialize"));
   ctx->display_ = dpy;
   if (!eglBindAPI(EGL_OPENGL_API)) return absl::UnavailableError(EglError("eglBindAPI(OpenGL)"));
-  const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION, 4, EGL_CONTEXT_MINOR_VERSION, 5,
-                            EGL_CONTEXT_OPENGL_PROFILE_MASK, EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
+  const EGLint attribs[] = {EGL_CONTEXT_MAJOR_VERSION,
+                            4,
+                            EGL_CONTEXT_MINOR_VERSION,
+                            5,
+                            EGL_CONTEXT_OPENGL_PROFILE_MASK,
+                            EGL_CONTEXT_OPENGL_CORE_PROFILE_BIT,
                             EGL_NONE};
   EGLContext c = eglCreateContext(dpy, EGL_NO_CONFIG_KHR, EGL_NO_CONTEXT, attribs);
   if (c == EGL_NO_CONTEXT) return absl::UnavailableError(EglError("eglCreateContext(GL 4.5 core)"));

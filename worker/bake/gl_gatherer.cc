@@ -216,8 +216,9 @@ glm::mat4 FaceMatrix(const Face& f, float n) {
 
 }  // namespace
 
-absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scene, const Atlas& atlas,
-                                                                const GlGathererOptions& options) {
+absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scene,
+                                                               const Atlas& atlas,
+                                                               const GlGathererOptions& options) {
   RAD_CHECK_EQ(options.hemicube_resolution % 2, 0);
   std::unique_ptr<GlGatherer> g(new GlGatherer());
   g->opt_ = options;
@@ -229,15 +230,19 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   GLint max_layers = 0, max_size = 0;
   glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &max_layers);
   glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
-  if (3 * n > max_size) return absl::InvalidArgumentError(absl::StrCat("bake.hemicube_resolution=", n, ": over this GL's texture size"));
-  g->opt_.batch_size = std::clamp(options.batch_size > 0 ? options.batch_size : DefaultBatchSize(n), 1, max_layers);
+  if (3 * n > max_size)
+    return absl::InvalidArgumentError(
+        absl::StrCat("bake.hemicube_resolution=", n, ": over this GL's texture size"));
+  g->opt_.batch_size =
+      std::clamp(options.batch_size > 0 ? options.batch_size : DefaultBatchSize(n), 1, max_layers);
 
   // Triangles in Morton order of their centroids, in chunks with bounding boxes.
   const size_t ntri = scene.TriangleCount();
   std::vector<std::pair<uint32_t, uint32_t>> order(ntri);
   const vec3 lo = scene.bounds.lo, ext = glm::max(scene.bounds.hi - scene.bounds.lo, vec3(1e-30f));
   for (size_t t = 0; t < ntri; ++t) {
-    const vec3 c = (scene.positions[3 * t] + scene.positions[3 * t + 1] + scene.positions[3 * t + 2]) / 3.0f;
+    const vec3 c =
+        (scene.positions[3 * t] + scene.positions[3 * t + 1] + scene.positions[3 * t + 2]) / 3.0f;
     const vec3 q = glm::clamp((c - lo) / ext, 0.0f, 1.0f) * 1023.0f;
     order[t] = {Part1By2(static_cast<uint32_t>(q.x)) | (Part1By2(static_cast<uint32_t>(q.y)) << 1) |
                     (Part1By2(static_cast<uint32_t>(q.z)) << 2),
@@ -269,7 +274,8 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
     const Material& m = scene.materials[scene.material[t]];
     if (!m.Emissive()) continue;
     g->emitters_.push_back({{dvec3(scene.positions[3 * t]), dvec3(scene.positions[3 * t + 1]),
-                             dvec3(scene.positions[3 * t + 2])}, m.ke});
+                             dvec3(scene.positions[3 * t + 2])},
+                            m.ke});
     for (int k = 0; k < 3; ++k) {
       Vertex v{};
       std::memcpy(v.pos, &scene.positions[3 * t + k], sizeof(v.pos));
@@ -278,19 +284,22 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
     }
   }
   g->emitter_count_ = static_cast<int>(verts.size()) - g->emitter_first_;
-  g->stats_.analytic_direct = options.analytic_direct &&
-                              static_cast<int>(g->emitters_.size()) <= options.max_analytic_emitters;
+  g->stats_.analytic_direct = options.analytic_direct && static_cast<int>(g->emitters_.size()) <=
+                                                             options.max_analytic_emitters;
   for (size_t c = 0; c < g->chunks_.size(); c += kGroupChunks) {
-    Chunk grp{Aabb(), static_cast<int>(c), static_cast<int>(std::min<size_t>(kGroupChunks, g->chunks_.size() - c))};
+    Chunk grp{Aabb(), static_cast<int>(c),
+              static_cast<int>(std::min<size_t>(kGroupChunks, g->chunks_.size() - c))};
     for (int k = 0; k < grp.count; ++k) grp.box.Extend(g->chunks_[c + k].box);
     g->groups_.push_back(grp);
   }
   glCreateBuffers(1, &g->vbo_);
-  glNamedBufferStorage(g->vbo_, static_cast<GLsizeiptr>(verts.size() * sizeof(Vertex)), verts.data(), 0);
+  glNamedBufferStorage(g->vbo_, static_cast<GLsizeiptr>(verts.size() * sizeof(Vertex)),
+                       verts.data(), 0);
   glCreateVertexArrays(1, &g->vao_);
   glVertexArrayVertexBuffer(g->vao_, 0, g->vbo_, 0, sizeof(Vertex));
   const GLuint sizes[4] = {3, 2, 3, 1};
-  const GLuint offsets[4] = {offsetof(Vertex, pos), offsetof(Vertex, uv0), offsetof(Vertex, lm), offsetof(Vertex, material)};
+  const GLuint offsets[4] = {offsetof(Vertex, pos), offsetof(Vertex, uv0), offsetof(Vertex, lm),
+                             offsetof(Vertex, material)};
   for (GLuint a = 0; a < 4; ++a) {
     glEnableVertexArrayAttrib(g->vao_, a);
     glVertexArrayAttribFormat(g->vao_, a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
@@ -304,7 +313,8 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
     mats.emplace_back(m.ke, 0.0f);
   }
   glCreateBuffers(1, &g->material_ssbo_);
-  glNamedBufferStorage(g->material_ssbo_, static_cast<GLsizeiptr>(mats.size() * sizeof(vec4)), mats.data(), 0);
+  glNamedBufferStorage(g->material_ssbo_, static_cast<GLsizeiptr>(mats.size() * sizeof(vec4)),
+                       mats.data(), 0);
   const int ts = options.albedo_texture_size;
   const int layers = std::max<int>(1, static_cast<int>(scene.textures.size()));
   const int levels = 1 + static_cast<int>(std::floor(std::log2(ts)));
@@ -314,10 +324,12 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   for (int l = 0; l < static_cast<int>(scene.textures.size()); ++l) {
     for (int y = 0; y < ts; ++y)
       for (int x = 0; x < ts; ++x)
-        px[static_cast<size_t>(y) * ts + x] = vec4(scene.textures[l].Sample(vec2((x + 0.5f) / ts, (y + 0.5f) / ts)), 1.0f);
+        px[static_cast<size_t>(y) * ts + x] =
+            vec4(scene.textures[l].Sample(vec2((x + 0.5f) / ts, (y + 0.5f) / ts)), 1.0f);
     glTextureSubImage3D(g->albedo_tex_, 0, 0, 0, l, ts, ts, 1, GL_RGBA, GL_FLOAT, px.data());
   }
-  if (scene.textures.empty()) glTextureSubImage3D(g->albedo_tex_, 0, 0, 0, 0, ts, ts, 1, GL_RGBA, GL_FLOAT, px.data());
+  if (scene.textures.empty())
+    glTextureSubImage3D(g->albedo_tex_, 0, 0, 0, 0, ts, ts, 1, GL_RGBA, GL_FLOAT, px.data());
   glGenerateTextureMipmap(g->albedo_tex_);
   glTextureParameteri(g->albedo_tex_, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
   glTextureParameteri(g->albedo_tex_, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
@@ -339,7 +351,8 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
     for (int j = 0; j < n / 2; ++j)
       for (int i = 0; i < n; ++i) {
         const double u = (i + 0.5) * 2.0 / n - 1.0, v = (j + 0.5) * 2.0 / n;
-        wd[static_cast<size_t>(y0 + j) * w + x0 + i] = v * da / (kPi * std::pow(u * u + v * v + 1.0, 2));
+        wd[static_cast<size_t>(y0 + j) * w + x0 + i] =
+            v * da / (kPi * std::pow(u * u + v * v + 1.0, 2));
       }
   }
   double total = 0;
@@ -366,7 +379,8 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   const GLenum draw_buffers[2] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1};
   glNamedFramebufferDrawBuffers(g->fbo_, 2, draw_buffers);
   glCreateBuffers(1, &g->result_ssbo_);
-  glNamedBufferStorage(g->result_ssbo_, static_cast<GLsizeiptr>(g->opt_.batch_size) * 12 * sizeof(double), nullptr,
+  glNamedBufferStorage(g->result_ssbo_,
+                       static_cast<GLsizeiptr>(g->opt_.batch_size) * 12 * sizeof(double), nullptr,
                        GL_DYNAMIC_STORAGE_BIT | GL_MAP_READ_BIT);
 
   auto draw = Link({{GL_VERTEX_SHADER, kVertexShader}, {GL_FRAGMENT_SHADER, kFragmentShader}});
@@ -387,7 +401,8 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   zero.pages = std::max(1, atlas.page_count);
   zero.texels.assign(static_cast<size_t>(zero.width) * zero.height * zero.pages, vec3(0.0f));
   if (auto st = g->SetLightmap(zero); !st.ok()) return st;
-  if (GLenum e = glGetError(); e != GL_NO_ERROR) return absl::InternalError(absl::StrCat("GL error 0x", absl::Hex(e), " during set-up"));
+  if (GLenum e = glGetError(); e != GL_NO_ERROR)
+    return absl::InternalError(absl::StrCat("GL error 0x", absl::Hex(e), " during set-up"));
   return g;
 }
 
@@ -416,12 +431,16 @@ absl::Status GlGatherer::SetLightmap(const Lightmap& h) {
     lm_pages_ = h.pages;
   }
   glPixelStorei(GL_UNPACK_ALIGNMENT, 4);
-  glTextureSubImage3D(h_tex_, 0, 0, 0, 0, h.width, h.height, h.pages, GL_RGB, GL_FLOAT, h.texels.data());
-  if (GLenum e = glGetError(); e != GL_NO_ERROR) return absl::InternalError(absl::StrCat("GL error 0x", absl::Hex(e), " uploading the lightmap"));
+  glTextureSubImage3D(h_tex_, 0, 0, 0, 0, h.width, h.height, h.pages, GL_RGB, GL_FLOAT,
+                      h.texels.data());
+  if (GLenum e = glGetError(); e != GL_NO_ERROR)
+    return absl::InternalError(
+        absl::StrCat("GL error 0x", absl::Hex(e), " uploading the lightmap"));
   return absl::OkStatus();
 }
 
-absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out) {
+absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points,
+                                std::vector<GatherValue>* out) {
   out->assign(points.size(), GatherValue{});
   const int n = opt_.hemicube_resolution;
   glUseProgram(draw_prog_);
@@ -479,14 +498,16 @@ absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points, std::vec
             }
           }
         }
-        const int vx = f == 0 ? 0 : n + ((f - 1) / 2) * n, vy = f == 0 ? 0 : ((f - 1) % 2) * (n / 2);
+        const int vx = f == 0 ? 0 : n + ((f - 1) / 2) * n,
+                  vy = f == 0 ? 0 : ((f - 1) % 2) * (n / 2);
         const int vh = f == 0 ? n : n / 2;
         const glm::mat4 m = FaceMatrix(face, near_);
         glUniformMatrix4fv(loc_mat_, 1, GL_FALSE, &m[0][0]);
         if (!firsts.empty()) {
           glViewport(vx, vy, n, vh);
           glUniform1i(loc_emitters_only_, 0);
-          glMultiDrawArrays(GL_TRIANGLES, firsts.data(), counts.data(), static_cast<GLsizei>(firsts.size()));
+          glMultiDrawArrays(GL_TRIANGLES, firsts.data(), counts.data(),
+                            static_cast<GLsizei>(firsts.size()));
         }
         if (emitter_count_ > 0 && stats_.analytic_direct) {
           glViewport(vx, vy + n, n, vh);
@@ -502,7 +523,8 @@ absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points, std::vec
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, result_ssbo_);
     glDispatchCompute(count, 1, 1);
     glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
-    glGetNamedBufferSubData(result_ssbo_, 0, static_cast<GLsizeiptr>(count) * 12 * sizeof(double), results.data());
+    glGetNamedBufferSubData(result_ssbo_, 0, static_cast<GLsizeiptr>(count) * 12 * sizeof(double),
+                            results.data());
     for (int i = 0; i < count; ++i) {
       GatherValue& v = (*out)[base + i];
       const double* r = &results[12 * i];
@@ -524,7 +546,8 @@ absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points, std::vec
   }
   glDisable(GL_SCISSOR_TEST);
   glBindFramebuffer(GL_FRAMEBUFFER, 0);
-  if (GLenum e = glGetError(); e != GL_NO_ERROR) return absl::InternalError(absl::StrCat("GL error 0x", absl::Hex(e), " while gathering"));
+  if (GLenum e = glGetError(); e != GL_NO_ERROR)
+    return absl::InternalError(absl::StrCat("GL error 0x", absl::Hex(e), " while gathering"));
   return absl::OkStatus();
 }
 

@@ -60,7 +60,8 @@ class GlGatherer final : public Gatherer {
   ~GlGatherer() override;
 
   absl::Status SetLightmap(const Lightmap& h) override;
-  absl::Status Gather(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out) override;
+  absl::Status Gather(const std::vector<GatherPoint>& points,
+                      std::vector<GatherValue>* out) override;
   std::string Renderer() const override { return renderer_; }
   const GlGathererStats& stats() const { return stats_; }
 
@@ -83,10 +84,11 @@ class GlGatherer final : public Gatherer {
   int emitter_first_ = 0, emitter_count_ = 0;  // vertex range of the emitter-only pass
   // Exact direct term sum over emitters of Ke * F(point -> triangle), front sides only.
   vec3 AnalyticDirect(const GatherPoint& p) const;
-  double weight_sum_ = 1.0;    // double sum of the float weights
+  double weight_sum_ = 1.0;  // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   unsigned vao_ = 0, vbo_ = 0, material_ssbo_ = 0, result_ssbo_ = 0;
-  unsigned albedo_tex_ = 0, h_tex_ = 0, weight_tex_ = 0, color_tex_ = 0, emit_tex_ = 0, depth_tex_ = 0, fbo_ = 0;
+  unsigned albedo_tex_ = 0, h_tex_ = 0, weight_tex_ = 0, color_tex_ = 0, emit_tex_ = 0,
+           depth_tex_ = 0, fbo_ = 0;
   unsigned draw_prog_ = 0, reduce_prog_ = 0;
   int loc_mat_ = -1, loc_eye_ = -1, loc_emitters_only_ = -1;
   GlGathererStats stats_;
