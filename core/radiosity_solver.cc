@@ -50,6 +50,11 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
   const vec3 rho_max = glm::min(scene.MaxAlbedo(), vec3(0.9999f));
   std::vector<GatherPoint> points(n);
   for (size_t i = 0; i < n; ++i) points[i] = {atlas.texels[i].position, atlas.texels[i].normal};
+  // The smooth-to-interpolate part of H is H - unoccluded direct (zero if unknown).
+  std::vector<vec3> direct;
+  if (settings.interpolation_threshold <= 0 || !gatherer->UnoccludedDirect(points, &direct) ||
+      direct.size() != n)
+    direct.assign(n, vec3(0.0f));
 
   // Neighbours in the same chart (8-connected), for the convergence skip.
   auto neighbours_converged = [&](size_t i, const std::vector<uint8_t>& conv) {
@@ -146,23 +151,28 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
             np = 4;
           }
           vec3 vals[4];
+          vec3 mean_h(0.0f);
           bool all = true;
           for (int k = 0; k < np && all; ++k) {
             const int32_t j = atlas.TexelAt(t.page, ch.x0 + px[k], ch.y0 + py[k]);
             all = j >= 0 && atlas.texels[j].chart == t.chart && known[j] && res.valid[j];
-            if (all) vals[k] = y[j];
+            if (all) {
+              vals[k] = y[j] - direct[j];
+              mean_h += y[j];
+            }
           }
           if (all) {
             vec3 mean(0.0f);
             for (int k = 0; k < np; ++k) mean += vals[k];
             mean /= static_cast<float>(np);
+            mean_h /= static_cast<float>(np);
             bool agree = true;
             for (int k = 0; k < np && agree; ++k)
               for (int c = 0; c < 3; ++c)
                 agree &=
-                    std::fabs(vals[k][c] - mean[c]) <= settings.interpolation_threshold * mean[c];
+                    std::fabs(vals[k][c] - mean[c]) <= settings.interpolation_threshold * mean_h[c];
             if (agree) {
-              y[i] = mean;
+              y[i] = glm::max(mean + direct[i], vec3(0.0f));
               known[i] = 1;
               interpolate = true;
               ++ps.interpolated;

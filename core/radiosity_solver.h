@@ -5,8 +5,10 @@
 // pass reads only the previous pass and its result does not depend on task order or sharding.
 // Adaptive sampling: texels on a coarse grid (bake.adaptive_step) are gathered first; texels
 // between gathered ones of the same chart are interpolated where those agree within
-// bake.interpolation_threshold (relative, per channel), gathered otherwise; then the next finer
-// level, down to single texels.
+// bake.interpolation_threshold (relative to H, per channel), gathered otherwise; then the next
+// finer level, down to single texels. What is compared and interpolated is H minus the
+// unoccluded direct term where the gatherer can compute it (exact, per texel), so the steep
+// but known fall-off of direct light does not force gathers.
 // Convergence: the gather contracts by at most the largest albedo rho, so the remaining error
 // of H_k is at most |d_k| rho/(1-rho) (d_k = H_k - H_{k-1}, relative L1): the estimate until
 // a ratio is measured. After 4 plain passes the two-step ratio mu = |D_k|/|D_{k-2}|
@@ -53,6 +55,13 @@ class Gatherer {
   virtual absl::Status Gather(const std::vector<GatherPoint>& points,
                               std::vector<GatherValue>* out) = 0;
   virtual std::string Renderer() const = 0;
+  // Optional: the direct term each point would receive with every emitter unoccluded
+  // (sum of Ke * form factor). Adaptive sampling interpolates H minus this, which is smooth
+  // where H itself has the steep gradients of direct light. Returns false if unavailable.
+  virtual bool UnoccludedDirect(const std::vector<GatherPoint>& /*points*/,
+                                std::vector<vec3>* /*out*/) {
+    return false;
+  }
 };
 
 struct PassStats {

@@ -551,6 +551,16 @@ absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points,
   return absl::OkStatus();
 }
 
+bool GlGatherer::UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) {
+  // Cost: points x emitter triangles clipped polygons; skipped where that is too much work.
+  if (!stats_.analytic_direct || emitters_.empty() ||
+      static_cast<double>(points.size()) * emitters_.size() > 2e9)
+    return false;
+  out->resize(points.size());
+  for (size_t i = 0; i < points.size(); ++i) (*out)[i] = AnalyticDirect(points[i]);
+  return true;
+}
+
 vec3 GlGatherer::AnalyticDirect(const GatherPoint& gp) const {
   // Exact point-to-polygon form factor (Baum et al. 1989) of each emitter triangle clipped to
   // the receiver's hemisphere, in double with atan2 (REFERENCES.md).

@@ -63,6 +63,7 @@ class GlGatherer final : public Gatherer {
   absl::Status Gather(const std::vector<GatherPoint>& points,
                       std::vector<GatherValue>* out) override;
   std::string Renderer() const override { return renderer_; }
+  bool UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) override;
   const GlGathererStats& stats() const { return stats_; }
 
  private:
