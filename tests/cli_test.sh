@@ -56,6 +56,9 @@ expect 1 "bake.texel_size=-1" -- "$bin" bake "$tmp/room.obj" --spec "$tmp/negati
 expect 2 "required" -- "$bin" bake "$tmp/room.obj"
 printf '{"bake": {"texel_size": 0.1, "hemicube_resolution": 16}, "probes": [{"position": [0.5, 0, 0.5], "normal": [0, 1, 0]}, {"position": [9, 9, 9], "normal": [0, 1, 0]}]}' > "$tmp/ok.json"
 expect 0 "done" -- "$bin" bake "$tmp/room.obj" --spec "$tmp/ok.json" --out "$tmp/ok"
+# The EGL device platform (what NVIDIA GPUs use) works on Mesa too: device 0 is llvmpipe.
+expect 0 "egl_platform=device 0" -- "$bin" bake "$tmp/room.obj" --spec "$tmp/ok.json" --out "$tmp/dev" --gpu 0
+expect 1 "EGL device" -- "$bin" bake "$tmp/room.obj" --out "$tmp/o6" --gpu 99
 for f in report.json scene.gltf scene.bin lightmaps/page_000.exr; do
   [ -s "$tmp/ok/$f" ] || { echo "FAIL: missing $f"; fail=1; }
 done

@@ -268,8 +268,9 @@ TEST(Cornell, LightGapDoesNotLeakAndIncrementsFall) {
 
 TEST(Stability, SliverAndDegenerateTrianglesKeepAccuracy) {
   RAD_REQUIRE_GL();
-  // The parallel plates with the receiver cut into a fan of slivers (aspect ~1e-3), plus
-  // zero-area triangles that the loader rules drop; values as for the plain plates.
+  // The parallel plates with the receiver cut into slivers (aspect 1:400); values as for the
+  // plain plates, nothing non-finite. (Zero-area triangles never get this far: the loader
+  // drops them, core/scene_loader_test.cc.)
   Scene s;
   const uint32_t e = AddMaterial(&s, "emitter", vec3(0.5f), vec3(1.0f));
   const uint32_t r = AddMaterial(&s, "receiver", vec3(0.5f), vec3(0.0f));
