@@ -151,16 +151,31 @@ TEST(Sphere, InteriorIrradianceIsUniform) {
   EXPECT_LT(far_hi, exact * 1.03);
 }
 
-TEST(Plates, LargeParallelPlatesMatchTheInfiniteCase) {
-  RAD_REQUIRE_GL();
-  // L1 = (Le1 + rho1 Le2)/(1 - rho1 rho2) = 1.333333, L2 = 0.666667 at the centre of two
-  // 40 x 40 plates 1 apart (the centre sees 99.75% of the other plate).
+// Two 40 x 40 plates 1 apart facing each other, albedo 0.5, the one at z = 0 emitting Le = 1;
+// with `strips` > 0 the receiver is cut into 2 * strips slivers of aspect 1 : strips.
+Scene Plates(int strips) {
   Scene s;
   const uint32_t e = AddMaterial(&s, "emitter", vec3(0.5f), vec3(1.0f));
   const uint32_t r = AddMaterial(&s, "receiver", vec3(0.5f), vec3(0.0f));
   AddQuadFacing(&s, {-20, -20, 0}, {20, -20, 0}, {20, 20, 0}, {-20, 20, 0}, {0, 0, 1}, e);
-  AddQuadFacing(&s, {-20, -20, 1}, {20, -20, 1}, {20, 20, 1}, {-20, 20, 1}, {0, 0, 0}, r);
+  if (strips == 0) {
+    AddQuadFacing(&s, {-20, -20, 1}, {20, -20, 1}, {20, 20, 1}, {-20, 20, 1}, {0, 0, 0}, r);
+  }
+  for (int i = 0; i < strips; ++i) {
+    const float x0 = -20 + 40.0f * i / strips, x1 = -20 + 40.0f * (i + 1) / strips;
+    // Two slivers per strip, both facing -z (towards the emitter).
+    AddTriangle(&s, {x0, -20, 1}, {x0, 20, 1}, {x1, 20, 1}, r);
+    AddTriangle(&s, {x0, -20, 1}, {x1, 20, 1}, {x1, -20, 1}, r);
+  }
   Finish(&s);
+  return s;
+}
+
+TEST(Plates, LargeParallelPlatesMatchTheInfiniteCase) {
+  RAD_REQUIRE_GL();
+  // L1 = (Le1 + rho1 Le2)/(1 - rho1 rho2) = 1.333333, L2 = 0.666667 at the centre of two
+  // 40 x 40 plates 1 apart (the centre sees 99.75% of the other plate).
+  Scene s = Plates(0);
   Baked k = Bake(s, Settings(1.0, 32, 40, 1e-5));
   ExpectAllFinite(k.result);
   const double probe_r = 0.01 * s.bounds.Diagonal();
@@ -271,18 +286,7 @@ TEST(Stability, SliverAndDegenerateTrianglesKeepAccuracy) {
   // The parallel plates with the receiver cut into slivers (aspect 1:400); values as for the
   // plain plates, nothing non-finite. (Zero-area triangles never get this far: the loader
   // drops them, core/scene_loader_test.cc.)
-  Scene s;
-  const uint32_t e = AddMaterial(&s, "emitter", vec3(0.5f), vec3(1.0f));
-  const uint32_t r = AddMaterial(&s, "receiver", vec3(0.5f), vec3(0.0f));
-  AddQuadFacing(&s, {-20, -20, 0}, {20, -20, 0}, {20, 20, 0}, {-20, 20, 0}, {0, 0, 1}, e);
-  const int kSlivers = 400;
-  for (int i = 0; i < kSlivers; ++i) {
-    const float x0 = -20 + 40.0f * i / kSlivers, x1 = -20 + 40.0f * (i + 1) / kSlivers;
-    // Two slivers per strip, both facing -z (towards the emitter).
-    AddTriangle(&s, {x0, -20, 1}, {x0, 20, 1}, {x1, 20, 1}, r);
-    AddTriangle(&s, {x0, -20, 1}, {x1, 20, 1}, {x1, -20, 1}, r);
-  }
-  Finish(&s);
+  Scene s = Plates(400);
   Baked k = Bake(s, Settings(1.0, 32, 40, 1e-5));
   ExpectAllFinite(k.result);
   const ProbeResult p2 =
