@@ -32,7 +32,6 @@ for obj in bpy.context.scene.objects:
             emission.inputs["Color"].default_value = (17.0, 12.0, 4.0, 1.0)
             emission.inputs["Strength"].default_value = 1.0
             geometry = nodes.new("ShaderNodeNewGeometry")
-            transparent = nodes.new("ShaderNodeBsdfTransparent")
             black = nodes.new("ShaderNodeBsdfDiffuse")
             black.inputs["Color"].default_value = (0, 0, 0, 1)
             mix = nodes.new("ShaderNodeMixShader")  # back face: black, no emission
@@ -41,7 +40,6 @@ for obj in bpy.context.scene.objects:
             links.new(black.outputs["BSDF"], mix.inputs[2])
             links.new(mix.outputs["Shader"], output.inputs["Surface"])
             mat.cycles.sample_as_light = False  # 3.4.1 NEE reads ~1% low at grazing angles
-            del transparent
         else:
             diffuse = nodes.new("ShaderNodeBsdfDiffuse")
             diffuse.inputs["Color"].default_value = (*kd[name], 1.0)

@@ -54,9 +54,6 @@ int main(int argc, char** argv) {
 
   CLI::App app{"rad-baker: bakes radiosity lightmaps with hemicubes on headless OpenGL (EGL)"};
   app.require_subcommand(1);
-  std::string log_format = "text";
-  app.add_option("--log-format", log_format, "text or json")
-      ->check(CLI::IsMember({"text", "json"}));
   auto* bake = app.add_subcommand("bake", "bake one scene in this process, without a server");
   std::string scene, spec_path, out;
   int gpu = -1, shards = 1;
@@ -75,11 +72,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  if (log_format == "json") {
-    spdlog::set_pattern(R"({"time":"%Y-%m-%dT%H:%M:%S.%e","level":"%l","msg":"%v"})");
-  } else {
-    spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
-  }
+  // key=value messages; a JSON log format for collectors comes with the container stage.
+  spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
   spdlog::set_default_logger(spdlog::stderr_color_mt("rad-baker"));
 
   rad::BakeJob job;
