@@ -404,6 +404,7 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
     if (i >= ctx.decoded.size())
       return absl::NotFoundError(absl::StrCat(path, ": images[", i, "] was not loaded"));
   }
+  std::map<int, int> texture_of_image;
   auto texture_for = [&](int texture_index, const std::string& where) -> absl::StatusOr<int> {
     if (texture_index < 0) return -1;
     if (texture_index >= static_cast<int>(model.textures.size()))
@@ -413,8 +414,10 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
     if (src < 0 || src >= static_cast<int>(ctx.decoded.size()))
       return absl::InvalidArgumentError(absl::StrCat(path, ": ", where, ": texture has no image"));
     if (!ctx.decoded[src].ok()) return ctx.decoded[src].status();
-    scene->textures.push_back(*ctx.decoded[src]);
-    return static_cast<int>(scene->textures.size()) - 1;
+    // One scene texture per glTF image, however many materials share it.
+    auto [it, inserted] = texture_of_image.emplace(src, static_cast<int>(scene->textures.size()));
+    if (inserted) scene->textures.push_back(*ctx.decoded[src]);
+    return it->second;
   };
   for (size_t i = 0; i < model.materials.size(); ++i) {
     const tinygltf::Material& gm = model.materials[i];
