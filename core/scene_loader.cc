@@ -53,11 +53,9 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
   std::unique_ptr<OIIO::ImageInput> in;
   OIIO::Filesystem::IOMemReader mem(bytes ? bytes->data() : nullptr, bytes ? bytes->size() : 0);
   if (bytes) {
-    OIIO::ImageSpec config;
-    config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &mem);
     std::string ext = fs::path(path).extension().string();
     if (ext.empty()) ext = ".png";
-    in = OIIO::ImageInput::open(std::string("memory") + ext, &config, &mem);
+    in = OIIO::ImageInput::open(std::string("memory") + ext, nullptr, &mem);
   } else {
     if (auto st = CheckFileSize(path, limits); !st.ok())
       return absl::NotFoundError(absl::StrCat("texture ", name, ": ", st.message()));
@@ -401,8 +399,12 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
   }
   if (!warn.empty()) scene->warnings.push_back(absl::StrCat(path, ": ", warn));
   for (size_t i = 0; i < model.images.size(); ++i) {
-    if (i >= ctx.decoded.size())
-      return absl::NotFoundError(absl::StrCat(path, ": images[", i, "] was not loaded"));
+    if (i >= ctx.decoded.size() || !ctx.decoded[i].ok()) {
+      const std::string why = i < ctx.decoded.size()
+                                  ? std::string(ctx.decoded[i].status().message())
+                                  : absl::StrCat("cannot read '", model.images[i].uri, "'");
+      return absl::NotFoundError(absl::StrCat(path, ": images[", i, "]: ", why));
+    }
   }
   std::map<int, int> texture_of_image;
   auto texture_for = [&](int texture_index, const std::string& where) -> absl::StatusOr<int> {

@@ -201,6 +201,30 @@ TEST_F(SceneLoader, GltfTransformsMaterialsAndEmissiveStrength) {
   EXPECT_NEAR(mirrored->GeometricNormal(0).z, 1.0f, 1e-6f);
 }
 
+TEST_F(SceneLoader, GltfBaseColorTextureIsDecodedOnce) {
+  const std::string png = (fs::path(Dir()) / "tex.png").string();
+  std::vector<unsigned char> px(2 * 2 * 3, 128);
+  auto out = OIIO::ImageOutput::create(png);
+  ASSERT_TRUE(out && out->open(png, OIIO::ImageSpec(2, 2, 3, OIIO::TypeDesc::UINT8)));
+  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint16_t idx[3] = {0, 1, 2};
+  std::string doc = Gltf(pos, idx);
+  const std::string mat = R"("materials": [)";
+  doc.replace(doc.find(mat), mat.size(),
+              R"("images": [{"uri": "tex.png"}], "textures": [{"source": 0}],
+                 "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},)");
+  auto s = LoadScene(Write("textured.gltf", doc));
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_EQ(s->textures.size(), 1u);
+  EXPECT_EQ(s->materials[s->material[0]].kd_texture, 0);
+  EXPECT_NEAR(s->Albedo(0, 0.2f, 0.2f).r, 0.2158605f, 1e-5f);  // sRGB 128 -> linear
+  // A missing image file is an error naming it.
+  std::string missing = doc;
+  missing.replace(missing.find("tex.png"), 7, "gone.png");
+  ExpectError(Write("missingtex.gltf", missing), absl::StatusCode::kNotFound, {"gone.png"});
+}
+
 TEST_F(SceneLoader, BadGltfInputsNameTheElement) {
   const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const uint16_t bad_idx[3] = {0, 1, 7};
