@@ -42,9 +42,9 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
   res.h.assign(n, vec3(0.0f));
   res.valid.assign(n, 1);
   std::vector<vec3> d_prev(n, vec3(0.0f)), d_prev2(n, vec3(0.0f));  // d_{k-1}, d_{k-2}
+  res.lightmap = BuildLightmap(atlas, res.h, res.valid);            // zero: what pass 1 draws with
   if (!scene.HasEmitters()) {
     res.stop_reason = "no_emitters";
-    res.lightmap = BuildLightmap(atlas, res.h, res.valid);
     return res;
   }
   const vec3 rho_max = glm::min(scene.MaxAlbedo(), vec3(0.9999f));
@@ -83,7 +83,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     const auto t0 = std::chrono::steady_clock::now();
     PassStats ps;
     ps.pass = pass;
-    res.lightmap = BuildLightmap(atlas, res.h, res.valid);
+    // res.lightmap always holds the previous pass's H, filled and dilated.
     if (auto st = gatherer->SetLightmap(res.lightmap); !st.ok()) return st;
     // Which texels keep their value this pass.
     // Converged: lit, and changed by under tolerance/10 in each of the last two passes (one
@@ -122,7 +122,6 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
         const int lx = static_cast<int>(t.x) - ch.x0, ly = static_cast<int>(t.y) - ch.y0;
         if (lx % s != 0 || ly % s != 0) continue;
         if (s < step0 && lx % (2 * s) == 0 && ly % (2 * s) == 0) continue;  // coarser level
-        if (known[i]) continue;
         bool interpolate = false;
         if (s < step0) {
           int px[4], py[4], np = 0;
@@ -211,7 +210,10 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     const double sum_y = l1_y.r + l1_y.g + l1_y.b;
     if (pass == 1 && sum_y == 0) {
       res.h = y;
+      res.lightmap = BuildLightmap(atlas, res.h, res.valid);
       res.stop_reason = "no_emitter_reachable";
+      res.total_gathered += ps.gathered;
+      res.total_interpolated += ps.interpolated;
       ps.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       res.passes.push_back(ps);
       if (options.on_pass) options.on_pass(ps);
@@ -254,6 +256,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
       plain_run = 0;
     }
     res.h = y;
+    res.lightmap = BuildLightmap(atlas, res.h, res.valid);
     d_prev2.swap(d_prev);
     d_prev = d;
     ps.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -262,8 +265,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     res.total_skipped += ps.skipped_converged + ps.skipped_invalid;
     res.passes.push_back(ps);
     if (options.on_pass) options.on_pass(ps);
-    if (options.on_pass_lightmap)
-      options.on_pass_lightmap(ps, BuildLightmap(atlas, res.h, res.valid));
+    if (options.on_pass_lightmap) options.on_pass_lightmap(ps, res.lightmap);
     if (ps.estimated_error < settings.tolerance) {
       res.stop_reason = "tolerance";
       break;
@@ -275,7 +277,6 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     if (pass == settings.max_passes) res.stop_reason = "max_passes";
   }
   for (uint8_t v : res.valid) res.invalid_texels += v ? 0 : 1;
-  res.lightmap = BuildLightmap(atlas, res.h, res.valid);
   return res;
 }
 
