@@ -41,6 +41,7 @@ find_package(OpenImageIO CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(GTest CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+find_package(embree 3 CONFIG REQUIRED)  # test oracle and benchmark baseline only
 
 # OpenImageIO's imported target names a missing /usr/include/opencv4: drop it.
 foreach(prop INTERFACE_INCLUDE_DIRECTORIES INTERFACE_SYSTEM_INCLUDE_DIRECTORIES)

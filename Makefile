@@ -12,7 +12,7 @@ DEPS := cmake ninja-build g++ pkg-config git \
   libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
   libtinyobjloader-dev libtinygltf-dev libcli11-dev \
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
-  libgtest-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libembree-dev libtbb-dev libgmock-dev libbenchmark-dev
 
 # rad-bench's plot labels use DejaVu Sans.
 BENCH_DEPS := fonts-dejavu-core

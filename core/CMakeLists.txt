@@ -3,12 +3,16 @@ add_library(rad_core STATIC
   baked_scene.cc
   job_spec.cc
   lightmap.cc
+  octree.cc
   probes.cc
+  procedural.cc
   radiosity_solver.cc
   scene.cc
   scene_loader.cc)
 target_include_directories(rad_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(rad_core PRIVATE ${RAD_WARNINGS})
+# The octree's 8-wide box tests use GCC vector extensions; -O3 lets them vectorise.
+set_source_files_properties(octree.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi")
 target_link_libraries(rad_core PUBLIC rad_proto absl::status absl::statusor absl::strings glm::glm
   nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF
   spdlog::spdlog)
@@ -19,6 +23,7 @@ add_executable(core_tests
   atlas_test.cc
   job_spec_test.cc
   lightmap_test.cc
+  octree_test.cc
   radiosity_solver_test.cc
   scene_loader_test.cc)
 target_compile_options(core_tests PRIVATE ${RAD_WARNINGS})

@@ -11,3 +11,10 @@ rad_gl_test(gl_form_factor_test)
 rad_gl_test(gl_bake_test)
 add_test(NAME rad_baker_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(rad_baker_cli PROPERTIES LABELS gl TIMEOUT 300)
+
+# The tracer's CPU tests (octree against Embree as an oracle, shading, tiles).
+add_executable(trace_tests octree_embree_test.cc)
+target_compile_options(trace_tests PRIVATE ${RAD_WARNINGS})
+target_link_libraries(trace_tests PRIVATE rad_core embree GTest::gtest_main)
+target_compile_definitions(trace_tests PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(trace_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS trace TIMEOUT 900)

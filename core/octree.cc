@@ -1,0 +1,409 @@
+#include "core/octree.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include "core/check.h"
+
+namespace rad {
+
+namespace {
+
+struct Ref {
+  uint32_t id;
+  Aabb box;  // bounds of the triangle's part inside the current cell
+};
+
+// Sutherland-Hodgman clip of a convex polygon to one axis-aligned half space.
+int ClipAxis(const glm::dvec3* in, int n, int axis, double bound, bool keep_below,
+             glm::dvec3* out) {
+  int m = 0;
+  for (int i = 0; i < n; ++i) {
+    const glm::dvec3& a = in[i];
+    const glm::dvec3& b = in[(i + 1) % n];
+    const double da = keep_below ? bound - a[axis] : a[axis] - bound;
+    const double db = keep_below ? bound - b[axis] : b[axis] - bound;
+    if (da >= 0) out[m++] = a;
+    if ((da >= 0) != (db >= 0)) {
+      const double s = da / (da - db);
+      glm::dvec3 p = a + s * (b - a);
+      p[axis] = bound;
+      out[m++] = p;
+    }
+  }
+  return m;
+}
+
+// Bounds of triangle (a, b, c) clipped to `cell`; empty when they do not overlap.
+Aabb ClipTriangleToBox(const vec3& a, const vec3& b, const vec3& c, const Aabb& cell) {
+  glm::dvec3 buf0[16] = {glm::dvec3(a), glm::dvec3(b), glm::dvec3(c)};
+  glm::dvec3 buf1[16];
+  int n = 3;
+  glm::dvec3* in = buf0;
+  glm::dvec3* out = buf1;
+  for (int axis = 0; axis < 3 && n > 0; ++axis) {
+    n = ClipAxis(in, n, axis, cell.lo[axis], false, out);
+    std::swap(in, out);
+    if (n == 0) break;
+    n = ClipAxis(in, n, axis, cell.hi[axis], true, out);
+    std::swap(in, out);
+  }
+  Aabb box;
+  for (int i = 0; i < n; ++i) box.Extend(vec3(in[i]));
+  return box;
+}
+
+Aabb Intersection(const Aabb& a, const Aabb& b) {
+  Aabb r;
+  r.lo = glm::max(a.lo, b.lo);
+  r.hi = glm::min(a.hi, b.hi);
+  if (r.lo.x > r.hi.x || r.lo.y > r.hi.y || r.lo.z > r.hi.z) return Aabb{};
+  return r;
+}
+
+Aabb Octant(const Aabb& cell, int i) {
+  const vec3 c = cell.Center();
+  Aabb o;
+  for (int k = 0; k < 3; ++k) {
+    const bool upper = (i >> k) & 1;
+    o.lo[k] = upper ? c[k] : cell.lo[k];
+    o.hi[k] = upper ? cell.hi[k] : c[k];
+  }
+  return o;
+}
+
+// Grows a box by a relative margin so float rounding in the clip never makes it too tight.
+Aabb Pad(const Aabb& b, float extent) {
+  const vec3 m(extent * 1e-5f);
+  return Aabb{b.lo - m - glm::abs(b.lo) * 1e-6f, b.hi + m + glm::abs(b.hi) * 1e-6f};
+}
+
+// Where one subtree's nodes go; subtrees built in parallel get their own and are merged.
+struct Sink {
+  std::vector<Octree::Node> nodes;
+  std::vector<Octree::Leaf> leaves;
+  std::vector<Octree::LeafTriangle> tris;
+  std::vector<std::pair<int32_t, Octree::Cell>> cells;
+  int64_t empty_children = 0;
+  int64_t at_max_depth = 0;
+};
+
+}  // namespace
+
+class OctreeBuilder {
+ public:
+  OctreeBuilder(const std::vector<vec3>& p, const OctreeOptions& o) : pos_(p), opt_(o) {}
+
+  // Returns the child code (node index, ~leaf index) within `sink`.
+  int32_t BuildCell(std::vector<Ref>& refs, const Aabb& cell, int depth, Sink& sink) const {
+    if (static_cast<int>(refs.size()) <= opt_.max_leaf_triangles || depth >= opt_.max_depth)
+      return MakeLeaf(refs, cell, depth, sink);
+    std::vector<Ref> kids[8];
+    Split(refs, cell, kids);
+    size_t largest = 0;
+    int nonempty = 0;
+    for (const auto& k : kids) {
+      largest = std::max(largest, k.size());
+      nonempty += !k.empty();
+    }
+    // Every triangle in several octants at once (a fan through one point): no progress.
+    if (largest == refs.size() && nonempty > 1) return MakeLeaf(refs, cell, depth, sink);
+    std::vector<Ref>().swap(refs);
+    const int32_t index = static_cast<int32_t>(sink.nodes.size());
+    sink.nodes.emplace_back();
+    for (int i = 0; i < 8; ++i) {
+      Aabb tight;
+      for (const Ref& r : kids[i]) tight.Extend(r.box);
+      int32_t code = Octree::kEmpty;
+      if (!kids[i].empty()) code = BuildCell(kids[i], Octant(cell, i), depth + 1, sink);
+      SetChild(sink.nodes[index], i, code, tight);
+      sink.empty_children += code == Octree::kEmpty;
+    }
+    return index;
+  }
+
+  void Split(const std::vector<Ref>& refs, const Aabb& cell, std::vector<Ref>* kids) const {
+    const vec3 c = cell.Center();
+    const float extent = cell.hi.x - cell.lo.x;
+    for (const Ref& r : refs) {
+      int lo_bits[3], hi_bits[3];
+      for (int k = 0; k < 3; ++k) {
+        lo_bits[k] = r.box.lo[k] < c[k] ? 0 : 1;
+        hi_bits[k] = r.box.hi[k] >= c[k] ? 1 : 0;  // on the plane: both sides
+      }
+      const bool single =
+          lo_bits[0] == hi_bits[0] && lo_bits[1] == hi_bits[1] && lo_bits[2] == hi_bits[2];
+      for (int z = lo_bits[2]; z <= hi_bits[2]; ++z)
+        for (int y = lo_bits[1]; y <= hi_bits[1]; ++y)
+          for (int x = lo_bits[0]; x <= hi_bits[0]; ++x) {
+            const int i = x | (y << 1) | (z << 2);
+            const Aabb oct = Octant(cell, i);
+            Aabb part;
+            if (single) {
+              part = r.box;
+            } else {
+              const vec3* p = &pos_[3 * static_cast<size_t>(r.id)];
+              part = ClipTriangleToBox(p[0], p[1], p[2], oct);
+              if (part.Empty()) continue;
+              part = Intersection(Pad(part, extent), Pad(oct, extent));
+              if (part.Empty()) continue;
+            }
+            kids[i].push_back(Ref{r.id, part});
+          }
+    }
+  }
+
+  int32_t MakeLeaf(const std::vector<Ref>& refs, const Aabb& cell, int depth, Sink& sink) const {
+    const int32_t leaf = static_cast<int32_t>(sink.leaves.size());
+    sink.leaves.push_back(
+        Octree::Leaf{static_cast<uint32_t>(sink.tris.size()), static_cast<uint32_t>(refs.size())});
+    for (const Ref& r : refs) {
+      const vec3* p = &pos_[3 * static_cast<size_t>(r.id)];
+      sink.tris.push_back(Octree::LeafTriangle{p[0], p[1], p[2], r.id});
+    }
+    sink.cells.push_back({leaf, Octree::Cell{cell, depth, static_cast<int>(refs.size())}});
+    if (depth >= opt_.max_depth && static_cast<int>(refs.size()) > opt_.max_leaf_triangles)
+      ++sink.at_max_depth;
+    return ~leaf;
+  }
+
+  static void SetChild(Octree::Node& n, int i, int32_t code, const Aabb& box) {
+    n.child[i] = code;
+    for (int k = 0; k < 3; ++k) {
+      n.lo[k][i] = code == Octree::kEmpty ? std::numeric_limits<float>::infinity() : box.lo[k];
+      n.hi[k][i] = code == Octree::kEmpty ? -std::numeric_limits<float>::infinity() : box.hi[k];
+    }
+  }
+
+  // Appends `s` to `dst`, shifting its indices; returns the shifted code of its root.
+  static int32_t Merge(Sink& dst, Sink& s, int32_t code) {
+    const int32_t node_off = static_cast<int32_t>(dst.nodes.size());
+    const int32_t leaf_off = static_cast<int32_t>(dst.leaves.size());
+    const uint32_t tri_off = static_cast<uint32_t>(dst.tris.size());
+    auto shift = [&](int32_t c) {
+      if (c == Octree::kEmpty) return c;
+      return c >= 0 ? c + node_off : ~(~c + leaf_off);
+    };
+    for (Octree::Node n : s.nodes) {
+      for (int32_t& c : n.child) c = shift(c);
+      dst.nodes.push_back(n);
+    }
+    for (Octree::Leaf l : s.leaves) {
+      l.first += tri_off;
+      dst.leaves.push_back(l);
+    }
+    dst.tris.insert(dst.tris.end(), s.tris.begin(), s.tris.end());
+    for (auto& [id, cell] : s.cells) dst.cells.push_back({id + leaf_off, cell});
+    dst.empty_children += s.empty_children;
+    dst.at_max_depth += s.at_max_depth;
+    s = Sink{};
+    return shift(code);
+  }
+
+ private:
+  const std::vector<vec3>& pos_;
+  OctreeOptions opt_;
+};
+
+Octree Octree::Build(const std::vector<vec3>& positions, const OctreeOptions& options,
+                     int threads) {
+  RAD_CHECK_EQ(positions.size() % 3, 0u);
+  RAD_CHECK(options.max_depth >= 0 && options.max_depth <= 24);
+  RAD_CHECK(options.max_leaf_triangles >= 1);
+  const auto start = std::chrono::steady_clock::now();
+  Octree tree;
+  const size_t n = positions.size() / 3;
+  std::vector<Ref> refs(n);
+  for (size_t t = 0; t < n; ++t) {
+    Aabb b;
+    for (int k = 0; k < 3; ++k) b.Extend(positions[3 * t + k]);
+    refs[t] = Ref{static_cast<uint32_t>(t), b};
+    tree.root_box_.Extend(b);
+  }
+  if (n > 0) {
+    // Root cube: the bounds' largest extent, centred, slightly enlarged.
+    const vec3 c = tree.root_box_.Center();
+    const vec3 e = tree.root_box_.hi - tree.root_box_.lo;
+    const float half = 0.5f * std::max({e.x, e.y, e.z}) * 1.001f + 1e-30f;
+    tree.root_cell_ = Aabb{c - vec3(half), c + vec3(half)};
+  }
+  OctreeBuilder builder(positions, options);
+  Sink main;
+  if (n == 0) {
+    tree.root_ = kEmpty;
+  } else if (static_cast<int>(n) <= options.max_leaf_triangles || options.max_depth == 0) {
+    tree.root_ = builder.BuildCell(refs, tree.root_cell_, 0, main);
+  } else {
+    // Split the root here, build the 8 subtrees in parallel, merge.
+    std::vector<Ref> kids[8];
+    builder.Split(refs, tree.root_cell_, kids);
+    std::vector<Ref>().swap(refs);
+    Aabb tight[8];
+    for (int i = 0; i < 8; ++i)
+      for (const Ref& r : kids[i]) tight[i].Extend(r.box);
+    Sink sinks[8];
+    int32_t codes[8];
+    std::fill(codes, codes + 8, kEmpty);
+    const int hw = threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency());
+    std::atomic<int> next{0};
+    auto work = [&] {
+      for (int i; (i = next.fetch_add(1)) < 8;)
+        if (!kids[i].empty())
+          codes[i] = builder.BuildCell(kids[i], Octant(tree.root_cell_, i), 1, sinks[i]);
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < std::min(std::max(hw, 1), 8); ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    main.nodes.emplace_back();
+    Node root;
+    for (int i = 0; i < 8; ++i) {
+      const int32_t code =
+          codes[i] == kEmpty ? kEmpty : OctreeBuilder::Merge(main, sinks[i], codes[i]);
+      OctreeBuilder::SetChild(root, i, code, tight[i]);
+      main.empty_children += code == kEmpty;
+    }
+    main.nodes[0] = root;
+    tree.root_ = 0;
+  }
+  tree.nodes_ = std::move(main.nodes);
+  tree.leaves_ = std::move(main.leaves);
+  tree.tris_ = std::move(main.tris);
+  tree.cells_ = std::move(main.cells);
+
+  OctreeStats& s = tree.stats_;
+  s.triangles = static_cast<int64_t>(n);
+  s.inner_nodes = static_cast<int64_t>(tree.nodes_.size());
+  s.leaves = static_cast<int64_t>(tree.leaves_.size());
+  s.empty_children = main.empty_children;
+  s.triangle_refs = static_cast<int64_t>(tree.tris_.size());
+  s.leaves_at_max_depth = main.at_max_depth;
+  double depth_sum = 0;
+  for (const auto& [id, cell] : tree.cells_) {
+    s.max_depth_reached = std::max(s.max_depth_reached, cell.depth);
+    s.max_leaf_size = std::max(s.max_leaf_size, cell.triangles);
+    depth_sum += cell.depth;
+  }
+  s.mean_leaf_depth = tree.cells_.empty() ? 0 : depth_sum / static_cast<double>(tree.cells_.size());
+  s.memory_bytes = static_cast<int64_t>(tree.nodes_.capacity() * sizeof(Node) +
+                                        tree.leaves_.capacity() * sizeof(Leaf) +
+                                        tree.tris_.capacity() * sizeof(LeafTriangle));
+  s.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return tree;
+}
+
+std::vector<Octree::Cell> Octree::LeafCells() const {
+  std::vector<Cell> out;
+  out.reserve(cells_.size());
+  for (const auto& [id, cell] : cells_) out.push_back(cell);
+  return out;
+}
+
+namespace {
+typedef float v8f __attribute__((vector_size(32)));
+typedef int32_t v8i __attribute__((vector_size(32)));
+
+inline v8f Load(const float* p) {
+  v8f v;
+  std::memcpy(&v, p, sizeof v);
+  return v;
+}
+inline v8f Splat(float x) { return v8f{x, x, x, x, x, x, x, x}; }
+inline v8f Min(v8f a, v8f b) { return a < b ? a : b; }
+inline v8f Max(v8f a, v8f b) { return a > b ? a : b; }
+
+// A direction component of 0 (or a denormal) would give 0 * Inf = NaN in the slab test:
+// replace it by a tiny value of the same sign, whose reciprocal is large but finite.
+inline float SafeInverse(float d) {
+  return 1.0f / (std::fabs(d) < 1e-30f ? std::copysign(1e-30f, d) : d);
+}
+// Ize 2013: scaling the far distance by 1 + 2 gamma(3) makes the box test conservative.
+constexpr float kRobustFar = 1.0f + 2.0f * (3.0f * 0x1p-24f) / (1.0f - 3.0f * 0x1p-24f);
+}  // namespace
+
+template <bool kAnyHit>
+bool Octree::Traverse(const Ray& ray, Hit* hit) const {
+  if (root_ == kEmpty) return false;
+  const vec3 inv(SafeInverse(ray.dir.x), SafeInverse(ray.dir.y), SafeInverse(ray.dir.z));
+  const WatertightRay wr(ray.dir);
+  const vec3 org = ray.origin;
+  float best = ray.tmax;
+  // Root box.
+  float t0 = 0.0f, t1 = best;
+  for (int k = 0; k < 3; ++k) {
+    float a = (root_box_.lo[k] - org[k]) * inv[k], b = (root_box_.hi[k] - org[k]) * inv[k];
+    if (a > b) std::swap(a, b);
+    t0 = std::max(t0, a);
+    t1 = std::min(t1, b * kRobustFar);
+  }
+  if (!(t0 <= t1)) return false;
+
+  const bool neg[3] = {inv.x < 0, inv.y < 0, inv.z < 0};
+  const v8f ox = Splat(org.x), oy = Splat(org.y), oz = Splat(org.z);
+  const v8f ix = Splat(inv.x), iy = Splat(inv.y), iz = Splat(inv.z);
+  struct Entry {
+    int32_t code;
+    float t;
+  };
+  Entry stack[8 * 26];
+  int sp = 0;
+  stack[sp++] = {root_, t0};
+  bool found = false;
+  while (sp > 0) {
+    const Entry e = stack[--sp];
+    if (e.t > best) continue;
+    if (e.code >= 0) {
+      const Node& n = nodes_[e.code];
+      const v8f nx = Load(neg[0] ? n.hi[0] : n.lo[0]), fx = Load(neg[0] ? n.lo[0] : n.hi[0]);
+      const v8f ny = Load(neg[1] ? n.hi[1] : n.lo[1]), fy = Load(neg[1] ? n.lo[1] : n.hi[1]);
+      const v8f nz = Load(neg[2] ? n.hi[2] : n.lo[2]), fz = Load(neg[2] ? n.lo[2] : n.hi[2]);
+      const v8f tn = Max(Max((nx - ox) * ix, (ny - oy) * iy), Max((nz - oz) * iz, Splat(0.0f)));
+      const v8f tf = Min(Min((fx - ox) * ix, (fy - oy) * iy), Min((fz - oz) * iz, Splat(best))) *
+                     Splat(kRobustFar);
+      const v8i mask = tn <= tf;
+      // Push hit children far to near (insertion by distance) so the nearest pops first.
+      Entry local[8];
+      int m = 0;
+      for (int i = 0; i < 8; ++i) {
+        if (!mask[i]) continue;
+        const float t = tn[i];
+        int j = m++;
+        while (j > 0 && local[j - 1].t < t) {
+          local[j] = local[j - 1];
+          --j;
+        }
+        local[j] = {n.child[i], t};
+      }
+      for (int i = 0; i < m; ++i) stack[sp++] = local[i];
+    } else {
+      const Leaf& l = leaves_[~e.code];
+      for (uint32_t i = l.first, end = l.first + l.count; i < end; ++i) {
+        const LeafTriangle& tri = tris_[i];
+        Hit h;
+        if (IntersectTriangle(org, wr, tri.p0, tri.p1, tri.p2, best, &h)) {
+          if constexpr (kAnyHit) return true;
+          best = h.t;
+          h.triangle = tri.id;
+          *hit = h;
+          found = true;
+        }
+      }
+    }
+  }
+  return found;
+}
+
+Hit Octree::Intersect(const Ray& ray) const {
+  Hit h;
+  Traverse<false>(ray, &h);
+  return h;
+}
+
+bool Octree::Occluded(const Ray& ray) const {
+  Hit h;
+  return Traverse<true>(ray, &h);
+}
+
+}  // namespace rad
