@@ -1,6 +1,7 @@
 add_library(rad_core STATIC
   atlas.cc
   baked_scene.cc
+  brdf.cc
   job_spec.cc
   lightmap.cc
   octree.cc
@@ -21,6 +22,7 @@ target_compile_definitions(rad_core PUBLIC RAD_VERSION="${PROJECT_VERSION}" RAD_
 # Unit tests next to the code (no GL): also built with ASan/UBSan by `make test`.
 add_executable(core_tests
   atlas_test.cc
+  brdf_test.cc
   job_spec_test.cc
   lightmap_test.cc
   octree_test.cc

@@ -23,7 +23,8 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
   if (ec) return absl::PermissionDeniedError(absl::StrCat(dir, ": ", ec.message()));
   json doc;
   doc["asset"] = {{"version", "2.0"}, {"generator", absl::StrCat("rad-baker ", RAD_VERSION)}};
-  doc["extensionsUsed"] = json::array({"KHR_materials_emissive_strength"});
+  doc["extensionsUsed"] =
+      json::array({"KHR_materials_emissive_strength", "KHR_materials_specular"});
   json images = json::array(), textures = json::array(), materials = json::array();
   for (size_t i = 0; i < scene.textures.size(); ++i) {
     const Texture& t = scene.textures[i];
@@ -32,7 +33,9 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
     for (size_t k = 0; k < t.texels.size(); ++k)
       for (int c = 0; c < 3; ++c) {
         const float v = std::clamp(t.texels[k][c], 0.0f, 1.0f);
-        const float s = v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1 / 2.4f) - 0.055f;
+        const float s = t.linear          ? v  // data (metallic-roughness): no transfer function
+                        : v <= 0.0031308f ? 12.92f * v
+                                          : 1.055f * std::pow(v, 1 / 2.4f) - 0.055f;
         px[3 * k + c] = static_cast<unsigned char>(std::lround(s * 255.0f));
       }
     const std::string path = (fs::path(dir) / name).string();
@@ -51,13 +54,26 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
                  {"roughnessFactor", m.roughness}}}};
     if (m.kd_texture >= 0)
       jm["pbrMetallicRoughness"]["baseColorTexture"] = {{"index", m.kd_texture}};
+    if (m.mr_texture >= 0)
+      jm["pbrMetallicRoughness"]["metallicRoughnessTexture"] = {{"index", m.mr_texture}};
+    // The dielectric F0 (Ks) as KHR_materials_specular over glTF's 0.04: factor 0 = none.
+    const float ks_peak = std::max({m.ks.r, m.ks.g, m.ks.b});
+    json ext = json::object();
+    if (ks_peak <= 0) {
+      ext["KHR_materials_specular"] = {{"specularFactor", 0.0}};
+    } else if (m.ks != vec3(0.04f)) {
+      ext["KHR_materials_specular"] = {
+          {"specularFactor", ks_peak},
+          {"specularColorFactor", {m.ks.r / ks_peak / 0.04f, m.ks.g / ks_peak / 0.04f,
+                                   m.ks.b / ks_peak / 0.04f}}};
+    }
     const float peak = std::max({m.ke.r, m.ke.g, m.ke.b});
     if (peak > 0) {
       const float s = std::max(peak, 1.0f);
       jm["emissiveFactor"] = {m.ke.r / s, m.ke.g / s, m.ke.b / s};
-      if (s > 1)
-        jm["extensions"] = {{"KHR_materials_emissive_strength", {{"emissiveStrength", s}}}};
+      if (s > 1) ext["KHR_materials_emissive_strength"] = {{"emissiveStrength", s}};
     }
+    if (!ext.empty()) jm["extensions"] = ext;
     materials.push_back(jm);
   }
   // Group triangles by (page, material).

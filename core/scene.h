@@ -18,6 +18,10 @@ struct Texture {
   int width = 0;
   int height = 0;
   std::vector<vec3> texels;  // width * height, row-major from the top row
+  // true: data, not colour (glTF metallicRoughnessTexture): stored and written without the
+  // sRGB transfer function.
+  bool linear = false;
+  bool from_srgb = false;  // decoded from an 8/16-bit (sRGB-encoded) file
   // Bilinear, wrapping (GL_REPEAT), uv in texture space (u right, v down).
   vec3 Sample(vec2 uv) const;
 };
@@ -27,10 +31,13 @@ struct Material {
   vec3 kd{0.8f};        // diffuse albedo (glTF base colour), linear, each channel in [0, 1)
   vec3 ke{0.0f};        // emitted radiance from the front face, scene units, >= 0
   int kd_texture = -1;  // index into Scene::textures, multiplies kd
-  // Specular parameters (used by the tracer; the baker treats every surface as diffuse).
-  vec3 ks{0.0f};
-  float roughness = 1.0f;  // perceptual roughness (alpha = roughness^2)
-  float metallic = 0.0f;
+  // Specular parameters (used by the tracer; the baker treats every surface as Lambertian
+  // with albedo kd). docs/materials.md has the MTL and glTF mappings.
+  vec3 ks{0.0f};           // F0 of the dielectric layer; 0 (and metallic 0): no specular
+  float roughness = 1.0f;  // perceptual roughness in [0, 1] (alpha = roughness^2)
+  float metallic = 0.0f;   // in [0, 1]; F0 = mix(ks, base colour, metallic)
+  int mr_texture = -1;     // glTF metallicRoughnessTexture (G: roughness, B: metallic factors)
+  bool Specular() const { return metallic > 0 || ks.r > 0 || ks.g > 0 || ks.b > 0; }
   bool Emissive() const { return ke.r > 0 || ke.g > 0 || ke.b > 0; }
 };
 
@@ -45,6 +52,10 @@ struct Scene {
   std::vector<Material> materials;
   std::vector<Texture> textures;
   Aabb bounds;
+  // From a baked scene (rad-baker's scene.gltf): the lightmap page of every triangle and the
+  // page files (absolute paths); empty for other scenes.
+  std::vector<uint32_t> lightmap_page;
+  std::vector<std::string> lightmap_files;
   std::vector<std::string> warnings;
   int64_t degenerate_dropped = 0;
 

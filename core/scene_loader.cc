@@ -9,6 +9,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include <OpenImageIO/filesystem.h>
@@ -77,6 +78,7 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
                     spec.format.basetype == OIIO::TypeDesc::UINT16;
   Texture t;
   t.path = path;
+  t.from_srgb = srgb;
   t.width = spec.width;
   t.height = spec.height;
   t.texels.resize(static_cast<size_t>(t.width) * t.height);
@@ -92,6 +94,36 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
     t.texels[i] = c;
   }
   return t;
+}
+
+// Names of the MTL materials that use the PBR extension (a `Pr` or `Pm` line): tinyobjloader
+// reads their values but not whether they were given (Pr 0 is a valid mirror).
+std::set<std::string> PbrMaterialNames(const std::string& obj_path) {
+  std::set<std::string> names;
+  std::ifstream obj(obj_path);
+  std::string line;
+  std::vector<std::string> libs;
+  while (std::getline(obj, line)) {
+    absl::string_view l = absl::StripLeadingAsciiWhitespace(line);
+    if (!absl::ConsumePrefix(&l, "mtllib")) continue;
+    for (absl::string_view f : absl::StrSplit(l, ' ', absl::SkipWhitespace()))
+      libs.push_back((fs::path(obj_path).parent_path() / std::string(f)).string());
+  }
+  for (const std::string& lib : libs) {
+    std::ifstream mtl(lib);
+    std::string current;
+    while (std::getline(mtl, line)) {
+      absl::string_view l = absl::StripAsciiWhitespace(line);
+      if (absl::ConsumePrefix(&l, "newmtl")) {
+        current = std::string(absl::StripAsciiWhitespace(l));
+      } else if ((absl::StartsWith(l, "Pr ") || absl::StartsWith(l, "Pm ") ||
+                  absl::StartsWith(l, "Pr\t") || absl::StartsWith(l, "Pm\t")) &&
+                 !current.empty()) {
+        names.insert(current);
+      }
+    }
+  }
+  return names;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -180,16 +212,20 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
     scene->warnings.push_back(absl::StrCat(path, ": ", w));
   }
   const tinyobj::attrib_t& attrib = reader.GetAttrib();
+  const std::set<std::string> pbr_materials = PbrMaterialNames(path);
   for (const tinyobj::material_t& m : reader.GetMaterials()) {
     Material mat;
     mat.name = m.name;
     mat.kd = vec3(m.diffuse[0], m.diffuse[1], m.diffuse[2]);
     mat.ke = vec3(m.emission[0], m.emission[1], m.emission[2]);
     mat.ks = vec3(m.specular[0], m.specular[1], m.specular[2]);
-    // PBR extension (Pr/Pm) when present; otherwise Ns maps to roughness (docs/materials.md).
-    if (m.roughness > 0 || m.metallic > 0) {
-      mat.roughness = m.roughness;
-      mat.metallic = m.metallic;
+    // PBR extension (Pr/Pm) when present: glTF's metallic-roughness, dielectric F0 = Ks or
+    // 0.04. Otherwise classic MTL: F0 = Ks (none when Ks is 0), Ns maps to roughness by
+    // alpha = sqrt(2 / (Ns + 2)) (Walter et al. 2007). docs/materials.md.
+    if (pbr_materials.count(m.name)) {
+      mat.roughness = std::clamp(m.roughness, 0.0f, 1.0f);
+      mat.metallic = std::clamp(m.metallic, 0.0f, 1.0f);
+      if (mat.ks.r <= 0 && mat.ks.g <= 0 && mat.ks.b <= 0) mat.ks = vec3(0.04f);
     } else {
       mat.roughness = std::sqrt(std::sqrt(2.0f / (std::max(m.shininess, 0.0f) + 2.0f)));
     }
@@ -406,8 +442,10 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
       return absl::NotFoundError(absl::StrCat(path, ": images[", i, "]: ", why));
     }
   }
-  std::map<int, int> texture_of_image;
-  auto texture_for = [&](int texture_index, const std::string& where) -> absl::StatusOr<int> {
+  std::map<std::pair<int, bool>, int> texture_of_image;
+  // linear: data textures (metallic-roughness) undo the sRGB decoding of 8/16-bit images.
+  auto texture_for = [&](int texture_index, const std::string& where,
+                         bool linear = false) -> absl::StatusOr<int> {
     if (texture_index < 0) return -1;
     if (texture_index >= static_cast<int>(model.textures.size()))
       return absl::InvalidArgumentError(
@@ -417,8 +455,17 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
       return absl::InvalidArgumentError(absl::StrCat(path, ": ", where, ": texture has no image"));
     if (!ctx.decoded[src].ok()) return ctx.decoded[src].status();
     // One scene texture per glTF image, however many materials share it.
-    auto [it, inserted] = texture_of_image.emplace(src, static_cast<int>(scene->textures.size()));
-    if (inserted) scene->textures.push_back(*ctx.decoded[src]);
+    auto [it, inserted] =
+        texture_of_image.emplace(std::pair(src, linear), static_cast<int>(scene->textures.size()));
+    if (inserted) {
+      Texture t = *ctx.decoded[src];
+      if (linear && t.linear == false && t.from_srgb)
+        for (vec3& c : t.texels)
+          for (int k = 0; k < 3; ++k)
+            c[k] = c[k] <= 0.0031308f ? 12.92f * c[k] : 1.055f * std::pow(c[k], 1 / 2.4f) - 0.055f;
+      t.linear = linear;
+      scene->textures.push_back(std::move(t));
+    }
     return it->second;
   };
   for (size_t i = 0; i < model.materials.size(); ++i) {
@@ -427,8 +474,30 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
     Material m;
     m.name = gm.name.empty() ? absl::StrCat("materials[", i, "]") : gm.name;
     m.kd = vec3(pbr.baseColorFactor[0], pbr.baseColorFactor[1], pbr.baseColorFactor[2]);
-    m.metallic = static_cast<float>(pbr.metallicFactor);
-    m.roughness = static_cast<float>(pbr.roughnessFactor);
+    m.metallic = std::clamp(static_cast<float>(pbr.metallicFactor), 0.0f, 1.0f);
+    m.roughness = std::clamp(static_cast<float>(pbr.roughnessFactor), 0.0f, 1.0f);
+    // Dielectric F0: 0.04 (ior 1.5), or from KHR_materials_ior / KHR_materials_specular.
+    float ior = 1.5f;
+    if (auto it = gm.extensions.find("KHR_materials_ior"); it != gm.extensions.end()) {
+      const tinygltf::Value& v = it->second.Get("ior");
+      if (v.IsNumber()) ior = static_cast<float>(v.GetNumberAsDouble());
+    }
+    const float r = (ior - 1) / (ior + 1);
+    vec3 spec_color(1.0f);
+    float spec_factor = 1.0f;
+    if (auto it = gm.extensions.find("KHR_materials_specular"); it != gm.extensions.end()) {
+      const tinygltf::Value& f = it->second.Get("specularFactor");
+      if (f.IsNumber()) spec_factor = static_cast<float>(f.GetNumberAsDouble());
+      const tinygltf::Value& c = it->second.Get("specularColorFactor");
+      if (c.IsArray() && c.ArrayLen() == 3)
+        for (int k = 0; k < 3; ++k)
+          if (c.Get(k).IsNumber()) spec_color[k] = static_cast<float>(c.Get(k).GetNumberAsDouble());
+    }
+    m.ks = glm::clamp(glm::min(vec3(r * r) * spec_color, vec3(1.0f)) * spec_factor, 0.0f, 1.0f);
+    auto mr = texture_for(pbr.metallicRoughnessTexture.index,
+                          absl::StrCat("materials[", i, "].metallicRoughnessTexture"), true);
+    if (!mr.ok()) return mr.status();
+    m.mr_texture = *mr;
     float strength = 1.0f;
     if (auto it = gm.extensions.find("KHR_materials_emissive_strength");
         it != gm.extensions.end()) {
@@ -445,6 +514,7 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
   const uint32_t default_material = static_cast<uint32_t>(scene->materials.size());
   bool used_default = false;
   bool any_uv1 = false, all_uv1 = true;
+  bool any_page = false, all_pages = true;
   std::function<absl::Status(int, const glm::dmat4&, int)> visit =
       [&](int node_index, const glm::dmat4& parent, int depth) -> absl::Status {
     if (node_index < 0 || node_index >= static_cast<int>(model.nodes.size()) || depth > 64)
@@ -539,8 +609,16 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
           return absl::InvalidArgumentError(
               absl::StrCat(where, ".material ", mid, " does not exist"));
         if (mid < 0) used_default = true;
+        // rad-baker's own output names each primitive's lightmap page.
+        int page = -1;
+        if (prim.extras.IsObject() && prim.extras.Has("lightmap_page") &&
+            prim.extras.Get("lightmap_page").IsInt())
+          page = prim.extras.Get("lightmap_page").GetNumberAsInt();
+        any_page |= page >= 0;
+        all_pages &= page >= 0;
         for (auto tri : tris) {
           if (flip) std::swap(tri[1], tri[2]);
+          scene->lightmap_page.push_back(page < 0 ? 0u : static_cast<uint32_t>(page));
           for (uint32_t vi : tri) {
             float v[3];
             ReadAccessor(model, pos, vi, 3, v);
@@ -602,6 +680,22 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
           path, ": TEXCOORD_1 is on some primitives only; building a new lightmap atlas"));
     scene->uv1.clear();
   }
+  if (!any_page || !all_pages || scene->uv1.empty()) {
+    scene->lightmap_page.clear();
+  } else if (model.extras.IsObject() && model.extras.Has("lightmaps") &&
+             model.extras.Get("lightmaps").IsArray()) {
+    const tinygltf::Value& files = model.extras.Get("lightmaps");
+    for (size_t i = 0; i < files.ArrayLen(); ++i) {
+      if (!files.Get(static_cast<int>(i)).IsString())
+        return absl::InvalidArgumentError(absl::StrCat(path, ": extras.lightmaps[", i, "] is not a string"));
+      const std::string f = files.Get(static_cast<int>(i)).Get<std::string>();
+      // Lightmap files are relative names inside the bake directory, never absolute paths.
+      if (f.empty() || fs::path(f).is_absolute() || absl::StrContains(f, ".."))
+        return absl::InvalidArgumentError(
+            absl::StrCat(path, ": extras.lightmaps[", i, "] = '", f, "' is not a relative name"));
+      scene->lightmap_files.push_back((fs::path(path).parent_path() / f).string());
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -631,6 +725,7 @@ absl::Status Finalize(const SceneLimits& limits, Scene* scene) {
       if (has_uv1) scene->uv1[3 * out + k] = scene->uv1[3 * t + k];
     }
     scene->material[out] = scene->material[t];
+    if (!scene->lightmap_page.empty()) scene->lightmap_page[out] = scene->lightmap_page[t];
     ++out;
   }
   scene->positions.resize(3 * out);
@@ -638,6 +733,7 @@ absl::Status Finalize(const SceneLimits& limits, Scene* scene) {
   scene->uv0.resize(3 * out);
   if (has_uv1) scene->uv1.resize(3 * out);
   scene->material.resize(out);
+  if (!scene->lightmap_page.empty()) scene->lightmap_page.resize(out);
   if (scene->degenerate_dropped > 0)
     scene->warnings.push_back(absl::StrCat(scene->source_path, ": dropped ",
                                            scene->degenerate_dropped, " degenerate triangle(s)"));
