@@ -64,8 +64,8 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
     } else if (m.ks != vec3(0.04f)) {
       ext["KHR_materials_specular"] = {
           {"specularFactor", ks_peak},
-          {"specularColorFactor", {m.ks.r / ks_peak / 0.04f, m.ks.g / ks_peak / 0.04f,
-                                   m.ks.b / ks_peak / 0.04f}}};
+          {"specularColorFactor",
+           {m.ks.r / ks_peak / 0.04f, m.ks.g / ks_peak / 0.04f, m.ks.b / ks_peak / 0.04f}}};
     }
     const float peak = std::max({m.ke.r, m.ke.g, m.ke.b});
     if (peak > 0) {

@@ -89,8 +89,8 @@ struct AlbedoTable {
         double a = 0, b = 0;
         for (int sy = 0; sy < kStrata; ++sy)
           for (int sx = 0; sx < kStrata; ++sx) {
-            const vec3 h = SampleGgxVisibleNormal(wo, alpha, (sx + 0.5f) / kStrata,
-                                                  (sy + 0.5f) / kStrata);
+            const vec3 h =
+                SampleGgxVisibleNormal(wo, alpha, (sx + 0.5f) / kStrata, (sy + 0.5f) / kStrata);
             const float oh = glm::dot(wo, h);
             const vec3 wi = 2.0f * oh * h - wo;
             if (wi.z <= 0 || oh <= 0) continue;
@@ -122,9 +122,10 @@ vec3 SpecularAlbedo(const vec3& f0, float cos_o, float alpha) {
   }
   const AlbedoTable& t = Table();
   const float x = std::clamp(c * kTable - 0.5f, 0.0f, kTable - 1.0f);
-  const float y = std::clamp((alpha - kDeltaAlpha) / (1 - kDeltaAlpha) * (kTable - 1), 0.0f,
-                             kTable - 1.0f);
-  const int x0 = std::min(static_cast<int>(x), kTable - 2), y0 = std::min(static_cast<int>(y), kTable - 2);
+  const float y =
+      std::clamp((alpha - kDeltaAlpha) / (1 - kDeltaAlpha) * (kTable - 1), 0.0f, kTable - 1.0f);
+  const int x0 = std::min(static_cast<int>(x), kTable - 2),
+            y0 = std::min(static_cast<int>(y), kTable - 2);
   const float fx = x - x0, fy = y - y0;
   float v[2];
   for (int k = 0; k < 2; ++k)

@@ -45,7 +45,7 @@ struct SurfaceBsdf {
   vec3 f0{0.0f};              // specular F0 = mix(dielectric_f0, base colour, metallic)
   vec3 dielectric_f0{0.0f};   // the dielectric layer's F0 (Ks, or 0.04)
   float alpha = 1.0f;
-  bool specular = false;      // false: pure Lambertian (no Ks, not metallic)
+  bool specular = false;  // false: pure Lambertian (no Ks, not metallic)
 
   bool Delta() const { return specular && alpha < kDeltaAlpha; }
   // Diffuse albedo after layering: what the lightmap's H is multiplied by. Energy the

@@ -23,7 +23,8 @@ double IntegrateOverH(double alpha, G g, int nu = 1500, int nv = 600) {
     for (int j = 0; j < nv; ++j) {
       const double ph = 2 * kPi * (j + 0.5) / nv;
       const vec3 h(static_cast<float>(std::sin(th) * std::cos(ph)),
-                   static_cast<float>(std::sin(th) * std::sin(ph)), static_cast<float>(std::cos(th)));
+                   static_cast<float>(std::sin(th) * std::sin(ph)),
+                   static_cast<float>(std::cos(th)));
       const double p = GgxD(std::cos(th), alpha) * std::cos(th);
       sum += g(h) / p;
     }
@@ -87,7 +88,8 @@ TEST(Ggx, DirectionalAlbedoMatchesReferenceValues) {
   for (double alpha : {0.1, 0.35, 0.5, 0.8, 1.0})
     for (double c : {0.1, 0.3, 0.5, 0.8, 0.98}) {
       const double q = AlbedoByQuadrature(c, alpha);
-      const float t = SpecularAlbedo(vec3(1.0f), static_cast<float>(c), static_cast<float>(alpha)).x;
+      const float t =
+          SpecularAlbedo(vec3(1.0f), static_cast<float>(c), static_cast<float>(alpha)).x;
       EXPECT_NEAR(t, q, 0.01 * q + 2e-3) << "alpha " << alpha << " cos " << c;
     }
 }
@@ -184,13 +186,16 @@ TEST(Ggx, WhiteFurnaceNeverAboveOne) {
       b.diffuse_albedo = vec3(1.0f);
       b.f0 = b.dielectric_f0 = vec3(0.04f);
       const vec3 wo(std::sqrt(1 - c * c), 0.0f, c);
-      const double spec = IntegrateOverH(alpha, [&](const vec3& h) {
-        const float oh = glm::dot(wo, h);
-        if (oh <= 0) return 0.0;
-        const vec3 wi = Reflect(wo, h);
-        if (wi.z <= 0) return 0.0;
-        return static_cast<double>(SpecularBrdf(wo, wi, alpha, b.f0).x) * wi.z * 4 * oh;
-      }, 600, 300);
+      const double spec = IntegrateOverH(
+          alpha,
+          [&](const vec3& h) {
+            const float oh = glm::dot(wo, h);
+            if (oh <= 0) return 0.0;
+            const vec3 wi = Reflect(wo, h);
+            if (wi.z <= 0) return 0.0;
+            return static_cast<double>(SpecularBrdf(wo, wi, alpha, b.f0).x) * wi.z * 4 * oh;
+          },
+          600, 300);
       const double total = spec + b.LayeredDiffuse(c).x;
       EXPECT_LE(total, 1.0 + 5e-3) << "alpha " << alpha << " cos " << c;
       EXPECT_GE(total, 0.97) << "alpha " << alpha << " cos " << c;  // layering loses little
@@ -200,7 +205,8 @@ TEST(Ggx, WhiteFurnaceNeverAboveOne) {
 TEST(Ggx, NoNanAtGrazingAndDegenerateInputs) {
   const vec3 grazing(1.0f, 0.0f, 0.0f);
   for (float alpha : {kDeltaAlpha, 0.01f, 0.5f, 1.0f}) {
-    const vec3 h = SampleGgxVisibleNormal(glm::normalize(vec3(1.0f, 0.0f, 1e-8f)), alpha, 0.999f, 0.5f);
+    const vec3 h =
+        SampleGgxVisibleNormal(glm::normalize(vec3(1.0f, 0.0f, 1e-8f)), alpha, 0.999f, 0.5f);
     EXPECT_TRUE(IsFinite(h));
     EXPECT_TRUE(IsFinite(SpecularBrdf(grazing, grazing, alpha, vec3(0.5f))));
     EXPECT_EQ(SpecularPdf(grazing, vec3(0, 0, 1), alpha), 0.0);

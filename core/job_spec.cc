@@ -164,6 +164,18 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
   if (tr.has_max_depth()) s.trace.max_depth = static_cast<int>(tr.max_depth());
   if (tr.has_glossy_rays()) s.trace.glossy_rays = static_cast<int>(tr.glossy_rays());
   if (tr.has_tile_size()) s.trace.tile_size = static_cast<int>(tr.tile_size());
+  if (tr.has_octree_max_depth()) s.trace.octree_max_depth = static_cast<int>(tr.octree_max_depth());
+  if (tr.has_octree_leaf_size()) s.trace.octree_leaf_size = static_cast<int>(tr.octree_leaf_size());
+  if (auto st = IntRange(
+          "trace.octree_max_depth",
+          tr.has_octree_max_depth() ? tr.octree_max_depth() : s.trace.octree_max_depth, 0, 24);
+      !st.ok())
+    return st;
+  if (auto st = IntRange(
+          "trace.octree_leaf_size",
+          tr.has_octree_leaf_size() ? tr.octree_leaf_size() : s.trace.octree_leaf_size, 1, 1024);
+      !st.ok())
+    return st;
   if (auto st = IntRange("trace.max_depth", tr.has_max_depth() ? tr.max_depth() : s.trace.max_depth,
                          0, 64);
       !st.ok())
@@ -192,6 +204,49 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
   s.seed = spec.seed();
   s.bake_only = spec.bake_only();
   return s;
+}
+
+absl::StatusOr<JobSpec> TraceSpecFromBake(const nlohmann::json& baked, const JobSpec* user,
+                                          const std::string& source) {
+  using nlohmann::json;
+  if (!baked.is_object())
+    return absl::InvalidArgumentError(absl::StrCat(source, ": bake settings are not an object"));
+  json merged = json::object();
+  for (const char* key : {"camera", "image", "trace", "seed"})
+    if (baked.contains(key)) merged[key] = baked[key];
+  if (user != nullptr) {
+    std::string text;
+    google::protobuf::util::JsonPrintOptions opt;
+    opt.preserve_proto_field_names = true;
+    if (!google::protobuf::util::MessageToJsonString(*user, &text, opt).ok())
+      return absl::InternalError("cannot print the spec");
+    const json u = json::parse(text);
+    if (u.contains("probes"))
+      return absl::InvalidArgumentError(
+          "probes: belong to the bake (rad-baker bake --spec), not to the image stage");
+    if (u.contains("bake")) {
+      const json& have = baked.contains("bake") ? baked["bake"] : json::object();
+      for (const auto& [field, value] : u["bake"].items()) {
+        const bool same = have.contains(field) &&
+                          (value.is_number() && have[field].is_number()
+                               ? std::fabs(value.get<double>() - have[field].get<double>()) <=
+                                     1e-9 * std::fabs(have[field].get<double>())
+                               : value == have[field]);
+        if (!same)
+          return absl::InvalidArgumentError(
+              absl::StrCat("bake.", field, "=", value.dump(), ": the bake in ", source, " used ",
+                           have.contains(field) ? have[field].dump() : "its default",
+                           "; a finished bake cannot change (bake again with rad-baker)"));
+      }
+    }
+    for (const char* key : {"camera", "image", "trace"}) {
+      if (!u.contains(key)) continue;
+      if (!merged.contains(key)) merged[key] = json::object();
+      for (const auto& [field, value] : u[key].items()) merged[key][field] = value;
+    }
+    if (u.contains("seed")) merged["seed"] = u["seed"];
+  }
+  return ParseJobSpecJson(merged.dump(), source);
 }
 
 nlohmann::json SettingsToJson(const JobSettings& s) {
@@ -223,7 +278,9 @@ nlohmann::json SettingsToJson(const JobSettings& s) {
       {"trace",
        {{"max_depth", s.trace.max_depth},
         {"glossy_rays", s.trace.glossy_rays},
-        {"tile_size", s.trace.tile_size}}},
+        {"tile_size", s.trace.tile_size},
+        {"octree_max_depth", s.trace.octree_max_depth},
+        {"octree_leaf_size", s.trace.octree_leaf_size}}},
       {"probes", probes},
       {"seed", s.seed},
       {"bake_only", s.bake_only},

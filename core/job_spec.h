@@ -38,6 +38,7 @@ struct ImageSettings {
 
 struct TraceSettings {
   int max_depth = 4, glossy_rays = 16, tile_size = 32;
+  int octree_max_depth = 16, octree_leaf_size = 8;
 };
 
 struct ProbeSpec {
@@ -63,6 +64,15 @@ absl::StatusOr<radiosity::v1::JobSpec> ReadJobSpecFile(const std::string& path);
 // Applies defaults (some relative to the scene's bounds) and validates every field.
 absl::StatusOr<JobSettings> ResolveJobSpec(const radiosity::v1::JobSpec& spec,
                                            const Aabb& scene_bounds);
+
+// The spec of an image stage that renders a finished bake: the bake's settings (report.json
+// `settings`) with the user spec's camera, image, trace and seed fields laid over them,
+// field by field. A `bake` field that differs from the bake's is INVALID_ARGUMENT (a
+// finished bake cannot change); so are probes (they belong to the bake). seed 0 (the proto3
+// default, indistinguishable from absent) keeps the bake's seed.
+absl::StatusOr<radiosity::v1::JobSpec> TraceSpecFromBake(const nlohmann::json& baked_settings,
+                                                         const radiosity::v1::JobSpec* user,
+                                                         const std::string& source);
 
 // The settings actually used, for report.json (snake_case, the JobSpec field names).
 nlohmann::json SettingsToJson(const JobSettings& s);

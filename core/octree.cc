@@ -301,6 +301,24 @@ std::vector<Octree::Cell> Octree::LeafCells() const {
   return out;
 }
 
+bool Octree::LocateLeaf(const vec3& p, Cell* cell) const {
+  Aabb box = root_cell_;
+  for (int k = 0; k < 3; ++k)
+    if (!(p[k] >= box.lo[k] && p[k] <= box.hi[k])) return false;
+  int32_t code = root_;
+  int depth = 0;
+  while (code >= 0) {
+    const vec3 c = box.Center();
+    const int i = (p.x >= c.x ? 1 : 0) | (p.y >= c.y ? 2 : 0) | (p.z >= c.z ? 4 : 0);
+    code = nodes_[code].child[i];
+    box = Octant(box, i);
+    ++depth;
+  }
+  if (code == kEmpty) return false;
+  *cell = Cell{box, depth, static_cast<int>(leaves_[~code].count)};
+  return true;
+}
+
 namespace {
 typedef float v8f __attribute__((vector_size(32)));
 typedef int32_t v8i __attribute__((vector_size(32)));

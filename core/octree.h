@@ -64,6 +64,9 @@ class Octree {
     int triangles = 0;
   };
   std::vector<Cell> LeafCells() const;
+  // The leaf cell (octant box, depth, triangle count) containing p; false outside the tree
+  // or in an empty octant.
+  bool LocateLeaf(const vec3& p, Cell* cell) const;
 
   // Internal layout, public for the builder in octree.cc.
   struct Node {

@@ -687,7 +687,8 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
     const tinygltf::Value& files = model.extras.Get("lightmaps");
     for (size_t i = 0; i < files.ArrayLen(); ++i) {
       if (!files.Get(static_cast<int>(i)).IsString())
-        return absl::InvalidArgumentError(absl::StrCat(path, ": extras.lightmaps[", i, "] is not a string"));
+        return absl::InvalidArgumentError(
+            absl::StrCat(path, ": extras.lightmaps[", i, "] is not a string"));
       const std::string f = files.Get(static_cast<int>(i)).Get<std::string>();
       // Lightmap files are relative names inside the bake directory, never absolute paths.
       if (f.empty() || fs::path(f).is_absolute() || absl::StrContains(f, ".."))

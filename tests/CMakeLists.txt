@@ -13,8 +13,15 @@ add_test(NAME rad_baker_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${CM
 set_tests_properties(rad_baker_cli PROPERTIES LABELS gl TIMEOUT 300)
 
 # The tracer's CPU tests (octree against Embree as an oracle, shading, tiles).
-add_executable(trace_tests octree_embree_test.cc)
+add_executable(trace_tests octree_embree_test.cc tracer_test.cc)
 target_compile_options(trace_tests PRIVATE ${RAD_WARNINGS})
-target_link_libraries(trace_tests PRIVATE rad_core embree GTest::gtest_main)
+target_link_libraries(trace_tests PRIVATE rad_trace embree GTest::gtest_main)
 target_compile_definitions(trace_tests PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(trace_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS trace TIMEOUT 900)
+
+# Bake + trace end to end against the Cycles glossy reference (needs GL: llvmpipe).
+add_executable(gl_trace_test gl_trace_test.cc)
+target_compile_options(gl_trace_test PRIVATE ${RAD_WARNINGS})
+target_link_libraries(gl_trace_test PRIVATE rad_bake rad_trace GTest::gtest_main)
+target_compile_definitions(gl_trace_test PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(gl_trace_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS gl TIMEOUT 900)

@@ -1,0 +1,56 @@
+#include "core/image_io.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+
+namespace rad {
+
+absl::Status WriteExr(const std::string& path, const RgbImage& image) {
+  auto out = OIIO::ImageOutput::create(path);
+  OIIO::ImageSpec spec(image.width, image.height, 3, OIIO::TypeDesc::FLOAT);
+  if (!out || !out->open(path, spec) ||
+      !out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()) || !out->close())
+    return absl::InternalError(absl::StrCat(path, ": cannot write: ", OIIO::geterror()));
+  return absl::OkStatus();
+}
+
+unsigned char ToneMapClip(float linear, float exposure_stops) {
+  float v = linear * std::exp2(exposure_stops);
+  v = std::isfinite(v) ? std::clamp(v, 0.0f, 1.0f) : 0.0f;
+  const float s = v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1 / 2.4f) - 0.055f;
+  return static_cast<unsigned char>(std::lround(std::clamp(s, 0.0f, 1.0f) * 255.0f));
+}
+
+absl::Status WritePng(const std::string& path, const RgbImage& image, float exposure_stops) {
+  std::vector<unsigned char> px(image.pixels.size() * 3);
+  for (size_t i = 0; i < image.pixels.size(); ++i)
+    for (int c = 0; c < 3; ++c) px[3 * i + c] = ToneMapClip(image.pixels[i][c], exposure_stops);
+  auto out = OIIO::ImageOutput::create(path);
+  if (!out ||
+      !out->open(path, OIIO::ImageSpec(image.width, image.height, 3, OIIO::TypeDesc::UINT8)) ||
+      !out->write_image(OIIO::TypeDesc::UINT8, px.data()) || !out->close())
+    return absl::InternalError(absl::StrCat(path, ": cannot write: ", OIIO::geterror()));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<RgbImage> ReadImage(const std::string& path) {
+  auto in = OIIO::ImageInput::open(path);
+  if (!in) return absl::NotFoundError(absl::StrCat(path, ": cannot read: ", OIIO::geterror()));
+  const OIIO::ImageSpec& spec = in->spec();
+  std::vector<float> px(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
+  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, px.data()))
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", in->geterror()));
+  RgbImage img;
+  img.width = spec.width;
+  img.height = spec.height;
+  img.pixels.resize(static_cast<size_t>(spec.width) * spec.height);
+  for (size_t i = 0; i < img.pixels.size(); ++i)
+    for (int c = 0; c < 3; ++c)
+      img.pixels[i][c] = px[i * spec.nchannels + std::min(c, spec.nchannels - 1)];
+  return img;
+}
+
+}  // namespace rad

@@ -1,0 +1,101 @@
+// rad-tracer: the ray-tracing worker.
+//   rad-tracer render --baked BAKE_DIR [--spec SPEC.json] --out DIR [--threads N] [--exposure EV]
+//   rad-tracer render-tile --baked BAKE_DIR --tile X,Y [--spec SPEC.json] --out DIR
+//   rad-tracer octree-view --baked BAKE_DIR [--spec SPEC.json] --out DIR
+// Exit codes: 0 success; 1 bad input (bake directory, spec; the message names the file or
+// field); 2 usage error; 3 internal error.
+#include <unistd.h>
+
+#include <csignal>
+#include <cstring>
+#include <string>
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "worker/trace/render.h"
+
+namespace {
+
+std::string g_repro;  // the command line, printed if we crash
+
+void OnCrash(int sig) {
+  const char* msg = "\nrad-tracer crashed; reproduce with:\n  ";
+  (void)!write(2, msg, std::strlen(msg));
+  (void)!write(2, g_repro.data(), g_repro.size());
+  (void)!write(2, "\n", 1);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv, argv + argc);
+  g_repro = absl::StrJoin(args, " ");
+  for (int sig : {SIGSEGV, SIGABRT, SIGFPE, SIGBUS}) std::signal(sig, OnCrash);
+
+  CLI::App app{"rad-tracer: renders images of baked scenes (lightmaps + octree ray tracing)"};
+  app.require_subcommand(1);
+  rad::RenderJob job;
+  job.command_line = g_repro;
+  std::string tile;
+  auto common = [&](CLI::App* c) {
+    c->add_option("--baked", job.baked_dir,
+                  "rad-baker output directory (report.json, scene.gltf, lightmaps/)")
+        ->required();
+    c->add_option("--spec", job.spec_path,
+                  "job spec JSON: its camera, image, trace and seed override the bake's");
+    c->add_option("--out", job.out_dir, "output directory")->required();
+    c->add_option("--threads", job.threads, "worker threads (default: all cores)")
+        ->check(CLI::Range(0, 4096));
+  };
+  auto* render =
+      app.add_subcommand("render", "render every tile in this process, without a server");
+  common(render);
+  render->add_option("--exposure", job.exposure_stops, "PNG exposure in stops (default 0)")
+      ->check(CLI::Range(-64.0, 64.0));
+  auto* one =
+      app.add_subcommand("render-tile", "render one tile alone (debugging): DIR/tile_X_Y.exr");
+  common(one);
+  one->add_option("--tile", tile, "tile corner X,Y in pixels (multiples of trace.tile_size)")
+      ->required();
+  auto* view =
+      app.add_subcommand("octree-view", "debug image of the octree's leaf cells: DIR/octree.png");
+  common(view);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
+  spdlog::set_default_logger(spdlog::stderr_color_mt("rad-tracer"));
+  if (one->parsed()) {
+    std::vector<std::string> xy = absl::StrSplit(tile, ',');
+    rad::TileRect t;
+    if (xy.size() != 2 || !absl::SimpleAtoi(xy[0], &t.x0) || !absl::SimpleAtoi(xy[1], &t.y0)) {
+      spdlog::error("--tile {}: expected X,Y", tile);
+      return 2;
+    }
+    job.tile = t;
+  }
+  job.octree_view = view->parsed();
+  const absl::Status st = rad::RunRender(job);
+  if (!st.ok()) {
+    spdlog::error("{}", st.ToString());
+    switch (st.code()) {
+      case absl::StatusCode::kInvalidArgument:
+      case absl::StatusCode::kNotFound:
+      case absl::StatusCode::kResourceExhausted:
+      case absl::StatusCode::kPermissionDenied:
+        return 1;
+      default:
+        return 3;
+    }
+  }
+  return 0;
+}

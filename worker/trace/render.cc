@@ -1,0 +1,245 @@
+#include "worker/trace/render.h"
+
+#include <atomic>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/image_io.h"
+#include "core/scene_loader.h"
+
+namespace rad {
+namespace fs = std::filesystem;
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+std::string CpuModel() {
+  std::ifstream f("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(f, line))
+    if (line.rfind("model name", 0) == 0) {
+      const size_t c = line.find(':');
+      return c == std::string::npos ? line : line.substr(c + 2);
+    }
+  return "unknown";
+}
+
+nlohmann::json StatsJson(const TraceStats& s) {
+  return {{"samples", s.samples},
+          {"reflection_rays", s.reflection_rays},
+          {"shadow_rays", s.shadow_rays},
+          {"glossy_branches", s.glossy_branches},
+          {"mirror_bounces", s.mirror_bounces},
+          {"non_finite_samples", s.non_finite_samples}};
+}
+
+nlohmann::json OctreeJson(const OctreeStats& s) {
+  return {{"triangles", s.triangles},
+          {"inner_nodes", s.inner_nodes},
+          {"leaves", s.leaves},
+          {"empty_children", s.empty_children},
+          {"triangle_refs", s.triangle_refs},
+          {"refs_per_triangle",
+           s.triangles > 0 ? static_cast<double>(s.triangle_refs) / s.triangles : 0.0},
+          {"max_depth_reached", s.max_depth_reached},
+          {"mean_leaf_depth", s.mean_leaf_depth},
+          {"max_leaf_size", s.max_leaf_size},
+          {"leaves_at_max_depth", s.leaves_at_max_depth},
+          {"memory_bytes", s.memory_bytes},
+          {"build_seconds", s.build_seconds}};
+}
+
+}  // namespace
+
+absl::StatusOr<LoadedBake> LoadBake(const std::string& baked_dir, const std::string& spec_path,
+                                    int threads) {
+  const auto start = std::chrono::steady_clock::now();
+  LoadedBake out;
+  const fs::path dir(baked_dir);
+  std::ifstream rf(dir / "report.json");
+  if (!rf)
+    return absl::NotFoundError(absl::StrCat(
+        baked_dir, ": not a bake directory (no report.json; make one with rad-baker bake)"));
+  try {
+    out.bake_report = nlohmann::json::parse(rf);
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat((dir / "report.json").string(), ": ", e.what()));
+  }
+  if (!out.bake_report.contains("settings"))
+    return absl::InvalidArgumentError(
+        absl::StrCat((dir / "report.json").string(), ": no settings (not a rad-baker report)"));
+  std::optional<radiosity::v1::JobSpec> user;
+  if (!spec_path.empty()) {
+    auto s = ReadJobSpecFile(spec_path);
+    if (!s.ok()) return s.status();
+    user = *std::move(s);
+  }
+  auto spec = TraceSpecFromBake(out.bake_report["settings"], user ? &*user : nullptr,
+                                (dir / "report.json").string());
+  if (!spec.ok()) return spec.status();
+  auto scene = LoadScene((dir / "scene.gltf").string());
+  if (!scene.ok()) return scene.status();
+  if (scene->lightmap_files.empty())
+    return absl::InvalidArgumentError(
+        absl::StrCat((dir / "scene.gltf").string(), ": names no lightmaps (not a rad-baker bake)"));
+  auto lightmap = ReadLightmapExr(scene->lightmap_files);
+  if (!lightmap.ok()) return lightmap.status();
+  auto settings = ResolveJobSpec(*spec, scene->bounds);
+  if (!settings.ok()) return settings.status();
+  OctreeOptions oo;
+  oo.max_depth = settings->trace.octree_max_depth;
+  oo.max_leaf_triangles = settings->trace.octree_leaf_size;
+  auto tracer = Tracer::Create(*std::move(scene), *std::move(lightmap), *settings, oo, threads);
+  if (!tracer.ok()) return tracer.status();
+  out.tracer = *std::move(tracer);
+  out.load_seconds = Seconds(start);
+  return out;
+}
+
+absl::Status RunRender(const RenderJob& job) {
+  auto loaded = LoadBake(job.baked_dir, job.spec_path, job.threads);
+  if (!loaded.ok()) return loaded.status();
+  const Tracer& tracer = *loaded->tracer;
+  const JobSettings& s = tracer.settings();
+  std::error_code ec;
+  fs::create_directories(job.out_dir, ec);
+  if (ec) return absl::PermissionDeniedError(absl::StrCat(job.out_dir, ": ", ec.message()));
+  const fs::path out(job.out_dir);
+  const OctreeStats& os = tracer.octree().stats();
+  spdlog::info("scene={} triangles={} emitters={} octree: {} leaves, depth {}, {:.1f} MB, {:.2f} s",
+               tracer.scene().source_path, os.triangles, tracer.emitter_triangles(), os.leaves,
+               os.max_depth_reached, os.memory_bytes / 1e6, os.build_seconds);
+
+  nlohmann::json report;
+  report["project"] = {{"name", "radiosity"}, {"version", RAD_VERSION}, {"commit", RAD_GIT_COMMIT}};
+  report["command"] = job.command_line;
+  report["bake"] = {
+      {"dir", job.baked_dir},
+      {"scene", loaded->bake_report.value("scene", nlohmann::json::object())},
+      {"gl_renderer",
+       loaded->bake_report.contains("gl") ? loaded->bake_report["gl"].value("renderer", "") : ""}};
+  const nlohmann::json all = SettingsToJson(s);
+  report["settings"] = {{"camera", all["camera"]},
+                        {"image", all["image"]},
+                        {"trace", all["trace"]},
+                        {"seed", all["seed"]}};
+  report["octree"] = OctreeJson(os);
+  report["device"] = {
+      {"cpu", CpuModel()},
+      {"threads",
+       job.threads > 0 ? job.threads : static_cast<int>(std::thread::hardware_concurrency())}};
+
+  if (job.octree_view) {
+    RgbImage img{s.image.width, s.image.height, tracer.RenderOctreeView()};
+    if (auto st = WritePng((out / "octree.png").string(), img); !st.ok()) return st;
+    report["outputs"] = {{"octree_view", "octree.png"}};
+  } else {
+    std::vector<TileRect> tiles = tracer.Tiles();
+    if (job.tile) {
+      const TileRect t = *job.tile;
+      if (t.x0 < 0 || t.y0 < 0 || t.x0 >= s.image.width || t.y0 >= s.image.height ||
+          t.x0 % s.trace.tile_size || t.y0 % s.trace.tile_size)
+        return absl::InvalidArgumentError(absl::StrCat(
+            "--tile ", t.x0, ",", t.y0, ": must be a tile corner (multiples of trace.tile_size=",
+            s.trace.tile_size, ") inside the ", s.image.width, "x", s.image.height, " image"));
+      tiles = {TileRect{t.x0, t.y0, std::min(s.trace.tile_size, s.image.width - t.x0),
+                        std::min(s.trace.tile_size, s.image.height - t.y0)}};
+    }
+    const auto start = std::chrono::steady_clock::now();
+    RgbImage img;
+    img.width = job.tile ? tiles[0].width : s.image.width;
+    img.height = job.tile ? tiles[0].height : s.image.height;
+    img.pixels.assign(static_cast<size_t>(img.width) * img.height, vec3(0.0f));
+    std::vector<float> variance(img.pixels.size(), 0.0f);
+    TraceStats stats;
+    std::mutex mu;
+    std::atomic<size_t> next{0}, done{0};
+    const int threads = std::max(
+        1, job.threads > 0 ? job.threads : static_cast<int>(std::thread::hardware_concurrency()));
+    auto last_log = std::chrono::steady_clock::now();
+    auto work = [&] {
+      for (size_t i; (i = next.fetch_add(1)) < tiles.size();) {
+        TileResult r = tracer.RenderTile(tiles[i]);
+        const int ox = job.tile ? r.rect.x0 : 0, oy = job.tile ? r.rect.y0 : 0;
+        for (int y = 0; y < r.rect.height; ++y)
+          for (int x = 0; x < r.rect.width; ++x) {
+            const size_t dst =
+                static_cast<size_t>(r.rect.y0 - oy + y) * img.width + (r.rect.x0 - ox + x);
+            img.pixels[dst] = r.rgb[static_cast<size_t>(y) * r.rect.width + x];
+            variance[dst] = r.variance[static_cast<size_t>(y) * r.rect.width + x];
+          }
+        std::lock_guard<std::mutex> lock(mu);
+        stats.Add(r.stats);
+        const size_t d = ++done;
+        if (Seconds(last_log) > 2.0 || d == tiles.size()) {
+          last_log = std::chrono::steady_clock::now();
+          spdlog::info("tiles {}/{} ({:.0f}%) {:.1f} s", d, tiles.size(), 100.0 * d / tiles.size(),
+                       Seconds(start));
+        }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+    for (auto& t : pool) t.join();
+    const double render_s = Seconds(start);
+    const std::string exr = job.tile ? absl::StrCat("tile_", tiles[0].x0, "_", tiles[0].y0, ".exr")
+                                     : std::string("image.exr");
+    if (auto st = WriteExr((out / exr).string(), img); !st.ok()) return st;
+    report["outputs"] = {{"image_exr", exr}};
+    if (!job.tile) {
+      if (auto st = WritePng((out / "image.png").string(), img, job.exposure_stops); !st.ok())
+        return st;
+      report["outputs"]["image_png"] = "image.png";
+      report["outputs"]["tone_mapping"] = {{"operator", "clip"},
+                                           {"exposure_stops", job.exposure_stops}};
+    } else {
+      report["tile"] = {{"x0", tiles[0].x0},
+                        {"y0", tiles[0].y0},
+                        {"width", tiles[0].width},
+                        {"height", tiles[0].height}};
+    }
+    const int64_t rays =
+        stats.samples - stats.background_samples + stats.reflection_rays + stats.shadow_rays;
+    report["rays"] = StatsJson(stats);
+    report["rays"]["traced_total"] = rays;
+    report["rays"]["per_second"] = render_s > 0 ? rays / render_s : 0.0;
+    nlohmann::json skipped = {{"background_tiles", stats.background_tiles},
+                              {"background_samples", stats.background_samples},
+                              {"emitter_hits_unshaded", stats.emitter_hits},
+                              {"back_face_hits_black", stats.back_face_hits},
+                              {"depth_limited", stats.depth_limited}};
+    if (!tracer.has_specular())
+      skipped["reflection_rays"] = "no glossy or specular material: no reflection rays";
+    else if (s.trace.max_depth == 0)
+      skipped["reflection_rays"] = "trace.max_depth is 0: no reflection rays";
+    if (tracer.emitter_triangles() == 0)
+      skipped["highlights"] = "no emitters: no highlight samples";
+    report["skipped"] = skipped;
+    const ImageError err = EstimateImageError(img.pixels, variance);
+    report["estimated_error"] = {{"rmse", err.rmse},
+                                 {"mean_relative_stderr", err.mean_relative_stderr},
+                                 {"basis", "per-pixel sample variance of luminance / samples"}};
+    report["timing"] = {{"load_seconds", loaded->load_seconds}, {"render_seconds", render_s}};
+    spdlog::info("rendered {} tiles in {:.2f} s, {:.3g} rays/s, estimated relative error {:.3g}",
+                 tiles.size(), render_s, render_s > 0 ? rays / render_s : 0.0,
+                 err.mean_relative_stderr);
+    if (stats.non_finite_samples > 0)
+      spdlog::warn("{} non-finite samples were dropped", stats.non_finite_samples);
+  }
+  std::ofstream f(out / "report.json");
+  f << report.dump(2) << "\n";
+  if (!f) return absl::InternalError(absl::StrCat(job.out_dir, "/report.json: cannot write"));
+  return absl::OkStatus();
+}
+
+}  // namespace rad
