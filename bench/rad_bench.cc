@@ -7,6 +7,8 @@
 //     2048 x 2048 lightmap. Writes DIR/bake.csv, DIR/bake_pareto.png, DIR/bake_summary.json.
 //   rad-bench bake-memory   one pass on a 2048 x 2048 lightmap, prints peak_memory_bytes=N
 // Protobuf (via baker.h) before OpenImageIO: OIIO's byte-swap helpers hide <byteswap.h>'s.
+#include "bench/trace_vs_embree.h"
+#include "core/sysinfo.h"
 #include "worker/bake/baker.h"
 
 #include <chrono>
@@ -32,14 +34,6 @@ namespace rad {
 namespace {
 
 using nlohmann::json;
-
-std::string CpuModel() {
-  std::ifstream f("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(f, line))
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  return "unknown CPU";
-}
 
 struct Row {
   std::string scene;
@@ -498,6 +492,16 @@ int main(int argc, char** argv) {
   bake->add_option("--reference", reference, "Cycles reference EXR of the Cornell box (128 x 128)");
   bake->add_flag("--quick", quick, "a small sweep (smoke test)");
   app.add_subcommand("bake-memory", "one pass on a 2048 x 2048 lightmap; prints peak_memory_bytes");
+  auto* tve = app.add_subcommand(
+      "trace-vs-embree",
+      "octree vs Embree rtcIntersect1 on the same rays; last line octree_vs_embree=");
+  tve->add_option("--out", out, "output directory (trace_vs_embree.json)");
+  tve->add_flag("--quick", quick, "smaller meshes and ray sets (smoke test)");
+  rad::OctreeOptions octree;
+  tve->add_option("--octree-max-depth", octree.max_depth, "octree depth limit")
+      ->check(CLI::Range(0, 24));
+  tve->add_option("--octree-leaf-size", octree.max_leaf_triangles, "octree leaf size")
+      ->check(CLI::Range(1, 1024));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -505,5 +509,9 @@ int main(int argc, char** argv) {
   }
   spdlog::set_level(spdlog::level::warn);
   if (app.got_subcommand("bake-memory")) return rad::BakeMemory();
+  if (tve->parsed()) {
+    std::filesystem::create_directories(out);
+    return rad::TraceVsEmbree(out, quick, octree);
+  }
   return rad::Bake(out, reference, quick, argv[0]);
 }

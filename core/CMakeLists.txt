@@ -6,15 +6,20 @@ add_library(rad_core STATIC
   job_spec.cc
   lightmap.cc
   octree.cc
+  octree_avx2.cc
   probes.cc
   procedural.cc
   radiosity_solver.cc
   scene.cc
-  scene_loader.cc)
+  scene_loader.cc
+  sysinfo.cc)
 target_include_directories(rad_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(rad_core PRIVATE ${RAD_WARNINGS})
 # The octree's 8-wide box tests use GCC vector extensions; -O3 lets them vectorise.
-set_source_files_properties(octree.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi")
+# octree_avx2.cc is the same kernel for AVX2 CPUs (picked at run time); no FMA contraction,
+# so both kernels give bit-identical hits.
+set_source_files_properties(octree.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi;-ffp-contract=off")
+set_source_files_properties(octree_avx2.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi;-ffp-contract=off;-mavx2;-mfma")
 target_link_libraries(rad_core PUBLIC rad_proto absl::status absl::statusor absl::strings glm::glm
   nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF
   spdlog::spdlog)

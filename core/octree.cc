@@ -7,9 +7,27 @@
 
 #include "core/check.h"
 
+// The traversal kernels, baseline x86-64 build (octree_avx2.cc has the AVX2 build).
+#define RAD_OCTREE_KERNEL_NS octree_base
+#include "core/octree_traverse.inc"
+#undef RAD_OCTREE_KERNEL_NS
+
 namespace rad {
 
 namespace {
+
+// Cost model, in units of one 8-triangle packet test (about the cost of testing a node's 8
+// child boxes).
+constexpr double kNodeCost = 1.0;
+constexpr int kForcedSplitFactor = 8;  // above 8 x max_leaf_triangles always split
+double Packets(size_t n) { return static_cast<double>((n + 7) / 8); }
+
+double SurfaceArea(const Aabb& b) {
+  if (b.Empty()) return 0;
+  const vec3 e = b.hi - b.lo;
+  return 2.0 * (static_cast<double>(e.x) * e.y + static_cast<double>(e.y) * e.z +
+                static_cast<double>(e.z) * e.x);
+}
 
 struct Ref {
   uint32_t id;
@@ -110,6 +128,23 @@ class OctreeBuilder {
     }
     // Every triangle in several octants at once (a fan through one point): no progress.
     if (largest == refs.size() && nonempty > 1) return MakeLeaf(refs, cell, depth, sink);
+    // Surface-area cost model: a split pays when testing the 8 child boxes plus the
+    // triangles of the children a ray is expected to enter (probability: child box area /
+    // parent box area) is cheaper than testing all triangles here. Large triangles that
+    // straddle many octants make splits useless and only multiply references.
+    if (static_cast<int>(refs.size()) <= kForcedSplitFactor * opt_.max_leaf_triangles) {
+      Aabb parent;
+      for (const Ref& r : refs) parent.Extend(r.box);
+      const double pa = SurfaceArea(parent);
+      double split_cost = kNodeCost;
+      for (const auto& k : kids) {
+        if (k.empty()) continue;
+        Aabb b;
+        for (const Ref& r : k) b.Extend(r.box);
+        split_cost += (pa > 0 ? SurfaceArea(b) / pa : 1.0) * Packets(k.size());
+      }
+      if (split_cost >= Packets(refs.size())) return MakeLeaf(refs, cell, depth, sink);
+    }
     std::vector<Ref>().swap(refs);
     const int32_t index = static_cast<int32_t>(sink.nodes.size());
     sink.nodes.emplace_back();
@@ -159,9 +194,18 @@ class OctreeBuilder {
     const int32_t leaf = static_cast<int32_t>(sink.leaves.size());
     sink.leaves.push_back(
         Octree::Leaf{static_cast<uint32_t>(sink.tris.size()), static_cast<uint32_t>(refs.size())});
-    for (const Ref& r : refs) {
-      const vec3* p = &pos_[3 * static_cast<size_t>(r.id)];
-      sink.tris.push_back(Octree::LeafTriangle{p[0], p[1], p[2], r.id});
+    for (size_t i = 0; i < refs.size(); i += 8) {
+      Octree::LeafTriangle packet;
+      for (int lane = 0; lane < 8; ++lane) {
+        const bool used = i + lane < refs.size();
+        const uint32_t id = used ? refs[i + lane].id : ~0u;
+        packet.id[lane] = id;
+        for (int c = 0; c < 3; ++c)
+          for (int k = 0; k < 3; ++k)
+            packet.v[c][k][lane] = used ? pos_[3 * static_cast<size_t>(id) + c][k]
+                                        : std::numeric_limits<float>::quiet_NaN();
+      }
+      sink.tris.push_back(packet);
     }
     sink.cells.push_back({leaf, Octree::Cell{cell, depth, static_cast<int>(refs.size())}});
     if (depth >= opt_.max_depth && static_cast<int>(refs.size()) > opt_.max_leaf_triangles)
@@ -278,7 +322,8 @@ Octree Octree::Build(const std::vector<vec3>& positions, const OctreeOptions& op
   s.inner_nodes = static_cast<int64_t>(tree.nodes_.size());
   s.leaves = static_cast<int64_t>(tree.leaves_.size());
   s.empty_children = main.empty_children;
-  s.triangle_refs = static_cast<int64_t>(tree.tris_.size());
+  s.triangle_refs = 0;
+  for (const Leaf& l : tree.leaves_) s.triangle_refs += l.count;
   s.leaves_at_max_depth = main.at_max_depth;
   double depth_sum = 0;
   for (const auto& [id, cell] : tree.cells_) {
@@ -319,109 +364,28 @@ bool Octree::LocateLeaf(const vec3& p, Cell* cell) const {
   return true;
 }
 
+Octree::View Octree::view() const {
+  return View{nodes_.data(), leaves_.data(), tris_.data(), root_, root_box_};
+}
+
+namespace octree_avx2 {
+bool Supported();
+Hit Intersect(const Octree::View& v, const Ray& ray);
+bool Occluded(const Octree::View& v, const Ray& ray);
+}  // namespace octree_avx2
+
 namespace {
-typedef float v8f __attribute__((vector_size(32)));
-typedef int32_t v8i __attribute__((vector_size(32)));
-
-inline v8f Load(const float* p) {
-  v8f v;
-  std::memcpy(&v, p, sizeof v);
-  return v;
-}
-inline v8f Splat(float x) { return v8f{x, x, x, x, x, x, x, x}; }
-inline v8f Min(v8f a, v8f b) { return a < b ? a : b; }
-inline v8f Max(v8f a, v8f b) { return a > b ? a : b; }
-
-// A direction component of 0 (or a denormal) would give 0 * Inf = NaN in the slab test:
-// replace it by a tiny value of the same sign, whose reciprocal is large but finite.
-inline float SafeInverse(float d) {
-  return 1.0f / (std::fabs(d) < 1e-30f ? std::copysign(1e-30f, d) : d);
-}
-// Ize 2013: scaling the far distance by 1 + 2 gamma(3) makes the box test conservative.
-constexpr float kRobustFar = 1.0f + 2.0f * (3.0f * 0x1p-24f) / (1.0f - 3.0f * 0x1p-24f);
+const bool kUseAvx2 = octree_avx2::Supported();
 }  // namespace
 
-template <bool kAnyHit>
-bool Octree::Traverse(const Ray& ray, Hit* hit) const {
-  if (root_ == kEmpty) return false;
-  const vec3 inv(SafeInverse(ray.dir.x), SafeInverse(ray.dir.y), SafeInverse(ray.dir.z));
-  const WatertightRay wr(ray.dir);
-  const vec3 org = ray.origin;
-  float best = ray.tmax;
-  // Root box.
-  float t0 = 0.0f, t1 = best;
-  for (int k = 0; k < 3; ++k) {
-    float a = (root_box_.lo[k] - org[k]) * inv[k], b = (root_box_.hi[k] - org[k]) * inv[k];
-    if (a > b) std::swap(a, b);
-    t0 = std::max(t0, a);
-    t1 = std::min(t1, b * kRobustFar);
-  }
-  if (!(t0 <= t1)) return false;
-
-  const bool neg[3] = {inv.x < 0, inv.y < 0, inv.z < 0};
-  const v8f ox = Splat(org.x), oy = Splat(org.y), oz = Splat(org.z);
-  const v8f ix = Splat(inv.x), iy = Splat(inv.y), iz = Splat(inv.z);
-  struct Entry {
-    int32_t code;
-    float t;
-  };
-  Entry stack[8 * 26];
-  int sp = 0;
-  stack[sp++] = {root_, t0};
-  bool found = false;
-  while (sp > 0) {
-    const Entry e = stack[--sp];
-    if (e.t > best) continue;
-    if (e.code >= 0) {
-      const Node& n = nodes_[e.code];
-      const v8f nx = Load(neg[0] ? n.hi[0] : n.lo[0]), fx = Load(neg[0] ? n.lo[0] : n.hi[0]);
-      const v8f ny = Load(neg[1] ? n.hi[1] : n.lo[1]), fy = Load(neg[1] ? n.lo[1] : n.hi[1]);
-      const v8f nz = Load(neg[2] ? n.hi[2] : n.lo[2]), fz = Load(neg[2] ? n.lo[2] : n.hi[2]);
-      const v8f tn = Max(Max((nx - ox) * ix, (ny - oy) * iy), Max((nz - oz) * iz, Splat(0.0f)));
-      const v8f tf = Min(Min((fx - ox) * ix, (fy - oy) * iy), Min((fz - oz) * iz, Splat(best))) *
-                     Splat(kRobustFar);
-      const v8i mask = tn <= tf;
-      // Push hit children far to near (insertion by distance) so the nearest pops first.
-      Entry local[8];
-      int m = 0;
-      for (int i = 0; i < 8; ++i) {
-        if (!mask[i]) continue;
-        const float t = tn[i];
-        int j = m++;
-        while (j > 0 && local[j - 1].t < t) {
-          local[j] = local[j - 1];
-          --j;
-        }
-        local[j] = {n.child[i], t};
-      }
-      for (int i = 0; i < m; ++i) stack[sp++] = local[i];
-    } else {
-      const Leaf& l = leaves_[~e.code];
-      for (uint32_t i = l.first, end = l.first + l.count; i < end; ++i) {
-        const LeafTriangle& tri = tris_[i];
-        Hit h;
-        if (IntersectTriangle(org, wr, tri.p0, tri.p1, tri.p2, best, &h)) {
-          if constexpr (kAnyHit) return true;
-          best = h.t;
-          h.triangle = tri.id;
-          *hit = h;
-          found = true;
-        }
-      }
-    }
-  }
-  return found;
-}
-
 Hit Octree::Intersect(const Ray& ray) const {
-  Hit h;
-  Traverse<false>(ray, &h);
-  return h;
+  if (kUseAvx2) return octree_avx2::Intersect(view(), ray);
+  return octree_base::Intersect(view(), ray);
 }
 
 bool Octree::Occluded(const Ray& ray) const {
-  Hit h;
-  return Traverse<true>(ray, &h);
+  if (kUseAvx2) return octree_avx2::Occluded(view(), ray);
+  return octree_base::Occluded(view(), ray);
 }
 
 }  // namespace rad

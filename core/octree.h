@@ -24,8 +24,8 @@
 namespace rad {
 
 struct OctreeOptions {
-  int max_depth = 16;          // levels below the root, in [0, 24]
-  int max_leaf_triangles = 8;  // a cell with more is split (unless at max_depth), in [1, 1024]
+  int max_depth = 16;           // levels below the root, in [0, 24]
+  int max_leaf_triangles = 64;  // a cell with more may be split (cost model), in [1, 1024]
 };
 
 struct OctreeStats {
@@ -78,19 +78,27 @@ class Octree {
     int32_t child[8];
   };
   struct Leaf {
-    uint32_t first = 0;  // into tris_
-    uint32_t count = 0;
+    uint32_t first = 0;  // first packet in tris_
+    uint32_t count = 0;  // triangles (packets: (count + 7) / 8)
   };
+  // Eight triangles of a leaf, structure of arrays for 8-wide watertight tests:
+  // v[corner][axis][lane]. Unused lanes hold NaN vertices (never hit) and id ~0.
   struct LeafTriangle {
-    vec3 p0, p1, p2;
-    uint32_t id;
+    float v[3][3][8];
+    uint32_t id[8];
   };
+  // What the traversal kernels read (octree_traverse.inc).
+  struct View {
+    const Node* nodes;
+    const Leaf* leaves;
+    const LeafTriangle* tris;
+    int32_t root;
+    Aabb root_box;
+  };
+  View view() const;
   static constexpr int32_t kEmpty = INT32_MIN;
 
  private:
-  template <bool kAnyHit>
-  bool Traverse(const Ray& ray, Hit* hit) const;
-
   std::vector<Node> nodes_;
   std::vector<Leaf> leaves_;
   std::vector<LeafTriangle> tris_;

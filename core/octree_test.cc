@@ -197,6 +197,38 @@ TEST(Octree, OffsetOriginAvoidsSelfHitsAtAnyScale) {
   }
 }
 
+// The AVX2 kernel and the baseline kernel give the same hits, bit for bit.
+}  // namespace
+namespace octree_base {
+Hit Intersect(const Octree::View& v, const Ray& ray);
+}
+namespace octree_avx2 {
+bool Supported();
+Hit Intersect(const Octree::View& v, const Ray& ray);
+}  // namespace octree_avx2
+namespace {
+
+TEST(Octree, Avx2AndBaselineKernelsAgreeBitForBit) {
+  if (!octree_avx2::Supported()) GTEST_SKIP() << "this CPU has no AVX2/FMA";
+  const auto p = BumpySphere(30000, 1.0f);
+  const Octree tree = Octree::Build(p, OctreeOptions{16, 8}, 2);
+  std::mt19937_64 rng(9);
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  int hits = 0;
+  for (int i = 0; i < 20000; ++i) {
+    const Ray r{vec3(u(rng), u(rng), u(rng)), RandomDir(rng)};
+    const Hit a = octree_base::Intersect(tree.view(), r),
+              b = octree_avx2::Intersect(tree.view(), r);
+    ASSERT_EQ(a.Valid(), b.Valid());
+    hits += a.Valid();
+    if (!a.Valid()) continue;
+    EXPECT_EQ(a.t, b.t);
+    EXPECT_EQ(a.triangle, b.triangle);
+    EXPECT_EQ(a.b1, b.b1);
+  }
+  EXPECT_GT(hits, 5000);
+}
+
 TEST(Octree, EmptyAndSingleTriangle) {
   const Octree empty = Octree::Build({}, OctreeOptions{}, 1);
   EXPECT_FALSE(empty.Intersect(Ray{}).Valid());

@@ -13,8 +13,11 @@ namespace rad {
 
 class EmbreeScene {
  public:
-  explicit EmbreeScene(const std::vector<vec3>& positions, bool robust = true) {
+  // monitor: optional rtcSetDeviceMemoryMonitorFunction callback (benchmark memory).
+  explicit EmbreeScene(const std::vector<vec3>& positions, bool robust = true,
+                       RTCMemoryMonitorFunction monitor = nullptr) {
     device_ = rtcNewDevice(nullptr);
+    if (monitor) rtcSetDeviceMemoryMonitorFunction(device_, monitor, nullptr);
     scene_ = rtcNewScene(device_);
     if (robust) rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
     RTCGeometry g = rtcNewGeometry(device_, RTC_GEOMETRY_TYPE_TRIANGLE);

@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/image_io.h"
 #include "core/scene_loader.h"
+#include "core/sysinfo.h"
 
 namespace rad {
 namespace fs = std::filesystem;
@@ -20,17 +21,6 @@ namespace {
 
 double Seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
-
-std::string CpuModel() {
-  std::ifstream f("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(f, line))
-    if (line.rfind("model name", 0) == 0) {
-      const size_t c = line.find(':');
-      return c == std::string::npos ? line : line.substr(c + 2);
-    }
-  return "unknown";
 }
 
 nlohmann::json StatsJson(const TraceStats& s) {
