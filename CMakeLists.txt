@@ -12,7 +12,7 @@ endif()
 
 # RAD_SANITIZE=ON builds only the core library and its unit tests with ASan/UBSan
 # (make test runs this as a second, small configuration).
-option(RAD_SANITIZE "Build core unit tests with AddressSanitizer and UBSan" OFF)
+option(RAD_SANITIZE "Build the CPU unit tests (core, tracer) with AddressSanitizer and UBSan" OFF)
 option(RAD_BUILD_GL "Build the GL baker and its tests" ON)
 
 # Warnings as errors for the project's own code only (third-party headers are SYSTEM).
@@ -59,7 +59,11 @@ add_subdirectory(core)
 if(RAD_BUILD_GL)
   find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
   find_package(benchmark CONFIG REQUIRED)
-  add_subdirectory(worker)
-  add_subdirectory(tests)
+endif()
+# worker/ and tests/ build their GL parts only with RAD_BUILD_GL (the sanitizer build
+# still builds the CPU tracer and its tests).
+add_subdirectory(worker)
+add_subdirectory(tests)
+if(RAD_BUILD_GL)
   add_subdirectory(bench)
 endif()

@@ -34,12 +34,13 @@ $(BUILD)/build.ninja:
 build: deps $(BUILD)/build.ninja
 	cmake --build $(BUILD) -j $(JOBS)
 
-# Core unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (no GL, so no
+# Core and tracer unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (no GL, so no
 # Mesa leak suppressions are needed there; GL tests use tests/lsan.supp).
 asan: deps
 	@[ -f $(ASAN_BUILD)/build.ninja ] || cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Debug -DRAD_SANITIZE=ON
-	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests trace_tests
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/core_tests
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/trace_tests
 
 test: build asan
 	cd $(BUILD) && ctest --output-on-failure -j 2 --timeout 1200
@@ -47,11 +48,14 @@ test: build asan
 demo: build
 	@mkdir -p out/cornell_box
 	$(BUILD)/bin/rad-baker bake scenes/cornell_box/cornell_box.obj --spec scenes/cornell_box/demo_spec.json --out out/cornell_box
-	@echo "demo: lightmaps, baked scene and report in out/cornell_box/"
+	$(BUILD)/bin/rad-tracer render --baked out/cornell_box --out out/cornell_box/render
+	@echo "demo: lightmaps, baked scene and report in out/cornell_box/; image in out/cornell_box/render/image.png"
 
 bench: build bench-deps
 	@mkdir -p out/bench
 	$(BUILD)/bin/rad-bench bake --out out/bench
+	$(BUILD)/bin/rad-bench trace --out out/bench
+	$(BUILD)/bin/rad-bench trace-vs-embree --out out/bench
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cc')

@@ -8,9 +8,12 @@
 //   rad-bench bake-memory   one pass on a 2048 x 2048 lightmap, prints peak_memory_bytes=N
 // Protobuf (via baker.h) before OpenImageIO: OIIO's byte-swap helpers hide <byteswap.h>'s.
 #include "bench/trace_vs_embree.h"
+#include "core/image_io.h"
 #include "core/sysinfo.h"
 #include "worker/bake/baker.h"
+#include "worker/trace/render.h"
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +21,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <thread>
 
 #include <OpenImageIO/imagebuf.h>
 #include <OpenImageIO/imagebufalgo.h>
@@ -478,6 +482,90 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick,
   return 0;
 }
 
+// rad-bench trace: image time against error for the glossy Cornell box (bake once, then
+// trace.glossy_rays x image.samples_per_pixel), against the Cycles glossy reference.
+int TraceSweep(const std::string& out_dir, bool quick) {
+  std::filesystem::create_directories(out_dir);
+  auto ctx = EglContext::Create({});
+  if (!ctx.ok()) {
+    std::fprintf(stderr, "rad-bench: %s\n", std::string(ctx.status().message()).c_str());
+    return 3;
+  }
+  auto ref = ReadImage(std::string(RAD_SOURCE_DIR) + "/bench/cycles/cornell_glossy_reference.exr");
+  if (!ref.ok()) return 1;
+  BakeJob job;
+  job.scene_path = std::string(RAD_SOURCE_DIR) + "/scenes/cornell_glossy/cornell_glossy.obj";
+  auto spec = ParseJobSpecJson(R"({
+    "camera": {"position": [278, 273, -800], "look_at": [278, 273, 0], "up": [0, 1, 0],
+               "vertical_fov_deg": 39.3077},
+    "image": {"width": 128, "height": 128},
+    "bake": {"texel_size": 7.5, "hemicube_resolution": 64}})",
+                               "trace bench");
+  if (!spec.ok()) return 1;
+  job.spec = *spec;
+  job.out_dir = out_dir + "/glossy_bake";
+  auto run = RunBake(job, ctx->get());
+  if (!run.ok()) {
+    std::fprintf(stderr, "rad-bench: %s\n", run.status().ToString().c_str());
+    return 1;
+  }
+  const std::string device = CpuModel();
+  std::printf("device: CPU=%s (%u threads); bake GL_RENDERER=%s\n", device.c_str(),
+              std::thread::hardware_concurrency(), (*ctx)->renderer().c_str());
+  std::ofstream csv(std::filesystem::path(out_dir) / "trace.csv");
+  csv << "glossy_rays,samples_per_pixel,seconds,rays_per_second,block_l1,pixel_l1,"
+         "estimated_relative_stderr\n";
+  const std::vector<int> rays = quick ? std::vector<int>{1, 16} : std::vector<int>{1, 4, 16};
+  const std::vector<int> spps = quick ? std::vector<int>{4} : std::vector<int>{1, 4, 16, 64};
+  for (int g : rays)
+    for (int spp : spps) {
+      const std::string spec_path = out_dir + "/trace_spec.json";
+      std::ofstream(spec_path) << absl::StrCat(R"({"image": {"samples_per_pixel": )", spp,
+                                               R"(}, "trace": {"glossy_rays": )", g, "}}");
+      auto loaded = LoadBake(job.out_dir, spec_path, 0);
+      if (!loaded.ok()) return 1;
+      const Tracer& t = *loaded->tracer;
+      const auto start = std::chrono::steady_clock::now();
+      const std::vector<TileRect> tiles = t.Tiles();
+      std::vector<TileResult> results(tiles.size());
+      std::atomic<size_t> next{0};
+      auto work = [&] {
+        for (size_t i; (i = next.fetch_add(1)) < tiles.size();) results[i] = t.RenderTile(tiles[i]);
+      };
+      std::vector<std::thread> pool;
+      for (unsigned k = 1; k < std::thread::hardware_concurrency(); ++k) pool.emplace_back(work);
+      work();
+      for (auto& th : pool) th.join();
+      const double seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      RgbImage img{128, 128, std::vector<vec3>(128 * 128)};
+      std::vector<float> var(img.pixels.size());
+      TraceStats stats;
+      for (const TileResult& r : results) {
+        stats.Add(r.stats);
+        for (int y = 0; y < r.rect.height; ++y)
+          for (int x = 0; x < r.rect.width; ++x) {
+            img.pixels[(r.rect.y0 + y) * 128 + r.rect.x0 + x] = r.rgb[y * r.rect.width + x];
+            var[(r.rect.y0 + y) * 128 + r.rect.x0 + x] = r.variance[y * r.rect.width + x];
+          }
+      }
+      const double traced = static_cast<double>(stats.samples - stats.background_samples +
+                                                stats.reflection_rays + stats.shadow_rays);
+      const double block = BlockRelativeL1(img, *ref, 8, 0.02);
+      const double pixel = PixelRelativeL1(img, *ref, 0.01);
+      const ImageError e = EstimateImageError(img.pixels, var);
+      std::printf(
+          "glossy_rays=%d spp=%d seconds=%.3f rays/s=%.3g block_l1=%.4f pixel_l1=%.4f "
+          "estimated_rel_stderr=%.4f\n",
+          g, spp, seconds, traced / seconds, block, pixel, e.mean_relative_stderr);
+      std::fflush(stdout);
+      csv << g << "," << spp << "," << seconds << "," << traced / seconds << "," << block << ","
+          << pixel << "," << e.mean_relative_stderr << "\n";
+    }
+  std::printf("wrote %s/trace.csv\n", out_dir.c_str());
+  return 0;
+}
+
 }  // namespace
 }  // namespace rad
 
@@ -492,6 +580,10 @@ int main(int argc, char** argv) {
   bake->add_option("--reference", reference, "Cycles reference EXR of the Cornell box (128 x 128)");
   bake->add_flag("--quick", quick, "a small sweep (smoke test)");
   app.add_subcommand("bake-memory", "one pass on a 2048 x 2048 lightmap; prints peak_memory_bytes");
+  auto* trace =
+      app.add_subcommand("trace", "glossy Cornell box: image time vs error against Cycles");
+  trace->add_option("--out", out, "output directory (trace.csv)");
+  trace->add_flag("--quick", quick, "a small sweep (smoke test)");
   auto* tve = app.add_subcommand(
       "trace-vs-embree",
       "octree vs Embree rtcIntersect1 on the same rays; last line octree_vs_embree=");
@@ -509,6 +601,7 @@ int main(int argc, char** argv) {
   }
   spdlog::set_level(spdlog::level::warn);
   if (app.got_subcommand("bake-memory")) return rad::BakeMemory();
+  if (trace->parsed()) return rad::TraceSweep(out, quick);
   if (tve->parsed()) {
     std::filesystem::create_directories(out);
     return rad::TraceVsEmbree(out, quick, octree);

@@ -53,4 +53,35 @@ absl::StatusOr<RgbImage> ReadImage(const std::string& path) {
   return img;
 }
 
+double BlockRelativeL1(const RgbImage& image, const RgbImage& ref, int block, double min_ref) {
+  double sum = 0;
+  int64_t n = 0;
+  for (int by = 0; by + block <= ref.height; by += block)
+    for (int bx = 0; bx + block <= ref.width; bx += block) {
+      double a = 0, r = 0;
+      for (int y = by; y < by + block; ++y)
+        for (int x = bx; x < bx + block; ++x) {
+          const size_t i = static_cast<size_t>(y) * ref.width + x;
+          a += (image.pixels[i].x + image.pixels[i].y + image.pixels[i].z) / 3.0;
+          r += (ref.pixels[i].x + ref.pixels[i].y + ref.pixels[i].z) / 3.0;
+        }
+      a /= block * block;
+      r /= block * block;
+      if (r < min_ref) continue;
+      sum += std::fabs(a - r) / r;
+      ++n;
+    }
+  return n > 0 ? sum / static_cast<double>(n) : 0.0;
+}
+
+double PixelRelativeL1(const RgbImage& image, const RgbImage& ref, double eps) {
+  double sum = 0;
+  for (size_t i = 0; i < ref.pixels.size(); ++i) {
+    const double a = (image.pixels[i].x + image.pixels[i].y + image.pixels[i].z) / 3.0;
+    const double r = (ref.pixels[i].x + ref.pixels[i].y + ref.pixels[i].z) / 3.0;
+    sum += std::fabs(a - r) / (r + eps);
+  }
+  return ref.pixels.empty() ? 0.0 : sum / static_cast<double>(ref.pixels.size());
+}
+
 }  // namespace rad

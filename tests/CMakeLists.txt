@@ -1,3 +1,12 @@
+include(GoogleTest)
+# The tracer's CPU tests (octree against Embree as an oracle, shading, tiles).
+add_executable(trace_tests octree_embree_test.cc tracer_test.cc)
+target_compile_options(trace_tests PRIVATE ${RAD_WARNINGS})
+target_link_libraries(trace_tests PRIVATE rad_trace embree GTest::gtest_main)
+target_compile_definitions(trace_tests PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(trace_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS trace TIMEOUT 900)
+
+if(RAD_BUILD_GL)
 # GL tests (Mesa llvmpipe through EGL; no GPU needed) and whole-process tests.
 function(rad_gl_test name)
   add_executable(${name} ${name}.cc)
@@ -6,18 +15,10 @@ function(rad_gl_test name)
   target_compile_definitions(${name} PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS gl TIMEOUT 900)
 endfunction()
-include(GoogleTest)
 rad_gl_test(gl_form_factor_test)
 rad_gl_test(gl_bake_test)
 add_test(NAME rad_baker_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(rad_baker_cli PROPERTIES LABELS gl TIMEOUT 300)
-
-# The tracer's CPU tests (octree against Embree as an oracle, shading, tiles).
-add_executable(trace_tests octree_embree_test.cc tracer_test.cc)
-target_compile_options(trace_tests PRIVATE ${RAD_WARNINGS})
-target_link_libraries(trace_tests PRIVATE rad_trace embree GTest::gtest_main)
-target_compile_definitions(trace_tests PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-gtest_discover_tests(trace_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS trace TIMEOUT 900)
 
 # Bake + trace end to end against the Cycles glossy reference (needs GL: llvmpipe).
 add_executable(gl_trace_test gl_trace_test.cc)
@@ -25,3 +26,6 @@ target_compile_options(gl_trace_test PRIVATE ${RAD_WARNINGS})
 target_link_libraries(gl_trace_test PRIVATE rad_bake rad_trace GTest::gtest_main)
 target_compile_definitions(gl_trace_test PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(gl_trace_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS gl TIMEOUT 900)
+add_test(NAME rad_tracer_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tracer_cli_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(rad_tracer_cli PROPERTIES LABELS gl TIMEOUT 300)
+endif()

@@ -216,9 +216,16 @@ absl::Status RunRender(const RenderJob& job) {
       skipped["highlights"] = "no emitters: no highlight samples";
     report["skipped"] = skipped;
     const ImageError err = EstimateImageError(img.pixels, variance);
-    report["estimated_error"] = {{"rmse", err.rmse},
-                                 {"mean_relative_stderr", err.mean_relative_stderr},
-                                 {"basis", "per-pixel sample variance of luminance / samples"}};
+    if (s.image.samples_per_pixel > 1) {
+      report["estimated_error"] = {{"rmse", err.rmse},
+                                   {"mean_relative_stderr", err.mean_relative_stderr},
+                                   {"basis", "per-pixel sample variance of luminance / samples"}};
+    } else {
+      report["estimated_error"] = {
+          {"rmse", nullptr},
+          {"mean_relative_stderr", nullptr},
+          {"basis", "image.samples_per_pixel = 1: no per-pixel variance to estimate from"}};
+    }
     report["timing"] = {{"load_seconds", loaded->load_seconds}, {"render_seconds", render_s}};
     spdlog::info("rendered {} tiles in {:.2f} s, {:.3g} rays/s, estimated relative error {:.3g}",
                  tiles.size(), render_s, render_s > 0 ? rays / render_s : 0.0,

@@ -177,6 +177,7 @@ absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lig
   }
   if (!t->light_cdf_.empty()) t->light_cdf_.back() = 1.0f;
   t->octree_ = Octree::Build(scene.positions, octree, build_threads);
+  if (t->has_specular_) SpecularAlbedo(vec3(0.04f), 0.5f, 0.5f);  // tabulate now, not in a tile
   t->scene_ = std::move(scene);
   t->lightmap_ = std::move(lightmap);
   return t;

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# rad-tracer from the command line on a quick bake: outputs, report fields, clear errors
+# (exit 1) for bad bake directories, specs and tiles; usage errors exit 2.
+# Usage: tracer_cli_test.sh BUILD_BIN_DIR SOURCE_DIR
+set -u
+baker="$1/rad-baker"
+tracer="$1/rad-tracer"
+src="$2"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail=0
+expect() {  # expect CODE PATTERN -- command...
+  local code="$1" pattern="$2"
+  shift 3
+  "$@" >"$tmp/out" 2>"$tmp/err"
+  local got=$?
+  if [ "$got" != "$code" ] || ! grep -q -- "$pattern" "$tmp/err"; then
+    echo "FAIL: $* -> exit $got (want $code), stderr:"; cat "$tmp/err"; fail=1
+  else
+    echo "ok: exit $got: $(grep -m1 -- "$pattern" "$tmp/err")"
+  fi
+}
+printf '{"image": {"width": 48, "height": 40, "samples_per_pixel": 4}, "bake": {"texel_size": 40, "hemicube_resolution": 16, "max_passes": 3}}' > "$tmp/bake.json"
+"$baker" bake "$src/scenes/cornell_glossy/cornell_glossy.obj" --spec "$tmp/bake.json" --out "$tmp/bake" >/dev/null 2>&1 || { echo "FAIL: bake"; exit 1; }
+expect 0 "rendered" -- "$tracer" render --baked "$tmp/bake" --out "$tmp/r"
+for f in image.exr image.png report.json; do
+  [ -s "$tmp/r/$f" ] || { echo "FAIL: missing $f"; fail=1; }
+done
+for key in '"octree"' '"rays"' '"estimated_error"' '"per_second"' '"skipped"' '"build_seconds"' '"cpu"'; do
+  grep -q "$key" "$tmp/r/report.json" || { echo "FAIL: report lacks $key"; fail=1; }
+done
+grep -q '"width": 48' "$tmp/r/report.json" || { echo "FAIL: bake's image settings not used"; fail=1; }
+# The spec overrides image settings; bake settings cannot change; probes belong to the bake.
+printf '{"image": {"width": 16, "height": 16, "samples_per_pixel": 1}, "trace": {"tile_size": 8}}' > "$tmp/small.json"
+expect 0 "rendered 4 tiles" -- "$tracer" render --baked "$tmp/bake" --spec "$tmp/small.json" --out "$tmp/s"
+printf '{"bake": {"texel_size": 5}}' > "$tmp/rebake.json"
+expect 1 "a finished bake cannot change" -- "$tracer" render --baked "$tmp/bake" --spec "$tmp/rebake.json" --out "$tmp/x1"
+printf '{"probes": [{"position": [0, 0, 0], "normal": [0, 1, 0]}]}' > "$tmp/probes.json"
+expect 1 "probes: belong to the bake" -- "$tracer" render --baked "$tmp/bake" --spec "$tmp/probes.json" --out "$tmp/x2"
+printf '{"trace": {"glossy_rayz": 4}}' > "$tmp/unknown.json"
+expect 1 "glossy_rayz" -- "$tracer" render --baked "$tmp/bake" --spec "$tmp/unknown.json" --out "$tmp/x3"
+printf '{"trace": {"glossy_rays": 0}}' > "$tmp/zero.json"
+expect 1 "trace.glossy_rays=0" -- "$tracer" render --baked "$tmp/bake" --spec "$tmp/zero.json" --out "$tmp/x4"
+expect 1 "not a bake directory" -- "$tracer" render --baked "$tmp/nothing" --out "$tmp/x5"
+expect 2 "required" -- "$tracer" render --baked "$tmp/bake"
+# One tile alone, and the octree debug view.
+expect 0 "rendered 1 tiles" -- "$tracer" render-tile --baked "$tmp/bake" --spec "$tmp/small.json" --tile 8,0 --out "$tmp/t"
+[ -s "$tmp/t/tile_8_0.exr" ] || { echo "FAIL: missing tile_8_0.exr"; fail=1; }
+expect 1 "must be a tile corner" -- "$tracer" render-tile --baked "$tmp/bake" --spec "$tmp/small.json" --tile 3,0 --out "$tmp/x6"
+expect 2 "expected X,Y" -- "$tracer" render-tile --baked "$tmp/bake" --tile 3 --out "$tmp/x7"
+expect 0 "octree" -- "$tracer" octree-view --baked "$tmp/bake" --out "$tmp/v"
+[ -s "$tmp/v/octree.png" ] || { echo "FAIL: missing octree.png"; fail=1; }
+# A diffuse-only scene reports the skipped reflection rays.
+printf '{"image": {"width": 16, "height": 16, "samples_per_pixel": 1}, "bake": {"texel_size": 40, "hemicube_resolution": 16, "max_passes": 2}}' > "$tmp/d.json"
+"$baker" bake "$src/scenes/cornell_box/cornell_box.obj" --spec "$tmp/d.json" --out "$tmp/dbake" >/dev/null 2>&1 || { echo "FAIL: bake 2"; exit 1; }
+expect 0 "rendered" -- "$tracer" render --baked "$tmp/dbake" --out "$tmp/d"
+grep -q "no glossy or specular material" "$tmp/d/report.json" || { echo "FAIL: no skip reason"; fail=1; }
+exit $fail
