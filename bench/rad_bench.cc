@@ -526,29 +526,12 @@ int TraceSweep(const std::string& out_dir, bool quick) {
       if (!loaded.ok()) return 1;
       const Tracer& t = *loaded->tracer;
       const auto start = std::chrono::steady_clock::now();
-      const std::vector<TileRect> tiles = t.Tiles();
-      std::vector<TileResult> results(tiles.size());
-      std::atomic<size_t> next{0};
-      auto work = [&] {
-        for (size_t i; (i = next.fetch_add(1)) < tiles.size();) results[i] = t.RenderTile(tiles[i]);
-      };
-      std::vector<std::thread> pool;
-      for (unsigned k = 1; k < std::thread::hardware_concurrency(); ++k) pool.emplace_back(work);
-      work();
-      for (auto& th : pool) th.join();
+      RenderedImage r = RenderTiles(t, t.Tiles(), 0);
       const double seconds =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      RgbImage img{128, 128, std::vector<vec3>(128 * 128)};
-      std::vector<float> var(img.pixels.size());
-      TraceStats stats;
-      for (const TileResult& r : results) {
-        stats.Add(r.stats);
-        for (int y = 0; y < r.rect.height; ++y)
-          for (int x = 0; x < r.rect.width; ++x) {
-            img.pixels[(r.rect.y0 + y) * 128 + r.rect.x0 + x] = r.rgb[y * r.rect.width + x];
-            var[(r.rect.y0 + y) * 128 + r.rect.x0 + x] = r.variance[y * r.rect.width + x];
-          }
-      }
+      const RgbImage img{r.rect.width, r.rect.height, r.rgb};
+      const std::vector<float>& var = r.variance;
+      const TraceStats& stats = r.stats;
       const double traced = static_cast<double>(stats.samples - stats.background_samples +
                                                 stats.reflection_rays + stats.shadow_rays);
       const double block = BlockRelativeL1(img, *ref, 8, 0.02);

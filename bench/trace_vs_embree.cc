@@ -131,7 +131,7 @@ int TraceVsEmbree(const std::string& out_dir, bool quick, const OctreeOptions& o
   }
   meshes.push_back({"cornell_box", cornell->positions});
   meshes.push_back({"blob_21k", BumpySphere(21000, 1.0f)});
-  meshes.push_back({"blob_1m", BumpySphere(quick ? 200000 : 1000000, 1.0f)});
+  meshes.push_back({"blob_1m", BumpySphere(quick ? 200000 : 1050000, 1.0f)});
   const int hw = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   const int res = quick ? 256 : 512;
   const size_t diffuse_count = quick ? 100000 : 400000;

@@ -2,6 +2,7 @@ add_library(rad_core STATIC
   atlas.cc
   baked_scene.cc
   brdf.cc
+  crash.cc
   image_io.cc
   job_spec.cc
   lightmap.cc

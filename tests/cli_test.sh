@@ -7,17 +7,7 @@ src="$2"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail=0
-expect() {  # expect CODE PATTERN -- command...
-  local code="$1" pattern="$2"
-  shift 3
-  "$@" >"$tmp/out" 2>"$tmp/err"
-  local got=$?
-  if [ "$got" != "$code" ] || ! grep -q -- "$pattern" "$tmp/err"; then
-    echo "FAIL: $* -> exit $got (want $code), stderr:"; cat "$tmp/err"; fail=1
-  else
-    echo "ok: exit $got: $(grep -m1 -- "$pattern" "$tmp/err")"
-  fi
-}
+. "$(dirname "$0")/cli_lib.sh"
 printf 'newmtl w\nKd 0.5 0.5 0.5\nnewmtl l\nKd 0 0 0\nKe 1 1 1\n' > "$tmp/m.mtl"
 printf 'mtllib m.mtl\nusemtl w\nv 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n' > "$tmp/nan.obj"
 printf 'mtllib m.mtl\nusemtl w\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n' > "$tmp/idx.obj"

@@ -39,14 +39,9 @@ TEST(GlossyCornell, MatchesCyclesReference) {
   const Tracer& t = *loaded->tracer;
   ASSERT_TRUE(t.has_specular());
   const int w = 128, h = 128;
-  std::vector<vec3> img(w * h);
-  TraceStats stats;
-  for (const TileRect& r : t.Tiles()) {
-    const TileResult res = t.RenderTile(r);
-    stats.Add(res.stats);
-    for (int y = 0; y < r.height; ++y)
-      for (int x = 0; x < r.width; ++x) img[(r.y0 + y) * w + r.x0 + x] = res.rgb[y * r.width + x];
-  }
+  const RenderedImage rendered = RenderTiles(t, t.Tiles(), 2);
+  const std::vector<vec3>& img = rendered.rgb;
+  const TraceStats& stats = rendered.stats;
   EXPECT_EQ(stats.non_finite_samples, 0);
   EXPECT_GT(stats.glossy_branches, 0);
   EXPECT_GT(stats.mirror_bounces, 0);

@@ -71,3 +71,18 @@ TEST(OctreeVsEmbree, BumpySphere21k) {
 
 }  // namespace
 }  // namespace rad
+
+namespace rad {
+namespace {
+
+// A mesh of over a million triangles builds (stats in range) and agrees with Embree.
+TEST(OctreeVsEmbree, MillionTriangleMesh) {
+  const auto p = BumpySphere(1'100'000, 1.0f);
+  ASSERT_GT(p.size() / 3, 1'000'000u);
+  const Agreement a = Compare(p, 5000, 8, true);
+  ExpectAgree(a);
+  EXPECT_EQ(a.both, a.rays);  // from inside the closed mesh every ray hits
+}
+
+}  // namespace
+}  // namespace rad

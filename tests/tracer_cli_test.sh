@@ -9,17 +9,7 @@ src="$2"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 fail=0
-expect() {  # expect CODE PATTERN -- command...
-  local code="$1" pattern="$2"
-  shift 3
-  "$@" >"$tmp/out" 2>"$tmp/err"
-  local got=$?
-  if [ "$got" != "$code" ] || ! grep -q -- "$pattern" "$tmp/err"; then
-    echo "FAIL: $* -> exit $got (want $code), stderr:"; cat "$tmp/err"; fail=1
-  else
-    echo "ok: exit $got: $(grep -m1 -- "$pattern" "$tmp/err")"
-  fi
-}
+. "$(dirname "$0")/cli_lib.sh"
 printf '{"image": {"width": 48, "height": 40, "samples_per_pixel": 4}, "bake": {"texel_size": 40, "hemicube_resolution": 16, "max_passes": 3}}' > "$tmp/bake.json"
 "$baker" bake "$src/scenes/cornell_glossy/cornell_glossy.obj" --spec "$tmp/bake.json" --out "$tmp/bake" >/dev/null 2>&1 || { echo "FAIL: bake"; exit 1; }
 expect 0 "rendered" -- "$tracer" render --baked "$tmp/bake" --out "$tmp/r"

@@ -39,26 +39,9 @@ JobSettings Settings(vec3 eye, vec3 at, vec3 up, double fov, int w, int h, int s
 }
 
 std::vector<vec3> RenderAll(const Tracer& t, TraceStats* stats, int threads = 1) {
-  const auto tiles = t.Tiles();
-  const int w = t.camera().width;
-  std::vector<vec3> img(static_cast<size_t>(w) * t.camera().height);
-  std::vector<TileResult> results(tiles.size());
-  std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t i; (i = next.fetch_add(1)) < tiles.size();) results[i] = t.RenderTile(tiles[i]);
-  };
-  std::vector<std::thread> pool;
-  for (int k = 1; k < threads; ++k) pool.emplace_back(work);
-  work();
-  for (auto& th : pool) th.join();
-  for (const TileResult& r : results) {
-    if (stats) stats->Add(r.stats);
-    for (int y = 0; y < r.rect.height; ++y)
-      for (int x = 0; x < r.rect.width; ++x)
-        img[static_cast<size_t>(r.rect.y0 + y) * w + r.rect.x0 + x] =
-            r.rgb[static_cast<size_t>(y) * r.rect.width + x];
-  }
-  return img;
+  RenderedImage r = RenderTiles(t, t.Tiles(), threads);
+  if (stats) stats->Add(r.stats);
+  return r.rgb;
 }
 
 // A mirror floor (z = 0, facing +z) under a large emitting ceiling (facing down), camera

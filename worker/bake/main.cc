@@ -2,9 +2,6 @@
 //   rad-baker bake SCENE [--spec SPEC.json] --out DIR [--gpu N] [--shards N]
 // Exit codes: 0 success; 1 bad input (scene, spec, limits; the message names file/line or
 // field); 2 usage error; 3 no usable GL (EGL/driver failure) or an internal error.
-#include <unistd.h>
-#include <csignal>
-#include <cstring>
 #include <string>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -13,22 +10,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/crash.h"
 #include "core/job_spec.h"
 #include "worker/bake/baker.h"
 #include "worker/bake/egl_context.h"
 
 namespace {
-
-std::string g_repro;  // the command line, printed if we crash
-
-void OnCrash(int sig) {
-  const char* msg = "\nrad-baker crashed; reproduce with:\n  ";
-  (void)!write(2, msg, std::strlen(msg));
-  (void)!write(2, g_repro.data(), g_repro.size());
-  (void)!write(2, "\n", 1);
-  std::signal(sig, SIG_DFL);
-  std::raise(sig);
-}
 
 int ExitCodeFor(const absl::Status& st) {
   switch (st.code()) {
@@ -45,12 +32,7 @@ int ExitCodeFor(const absl::Status& st) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::vector<std::string> args(argv, argv + argc);
-  g_repro = absl::StrJoin(args, " ");
-  std::signal(SIGSEGV, OnCrash);
-  std::signal(SIGABRT, OnCrash);
-  std::signal(SIGFPE, OnCrash);
-  std::signal(SIGBUS, OnCrash);
+  rad::InstallCrashHandler("rad-baker", argc, argv);
 
   CLI::App app{"rad-baker: bakes radiosity lightmaps with hemicubes on headless OpenGL (EGL)"};
   app.require_subcommand(1);

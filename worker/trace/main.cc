@@ -4,10 +4,6 @@
 //   rad-tracer octree-view --baked BAKE_DIR [--spec SPEC.json] --out DIR
 // Exit codes: 0 success; 1 bad input (bake directory, spec; the message names the file or
 // field); 2 usage error; 3 internal error.
-#include <unistd.h>
-
-#include <csignal>
-#include <cstring>
 #include <string>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -17,32 +13,17 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "core/crash.h"
 #include "worker/trace/render.h"
 
-namespace {
-
-std::string g_repro;  // the command line, printed if we crash
-
-void OnCrash(int sig) {
-  const char* msg = "\nrad-tracer crashed; reproduce with:\n  ";
-  (void)!write(2, msg, std::strlen(msg));
-  (void)!write(2, g_repro.data(), g_repro.size());
-  (void)!write(2, "\n", 1);
-  std::signal(sig, SIG_DFL);
-  std::raise(sig);
-}
-
-}  // namespace
-
 int main(int argc, char** argv) {
-  std::vector<std::string> args(argv, argv + argc);
-  g_repro = absl::StrJoin(args, " ");
-  for (int sig : {SIGSEGV, SIGABRT, SIGFPE, SIGBUS}) std::signal(sig, OnCrash);
+  rad::InstallCrashHandler("rad-tracer", argc, argv);
+  const std::vector<std::string> args(argv, argv + argc);
 
   CLI::App app{"rad-tracer: renders images of baked scenes (lightmaps + octree ray tracing)"};
   app.require_subcommand(1);
   rad::RenderJob job;
-  job.command_line = g_repro;
+  job.command_line = absl::StrJoin(args, " ");
   std::string tile;
   auto common = [&](CLI::App* c) {
     c->add_option("--baked", job.baked_dir,

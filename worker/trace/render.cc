@@ -1,10 +1,8 @@
 #include "worker/trace/render.h"
 
-#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
 #include <thread>
 
 #include <spdlog/spdlog.h>
@@ -145,42 +143,17 @@ absl::Status RunRender(const RenderJob& job) {
                         std::min(s.trace.tile_size, s.image.height - t.y0)}};
     }
     const auto start = std::chrono::steady_clock::now();
-    RgbImage img;
-    img.width = job.tile ? tiles[0].width : s.image.width;
-    img.height = job.tile ? tiles[0].height : s.image.height;
-    img.pixels.assign(static_cast<size_t>(img.width) * img.height, vec3(0.0f));
-    std::vector<float> variance(img.pixels.size(), 0.0f);
-    TraceStats stats;
-    std::mutex mu;
-    std::atomic<size_t> next{0}, done{0};
-    const int threads = std::max(
-        1, job.threads > 0 ? job.threads : static_cast<int>(std::thread::hardware_concurrency()));
-    auto last_log = std::chrono::steady_clock::now();
-    auto work = [&] {
-      for (size_t i; (i = next.fetch_add(1)) < tiles.size();) {
-        TileResult r = tracer.RenderTile(tiles[i]);
-        const int ox = job.tile ? r.rect.x0 : 0, oy = job.tile ? r.rect.y0 : 0;
-        for (int y = 0; y < r.rect.height; ++y)
-          for (int x = 0; x < r.rect.width; ++x) {
-            const size_t dst =
-                static_cast<size_t>(r.rect.y0 - oy + y) * img.width + (r.rect.x0 - ox + x);
-            img.pixels[dst] = r.rgb[static_cast<size_t>(y) * r.rect.width + x];
-            variance[dst] = r.variance[static_cast<size_t>(y) * r.rect.width + x];
-          }
-        std::lock_guard<std::mutex> lock(mu);
-        stats.Add(r.stats);
-        const size_t d = ++done;
-        if (Seconds(last_log) > 2.0 || d == tiles.size()) {
-          last_log = std::chrono::steady_clock::now();
-          spdlog::info("tiles {}/{} ({:.0f}%) {:.1f} s", d, tiles.size(), 100.0 * d / tiles.size(),
-                       Seconds(start));
-        }
+    auto last_log = start;
+    RenderedImage r = RenderTiles(tracer, tiles, job.threads, [&](size_t done, size_t total) {
+      if (Seconds(last_log) > 2.0 || done == total) {
+        last_log = std::chrono::steady_clock::now();
+        spdlog::info("tiles {}/{} ({:.0f}%) {:.1f} s", done, total, 100.0 * done / total,
+                     Seconds(start));
       }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
-    work();
-    for (auto& t : pool) t.join();
+    });
+    const RgbImage img{r.rect.width, r.rect.height, std::move(r.rgb)};
+    const std::vector<float>& variance = r.variance;
+    const TraceStats& stats = r.stats;
     const double render_s = Seconds(start);
     const std::string exr = job.tile ? absl::StrCat("tile_", tiles[0].x0, "_", tiles[0].y0, ".exr")
                                      : std::string("image.exr");

@@ -1,7 +1,10 @@
 #include "worker/trace/tracer.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <mutex>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "core/check.h"
@@ -452,6 +455,50 @@ std::vector<vec3> Tracer::RenderOctreeView() const {
       img[static_cast<size_t>(y) * w + x] = (1.0f - 0.85f * line) * (0.25f + 0.75f * facing) * tint;
     }
   return img;
+}
+
+RenderedImage RenderTiles(const Tracer& tracer, const std::vector<TileRect>& tiles, int threads,
+                          const std::function<void(size_t, size_t)>& progress) {
+  RenderedImage out;
+  if (tiles.empty()) return out;
+  int x0 = tiles[0].x0, y0 = tiles[0].y0, x1 = x0, y1 = y0;
+  for (const TileRect& t : tiles) {
+    x0 = std::min(x0, t.x0);
+    y0 = std::min(y0, t.y0);
+    x1 = std::max(x1, t.x0 + t.width);
+    y1 = std::max(y1, t.y0 + t.height);
+  }
+  out.rect = TileRect{x0, y0, x1 - x0, y1 - y0};
+  const size_t pixels = static_cast<size_t>(out.rect.width) * out.rect.height;
+  out.rgb.assign(pixels, vec3(0.0f));
+  out.variance.assign(pixels, 0.0f);
+  std::mutex mu;
+  std::atomic<size_t> next{0};
+  size_t done = 0;
+  auto work = [&] {
+    for (size_t i; (i = next.fetch_add(1)) < tiles.size();) {
+      const TileResult r = tracer.RenderTile(tiles[i]);
+      for (int y = 0; y < r.rect.height; ++y)
+        for (int x = 0; x < r.rect.width; ++x) {
+          const size_t dst =
+              static_cast<size_t>(r.rect.y0 - y0 + y) * out.rect.width + (r.rect.x0 - x0 + x);
+          const size_t src = static_cast<size_t>(y) * r.rect.width + x;
+          out.rgb[dst] = r.rgb[src];
+          out.variance[dst] = r.variance[src];
+        }
+      std::lock_guard<std::mutex> lock(mu);
+      out.stats.Add(r.stats);
+      ++done;
+      if (progress) progress(done, tiles.size());
+    }
+  };
+  const int n =
+      std::max(1, threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (int t = 1; t < n; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  return out;
 }
 
 ImageError EstimateImageError(const std::vector<vec3>& rgb, const std::vector<float>& variance) {

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <vector>
 
@@ -109,6 +110,18 @@ class Tracer {
   std::vector<float> light_cdf_;     // per light_tris_ entry, inclusive, last = 1
   std::vector<float> light_pmf_of_;  // per scene triangle (0 for non-emitters)
 };
+
+// Tiles rendered on `threads` threads (0 = all cores) and assembled into the image of
+// their bounding rectangle (the whole image for Tiles(), one tile for render-tile).
+// `progress(done, total)` is called after each tile, under a lock.
+struct RenderedImage {
+  TileRect rect;                // what the pixels cover
+  std::vector<vec3> rgb;        // rect.width * rect.height, top row first
+  std::vector<float> variance;  // per pixel, as TileResult::variance
+  TraceStats stats;
+};
+RenderedImage RenderTiles(const Tracer& tracer, const std::vector<TileRect>& tiles, int threads,
+                          const std::function<void(size_t, size_t)>& progress = {});
 
 // Luminance statistics of an image's per-pixel variance: the estimated error of the image.
 struct ImageError {
