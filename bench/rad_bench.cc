@@ -575,6 +575,9 @@ int main(int argc, char** argv) {
   rad::OctreeOptions octree;
   tve->add_option("--octree-max-depth", octree.max_depth, "octree depth limit")
       ->check(CLI::Range(0, 24));
+  bool clip = false;
+  tve->add_flag("--octree-clip", clip,
+                "store straddling triangles in every octant they overlap (default: once)");
   tve->add_option("--octree-leaf-size", octree.max_leaf_triangles, "octree leaf size")
       ->check(CLI::Range(1, 1024));
   try {
@@ -585,6 +588,7 @@ int main(int argc, char** argv) {
   spdlog::set_level(spdlog::level::warn);
   if (app.got_subcommand("bake-memory")) return rad::BakeMemory();
   if (trace->parsed()) return rad::TraceSweep(out, quick);
+  if (clip) octree.straddle = rad::OctreeOptions::Straddle::kClip;
   if (tve->parsed()) {
     std::filesystem::create_directories(out);
     return rad::TraceVsEmbree(out, quick, octree);

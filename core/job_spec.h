@@ -38,7 +38,7 @@ struct ImageSettings {
 
 struct TraceSettings {
   int max_depth = 4, glossy_rays = 16, tile_size = 32;
-  int octree_max_depth = 16, octree_leaf_size = 64;
+  int octree_max_depth = 16, octree_leaf_size = 32;
 };
 
 struct ProbeSpec {

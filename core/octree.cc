@@ -162,6 +162,13 @@ class OctreeBuilder {
   void Split(const std::vector<Ref>& refs, const Aabb& cell, std::vector<Ref>* kids) const {
     const vec3 c = cell.Center();
     const float extent = cell.hi.x - cell.lo.x;
+    if (opt_.straddle == OctreeOptions::Straddle::kCentroid) {
+      for (const Ref& r : refs) {
+        const vec3 m = r.box.Center();
+        kids[(m.x >= c.x ? 1 : 0) | (m.y >= c.y ? 2 : 0) | (m.z >= c.z ? 4 : 0)].push_back(r);
+      }
+      return;
+    }
     for (const Ref& r : refs) {
       int lo_bits[3], hi_bits[3];
       for (int k = 0; k < 3; ++k) {

@@ -1,12 +1,14 @@
 // Adaptive octree over a triangle soup: the tracer's acceleration structure.
 //
 // Build: the root cell is the cube around the scene's bounds. A cell with more than
-// `max_leaf_triangles` triangles is split at its centre into 8 octants, down to `max_depth`.
-// A triangle that straddles octant boundaries is stored in every octant it actually
-// overlaps (exact test: the triangle clipped to the octant is not empty), so leaves may share
-// triangles; each child keeps a tight box around the parts of its triangles inside its
-// octant, which lets traversal skip the empty space of a cell. A split that leaves every
-// triangle in one octant is not made (the cell becomes a leaf).
+// `max_leaf_triangles` triangles is split at its centre into 8 octants when a surface-area
+// cost model says it pays (always above 8x that count), down to `max_depth`. Straddling
+// triangles (OctreeOptions::straddle): by default each triangle is stored once, in the
+// octant of its bounding-box centre, and that child's box grows to hold it (child boxes
+// may overlap); kClip stores it in every octant it overlaps (exact clip test), with boxes
+// around the clipped parts. Every child keeps a tight box, so traversal skips the empty
+// space of a cell. A split that leaves every triangle in several octants at once (a fan
+// through one point, kClip) is not made.
 //
 // Traversal: front to back (children sorted by entry distance), the 8 child boxes of a node
 // tested together (SIMD), boxes robust to zero direction components (no 0 x Inf) and made
@@ -25,7 +27,14 @@ namespace rad {
 
 struct OctreeOptions {
   int max_depth = 16;           // levels below the root, in [0, 24]
-  int max_leaf_triangles = 64;  // a cell with more may be split (cost model), in [1, 1024]
+  int max_leaf_triangles = 32;  // a cell with more may be split (cost model), in [1, 1024]
+  // How a triangle that straddles octant boundaries is stored:
+  // kClip: in every octant it overlaps (references duplicated; child boxes hold the clipped
+  //        parts, so they never overlap);
+  // kCentroid: once, in the octant of its bounding-box centre; that child's box grows to
+  //        hold the whole triangle (boxes may overlap, like a BVH's).
+  enum class Straddle { kClip, kCentroid };
+  Straddle straddle = Straddle::kCentroid;  // measured faster and smaller (docs/benchmarks.md)
 };
 
 struct OctreeStats {

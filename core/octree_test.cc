@@ -34,8 +34,8 @@ vec3 RandomDir(std::mt19937_64& rng) {
 
 // Same closest distance as brute force on every ray (a different triangle only where two
 // are hit at the same distance, e.g. at a shared edge).
-void ExpectMatchesBruteForce(const std::vector<vec3>& p, const OctreeOptions& opt, int rays,
-                             uint64_t seed) {
+void ExpectMatchesBruteForceWith(const std::vector<vec3>& p, const OctreeOptions& opt, int rays,
+                                 uint64_t seed) {
   const Octree tree = Octree::Build(p, opt, 2);
   Aabb b;
   for (const vec3& v : p) b.Extend(v);
@@ -70,6 +70,16 @@ void ExpectMatchesBruteForce(const std::vector<vec3>& p, const OctreeOptions& op
   EXPECT_GT(hits, rays / 10);
 }
 
+// Both ways of storing straddling triangles.
+void ExpectMatchesBruteForce(const std::vector<vec3>& p, OctreeOptions opt, int rays,
+                             uint64_t seed) {
+  for (auto mode : {OctreeOptions::Straddle::kCentroid, OctreeOptions::Straddle::kClip}) {
+    SCOPED_TRACE(mode == OctreeOptions::Straddle::kClip ? "clip" : "centroid");
+    opt.straddle = mode;
+    ExpectMatchesBruteForceWith(p, opt, rays, seed);
+  }
+}
+
 TEST(Octree, MatchesBruteForceOnRandomTriangles) {
   ExpectMatchesBruteForce(RandomTriangles(3000, 0.1f, 1), OctreeOptions{}, 4000, 2);
   ExpectMatchesBruteForce(RandomTriangles(500, 0.8f, 3), OctreeOptions{8, 2}, 2000, 4);
@@ -87,7 +97,9 @@ TEST(Octree, MatchesBruteForceOnBumpySphere) {
 
 TEST(Octree, StatsAndDepthLimit) {
   const auto p = RandomTriangles(5000, 0.05f, 7);
-  const Octree tree = Octree::Build(p, OctreeOptions{4, 4}, 1);
+  OctreeOptions clip{4, 4};
+  clip.straddle = OctreeOptions::Straddle::kClip;
+  const Octree tree = Octree::Build(p, clip, 1);
   const OctreeStats& s = tree.stats();
   EXPECT_EQ(s.triangles, 5000);
   EXPECT_LE(s.max_depth_reached, 4);
@@ -103,6 +115,12 @@ TEST(Octree, StatsAndDepthLimit) {
     const float a = 0.06283f * i;
     fan.insert(fan.end(), {vec3(0.0f), vec3(std::cos(a), std::sin(a), 0.0f),
                            vec3(std::cos(a + 0.05f), std::sin(a + 0.05f), 0.1f)});
+  }
+  for (auto mode : {OctreeOptions::Straddle::kCentroid, OctreeOptions::Straddle::kClip}) {
+    OctreeOptions o{24, 1};
+    o.straddle = mode;
+    const Octree t = Octree::Build(fan, o, 1);
+    EXPECT_LE(t.stats().max_depth_reached, 24);
   }
   const Octree fan_tree = Octree::Build(fan, OctreeOptions{24, 1}, 1);
   EXPECT_LE(fan_tree.stats().max_depth_reached, 24);

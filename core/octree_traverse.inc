@@ -86,19 +86,23 @@ bool Traverse(const Octree::View& view, const Ray& ray, Hit* hit) {
   int sp = 0;
   stack[sp++] = {root_, t0};
   bool found = false;
-  while (sp > 0) {
-    const Entry e = stack[--sp];
-    if (e.t > best) continue;
+  // Float offsets of the near and far planes per axis within a Node (lo[3][8], hi[3][8]).
+  const int near_at[3] = {(neg[0] ? 24 : 0), (neg[1] ? 24 : 0) + 8, (neg[2] ? 24 : 0) + 16};
+  const int far_at[3] = {(neg[0] ? 0 : 24), (neg[1] ? 0 : 24) + 8, (neg[2] ? 0 : 24) + 16};
+  Entry e = stack[--sp];
+  for (;;) {
     if (e.code >= 0) {
-      const Node& n = nodes_[e.code];
-      const v8f nx = Load(neg[0] ? n.hi[0] : n.lo[0]), fx = Load(neg[0] ? n.lo[0] : n.hi[0]);
-      const v8f ny = Load(neg[1] ? n.hi[1] : n.lo[1]), fy = Load(neg[1] ? n.lo[1] : n.hi[1]);
-      const v8f nz = Load(neg[2] ? n.hi[2] : n.lo[2]), fz = Load(neg[2] ? n.lo[2] : n.hi[2]);
+      const float* n = reinterpret_cast<const float*>(&nodes_[e.code]);
+      const int32_t* child = nodes_[e.code].child;
+      const v8f nx = Load(n + near_at[0]), fx = Load(n + far_at[0]);
+      const v8f ny = Load(n + near_at[1]), fy = Load(n + far_at[1]);
+      const v8f nz = Load(n + near_at[2]), fz = Load(n + far_at[2]);
       const v8f tn = Max(Max((nx - ox) * ix, (ny - oy) * iy), Max((nz - oz) * iz, Splat(0.0f)));
       const v8f tf = Min(Min((fx - ox) * ix, (fy - oy) * iy), Min((fz - oz) * iz, Splat(best))) *
                      Splat(kRobustFar);
       const v8i mask = tn <= tf;
-      // Push hit children far to near (insertion by distance) so the nearest pops first.
+      // Hit children sorted far to near: the farther ones go on the stack, the nearest is
+      // visited next without a round trip through it.
       Entry local[8];
       int m = 0;
       for (unsigned bits = MoveMask(mask); bits != 0; bits &= bits - 1) {
@@ -109,9 +113,13 @@ bool Traverse(const Octree::View& view, const Ray& ray, Hit* hit) {
           local[j] = local[j - 1];
           --j;
         }
-        local[j] = {n.child[i], t};
+        local[j] = {child[i], t};
       }
-      for (int i = 0; i < m; ++i) stack[sp++] = local[i];
+      if (m > 0) {
+        for (int i = 0; i < m - 1; ++i) stack[sp++] = local[i];
+        e = local[m - 1];
+        continue;
+      }
     } else {
       const Leaf& l = leaves_[~e.code];
       for (uint32_t pk = l.first, end = l.first + (l.count + 7) / 8; pk < end; ++pk) {
@@ -157,8 +165,12 @@ bool Traverse(const Octree::View& view, const Ray& ray, Hit* hit) {
         }
       }
     }
+    // Next: the nearest entry still closer than the best hit.
+    do {
+      if (sp == 0) return found;
+      e = stack[--sp];
+    } while (e.t > best);
   }
-  return found;
 }
 
 Hit Intersect(const Octree::View& view, const Ray& ray) {
