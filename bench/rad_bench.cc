@@ -532,7 +532,7 @@ int TraceSweep(const std::string& out_dir, bool quick) {
       const RgbImage img{r.rect.width, r.rect.height, r.rgb};
       const std::vector<float>& var = r.variance;
       const TraceStats& stats = r.stats;
-      const double traced = static_cast<double>(stats.samples - stats.background_samples +
+      const double traced = static_cast<double>(stats.samples - stats.untraced_samples +
                                                 stats.reflection_rays + stats.shadow_rays);
       const double block = BlockRelativeL1(img, *ref, 8, 0.02);
       const double pixel = PixelRelativeL1(img, *ref, 0.01);

@@ -171,8 +171,10 @@ absl::Status RunRender(const RenderJob& job) {
                         {"width", tiles[0].width},
                         {"height", tiles[0].height}};
     }
+    // Every ray actually shot: primary rays outside the background tiles, reflection rays,
+    // shadow rays.
     const int64_t rays =
-        stats.samples - stats.background_samples + stats.reflection_rays + stats.shadow_rays;
+        stats.samples - stats.untraced_samples + stats.reflection_rays + stats.shadow_rays;
     report["rays"] = StatsJson(stats);
     report["rays"]["traced_total"] = rays;
     report["rays"]["per_second"] = render_s > 0 ? rays / render_s : 0.0;

@@ -17,6 +17,7 @@ void TraceStats::Add(const TraceStats& o) {
   shadow_rays += o.shadow_rays;
   background_samples += o.background_samples;
   background_tiles += o.background_tiles;
+  untraced_samples += o.untraced_samples;
   back_face_hits += o.back_face_hits;
   emitter_hits += o.emitter_hits;
   glossy_branches += o.glossy_branches;
@@ -377,6 +378,7 @@ TileResult Tracer::RenderTile(const TileRect& tile) const {
     ++out.stats.background_tiles;
     out.stats.samples += static_cast<int64_t>(pixels) * spp;
     out.stats.background_samples += static_cast<int64_t>(pixels) * spp;
+    out.stats.untraced_samples += static_cast<int64_t>(pixels) * spp;
     return out;
   }
   std::vector<vec2> jitter;

@@ -33,6 +33,7 @@ struct TraceStats {
   int64_t shadow_rays = 0;         // emitter-area samples for highlights
   int64_t background_samples = 0;  // primary rays that hit nothing (fast path)
   int64_t background_tiles = 0;    // tiles whose pixels cannot see the scene (not traced)
+  int64_t untraced_samples = 0;    // samples of those tiles (counted in background_samples)
   int64_t back_face_hits = 0;      // shaded black (DESIGN.md)
   int64_t emitter_hits = 0;        // emission + lightmap only, no specular shading
   int64_t glossy_branches = 0;     // first glossy hits that shot trace.glossy_rays rays
