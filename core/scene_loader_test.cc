@@ -229,6 +229,42 @@ TEST_F(SceneLoader, GltfBaseColorTextureIsDecodedOnce) {
   ExpectError(Write("missingtex.gltf", missing), absl::StatusCode::kNotFound, {"gone.png"});
 }
 
+// metallicRoughnessTexture is data: the same 8-bit image read as colour is sRGB-decoded, read
+// as metallic-roughness it is not. KHR_materials_specular scales the dielectric F0.
+TEST_F(SceneLoader, GltfMetallicRoughnessTextureAndSpecular) {
+  const std::string png = (fs::path(Dir()) / "mr.png").string();
+  std::vector<unsigned char> px(2 * 2 * 3, 128);
+  auto out = OIIO::ImageOutput::create(png);
+  ASSERT_TRUE(out && out->open(png, OIIO::ImageSpec(2, 2, 3, OIIO::TypeDesc::UINT8)));
+  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint16_t idx[3] = {0, 1, 2};
+  std::string doc = Gltf(pos, idx);
+  const std::string mat = R"("materials": [)";
+  doc.replace(doc.find(mat), mat.size(),
+              R"("images": [{"uri": "mr.png"}], "textures": [{"source": 0}],
+                 "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
+                    "metallicRoughnessTexture": {"index": 0}, "metallicFactor": 1,
+                    "roughnessFactor": 0.5},
+                  "extensions": {"KHR_materials_specular": {"specularFactor": 0.5}}},)");
+  auto s = LoadScene(Write("mr.gltf", doc));
+  ASSERT_TRUE(s.ok()) << s.status();
+  const Material& m = s->materials[s->material[0]];
+  ASSERT_GE(m.kd_texture, 0);
+  ASSERT_GE(m.mr_texture, 0);
+  EXPECT_NE(m.kd_texture, m.mr_texture);
+  EXPECT_NEAR(s->textures[m.kd_texture].texels[0].g, 0.2158605f, 1e-5f);       // colour: decoded
+  EXPECT_NEAR(s->textures[m.mr_texture].texels[0].g, 128.0f / 255.0f, 1e-4f);  // data: raw
+  EXPECT_TRUE(s->textures[m.mr_texture].linear);
+  EXPECT_FLOAT_EQ(m.metallic, 1.0f);
+  EXPECT_FLOAT_EQ(m.roughness, 0.5f);
+  EXPECT_NEAR(m.ks.r, 0.02f, 1e-6f);  // 0.04 (ior 1.5) x specularFactor 0.5
+  // Without extensions a glTF dielectric has F0 = 0.04.
+  auto plain = LoadScene(Write("plain.gltf", Gltf(pos, idx)));
+  ASSERT_TRUE(plain.ok());
+  EXPECT_NEAR(plain->materials[0].ks.g, 0.04f, 1e-6f);
+}
+
 TEST_F(SceneLoader, BadGltfInputsNameTheElement) {
   const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const uint16_t bad_idx[3] = {0, 1, 7};
