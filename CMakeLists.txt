@@ -31,6 +31,8 @@ if(NOT RAD_GIT_COMMIT)
 endif()
 
 find_package(Protobuf REQUIRED)            # MODULE mode: Debian ships no config package
+find_package(gRPC CONFIG REQUIRED)
+find_package(OpenSSL REQUIRED)             # SHA-256 of blobs
 find_package(absl CONFIG REQUIRED)
 find_package(spdlog CONFIG REQUIRED)
 find_package(glm CONFIG REQUIRED)
@@ -62,6 +64,7 @@ if(RAD_BUILD_GL)
 endif()
 # worker/ and tests/ build their GL parts only with RAD_BUILD_GL (the sanitizer build
 # still builds the CPU tracer and its tests).
+add_subdirectory(server)
 add_subdirectory(worker)
 add_subdirectory(tests)
 if(RAD_BUILD_GL)

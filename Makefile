@@ -8,7 +8,7 @@ JOBS ?= $(shell nproc)
 
 # Debian packages the build and tests need (installed with --no-install-recommends).
 DEPS := cmake ninja-build g++ pkg-config git \
-  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler libabsl-dev \
+  libgrpc++-dev protobuf-compiler-grpc libssl-dev libprotobuf-dev protobuf-compiler libabsl-dev \
   libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
   libtinyobjloader-dev libtinygltf-dev libcli11-dev \
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
@@ -34,13 +34,14 @@ $(BUILD)/build.ninja:
 build: deps $(BUILD)/build.ninja
 	cmake --build $(BUILD) -j $(JOBS)
 
-# Core and tracer unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (no GL, so no
+# Core, tracer and service unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (no GL, so no
 # Mesa leak suppressions are needed there; GL tests use tests/lsan.supp).
 asan: deps
 	@[ -f $(ASAN_BUILD)/build.ninja ] || cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Debug -DRAD_SANITIZE=ON
-	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests trace_tests
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests trace_tests service_tests
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/core_tests
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/trace_tests
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/service_tests
 
 test: build asan
 	cd $(BUILD) && ctest --output-on-failure -j 2 --timeout 1200

@@ -18,3 +18,23 @@ add_custom_command(
 add_library(rad_proto STATIC ${RAD_PROTO_SRCS})
 target_include_directories(rad_proto SYSTEM PUBLIC ${RAD_PROTO_OUT} ${Protobuf_INCLUDE_DIRS})
 target_link_libraries(rad_proto PUBLIC protobuf::libprotobuf)
+
+# Services (messages + gRPC stubs): their own library, so code that only needs the JobSpec
+# (core, the workers' local modes) does not link gRPC.
+set(RAD_GRPC_PROTOS ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/blob.proto)
+set(RAD_GRPC_SRCS)
+foreach(proto ${RAD_GRPC_PROTOS})
+  get_filename_component(name ${proto} NAME_WE)
+  list(APPEND RAD_GRPC_SRCS ${RAD_PROTO_OUT}/radiosity/v1/${name}.pb.cc
+       ${RAD_PROTO_OUT}/radiosity/v1/${name}.grpc.pb.cc)
+endforeach()
+add_custom_command(
+  OUTPUT ${RAD_GRPC_SRCS}
+  COMMAND protobuf::protoc --proto_path=${CMAKE_CURRENT_SOURCE_DIR} --cpp_out=${RAD_PROTO_OUT}
+          --grpc_out=${RAD_PROTO_OUT} --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+          ${RAD_GRPC_PROTOS}
+  DEPENDS ${RAD_GRPC_PROTOS}
+  COMMENT "protoc + grpc radiosity/v1 services")
+add_library(rad_grpc_proto STATIC ${RAD_GRPC_SRCS})
+target_include_directories(rad_grpc_proto SYSTEM PUBLIC ${RAD_PROTO_OUT} ${Protobuf_INCLUDE_DIRS})
+target_link_libraries(rad_grpc_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)

@@ -1,0 +1,186 @@
+#include "server/blob_service.h"
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+
+namespace rad {
+
+namespace {
+constexpr size_t kChunk = 1 << 20;
+constexpr size_t kMaxUploadChunk = 4 << 20;
+constexpr int kMaxFindDigests = 10000;
+}  // namespace
+
+BlobDigest FromProto(const radiosity::v1::Digest& d) {
+  return BlobDigest{d.sha256(), d.size_bytes()};
+}
+
+radiosity::v1::Digest ToProto(const BlobDigest& d) {
+  radiosity::v1::Digest p;
+  p.set_sha256(d.sha256);
+  p.set_size_bytes(d.size_bytes);
+  return p;
+}
+
+grpc::Status ToGrpc(const absl::Status& s) {
+  if (s.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(static_cast<int>(s.code())),
+                      std::string(s.message()));
+}
+
+absl::Status FromGrpc(const grpc::Status& s) {
+  if (s.ok()) return absl::OkStatus();
+  return absl::Status(static_cast<absl::StatusCode>(static_cast<int>(s.error_code())),
+                      s.error_message());
+}
+
+grpc::Status BlobServiceImpl::FindMissingBlobs(grpc::ServerContext*,
+                                               const radiosity::v1::FindMissingBlobsRequest* req,
+                                               radiosity::v1::FindMissingBlobsResponse* resp) {
+  if (req->digests_size() > kMaxFindDigests)
+    return grpc::Status(
+        grpc::StatusCode::INVALID_ARGUMENT,
+        absl::StrCat("digests: ", req->digests_size(), " is over ", kMaxFindDigests));
+  std::set<std::pair<std::string, int64_t>> seen;
+  for (int i = 0; i < req->digests_size(); ++i) {
+    const BlobDigest d = FromProto(req->digests(i));
+    if (auto st = ValidateDigest(d, absl::StrCat("digests[", i, "]")); !st.ok()) return ToGrpc(st);
+    if (!seen.insert({d.sha256, d.size_bytes}).second) continue;
+    if (!store_->Contains(d)) *resp->add_missing() = req->digests(i);
+  }
+  return grpc::Status::OK;
+}
+
+grpc::Status BlobServiceImpl::UploadBlob(
+    grpc::ServerContext*, grpc::ServerReader<radiosity::v1::UploadBlobRequest>* reader,
+    radiosity::v1::UploadBlobResponse* resp) {
+  radiosity::v1::UploadBlobRequest msg;
+  if (!reader->Read(&msg))
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "empty upload stream");
+  if (!msg.has_digest())
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        "the first message of an upload must be the digest");
+  const BlobDigest d = FromProto(msg.digest());
+  if (auto st = ValidateDigest(d, "digest"); !st.ok()) return ToGrpc(st);
+  *resp->mutable_digest() = msg.digest();
+  if (store_->Contains(d)) {
+    resp->set_already_present(true);
+    return grpc::Status::OK;  // the client's remaining writes fail; its Finish() sees OK
+  }
+  auto w = store_->StartWrite(d);
+  if (!w.ok()) return ToGrpc(w.status());
+  while (reader->Read(&msg)) {
+    if (!msg.has_data())
+      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "a second digest in one upload");
+    if (msg.data().size() > kMaxUploadChunk)
+      return grpc::Status(
+          grpc::StatusCode::INVALID_ARGUMENT,
+          absl::StrCat("data: a message of ", msg.data().size(), " bytes is over 4 MiB"));
+    if (auto st = (*w)->Append(msg.data().data(), msg.data().size()); !st.ok()) return ToGrpc(st);
+  }
+  if (auto st = (*w)->Commit(); !st.ok()) return ToGrpc(st);
+  return grpc::Status::OK;
+}
+
+grpc::Status BlobServiceImpl::DownloadBlob(
+    grpc::ServerContext* ctx, const radiosity::v1::DownloadBlobRequest* req,
+    grpc::ServerWriter<radiosity::v1::DownloadBlobResponse>* writer) {
+  const BlobDigest d = FromProto(req->digest());
+  if (auto st = ValidateDigest(d, "digest"); !st.ok()) return ToGrpc(st);
+  if (req->offset() < 0 || req->offset() > d.size_bytes)
+    return grpc::Status(
+        grpc::StatusCode::INVALID_ARGUMENT,
+        absl::StrCat("offset=", req->offset(), ": must be in [0, ", d.size_bytes, "]"));
+  auto path = store_->PathOf(d);
+  if (!path.ok()) return ToGrpc(path.status());
+  std::ifstream f(*path, std::ios::binary);
+  if (!f) return grpc::Status(grpc::StatusCode::INTERNAL, absl::StrCat(*path, ": cannot open"));
+  f.seekg(req->offset());
+  std::string buf(kChunk, '\0');
+  radiosity::v1::DownloadBlobResponse msg;
+  while (f && !ctx->IsCancelled()) {
+    f.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    const std::streamsize n = f.gcount();
+    if (n <= 0) break;
+    msg.set_data(buf.data(), static_cast<size_t>(n));
+    if (!writer->Write(msg)) return grpc::Status(grpc::StatusCode::CANCELLED, "client went away");
+  }
+  if (ctx->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "cancelled");
+  return grpc::Status::OK;
+}
+
+absl::StatusOr<std::vector<BlobDigest>> UploadFiles(radiosity::v1::BlobService::StubInterface* stub,
+                                                    const std::vector<std::string>& paths) {
+  std::vector<BlobDigest> digests;
+  radiosity::v1::FindMissingBlobsRequest find;
+  for (const std::string& p : paths) {
+    auto d = DigestOfFile(p);
+    if (!d.ok()) return d.status();
+    digests.push_back(*d);
+    *find.add_digests() = ToProto(*d);
+  }
+  radiosity::v1::FindMissingBlobsResponse missing;
+  {
+    grpc::ClientContext ctx;
+    if (auto st = FromGrpc(stub->FindMissingBlobs(&ctx, find, &missing)); !st.ok()) return st;
+  }
+  std::set<std::string> want;
+  for (const auto& m : missing.missing()) want.insert(m.sha256());
+  for (size_t i = 0; i < paths.size(); ++i) {
+    if (!want.erase(digests[i].sha256)) continue;  // present, or already sent (duplicate file)
+    grpc::ClientContext ctx;
+    radiosity::v1::UploadBlobResponse resp;
+    auto writer = stub->UploadBlob(&ctx, &resp);
+    radiosity::v1::UploadBlobRequest msg;
+    *msg.mutable_digest() = ToProto(digests[i]);
+    bool ok = writer->Write(msg);
+    std::ifstream f(paths[i], std::ios::binary);
+    std::string buf(kChunk, '\0');
+    while (ok && f) {
+      f.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+      const std::streamsize n = f.gcount();
+      if (n <= 0) break;
+      msg.set_data(buf.data(), static_cast<size_t>(n));
+      ok = writer->Write(msg);
+    }
+    writer->WritesDone();
+    if (auto st = FromGrpc(writer->Finish()); !st.ok())
+      return absl::Status(st.code(), absl::StrCat(paths[i], ": upload: ", st.message()));
+  }
+  return digests;
+}
+
+absl::Status DownloadToFile(radiosity::v1::BlobService::StubInterface* stub, const BlobDigest& d,
+                            const std::string& path) {
+  const std::string temp = path + ".part";
+  {
+    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+    if (!out) return absl::PermissionDeniedError(absl::StrCat(temp, ": cannot write"));
+    grpc::ClientContext ctx;
+    radiosity::v1::DownloadBlobRequest req;
+    *req.mutable_digest() = ToProto(d);
+    auto reader = stub->DownloadBlob(&ctx, req);
+    radiosity::v1::DownloadBlobResponse msg;
+    while (reader->Read(&msg))
+      out.write(msg.data().data(), static_cast<std::streamsize>(msg.data().size()));
+    if (auto st = FromGrpc(reader->Finish()); !st.ok()) {
+      std::filesystem::remove(temp);
+      return st;
+    }
+    if (!out) return absl::InternalError(absl::StrCat(temp, ": write error"));
+  }
+  auto got = DigestOfFile(temp);
+  if (!got.ok() || !(*got == d)) {
+    std::filesystem::remove(temp);
+    return absl::DataLossError(absl::StrCat(path, ": downloaded bytes do not match the digest"));
+  }
+  std::error_code ec;
+  std::filesystem::rename(temp, path, ec);
+  if (ec) return absl::InternalError(absl::StrCat(path, ": ", ec.message()));
+  return absl::OkStatus();
+}
+
+}  // namespace rad

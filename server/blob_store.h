@@ -1,0 +1,95 @@
+// The server's content-addressed blob store: one file per blob, named by its SHA-256, under
+// DIR/blobs/<first two hex digits>/<digest>. A blob becomes visible only complete and
+// verified: writers stream into a private temporary file, the length and SHA-256 are checked,
+// then the file is renamed into place (atomic on POSIX), so a crash never leaves a partial
+// blob under a digest name. Temporary files left by a crash are removed at Open.
+// No gRPC here (server/blob_service.cc serves it). Thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+
+namespace rad {
+
+struct BlobDigest {
+  std::string sha256;  // 64 lowercase hex characters
+  int64_t size_bytes = 0;
+  bool operator==(const BlobDigest& o) const {
+    return sha256 == o.sha256 && size_bytes == o.size_bytes;
+  }
+};
+
+// INVALID_ARGUMENT naming `field` unless the digest is well formed.
+absl::Status ValidateDigest(const BlobDigest& d, const std::string& field);
+// The digest of a byte string / of a file's contents.
+BlobDigest DigestOf(const std::string& bytes);
+absl::StatusOr<BlobDigest> DigestOfFile(const std::string& path);
+
+// Incremental SHA-256 (OpenSSL EVP).
+class Sha256 {
+ public:
+  Sha256();
+  ~Sha256();
+  Sha256(const Sha256&) = delete;
+  Sha256& operator=(const Sha256&) = delete;
+  void Update(const void* data, size_t n);
+  std::string HexDigest();  // finishes; call once
+
+ private:
+  void* ctx_;
+};
+
+class BlobStore {
+ public:
+  struct Options {
+    int64_t max_blob_bytes = 8ll << 30;  // uploads beyond this are RESOURCE_EXHAUSTED
+  };
+  static absl::StatusOr<std::unique_ptr<BlobStore>> Open(const std::string& dir, Options options);
+  static absl::StatusOr<std::unique_ptr<BlobStore>> Open(const std::string& dir) {
+    return Open(dir, Options{});
+  }
+
+  bool Contains(const BlobDigest& d) const;
+  // The file holding a stored blob (for streaming it out); NOT_FOUND if absent.
+  absl::StatusOr<std::string> PathOf(const BlobDigest& d) const;
+
+  // One upload: Append the bytes in order, then Commit (verifies, makes visible) or drop the
+  // writer (discards). Commit of a blob already present is OK and keeps the existing file.
+  class Writer {
+   public:
+    ~Writer();
+    absl::Status Append(const void* data, size_t n);
+    absl::Status Commit();
+    const BlobDigest& digest() const { return digest_; }
+
+   private:
+    friend class BlobStore;
+    Writer() = default;
+    BlobStore* store_ = nullptr;
+    BlobDigest digest_;
+    std::string temp_path_;
+    int fd_ = -1;
+    int64_t written_ = 0;
+    Sha256 hash_;
+    bool done_ = false;
+  };
+  absl::StatusOr<std::unique_ptr<Writer>> StartWrite(const BlobDigest& d);
+
+  // Stores bytes held in memory (tests, small blobs).
+  absl::StatusOr<BlobDigest> Put(const std::string& bytes);
+  // Removes a blob (retention); OK if absent.
+  absl::Status Remove(const BlobDigest& d);
+
+  const std::string& dir() const { return dir_; }
+
+ private:
+  BlobStore(std::string dir, Options o) : dir_(std::move(dir)), options_(o) {}
+  std::string FinalPath(const BlobDigest& d) const;
+  std::string dir_;
+  Options options_;
+};
+
+}  // namespace rad
