@@ -8,7 +8,7 @@ JOBS ?= $(shell nproc)
 
 # Debian packages the build and tests need (installed with --no-install-recommends).
 DEPS := cmake ninja-build g++ pkg-config git \
-  libgrpc++-dev protobuf-compiler-grpc libssl-dev libprotobuf-dev protobuf-compiler libabsl-dev \
+  libgrpc++-dev protobuf-compiler-grpc libssl-dev libsqlite3-dev libprotobuf-dev protobuf-compiler libabsl-dev \
   libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
   libtinyobjloader-dev libtinygltf-dev libcli11-dev \
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \

@@ -1,0 +1,464 @@
+#include "server/job_store.h"
+
+#include <sqlite3.h>
+
+#include <random>
+
+#include "absl/strings/str_cat.h"
+
+namespace rad {
+
+const char* JobStateName(JobState s) {
+  switch (s) {
+    case JobState::kQueued:
+      return "queued";
+    case JobState::kRunning:
+      return "running";
+    case JobState::kSucceeded:
+      return "succeeded";
+    case JobState::kFailed:
+      return "failed";
+    case JobState::kCancelled:
+      return "cancelled";
+  }
+  return "?";
+}
+
+const char* TaskStateName(TaskState s) {
+  switch (s) {
+    case TaskState::kQueued:
+      return "queued";
+    case TaskState::kLeased:
+      return "leased";
+    case TaskState::kDone:
+      return "done";
+    case TaskState::kFailed:
+      return "failed";
+    case TaskState::kCancelled:
+      return "cancelled";
+  }
+  return "?";
+}
+
+namespace {
+
+// A prepared statement; binds by position (1-based), steps, reads columns.
+class Stmt {
+ public:
+  Stmt(sqlite3* db, const std::string& sql) : db_(db) {
+    rc_ = sqlite3_prepare_v2(db, sql.c_str(), -1, &s_, nullptr);
+  }
+  ~Stmt() { sqlite3_finalize(s_); }
+  Stmt(const Stmt&) = delete;
+  Stmt& operator=(const Stmt&) = delete;
+  Stmt& Bind(int i, int64_t v) { return Check(sqlite3_bind_int64(s_, i, v)); }
+  Stmt& Bind(int i, double v) { return Check(sqlite3_bind_double(s_, i, v)); }
+  Stmt& Bind(int i, const std::string& v) {
+    return Check(sqlite3_bind_blob(s_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  }
+  Stmt& BindText(int i, const std::string& v) {
+    return Check(sqlite3_bind_text(s_, i, v.data(), static_cast<int>(v.size()), SQLITE_TRANSIENT));
+  }
+  // true: a row is ready; false: done. Errors go to status().
+  bool Step() {
+    if (rc_ != SQLITE_OK && rc_ != SQLITE_ROW && rc_ != SQLITE_DONE) return false;
+    rc_ = sqlite3_step(s_);
+    return rc_ == SQLITE_ROW;
+  }
+  absl::Status Run() {
+    while (Step()) {
+    }
+    return status();
+  }
+  absl::Status status() const {
+    if (rc_ == SQLITE_OK || rc_ == SQLITE_ROW || rc_ == SQLITE_DONE) return absl::OkStatus();
+    return absl::InternalError(absl::StrCat("sqlite: ", sqlite3_errmsg(db_)));
+  }
+  int64_t Int(int c) const { return sqlite3_column_int64(s_, c); }
+  double Real(int c) const { return sqlite3_column_double(s_, c); }
+  std::string Blob(int c) const {
+    const void* p = sqlite3_column_blob(s_, c);
+    return p ? std::string(static_cast<const char*>(p), sqlite3_column_bytes(s_, c))
+             : std::string();
+  }
+
+ private:
+  Stmt& Check(int rc) {
+    if (rc != SQLITE_OK && (rc_ == SQLITE_OK || rc_ == SQLITE_DONE)) rc_ = rc;
+    return *this;
+  }
+  sqlite3* db_;
+  sqlite3_stmt* s_ = nullptr;
+  int rc_ = SQLITE_OK;
+};
+
+constexpr const char* kSchema = R"sql(
+CREATE TABLE IF NOT EXISTS jobs(
+  id TEXT PRIMARY KEY, seq INTEGER NOT NULL, priority INTEGER NOT NULL, state INTEGER NOT NULL,
+  spec BLOB NOT NULL, error TEXT NOT NULL DEFAULT '');
+CREATE TABLE IF NOT EXISTS tasks(
+  job_id TEXT NOT NULL, task_id INTEGER NOT NULL, kind TEXT NOT NULL, payload BLOB NOT NULL,
+  state INTEGER NOT NULL DEFAULT 0, attempt INTEGER NOT NULL DEFAULT 0,
+  lease_owner TEXT NOT NULL DEFAULT '', lease_deadline REAL NOT NULL DEFAULT 0,
+  result BLOB NOT NULL DEFAULT '', priority INTEGER NOT NULL, job_seq INTEGER NOT NULL,
+  PRIMARY KEY(job_id, task_id));
+CREATE INDEX IF NOT EXISTS tasks_queue ON tasks(state, priority DESC, job_seq, task_id);
+CREATE INDEX IF NOT EXISTS tasks_owner ON tasks(lease_owner, state);
+)sql";
+
+JobRecord ReadJob(const Stmt& s) {
+  JobRecord j;
+  j.id = s.Blob(0);
+  j.seq = s.Int(1);
+  j.priority = static_cast<int>(s.Int(2));
+  j.state = static_cast<JobState>(s.Int(3));
+  j.spec = s.Blob(4);
+  j.error = s.Blob(5);
+  j.tasks_total = s.Int(6);
+  j.tasks_done = s.Int(7);
+  return j;
+}
+
+constexpr const char* kJobColumns =
+    "j.id, j.seq, j.priority, j.state, j.spec, j.error, "
+    "(SELECT COUNT(*) FROM tasks t WHERE t.job_id = j.id), "
+    "(SELECT COUNT(*) FROM tasks t WHERE t.job_id = j.id AND t.state = 2)";
+
+}  // namespace
+
+absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path, Options o) {
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE, nullptr) !=
+      SQLITE_OK) {
+    const std::string msg = db ? sqlite3_errmsg(db) : "out of memory";
+    sqlite3_close(db);
+    return absl::PermissionDeniedError(absl::StrCat(path, ": ", msg));
+  }
+  std::unique_ptr<JobStore> store(new JobStore(db, o));
+  for (const char* sql :
+       {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL", "PRAGMA busy_timeout=5000", kSchema})
+    if (auto st = store->Exec(sql); !st.ok())
+      return absl::Status(st.code(), absl::StrCat(path, ": ", st.message()));
+  return store;
+}
+
+JobStore::~JobStore() { sqlite3_close(db_); }
+
+absl::Status JobStore::Exec(const std::string& sql) {
+  char* err = nullptr;
+  if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
+    const std::string msg = err ? err : "error";
+    sqlite3_free(err);
+    return absl::InternalError(absl::StrCat("sqlite: ", msg));
+  }
+  return absl::OkStatus();
+}
+
+namespace {
+// BEGIN IMMEDIATE ... COMMIT, rolled back unless Commit() ran.
+class Transaction {
+ public:
+  explicit Transaction(sqlite3* db) : db_(db) {
+    ok_ = sqlite3_exec(db_, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr) == SQLITE_OK;
+  }
+  ~Transaction() {
+    if (ok_ && !committed_) sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+  }
+  absl::Status Begun() const {
+    return ok_ ? absl::OkStatus()
+               : absl::InternalError(absl::StrCat("sqlite: begin: ", sqlite3_errmsg(db_)));
+  }
+  absl::Status Commit() {
+    if (sqlite3_exec(db_, "COMMIT", nullptr, nullptr, nullptr) != SQLITE_OK)
+      return absl::InternalError(absl::StrCat("sqlite: commit: ", sqlite3_errmsg(db_)));
+    committed_ = true;
+    return absl::OkStatus();
+  }
+
+ private:
+  sqlite3* db_;
+  bool ok_ = false, committed_ = false;
+};
+}  // namespace
+
+absl::StatusOr<JobRecord> JobStore::CreateJob(int priority, const std::string& spec) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Transaction tx(db_);
+  if (auto st = tx.Begun(); !st.ok()) return st;
+  Stmt max(db_, "SELECT COALESCE(MAX(seq), 0) FROM jobs");
+  int64_t seq = max.Step() ? max.Int(0) + 1 : 1;
+  if (auto st = max.status(); !st.ok()) return st;
+  static thread_local std::mt19937_64 rng{std::random_device{}()};
+  JobRecord j;
+  j.seq = seq;
+  j.priority = priority;
+  j.spec = spec;
+  j.id = absl::StrCat("job-", seq, "-", absl::Hex(rng() & 0xffffff, absl::kZeroPad6));
+  Stmt ins(db_, "INSERT INTO jobs(id, seq, priority, state, spec) VALUES(?, ?, ?, 0, ?)");
+  ins.BindText(1, j.id).Bind(2, seq).Bind(3, static_cast<int64_t>(priority)).Bind(4, spec);
+  if (auto st = ins.Run(); !st.ok()) return st;
+  if (auto st = tx.Commit(); !st.ok()) return st;
+  return j;
+}
+
+absl::Status JobStore::AddTasks(const std::string& job_id,
+                                const std::vector<std::pair<std::string, std::string>>& tasks) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Transaction tx(db_);
+  if (auto st = tx.Begun(); !st.ok()) return st;
+  Stmt job(db_, "SELECT seq, priority, state FROM jobs WHERE id = ?");
+  job.BindText(1, job_id);
+  if (!job.Step()) {
+    if (auto st = job.status(); !st.ok()) return st;
+    return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
+  }
+  const int64_t seq = job.Int(0), priority = job.Int(1);
+  const auto state = static_cast<JobState>(job.Int(2));
+  if (state != JobState::kQueued && state != JobState::kRunning)
+    return absl::FailedPreconditionError(
+        absl::StrCat("job ", job_id, " is ", JobStateName(state), ": no new tasks"));
+  Stmt last(db_, "SELECT COALESCE(MAX(task_id), -1) FROM tasks WHERE job_id = ?");
+  last.BindText(1, job_id);
+  int64_t next = last.Step() ? last.Int(0) + 1 : 0;
+  for (const auto& [kind, payload] : tasks) {
+    Stmt ins(db_,
+             "INSERT INTO tasks(job_id, task_id, kind, payload, priority, job_seq) "
+             "VALUES(?, ?, ?, ?, ?, ?)");
+    ins.BindText(1, job_id)
+        .Bind(2, next++)
+        .BindText(3, kind)
+        .Bind(4, payload)
+        .Bind(5, priority)
+        .Bind(6, seq);
+    if (auto st = ins.Run(); !st.ok()) return st;
+  }
+  return tx.Commit();
+}
+
+absl::StatusOr<std::vector<TaskRecord>> JobStore::Lease(const std::string& worker, int max_tasks,
+                                                        double now, double lease_seconds,
+                                                        const std::vector<std::string>& skip) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Transaction tx(db_);
+  if (auto st = tx.Begun(); !st.ok()) return st;
+  std::string sql = "SELECT job_id, task_id, kind, payload, attempt FROM tasks WHERE state = 0";
+  if (!skip.empty()) {
+    sql += " AND job_id NOT IN (";
+    for (size_t i = 0; i < skip.size(); ++i) sql += i ? ", ?" : "?";
+    sql += ")";
+  }
+  sql += " ORDER BY priority DESC, job_seq, task_id LIMIT ?";
+  Stmt q(db_, sql);
+  int b = 1;
+  for (const std::string& j : skip) q.BindText(b++, j);
+  q.Bind(b, static_cast<int64_t>(max_tasks));
+  std::vector<TaskRecord> out;
+  while (q.Step()) {
+    TaskRecord t;
+    t.job_id = q.Blob(0);
+    t.task_id = q.Int(1);
+    t.kind = q.Blob(2);
+    t.payload = q.Blob(3);
+    t.attempt = static_cast<int>(q.Int(4)) + 1;
+    t.state = TaskState::kLeased;
+    t.lease_owner = worker;
+    t.lease_deadline = now + lease_seconds;
+    out.push_back(std::move(t));
+  }
+  if (auto st = q.status(); !st.ok()) return st;
+  for (const TaskRecord& t : out) {
+    Stmt u(db_,
+           "UPDATE tasks SET state = 1, attempt = ?, lease_owner = ?, lease_deadline = ? "
+           "WHERE job_id = ? AND task_id = ?");
+    u.Bind(1, static_cast<int64_t>(t.attempt)).BindText(2, worker).Bind(3, t.lease_deadline);
+    u.BindText(4, t.job_id).Bind(5, t.task_id);
+    if (auto st = u.Run(); !st.ok()) return st;
+    Stmt j(db_, "UPDATE jobs SET state = 1 WHERE id = ? AND state = 0");
+    j.BindText(1, t.job_id);
+    if (auto st = j.Run(); !st.ok()) return st;
+  }
+  if (auto st = tx.Commit(); !st.ok()) return st;
+  return out;
+}
+
+absl::StatusOr<int> JobStore::Renew(const std::string& worker, double now, double lease_seconds) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt u(db_, "UPDATE tasks SET lease_deadline = ? WHERE lease_owner = ? AND state = 1");
+  u.Bind(1, now + lease_seconds).BindText(2, worker);
+  if (auto st = u.Run(); !st.ok()) return st;
+  return sqlite3_changes(db_);
+}
+
+absl::StatusOr<bool> JobStore::Complete(const std::string& job_id, int64_t task_id,
+                                        const std::string& worker, const std::string& result) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt u(db_,
+         "UPDATE tasks SET state = 2, result = ?, lease_owner = '' "
+         "WHERE job_id = ? AND task_id = ? AND state = 1 AND lease_owner = ?");
+  u.Bind(1, result).BindText(2, job_id).Bind(3, task_id).BindText(4, worker);
+  if (auto st = u.Run(); !st.ok()) return st;
+  return sqlite3_changes(db_) == 1;
+}
+
+absl::Status JobStore::FailOrRequeueLocked(const std::string& job_id, int64_t task_id, int attempt,
+                                           const std::string& reason, TaskState* out) {
+  if (attempt < options_.max_attempts) {
+    Stmt u(db_,
+           "UPDATE tasks SET state = 0, lease_owner = '', lease_deadline = 0 "
+           "WHERE job_id = ? AND task_id = ?");
+    u.BindText(1, job_id).Bind(2, task_id);
+    *out = TaskState::kQueued;
+    return u.Run();
+  }
+  Stmt u(
+      db_,
+      "UPDATE tasks SET state = 3, lease_owner = '', result = ? WHERE job_id = ? AND task_id = ?");
+  u.Bind(1, reason).BindText(2, job_id).Bind(3, task_id);
+  if (auto st = u.Run(); !st.ok()) return st;
+  Stmt j(db_, "UPDATE jobs SET state = 3, error = ? WHERE id = ? AND state IN (0, 1)");
+  j.BindText(1, absl::StrCat("task ", task_id, " failed ", attempt, " times; last: ", reason))
+      .BindText(2, job_id);
+  if (auto st = j.Run(); !st.ok()) return st;
+  Stmt c(db_, "UPDATE tasks SET state = 4, lease_owner = '' WHERE job_id = ? AND state IN (0, 1)");
+  c.BindText(1, job_id);
+  *out = TaskState::kFailed;
+  return c.Run();
+}
+
+absl::StatusOr<TaskState> JobStore::Fail(const std::string& job_id, int64_t task_id,
+                                         const std::string& worker, const std::string& reason) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Transaction tx(db_);
+  if (auto st = tx.Begun(); !st.ok()) return st;
+  Stmt q(db_, "SELECT attempt, state, lease_owner FROM tasks WHERE job_id = ? AND task_id = ?");
+  q.BindText(1, job_id).Bind(2, task_id);
+  if (!q.Step()) {
+    if (auto st = q.status(); !st.ok()) return st;
+    return absl::NotFoundError(absl::StrCat("task ", job_id, "/", task_id, " does not exist"));
+  }
+  const auto state = static_cast<TaskState>(q.Int(1));
+  if (state != TaskState::kLeased || q.Blob(2) != worker) return state;  // stale: ignored
+  TaskState out;
+  if (auto st = FailOrRequeueLocked(job_id, task_id, static_cast<int>(q.Int(0)), reason, &out);
+      !st.ok())
+    return st;
+  if (auto st = tx.Commit(); !st.ok()) return st;
+  return out;
+}
+
+absl::StatusOr<int> JobStore::ExpireLeases(double now) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Transaction tx(db_);
+  if (auto st = tx.Begun(); !st.ok()) return st;
+  Stmt q(db_, "SELECT job_id, task_id, attempt FROM tasks WHERE state = 1 AND lease_deadline < ?");
+  q.Bind(1, now);
+  std::vector<std::tuple<std::string, int64_t, int>> expired;
+  while (q.Step()) expired.emplace_back(q.Blob(0), q.Int(1), static_cast<int>(q.Int(2)));
+  if (auto st = q.status(); !st.ok()) return st;
+  for (const auto& [job, task, attempt] : expired) {
+    TaskState out;
+    if (auto st = FailOrRequeueLocked(job, task, attempt, "lease expired", &out); !st.ok())
+      return st;
+  }
+  if (auto st = tx.Commit(); !st.ok()) return st;
+  return static_cast<int>(expired.size());
+}
+
+absl::StatusOr<int> JobStore::ReleaseWorker(const std::string& worker) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Transaction tx(db_);
+  if (auto st = tx.Begun(); !st.ok()) return st;
+  Stmt q(db_, "SELECT job_id, task_id, attempt FROM tasks WHERE state = 1 AND lease_owner = ?");
+  q.BindText(1, worker);
+  std::vector<std::tuple<std::string, int64_t, int>> held;
+  while (q.Step()) held.emplace_back(q.Blob(0), q.Int(1), static_cast<int>(q.Int(2)));
+  if (auto st = q.status(); !st.ok()) return st;
+  for (const auto& [job, task, attempt] : held) {
+    TaskState out;
+    if (auto st = FailOrRequeueLocked(job, task, attempt, "worker " + worker + " went away", &out);
+        !st.ok())
+      return st;
+  }
+  if (auto st = tx.Commit(); !st.ok()) return st;
+  return static_cast<int>(held.size());
+}
+
+absl::Status JobStore::Cancel(const std::string& job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Transaction tx(db_);
+  if (auto st = tx.Begun(); !st.ok()) return st;
+  Stmt q(db_, "SELECT state FROM jobs WHERE id = ?");
+  q.BindText(1, job_id);
+  if (!q.Step()) {
+    if (auto st = q.status(); !st.ok()) return st;
+    return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
+  }
+  const auto state = static_cast<JobState>(q.Int(0));
+  if (state != JobState::kQueued && state != JobState::kRunning)
+    return absl::FailedPreconditionError(
+        absl::StrCat("job ", job_id, " already ended: ", JobStateName(state)));
+  Stmt j(db_, "UPDATE jobs SET state = 4 WHERE id = ?");
+  j.BindText(1, job_id);
+  if (auto st = j.Run(); !st.ok()) return st;
+  Stmt t(db_, "UPDATE tasks SET state = 4, lease_owner = '' WHERE job_id = ? AND state IN (0, 1)");
+  t.BindText(1, job_id);
+  if (auto st = t.Run(); !st.ok()) return st;
+  return tx.Commit();
+}
+
+absl::Status JobStore::SetJobState(const std::string& job_id, JobState state,
+                                   const std::string& error) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt u(db_, "UPDATE jobs SET state = ?, error = ? WHERE id = ?");
+  u.Bind(1, static_cast<int64_t>(state)).BindText(2, error).BindText(3, job_id);
+  if (auto st = u.Run(); !st.ok()) return st;
+  if (sqlite3_changes(db_) != 1)
+    return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<JobRecord> JobStore::GetJob(const std::string& job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt q(db_, absl::StrCat("SELECT ", kJobColumns, " FROM jobs j WHERE j.id = ?"));
+  q.BindText(1, job_id);
+  if (!q.Step()) {
+    if (auto st = q.status(); !st.ok()) return st;
+    return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
+  }
+  return ReadJob(q);
+}
+
+absl::StatusOr<std::vector<JobRecord>> JobStore::ListJobs() {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt q(db_, absl::StrCat("SELECT ", kJobColumns, " FROM jobs j ORDER BY j.priority DESC, j.seq"));
+  std::vector<JobRecord> out;
+  while (q.Step()) out.push_back(ReadJob(q));
+  if (auto st = q.status(); !st.ok()) return st;
+  return out;
+}
+
+absl::StatusOr<std::vector<TaskRecord>> JobStore::Tasks(const std::string& job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt q(db_,
+         "SELECT task_id, kind, payload, state, attempt, lease_owner, lease_deadline, result "
+         "FROM tasks WHERE job_id = ? ORDER BY task_id");
+  q.BindText(1, job_id);
+  std::vector<TaskRecord> out;
+  while (q.Step()) {
+    TaskRecord t;
+    t.job_id = job_id;
+    t.task_id = q.Int(0);
+    t.kind = q.Blob(1);
+    t.payload = q.Blob(2);
+    t.state = static_cast<TaskState>(q.Int(3));
+    t.attempt = static_cast<int>(q.Int(4));
+    t.lease_owner = q.Blob(5);
+    t.lease_deadline = q.Real(6);
+    t.result = q.Blob(7);
+    out.push_back(std::move(t));
+  }
+  if (auto st = q.status(); !st.ok()) return st;
+  return out;
+}
+
+}  // namespace rad

@@ -1,0 +1,110 @@
+// Durable job and task state for rad-server: SQLite in WAL mode with synchronous=FULL, so a
+// call that returned OK survives a SIGKILL of the server (and a power cut). Tasks are the
+// unit of work handed to workers: queued -> leased (owner, deadline, attempt) -> done, or
+// back to queued when a lease expires, its worker goes away or fails it, up to a retry
+// limit, after which the task and its job fail. Leasing picks tasks by job priority (higher
+// first), then submission order, then task order; several tasks per call share one
+// transaction (batched for throughput). A result for a task that is no longer leased to the
+// caller (done already, re-leased after expiry) is ignored, so retries are harmless.
+// No gRPC here. Thread-safe (one connection behind a mutex).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+
+struct sqlite3;
+
+namespace rad {
+
+enum class JobState { kQueued, kRunning, kSucceeded, kFailed, kCancelled };
+enum class TaskState { kQueued, kLeased, kDone, kFailed, kCancelled };
+const char* JobStateName(JobState s);
+const char* TaskStateName(TaskState s);
+
+struct JobRecord {
+  std::string id;
+  int priority = 0;
+  int64_t seq = 0;  // submission order
+  JobState state = JobState::kQueued;
+  std::string spec;  // opaque to the store (the serialized JobSpec and scene digests)
+  std::string error;
+  int64_t tasks_total = 0, tasks_done = 0;
+};
+
+struct TaskRecord {
+  std::string job_id;
+  int64_t task_id = 0;
+  std::string kind;     // e.g. "bake_pass", "trace_tile"
+  std::string payload;  // opaque: what the worker needs
+  TaskState state = TaskState::kQueued;
+  int attempt = 0;  // leases handed out so far
+  std::string lease_owner;
+  double lease_deadline = 0;  // seconds, the caller's clock
+  std::string result;
+};
+
+class JobStore {
+ public:
+  struct Options {
+    int max_attempts = 3;  // leases per task before the task (and its job) fail
+  };
+  static absl::StatusOr<std::unique_ptr<JobStore>> Open(const std::string& path, Options o);
+  static absl::StatusOr<std::unique_ptr<JobStore>> Open(const std::string& path) {
+    return Open(path, Options{});
+  }
+  ~JobStore();
+  JobStore(const JobStore&) = delete;
+  JobStore& operator=(const JobStore&) = delete;
+
+  absl::StatusOr<JobRecord> CreateJob(int priority, const std::string& spec);
+  // Appends tasks (ids continue after the job's last) in one transaction.
+  absl::Status AddTasks(const std::string& job_id,
+                        const std::vector<std::pair<std::string, std::string>>& kind_payload);
+  // Up to max_tasks queued tasks of running or queued jobs, leased to `worker` until
+  // now + lease_seconds. Jobs in `skip_jobs` are not offered (a worker that keeps failing
+  // them).
+  absl::StatusOr<std::vector<TaskRecord>> Lease(const std::string& worker, int max_tasks,
+                                                double now, double lease_seconds,
+                                                const std::vector<std::string>& skip_jobs = {});
+  // Extends the worker's leases to now + lease_seconds; returns how many it still holds.
+  absl::StatusOr<int> Renew(const std::string& worker, double now, double lease_seconds);
+  // true: recorded; false: ignored (not leased to this worker any more, or already done).
+  // Jobs do not end by themselves (the planner may add the next stage's tasks): SetJobState.
+  absl::StatusOr<bool> Complete(const std::string& job_id, int64_t task_id,
+                                const std::string& worker, const std::string& result);
+  // The worker gives the task back with a reason: queued again, or failed (with its job)
+  // once max_attempts leases were used. Returns the task's new state.
+  absl::StatusOr<TaskState> Fail(const std::string& job_id, int64_t task_id,
+                                 const std::string& worker, const std::string& reason);
+  // Leases past their deadline / of a worker that went away go back to the queue (or fail
+  // when their attempts are used up). Returns how many.
+  absl::StatusOr<int> ExpireLeases(double now);
+  absl::StatusOr<int> ReleaseWorker(const std::string& worker);
+  // Cancels a job: its unfinished tasks are cancelled. NOT_FOUND for an unknown id;
+  // FAILED_PRECONDITION if it already ended.
+  absl::Status Cancel(const std::string& job_id);
+
+  // The planner's decisions: kRunning, kSucceeded, kFailed (with error). NOT_FOUND for an
+  // unknown id.
+  absl::Status SetJobState(const std::string& job_id, JobState state, const std::string& error);
+
+  absl::StatusOr<JobRecord> GetJob(const std::string& job_id);
+  absl::StatusOr<std::vector<JobRecord>> ListJobs();
+  absl::StatusOr<std::vector<TaskRecord>> Tasks(const std::string& job_id);
+
+ private:
+  JobStore(sqlite3* db, Options o) : db_(db), options_(o) {}
+  absl::Status Exec(const std::string& sql);
+  absl::Status FailOrRequeueLocked(const std::string& job_id, int64_t task_id, int attempt,
+                                   const std::string& reason, TaskState* out);
+  std::mutex mu_;
+  sqlite3* db_;
+  Options options_;
+};
+
+}  // namespace rad

@@ -1,0 +1,142 @@
+// The job store: lease order, duplicate and stale results ignored, expiry and worker loss
+// requeue, bounded retries fail the job, cancel, and state surviving a reopen (the store is
+// dropped without any shutdown, as a SIGKILL would).
+#include "server/job_store.h"
+
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+namespace rad {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string DbPath(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / "job_store_test";
+  fs::create_directories(d);
+  for (const char* ext : {"", "-wal", "-shm"}) fs::remove(d / (name + ext));
+  return (d / name).string();
+}
+
+std::vector<std::pair<std::string, std::string>> Tiles(int n) {
+  std::vector<std::pair<std::string, std::string>> t;
+  for (int i = 0; i < n; ++i) t.push_back({"trace_tile", "tile " + std::to_string(i)});
+  return t;
+}
+
+TEST(JobStore, LeasesByPriorityThenSubmissionAndIgnoresStaleResults) {
+  auto store = *JobStore::Open(DbPath("order.db"));
+  auto low = *store->CreateJob(0, "spec-low");
+  auto high = *store->CreateJob(5, "spec-high");
+  auto later = *store->CreateJob(5, "spec-later");
+  ASSERT_TRUE(store->AddTasks(low.id, Tiles(2)).ok());
+  ASSERT_TRUE(store->AddTasks(later.id, Tiles(2)).ok());
+  ASSERT_TRUE(store->AddTasks(high.id, Tiles(2)).ok());
+  auto got = *store->Lease("w1", 5, 100.0, 30.0);
+  ASSERT_EQ(got.size(), 5u);
+  EXPECT_EQ(got[0].job_id, high.id);
+  EXPECT_EQ(got[1].job_id, high.id);
+  EXPECT_EQ(got[1].task_id, 1);
+  EXPECT_EQ(got[2].job_id, later.id);
+  EXPECT_EQ(got[4].job_id, low.id);
+  EXPECT_EQ(got[0].attempt, 1);
+  EXPECT_EQ(got[0].payload, "tile 0");
+  EXPECT_EQ(store->GetJob(high.id)->state, JobState::kRunning);
+  // Completion by the lease holder counts once; by another worker or twice it is ignored.
+  EXPECT_TRUE(*store->Complete(high.id, 0, "w1", "result"));
+  EXPECT_FALSE(*store->Complete(high.id, 0, "w1", "again"));
+  EXPECT_FALSE(*store->Complete(high.id, 1, "w2", "not mine"));
+  const JobRecord j = *store->GetJob(high.id);
+  EXPECT_EQ(j.tasks_total, 2);
+  EXPECT_EQ(j.tasks_done, 1);
+  EXPECT_EQ((*store->Tasks(high.id))[0].result, "result");
+  // A worker excluded from a job is not offered its tasks.
+  auto rest = *store->Lease("w3", 10, 100.0, 30.0, {low.id});
+  EXPECT_TRUE(rest.empty());  // only low's second tile is queued
+  EXPECT_EQ(store->Lease("w3", 10, 100.0, 30.0)->size(), 1u);
+}
+
+TEST(JobStore, ExpiryAndWorkerLossRequeueUntilRetriesRunOut) {
+  auto store = *JobStore::Open(DbPath("retry.db"), JobStore::Options{2});
+  auto job = *store->CreateJob(0, "spec");
+  ASSERT_TRUE(store->AddTasks(job.id, Tiles(3)).ok());
+  ASSERT_EQ(store->Lease("w1", 3, 0.0, 10.0)->size(), 3u);
+  EXPECT_EQ(*store->Renew("w1", 5.0, 10.0), 3);  // deadlines now 15
+  EXPECT_EQ(*store->ExpireLeases(12.0), 0);
+  EXPECT_EQ(*store->ExpireLeases(16.0), 3);                 // back to the queue (attempt 1 of 2)
+  EXPECT_FALSE(*store->Complete(job.id, 0, "w1", "late"));  // the lease is gone
+  auto again = *store->Lease("w2", 3, 20.0, 10.0);
+  ASSERT_EQ(again.size(), 3u);
+  EXPECT_EQ(again[0].attempt, 2);
+  EXPECT_TRUE(*store->Complete(job.id, 0, "w2", "ok"));
+  // w2 disappears: its remaining leases have used both attempts, so the job fails.
+  EXPECT_EQ(*store->ReleaseWorker("w2"), 2);
+  const JobRecord j = *store->GetJob(job.id);
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_NE(j.error.find("went away"), std::string::npos) << j.error;
+  EXPECT_TRUE(store->Lease("w3", 3, 30.0, 10.0)->empty());
+  EXPECT_EQ(store->AddTasks(job.id, Tiles(1)).code(), absl::StatusCode::kFailedPrecondition);
+}
+
+TEST(JobStore, FailRequeuesThenFailsTheJob) {
+  auto store = *JobStore::Open(DbPath("fail.db"), JobStore::Options{2});
+  auto job = *store->CreateJob(0, "spec");
+  ASSERT_TRUE(store->AddTasks(job.id, Tiles(1)).ok());
+  ASSERT_EQ(store->Lease("w1", 1, 0.0, 10.0)->size(), 1u);
+  EXPECT_EQ(*store->Fail(job.id, 0, "w2", "not mine"), TaskState::kLeased);  // stale: ignored
+  EXPECT_EQ(*store->Fail(job.id, 0, "w1", "out of memory"), TaskState::kQueued);
+  ASSERT_EQ(store->Lease("w1", 1, 0.0, 10.0)->size(), 1u);
+  EXPECT_EQ(*store->Fail(job.id, 0, "w1", "out of memory"), TaskState::kFailed);
+  EXPECT_EQ(store->GetJob(job.id)->state, JobState::kFailed);
+  EXPECT_NE(store->GetJob(job.id)->error.find("out of memory"), std::string::npos);
+  EXPECT_EQ(store->Fail(job.id, 7, "w1", "x").status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST(JobStore, CancelAndPlannerStates) {
+  auto store = *JobStore::Open(DbPath("cancel.db"));
+  auto job = *store->CreateJob(0, "spec");
+  ASSERT_TRUE(store->AddTasks(job.id, Tiles(4)).ok());
+  ASSERT_EQ(store->Lease("w1", 2, 0.0, 10.0)->size(), 2u);
+  ASSERT_TRUE(store->Cancel(job.id).ok());
+  EXPECT_EQ(store->GetJob(job.id)->state, JobState::kCancelled);
+  EXPECT_TRUE(store->Lease("w1", 4, 0.0, 10.0)->empty());
+  EXPECT_FALSE(*store->Complete(job.id, 0, "w1", "too late"));
+  EXPECT_EQ(store->Cancel(job.id).code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(store->Cancel("job-404").code(), absl::StatusCode::kNotFound);
+  auto other = *store->CreateJob(0, "spec2");
+  ASSERT_TRUE(store->SetJobState(other.id, JobState::kSucceeded, "").ok());
+  EXPECT_EQ(store->GetJob(other.id)->state, JobState::kSucceeded);
+  EXPECT_EQ(store->SetJobState("job-404", JobState::kFailed, "x").code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(store->ListJobs()->size(), 2u);
+}
+
+TEST(JobStore, AcknowledgedStateSurvivesReopen) {
+  const std::string path = DbPath("durable.db");
+  std::string id;
+  {
+    auto store = *JobStore::Open(path);
+    auto job = *store->CreateJob(3, std::string("spec\0with nul", 13));
+    id = job.id;
+    ASSERT_TRUE(store->AddTasks(id, Tiles(100)).ok());
+    ASSERT_EQ(store->Lease("w1", 10, 0.0, 10.0)->size(), 10u);
+    for (int t = 0; t < 5; ++t) ASSERT_TRUE(*store->Complete(id, t, "w1", "r"));
+    // Dropped here without any shutdown call; the WAL holds the commits.
+  }
+  auto store = *JobStore::Open(path);
+  const JobRecord j = *store->GetJob(id);
+  EXPECT_EQ(j.spec, std::string("spec\0with nul", 13));
+  EXPECT_EQ(j.priority, 3);
+  EXPECT_EQ(j.tasks_total, 100);
+  EXPECT_EQ(j.tasks_done, 5);
+  EXPECT_EQ(j.state, JobState::kRunning);
+  // The 5 leases still held come back when the restarted server releases the old worker.
+  EXPECT_EQ(*store->ReleaseWorker("w1"), 5);
+  EXPECT_EQ(store->Lease("w2", 1000, 1.0, 10.0)->size(), 95u);
+  // A second job created after the reopen continues the submission order.
+  EXPECT_GT(store->CreateJob(0, "next")->seq, j.seq);
+}
+
+}  // namespace
+}  // namespace rad
