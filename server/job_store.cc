@@ -300,6 +300,24 @@ absl::StatusOr<bool> JobStore::Complete(const std::string& job_id, int64_t task_
   return sqlite3_changes(db_) == 1;
 }
 
+absl::StatusOr<std::vector<bool>> JobStore::CompleteBatch(const std::vector<Completion>& batch) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Transaction tx(db_);
+  if (auto st = tx.Begun(); !st.ok()) return st;
+  std::vector<bool> out;
+  out.reserve(batch.size());
+  for (const Completion& c : batch) {
+    Stmt u(db_,
+           "UPDATE tasks SET state = 2, result = ?, lease_owner = '' "
+           "WHERE job_id = ? AND task_id = ? AND state = 1 AND lease_owner = ?");
+    u.Bind(1, c.result).BindText(2, c.job_id).Bind(3, c.task_id).BindText(4, c.worker);
+    if (auto st = u.Run(); !st.ok()) return st;
+    out.push_back(sqlite3_changes(db_) == 1);
+  }
+  if (auto st = tx.Commit(); !st.ok()) return st;
+  return out;
+}
+
 absl::Status JobStore::FailOrRequeueLocked(const std::string& job_id, int64_t task_id, int attempt,
                                            const std::string& reason, TaskState* out) {
   if (attempt < options_.max_attempts) {

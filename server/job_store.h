@@ -77,6 +77,15 @@ class JobStore {
   // Jobs do not end by themselves (the planner may add the next stage's tasks): SetJobState.
   absl::StatusOr<bool> Complete(const std::string& job_id, int64_t task_id,
                                 const std::string& worker, const std::string& result);
+  // Several completions in one transaction (one fsync): what the RPC layer uses to keep
+  // thousands of dispatches per second durable. Same rules per entry as Complete.
+  struct Completion {
+    std::string job_id;
+    int64_t task_id = 0;
+    std::string worker;
+    std::string result;
+  };
+  absl::StatusOr<std::vector<bool>> CompleteBatch(const std::vector<Completion>& batch);
   // The worker gives the task back with a reason: queued again, or failed (with its job)
   // once max_attempts leases were used. Returns the task's new state.
   absl::StatusOr<TaskState> Fail(const std::string& job_id, int64_t task_id,

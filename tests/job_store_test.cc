@@ -50,7 +50,12 @@ TEST(JobStore, LeasesByPriorityThenSubmissionAndIgnoresStaleResults) {
   const JobRecord j = *store->GetJob(high.id);
   EXPECT_EQ(j.tasks_total, 2);
   EXPECT_EQ(j.tasks_done, 1);
+  EXPECT_EQ(j.spec, "spec-high");
   EXPECT_EQ((*store->Tasks(high.id))[0].result, "result");
+  // A batch: one stale entry (task 0 is done), one new.
+  auto batch = *store->CompleteBatch({{high.id, 0, "w1", "dup"}, {high.id, 1, "w1", "r1"}});
+  EXPECT_EQ(batch, (std::vector<bool>{false, true}));
+  EXPECT_EQ(store->GetJob(high.id)->tasks_done, 2);
   // A worker excluded from a job is not offered its tasks.
   auto rest = *store->Lease("w3", 10, 100.0, 30.0, {low.id});
   EXPECT_TRUE(rest.empty());  // only low's second tile is queued
