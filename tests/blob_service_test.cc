@@ -98,7 +98,9 @@ TEST(BlobStore, VerifiesBeforeVisibleAndSurvivesRestart) {
 class BlobServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = TempDir("blob_service");
+    // One directory per test: ctest runs the tests of this fixture in parallel processes.
+    dir_ = TempDir(std::string("blob_service_") +
+                   ::testing::UnitTest::GetInstance()->current_test_info()->name());
     auto store = BlobStore::Open(dir_ + "/server", BlobStore::Options{16 << 20});
     ASSERT_TRUE(store.ok());
     store_ = *std::move(store);
