@@ -183,4 +183,29 @@ absl::Status DownloadToFile(radiosity::v1::BlobService::StubInterface* stub, con
   return absl::OkStatus();
 }
 
+absl::StatusOr<std::string> FetchIntoCache(radiosity::v1::BlobService::StubInterface* stub,
+                                           BlobStore* cache, const BlobDigest& d) {
+  if (!cache->Contains(d)) {
+    auto w = cache->StartWrite(d);
+    if (!w.ok()) return w.status();
+    grpc::ClientContext ctx;
+    radiosity::v1::DownloadBlobRequest req;
+    *req.mutable_digest() = ToProto(d);
+    auto reader = stub->DownloadBlob(&ctx, req);
+    radiosity::v1::DownloadBlobResponse msg;
+    absl::Status append = absl::OkStatus();
+    while (reader->Read(&msg)) {
+      if (append.ok()) append = (*w)->Append(msg.data().data(), msg.data().size());
+      if (!append.ok()) ctx.TryCancel();
+    }
+    const absl::Status got = FromGrpc(reader->Finish());
+    if (!append.ok()) return append;
+    if (!got.ok()) return got;
+    if (auto st = (*w)->Commit(); !st.ok())
+      return absl::DataLossError(absl::StrCat("blob ", d.sha256, ": ", st.message()));
+  }
+  cache->Touch(d);
+  return cache->PathOf(d);
+}
+
 }  // namespace rad

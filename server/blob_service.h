@@ -43,4 +43,10 @@ absl::StatusOr<std::vector<BlobDigest>> UploadFiles(radiosity::v1::BlobService::
 absl::Status DownloadToFile(radiosity::v1::BlobService::StubInterface* stub, const BlobDigest& d,
                             const std::string& path);
 
+// A worker's local cache: the path of blob `d` in `cache`, downloading it first when the
+// cache lacks it (streamed into the cache's verified writer, so a broken download leaves
+// nothing). Marks it recently used.
+absl::StatusOr<std::string> FetchIntoCache(radiosity::v1::BlobService::StubInterface* stub,
+                                           BlobStore* cache, const BlobDigest& d);
+
 }  // namespace rad

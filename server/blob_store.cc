@@ -5,6 +5,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
@@ -198,6 +199,51 @@ absl::Status BlobStore::Remove(const BlobDigest& d) {
   fs::remove(FinalPath(d), ec);
   if (ec) return absl::InternalError(absl::StrCat(FinalPath(d), ": ", ec.message()));
   return absl::OkStatus();
+}
+
+int64_t BlobStore::TotalBytes() const {
+  int64_t total = 0;
+  std::error_code ec;
+  for (const auto& e : fs::recursive_directory_iterator(fs::path(dir_) / "blobs", ec))
+    if (e.is_regular_file(ec) && e.path().parent_path().filename() != "tmp")
+      total += static_cast<int64_t>(e.file_size(ec));
+  return total;
+}
+
+void BlobStore::Touch(const BlobDigest& d) {
+  if (!ValidateDigest(d, "digest").ok()) return;
+  std::error_code ec;
+  fs::last_write_time(FinalPath(d), fs::file_time_type::clock::now(), ec);
+}
+
+int BlobStore::EvictToBudget(int64_t max_bytes, const std::vector<BlobDigest>& keep) {
+  struct Entry {
+    fs::file_time_type time;
+    int64_t size;
+    fs::path path;
+  };
+  std::vector<Entry> entries;
+  int64_t total = 0;
+  std::error_code ec;
+  for (const auto& e : fs::recursive_directory_iterator(fs::path(dir_) / "blobs", ec)) {
+    if (!e.is_regular_file(ec) || e.path().parent_path().filename() == "tmp") continue;
+    const int64_t size = static_cast<int64_t>(e.file_size(ec));
+    total += size;
+    bool kept = false;
+    for (const BlobDigest& k : keep) kept |= e.path().filename() == k.sha256;
+    if (!kept) entries.push_back({e.last_write_time(ec), size, e.path()});
+  }
+  std::sort(entries.begin(), entries.end(),
+            [](const Entry& a, const Entry& b) { return a.time < b.time; });
+  int removed = 0;
+  for (const Entry& e : entries) {
+    if (total <= max_bytes) break;
+    if (fs::remove(e.path, ec)) {
+      total -= e.size;
+      ++removed;
+    }
+  }
+  return removed;
 }
 
 }  // namespace rad

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 
@@ -82,6 +83,13 @@ class BlobStore {
   absl::StatusOr<BlobDigest> Put(const std::string& bytes);
   // Removes a blob (retention); OK if absent.
   absl::Status Remove(const BlobDigest& d);
+  // Total bytes of stored blobs.
+  int64_t TotalBytes() const;
+  // A cache's eviction: removes the least recently used blobs (by modification time, which
+  // Touch() renews) until at most max_bytes remain; `keep` are never removed. Returns how
+  // many were removed.
+  int EvictToBudget(int64_t max_bytes, const std::vector<BlobDigest>& keep = {});
+  void Touch(const BlobDigest& d);
 
   const std::string& dir() const { return dir_; }
 

@@ -1,6 +1,7 @@
 // The blob store and radiosity.v1.BlobService over a real gRPC server on loopback: digests
 // checked against known SHA-256 values, chunked uploads and downloads of multi-MiB blobs,
 // the documented error codes, nothing partial left behind, restart on the same directory.
+#include <chrono>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -156,6 +157,35 @@ TEST_F(BlobServiceTest, UploadsOnlyMissingAndDownloadsIdenticalBytes) {
   std::ifstream f(out, std::ios::binary);
   const std::string got((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
   EXPECT_EQ(got, a);
+}
+
+TEST_F(BlobServiceTest, WorkerCacheFetchesOnceAndEvictsLeastRecentlyUsed) {
+  auto cache = *BlobStore::Open(dir_ + "/cache");
+  const std::string a = RandomBytes(300000, 5), b = RandomBytes(200000, 6);
+  ASSERT_TRUE(store_->Put(a).ok());
+  ASSERT_TRUE(store_->Put(b).ok());
+  auto pa = FetchIntoCache(stub_.get(), cache.get(), DigestOf(a));
+  ASSERT_TRUE(pa.ok()) << pa.status();
+  std::ifstream f(*pa, std::ios::binary);
+  EXPECT_EQ(std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>()), a);
+  // Served from the cache once present, even with the server's copy gone.
+  ASSERT_TRUE(store_->Remove(DigestOf(a)).ok());
+  EXPECT_TRUE(FetchIntoCache(stub_.get(), cache.get(), DigestOf(a)).ok());
+  ASSERT_TRUE(FetchIntoCache(stub_.get(), cache.get(), DigestOf(b)).ok());
+  EXPECT_EQ(cache->TotalBytes(), 500000);
+  // Make b older than a, then keep the budget at 350000: b goes (least recently used).
+  fs::last_write_time(*cache->PathOf(DigestOf(b)),
+                      fs::file_time_type::clock::now() - std::chrono::hours(1));
+  EXPECT_EQ(cache->EvictToBudget(350000), 1);
+  EXPECT_TRUE(cache->Contains(DigestOf(a)));
+  EXPECT_FALSE(cache->Contains(DigestOf(b)));
+  // A blob the server lacks: NOT_FOUND, and nothing left in the cache.
+  const auto missing = FetchIntoCache(stub_.get(), cache.get(), DigestOf("absent"));
+  EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound) << missing.status();
+  EXPECT_TRUE(fs::is_empty(fs::path(dir_) / "cache" / "blobs" / "tmp"));
+  // `keep` protects blobs in use even over the budget.
+  EXPECT_EQ(cache->EvictToBudget(0, {DigestOf(a)}), 0);
+  EXPECT_TRUE(cache->Contains(DigestOf(a)));
 }
 
 TEST_F(BlobServiceTest, ErrorsFollowTheContract) {
