@@ -28,6 +28,15 @@ std::string Write(const std::string& name, const std::string& text) {
   return path;
 }
 
+// A size x size 8-bit RGB PNG whose every value is 128 (sRGB 128/255 = 0.2158605 linear).
+void WriteGreyPng(const std::string& name, int size) {
+  const std::string png = (fs::path(Dir()) / name).string();
+  std::vector<unsigned char> px(static_cast<size_t>(size) * size * 3, 128);
+  auto out = OIIO::ImageOutput::create(png);
+  ASSERT_TRUE(out && out->open(png, OIIO::ImageSpec(size, size, 3, OIIO::TypeDesc::UINT8)));
+  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+}
+
 const char* kMtl = "newmtl white\nKd 0.5 0.5 0.5\nnewmtl light\nKd 0 0 0\nKe 10 10 10\n";
 
 std::string Obj(const std::string& body) { return "mtllib ok.mtl\nusemtl white\n" + body; }
@@ -134,11 +143,7 @@ TEST_F(SceneLoader, ResourceLimits) {
 }
 
 TEST_F(SceneLoader, TexturesAreDecodedFromSrgb) {
-  const std::string png = (fs::path(Dir()) / "grey.png").string();
-  std::vector<unsigned char> px(4 * 4 * 3, 128);
-  auto out = OIIO::ImageOutput::create(png);
-  ASSERT_TRUE(out && out->open(png, OIIO::ImageSpec(4, 4, 3, OIIO::TypeDesc::UINT8)));
-  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+  WriteGreyPng("grey.png", 4);
   Write("grey.mtl", "newmtl g\nKd 1 1 1\nmap_Kd grey.png\n");
   auto s = LoadScene(Write("grey.obj",
                            "mtllib grey.mtl\nusemtl g\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 "
@@ -206,11 +211,7 @@ TEST_F(SceneLoader, GltfTransformsMaterialsAndEmissiveStrength) {
 }
 
 TEST_F(SceneLoader, GltfBaseColorTextureIsDecodedOnce) {
-  const std::string png = (fs::path(Dir()) / "tex.png").string();
-  std::vector<unsigned char> px(2 * 2 * 3, 128);
-  auto out = OIIO::ImageOutput::create(png);
-  ASSERT_TRUE(out && out->open(png, OIIO::ImageSpec(2, 2, 3, OIIO::TypeDesc::UINT8)));
-  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+  WriteGreyPng("tex.png", 2);
   const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const uint16_t idx[3] = {0, 1, 2};
   std::string doc = Gltf(pos, idx);
@@ -232,11 +233,7 @@ TEST_F(SceneLoader, GltfBaseColorTextureIsDecodedOnce) {
 // metallicRoughnessTexture is data: the same 8-bit image read as colour is sRGB-decoded, read
 // as metallic-roughness it is not. KHR_materials_specular scales the dielectric F0.
 TEST_F(SceneLoader, GltfMetallicRoughnessTextureAndSpecular) {
-  const std::string png = (fs::path(Dir()) / "mr.png").string();
-  std::vector<unsigned char> px(2 * 2 * 3, 128);
-  auto out = OIIO::ImageOutput::create(png);
-  ASSERT_TRUE(out && out->open(png, OIIO::ImageSpec(2, 2, 3, OIIO::TypeDesc::UINT8)));
-  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+  WriteGreyPng("mr.png", 2);
   const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const uint16_t idx[3] = {0, 1, 2};
   std::string doc = Gltf(pos, idx);
