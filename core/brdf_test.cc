@@ -117,7 +117,7 @@ TEST(Ggx, ImportanceSamplingMatchesQuadrature) {
       const vec3 wo(std::sqrt(1 - c * c), 0.0f, c);
       // Estimator f cos / pdf with stratified visible-normal samples.
       const int n = 256;
-      double est = 0, pdf_ratio = 0;
+      double est = 0;
       int inside = 0;
       for (int i = 0; i < n; ++i)
         for (int j = 0; j < n; ++j) {
@@ -128,7 +128,6 @@ TEST(Ggx, ImportanceSamplingMatchesQuadrature) {
           const double pdf = SpecularPdf(wo, wi, alpha);
           ASSERT_GT(pdf, 0);
           est += SpecularBrdf(wo, wi, alpha, vec3(1.0f)).x * wi.z / pdf;
-          pdf_ratio += 1;
         }
       const double q = AlbedoByQuadrature(c, alpha);
       EXPECT_NEAR(est / (n * n), q, 3e-3 * q + 1e-4) << "alpha " << alpha << " cos " << c;
@@ -140,7 +139,6 @@ TEST(Ggx, ImportanceSamplingMatchesQuadrature) {
         return wi.z <= 0 ? 0.0 : SpecularPdf(wo, wi, alpha) * 4 * oh;
       });
       EXPECT_NEAR(mass, static_cast<double>(inside) / (n * n), 3e-3) << "alpha " << alpha;
-      (void)pdf_ratio;
     }
 }
 
