@@ -103,7 +103,7 @@ struct Sink {
   std::vector<Octree::Node> nodes;
   std::vector<Octree::Leaf> leaves;
   std::vector<Octree::LeafTriangle> tris;
-  std::vector<std::pair<int32_t, Octree::Cell>> cells;
+  std::vector<Octree::Cell> cells;  // per leaf, in leaf order
   int64_t empty_children = 0;
   int64_t at_max_depth = 0;
 };
@@ -214,7 +214,7 @@ class OctreeBuilder {
       }
       sink.tris.push_back(packet);
     }
-    sink.cells.push_back({leaf, Octree::Cell{cell, depth, static_cast<int>(refs.size())}});
+    sink.cells.push_back(Octree::Cell{cell, depth, static_cast<int>(refs.size())});
     if (depth >= opt_.max_depth && static_cast<int>(refs.size()) > opt_.max_leaf_triangles)
       ++sink.at_max_depth;
     return ~leaf;
@@ -246,7 +246,7 @@ class OctreeBuilder {
       dst.leaves.push_back(l);
     }
     dst.tris.insert(dst.tris.end(), s.tris.begin(), s.tris.end());
-    for (auto& [id, cell] : s.cells) dst.cells.push_back({id + leaf_off, cell});
+    dst.cells.insert(dst.cells.end(), s.cells.begin(), s.cells.end());  // leaves keep their order
     dst.empty_children += s.empty_children;
     dst.at_max_depth += s.at_max_depth;
     s = Sink{};
@@ -333,7 +333,7 @@ Octree Octree::Build(const std::vector<vec3>& positions, const OctreeOptions& op
   for (const Leaf& l : tree.leaves_) s.triangle_refs += l.count;
   s.leaves_at_max_depth = main.at_max_depth;
   double depth_sum = 0;
-  for (const auto& [id, cell] : tree.cells_) {
+  for (const Cell& cell : tree.cells_) {
     s.max_depth_reached = std::max(s.max_depth_reached, cell.depth);
     s.max_leaf_size = std::max(s.max_leaf_size, cell.triangles);
     depth_sum += cell.depth;
@@ -344,13 +344,6 @@ Octree Octree::Build(const std::vector<vec3>& positions, const OctreeOptions& op
                                         tree.tris_.capacity() * sizeof(LeafTriangle));
   s.build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return tree;
-}
-
-std::vector<Octree::Cell> Octree::LeafCells() const {
-  std::vector<Cell> out;
-  out.reserve(cells_.size());
-  for (const auto& [id, cell] : cells_) out.push_back(cell);
-  return out;
 }
 
 bool Octree::LocateLeaf(const vec3& p, Cell* cell) const {

@@ -72,7 +72,7 @@ class Octree {
     int depth = 0;
     int triangles = 0;
   };
-  std::vector<Cell> LeafCells() const;
+  const std::vector<Cell>& LeafCells() const { return cells_; }  // index = leaf id
   // The leaf cell (octant box, depth, triangle count) containing p; false outside the tree
   // or in an empty octant.
   bool LocateLeaf(const vec3& p, Cell* cell) const;
@@ -111,10 +111,10 @@ class Octree {
   std::vector<Node> nodes_;
   std::vector<Leaf> leaves_;
   std::vector<LeafTriangle> tris_;
-  int32_t root_ = kEmpty;                        // a leaf or node id as in Node::child
-  Aabb root_box_;                                // the triangles' bounds
-  Aabb root_cell_;                               // the root cube
-  std::vector<std::pair<int32_t, Cell>> cells_;  // leaf id -> cell (debug view, stats)
+  int32_t root_ = kEmpty;    // a leaf or node id as in Node::child
+  Aabb root_box_;            // the triangles' bounds
+  Aabb root_cell_;           // the root cube
+  std::vector<Cell> cells_;  // per leaf (debug view, stats)
   OctreeStats stats_;
   friend class OctreeBuilder;
 };

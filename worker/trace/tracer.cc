@@ -423,7 +423,7 @@ TileResult Tracer::RenderTile(const TileRect& tile) const {
 std::vector<vec3> Tracer::RenderOctreeView() const {
   const int w = camera_.width, h = camera_.height;
   std::vector<vec3> img(static_cast<size_t>(w) * h, vec3(0.0f));
-  const std::vector<Octree::Cell> cells = octree_.LeafCells();
+  const std::vector<Octree::Cell>& cells = octree_.LeafCells();
   int max_depth = 1;
   for (const auto& c : cells) max_depth = std::max(max_depth, c.depth);
   const float pixel_angle = 2.0f * camera_.tan_half_fov / static_cast<float>(h);
