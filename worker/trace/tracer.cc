@@ -164,7 +164,7 @@ absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lig
   // Emitter sampling by power.
   double total = 0;
   std::vector<double> power;
-  t->light_pmf_of_.assign(n, 0.0f);
+  t->light_area_pdf_.assign(n, 0.0f);
   for (size_t i = 0; i < n; ++i) {
     const Material& m = scene.materials[scene.material[i]];
     if (!m.Emissive()) continue;
@@ -177,7 +177,9 @@ absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lig
   for (size_t k = 0; k < power.size(); ++k) {
     acc += power[k];
     t->light_cdf_.push_back(static_cast<float>(acc / total));
-    t->light_pmf_of_[t->light_tris_[k]] = static_cast<float>(power[k] / total);
+    const uint32_t tri = t->light_tris_[k];
+    t->light_area_pdf_[tri] =
+        static_cast<float>(power[k] / total) / static_cast<float>(scene.Area(tri));
   }
   if (!t->light_cdf_.empty()) t->light_cdf_.back() = 1.0f;
   t->octree_ = Octree::Build(scene.positions, octree, build_threads);
@@ -219,8 +221,7 @@ SurfaceBsdf Tracer::BsdfAt(uint32_t tri, float b1, float b2) const {
 
 float Tracer::LightPdf(uint32_t tri, float dist2, float cos_light) const {
   if (!(cos_light > 0)) return 0.0f;
-  const float area = static_cast<float>(scene_.Area(tri));
-  return light_pmf_of_[tri] / area * dist2 / cos_light;
+  return light_area_pdf_[tri] * dist2 / cos_light;
 }
 
 bool Tracer::SampleLight(float u0, float u1, float u2, uint32_t* tri, vec3* point) const {

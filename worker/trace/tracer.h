@@ -108,8 +108,10 @@ class Tracer {
   bool has_specular_ = false;
   // Emitters: triangles sampled by power (area x luminance of Ke).
   std::vector<uint32_t> light_tris_;
-  std::vector<float> light_cdf_;     // per light_tris_ entry, inclusive, last = 1
-  std::vector<float> light_pmf_of_;  // per scene triangle (0 for non-emitters)
+  std::vector<float> light_cdf_;  // per light_tris_ entry, inclusive, last = 1
+  // Per scene triangle: the probability density per unit area with which light sampling
+  // picks a point on it (selection probability / area; 0 for non-emitters).
+  std::vector<float> light_area_pdf_;
 };
 
 // Tiles rendered on `threads` threads (0 = all cores) and assembled into the image of
