@@ -1,8 +1,10 @@
 add_library(rad_core STATIC
   atlas.cc
+  bake_report.cc
   baked_scene.cc
   brdf.cc
   crash.cc
+  direct_light.cc
   image_io.cc
   job_spec.cc
   lightmap.cc
@@ -13,6 +15,7 @@ add_library(rad_core STATIC
   radiosity_solver.cc
   scene.cc
   scene_loader.cc
+  scene_files.cc
   sysinfo.cc)
 target_include_directories(rad_core PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(rad_core PRIVATE ${RAD_WARNINGS})

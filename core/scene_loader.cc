@@ -98,8 +98,8 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
 
 // Names of the MTL materials that use the PBR extension (a `Pr` or `Pm` line): tinyobjloader
 // reads their values but not whether they were given (Pr 0 is a valid mirror).
-std::set<std::string> PbrMaterialNames(const std::string& obj_path) {
-  std::set<std::string> names;
+// The material library names an OBJ file references (as written).
+std::vector<std::string> MtlLibs(const std::string& obj_path) {
   std::ifstream obj(obj_path);
   std::string line;
   std::vector<std::string> libs;
@@ -107,9 +107,16 @@ std::set<std::string> PbrMaterialNames(const std::string& obj_path) {
     absl::string_view l = absl::StripLeadingAsciiWhitespace(line);
     if (!absl::ConsumePrefix(&l, "mtllib")) continue;
     for (absl::string_view f : absl::StrSplit(l, ' ', absl::SkipWhitespace()))
-      libs.push_back((fs::path(obj_path).parent_path() / std::string(f)).string());
+      libs.emplace_back(absl::StripTrailingAsciiWhitespace(f));
   }
-  for (const std::string& lib : libs) {
+  return libs;
+}
+
+std::set<std::string> PbrMaterialNames(const std::string& obj_path) {
+  std::set<std::string> names;
+  std::string line;
+  for (const std::string& name : MtlLibs(obj_path)) {
+    const std::string lib = (fs::path(obj_path).parent_path() / name).string();
     std::ifstream mtl(lib);
     std::string current;
     while (std::getline(mtl, line)) {
@@ -198,6 +205,9 @@ absl::Status PrescanObj(const std::string& path, const SceneLimits& limits) {
 absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* scene) {
   if (auto st = PrescanObj(path, limits); !st.ok()) return st;
   const std::string dir = fs::path(path).parent_path().string();
+  if (limits.confine_to_directory)
+    for (const std::string& lib : MtlLibs(path))
+      if (auto st = CheckConfined(dir, lib, absl::StrCat(path, ": mtllib")); !st.ok()) return st;
   tinyobj::ObjReaderConfig config;
   config.triangulate = true;
   config.vertex_color = false;
@@ -230,6 +240,11 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
       mat.roughness = std::sqrt(std::sqrt(2.0f / (std::max(m.shininess, 0.0f) + 2.0f)));
     }
     if (!m.diffuse_texname.empty()) {
+      if (limits.confine_to_directory)
+        if (auto st = CheckConfined(dir, m.diffuse_texname,
+                                    absl::StrCat("map_Kd of material '", m.name, "'"));
+            !st.ok())
+          return st;
       const std::string tex_path = (fs::path(dir) / m.diffuse_texname).string();
       auto tex = DecodeTexture(absl::StrCat("map_Kd of material '", m.name, "'"), tex_path, nullptr,
                                limits);
@@ -421,11 +436,38 @@ absl::Status LoadGltf(const std::string& path, const SceneLimits& limits, Scene*
         return true;
       },
       &ctx);
+  // Confined: every external file tinygltf opens (buffers, images) must stay inside the
+  // scene's directory, and names are taken literally (no shell-style expansion).
+  struct FsCtx {
+    std::string dir;
+    std::string error;
+  } fs_ctx{fs::path(path).parent_path().string(), ""};
+  if (limits.confine_to_directory) {
+    tinygltf::FsCallbacks cb;
+    cb.FileExists = &tinygltf::FileExists;
+    cb.ExpandFilePath = [](const std::string& p, void*) { return p; };
+    cb.ReadWholeFile = [](std::vector<unsigned char>* out, std::string* err,
+                          const std::string& file, void* user) {
+      auto* c = static_cast<FsCtx*>(user);
+      const fs::path rel = fs::path(file).lexically_relative(c->dir.empty() ? "." : c->dir);
+      if (auto st = CheckConfined(c->dir, rel.string(), "glTF external file"); !st.ok()) {
+        c->error = std::string(st.message());
+        if (err) *err = c->error;
+        return false;
+      }
+      return tinygltf::ReadWholeFile(out, err, file, nullptr);
+    };
+    cb.WriteWholeFile = &tinygltf::WriteWholeFile;
+    cb.user_data = &fs_ctx;
+    loader.SetFsCallbacks(cb);
+  }
   tinygltf::Model model;
   std::string err, warn;
   const bool binary = absl::AsciiStrToLower(fs::path(path).extension().string()) == ".glb";
   const bool ok = binary ? loader.LoadBinaryFromFile(&model, &err, &warn, path)
                          : loader.LoadASCIIFromFile(&model, &err, &warn, path);
+  if (!fs_ctx.error.empty())
+    return absl::InvalidArgumentError(absl::StrCat(path, ": ", fs_ctx.error));
   if (!ok || !err.empty()) {
     if (absl::StrContains(err, "File not found") ||
         absl::StrContains(err, "Failed to load external"))
@@ -762,6 +804,25 @@ absl::Status Finalize(const SceneLimits& limits, Scene* scene) {
 }
 
 }  // namespace
+
+absl::Status CheckConfined(const std::string& dir, const std::string& ref,
+                           const std::string& what) {
+  const fs::path r(ref);
+  bool up = false;
+  for (const fs::path& part : r.lexically_normal())
+    if (part == "..") up = true;
+  if (ref.empty() || r.is_absolute() || up)
+    return absl::InvalidArgumentError(absl::StrCat(
+        what, " '", ref, "' is outside the scene's directory (only relative names below it)"));
+  std::error_code ec;
+  const fs::path base = fs::weakly_canonical(dir.empty() ? fs::path(".") : fs::path(dir), ec);
+  const fs::path full = fs::weakly_canonical(base / r, ec);
+  const fs::path rel = full.lexically_relative(base);
+  if (ec || rel.empty() || *rel.begin() == "..")
+    return absl::InvalidArgumentError(
+        absl::StrCat(what, " '", ref, "' leads outside the scene's directory (a link?)"));
+  return absl::OkStatus();
+}
 
 absl::StatusOr<Scene> LoadScene(const std::string& path, const SceneLimits& limits) {
   if (auto st = CheckFileSize(path, limits); !st.ok()) return st;

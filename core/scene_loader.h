@@ -23,7 +23,16 @@ struct SceneLimits {
   double max_abs_coordinate = 1e15;
   // Most texels in one texture. Default 256 Mpixel.
   uint64_t max_texture_pixels = 256ull << 20;
+  // Every file the scene references (MTL libraries, textures, glTF buffers and images) must
+  // lie inside the scene file's directory: absolute names and ".." are errors. The server
+  // and its workers set it (scenes come from clients); local tools allow any reference.
+  // Default false.
+  bool confine_to_directory = false;
 };
+
+// INVALID_ARGUMENT (naming `what`) unless `ref`, a reference found in a scene file, is a
+// relative name that stays inside `dir`.
+absl::Status CheckConfined(const std::string& dir, const std::string& ref, const std::string& what);
 
 absl::StatusOr<Scene> LoadScene(const std::string& path, const SceneLimits& limits = {});
 

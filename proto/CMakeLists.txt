@@ -21,7 +21,8 @@ target_link_libraries(rad_proto PUBLIC protobuf::libprotobuf)
 
 # Services (messages + gRPC stubs): their own library, so code that only needs the JobSpec
 # (core, the workers' local modes) does not link gRPC.
-set(RAD_GRPC_PROTOS ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/blob.proto)
+set(RAD_GRPC_PROTOS ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/blob.proto
+    ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/job.proto ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/worker.proto)
 set(RAD_GRPC_SRCS)
 foreach(proto ${RAD_GRPC_PROTOS})
   get_filename_component(name ${proto} NAME_WE)
@@ -33,8 +34,8 @@ add_custom_command(
   COMMAND protobuf::protoc --proto_path=${CMAKE_CURRENT_SOURCE_DIR} --cpp_out=${RAD_PROTO_OUT}
           --grpc_out=${RAD_PROTO_OUT} --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
           ${RAD_GRPC_PROTOS}
-  DEPENDS ${RAD_GRPC_PROTOS}
+  DEPENDS ${RAD_GRPC_PROTOS} ${RAD_PROTOS}
   COMMENT "protoc + grpc radiosity/v1 services")
 add_library(rad_grpc_proto STATIC ${RAD_GRPC_SRCS})
 target_include_directories(rad_grpc_proto SYSTEM PUBLIC ${RAD_PROTO_OUT} ${Protobuf_INCLUDE_DIRS})
-target_link_libraries(rad_grpc_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+target_link_libraries(rad_grpc_proto PUBLIC rad_proto protobuf::libprotobuf gRPC::grpc++)

@@ -5,6 +5,8 @@
 #include <set>
 
 #include "absl/strings/str_cat.h"
+#include "server/auth.h"
+#include "server/convert.h"
 
 namespace rad {
 
@@ -14,32 +16,11 @@ constexpr size_t kMaxUploadChunk = 4 << 20;
 constexpr int kMaxFindDigests = 10000;
 }  // namespace
 
-BlobDigest FromProto(const radiosity::v1::Digest& d) {
-  return BlobDigest{d.sha256(), d.size_bytes()};
-}
-
-radiosity::v1::Digest ToProto(const BlobDigest& d) {
-  radiosity::v1::Digest p;
-  p.set_sha256(d.sha256);
-  p.set_size_bytes(d.size_bytes);
-  return p;
-}
-
-grpc::Status ToGrpc(const absl::Status& s) {
-  if (s.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(static_cast<int>(s.code())),
-                      std::string(s.message()));
-}
-
-absl::Status FromGrpc(const grpc::Status& s) {
-  if (s.ok()) return absl::OkStatus();
-  return absl::Status(static_cast<absl::StatusCode>(static_cast<int>(s.error_code())),
-                      s.error_message());
-}
-
-grpc::Status BlobServiceImpl::FindMissingBlobs(grpc::ServerContext*,
+grpc::Status BlobServiceImpl::FindMissingBlobs(grpc::ServerContext* ctx,
                                                const radiosity::v1::FindMissingBlobsRequest* req,
                                                radiosity::v1::FindMissingBlobsResponse* resp) {
+  if (auth_)
+    if (grpc::Status a = auth_->Check(*ctx, Role::kAny); !a.ok()) return a;
   if (req->digests_size() > kMaxFindDigests)
     return grpc::Status(
         grpc::StatusCode::INVALID_ARGUMENT,
@@ -55,8 +36,10 @@ grpc::Status BlobServiceImpl::FindMissingBlobs(grpc::ServerContext*,
 }
 
 grpc::Status BlobServiceImpl::UploadBlob(
-    grpc::ServerContext*, grpc::ServerReader<radiosity::v1::UploadBlobRequest>* reader,
+    grpc::ServerContext* ctx, grpc::ServerReader<radiosity::v1::UploadBlobRequest>* reader,
     radiosity::v1::UploadBlobResponse* resp) {
+  if (auth_)
+    if (grpc::Status a = auth_->Check(*ctx, Role::kAny); !a.ok()) return a;
   radiosity::v1::UploadBlobRequest msg;
   if (!reader->Read(&msg))
     return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "empty upload stream");
@@ -88,6 +71,8 @@ grpc::Status BlobServiceImpl::UploadBlob(
 grpc::Status BlobServiceImpl::DownloadBlob(
     grpc::ServerContext* ctx, const radiosity::v1::DownloadBlobRequest* req,
     grpc::ServerWriter<radiosity::v1::DownloadBlobResponse>* writer) {
+  if (auth_)
+    if (grpc::Status a = auth_->Check(*ctx, Role::kAny); !a.ok()) return a;
   const BlobDigest d = FromProto(req->digest());
   if (auto st = ValidateDigest(d, "digest"); !st.ok()) return ToGrpc(st);
   if (req->offset() < 0 || req->offset() > d.size_bytes)

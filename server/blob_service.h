@@ -11,17 +11,17 @@
 
 #include "radiosity/v1/blob.grpc.pb.h"
 #include "server/blob_store.h"
+#include "server/convert.h"
 
 namespace rad {
 
-BlobDigest FromProto(const radiosity::v1::Digest& d);
-radiosity::v1::Digest ToProto(const BlobDigest& d);
-absl::Status FromGrpc(const grpc::Status& s);
-grpc::Status ToGrpc(const absl::Status& s);
+class Authorizer;
 
 class BlobServiceImpl final : public radiosity::v1::BlobService::Service {
  public:
-  explicit BlobServiceImpl(BlobStore* store) : store_(store) {}
+  // `auth` (optional): every call needs a client or a worker token.
+  explicit BlobServiceImpl(BlobStore* store, const Authorizer* auth = nullptr)
+      : store_(store), auth_(auth) {}
   grpc::Status FindMissingBlobs(grpc::ServerContext*,
                                 const radiosity::v1::FindMissingBlobsRequest* req,
                                 radiosity::v1::FindMissingBlobsResponse* resp) override;
@@ -33,6 +33,7 @@ class BlobServiceImpl final : public radiosity::v1::BlobService::Service {
 
  private:
   BlobStore* store_;
+  const Authorizer* auth_;
 };
 
 // Client side. Uploads every file whose blob the server lacks (one FindMissingBlobs call);

@@ -217,12 +217,12 @@ void BlobStore::Touch(const BlobDigest& d) {
 }
 
 int BlobStore::EvictToBudget(int64_t max_bytes, const std::vector<BlobDigest>& keep) {
-  struct Entry {
+  struct Candidate {
     fs::file_time_type time;
     int64_t size;
     fs::path path;
   };
-  std::vector<Entry> entries;
+  std::vector<Candidate> entries;
   int64_t total = 0;
   std::error_code ec;
   for (const auto& e : fs::recursive_directory_iterator(fs::path(dir_) / "blobs", ec)) {
@@ -234,9 +234,9 @@ int BlobStore::EvictToBudget(int64_t max_bytes, const std::vector<BlobDigest>& k
     if (!kept) entries.push_back({e.last_write_time(ec), size, e.path()});
   }
   std::sort(entries.begin(), entries.end(),
-            [](const Entry& a, const Entry& b) { return a.time < b.time; });
+            [](const Candidate& a, const Candidate& b) { return a.time < b.time; });
   int removed = 0;
-  for (const Entry& e : entries) {
+  for (const Candidate& e : entries) {
     if (total <= max_bytes) break;
     if (fs::remove(e.path, ec)) {
       total -= e.size;
@@ -244,6 +244,36 @@ int BlobStore::EvictToBudget(int64_t max_bytes, const std::vector<BlobDigest>& k
     }
   }
   return removed;
+}
+
+absl::StatusOr<BlobDigest> BlobStore::PutFile(const std::string& path) {
+  auto d = DigestOfFile(path);
+  if (!d.ok()) return d.status();
+  if (Contains(*d)) return *d;
+  auto w = StartWrite(*d);
+  if (!w.ok()) return w.status();
+  std::ifstream f(path, std::ios::binary);
+  std::string buf(1 << 20, '\0');
+  while (f) {
+    f.read(buf.data(), static_cast<std::streamsize>(buf.size()));
+    if (f.gcount() <= 0) break;
+    if (auto st = (*w)->Append(buf.data(), static_cast<size_t>(f.gcount())); !st.ok()) return st;
+  }
+  if (auto st = (*w)->Commit(); !st.ok()) return st;
+  return *d;
+}
+
+std::vector<BlobStore::Entry> BlobStore::List() const {
+  std::vector<Entry> out;
+  std::error_code ec;
+  for (const auto& e : fs::recursive_directory_iterator(fs::path(dir_) / "blobs", ec)) {
+    if (!e.is_regular_file(ec) || e.path().parent_path().filename() == "tmp") continue;
+    struct stat st {};
+    if (::stat(e.path().c_str(), &st) != 0) continue;
+    out.push_back({{e.path().filename().string(), static_cast<int64_t>(st.st_size)},
+                   static_cast<double>(st.st_mtim.tv_sec) + 1e-9 * st.st_mtim.tv_nsec});
+  }
+  return out;
 }
 
 }  // namespace rad

@@ -81,6 +81,14 @@ class BlobStore {
 
   // Stores bytes held in memory (tests, small blobs).
   absl::StatusOr<BlobDigest> Put(const std::string& bytes);
+  // Stores a file's contents (streamed; verified like an upload).
+  absl::StatusOr<BlobDigest> PutFile(const std::string& path);
+  // Every stored blob with its last use (modification time, seconds since the Unix epoch).
+  struct Entry {
+    BlobDigest digest;
+    double mtime_unix = 0;
+  };
+  std::vector<Entry> List() const;
   // Removes a blob (retention); OK if absent.
   absl::Status Remove(const BlobDigest& d);
   // Total bytes of stored blobs.

@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <chrono>
 #include <random>
 
 #include "absl/strings/str_cat.h"
@@ -95,7 +96,10 @@ class Stmt {
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS jobs(
   id TEXT PRIMARY KEY, seq INTEGER NOT NULL, priority INTEGER NOT NULL, state INTEGER NOT NULL,
-  spec BLOB NOT NULL, error TEXT NOT NULL DEFAULT '');
+  spec BLOB NOT NULL, error TEXT NOT NULL DEFAULT '', meta BLOB NOT NULL DEFAULT '',
+  bake_key TEXT NOT NULL DEFAULT '', submitted REAL NOT NULL DEFAULT 0,
+  finished REAL NOT NULL DEFAULT 0, renderer TEXT NOT NULL DEFAULT '');
+CREATE INDEX IF NOT EXISTS jobs_bake_key ON jobs(bake_key, state);
 CREATE TABLE IF NOT EXISTS tasks(
   job_id TEXT NOT NULL, task_id INTEGER NOT NULL, kind TEXT NOT NULL, payload BLOB NOT NULL,
   state INTEGER NOT NULL DEFAULT 0, attempt INTEGER NOT NULL DEFAULT 0,
@@ -116,13 +120,27 @@ JobRecord ReadJob(const Stmt& s) {
   j.error = s.Blob(5);
   j.tasks_total = s.Int(6);
   j.tasks_done = s.Int(7);
+  j.meta = s.Blob(8);
+  j.bake_key = s.Blob(9);
+  j.submitted_unix = s.Real(10);
+  j.finished_unix = s.Real(11);
+  j.gl_renderer = s.Blob(12);
   return j;
 }
 
 constexpr const char* kJobColumns =
     "j.id, j.seq, j.priority, j.state, j.spec, j.error, "
     "(SELECT COUNT(*) FROM tasks t WHERE t.job_id = j.id), "
-    "(SELECT COUNT(*) FROM tasks t WHERE t.job_id = j.id AND t.state = 2)";
+    "(SELECT COUNT(*) FROM tasks t WHERE t.job_id = j.id AND t.state = 2), "
+    "j.meta, j.bake_key, j.submitted, j.finished, j.renderer";
+
+double WallClock() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+// Schema version in PRAGMA user_version: a data directory of another version is refused.
+constexpr int kSchemaVersion = 2;
 
 }  // namespace
 
@@ -135,10 +153,25 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path
     return absl::PermissionDeniedError(absl::StrCat(path, ": ", msg));
   }
   std::unique_ptr<JobStore> store(new JobStore(db, o));
-  for (const char* sql :
-       {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL", "PRAGMA busy_timeout=5000", kSchema})
+  for (const char* sql : {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL",
+                          "PRAGMA busy_timeout=5000"})
     if (auto st = store->Exec(sql); !st.ok())
       return absl::Status(st.code(), absl::StrCat(path, ": ", st.message()));
+  int64_t version = 0, tables = 0;
+  {
+    Stmt v(db, "PRAGMA user_version");
+    if (v.Step()) version = v.Int(0);
+    Stmt t(db, "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'jobs'");
+    if (t.Step()) tables = t.Int(0);
+  }
+  if (tables > 0 && version != kSchemaVersion)
+    return absl::FailedPreconditionError(
+        absl::StrCat(path, ": job database schema version ", version, ", this build uses ",
+                     kSchemaVersion, " (use a new --data directory)"));
+  if (auto st = store->Exec(kSchema); !st.ok())
+    return absl::Status(st.code(), absl::StrCat(path, ": ", st.message()));
+  if (auto st = store->Exec(absl::StrCat("PRAGMA user_version = ", kSchemaVersion)); !st.ok())
+    return st;
   return store;
 }
 
@@ -181,7 +214,8 @@ class Transaction {
 };
 }  // namespace
 
-absl::StatusOr<JobRecord> JobStore::CreateJob(int priority, const std::string& spec) {
+absl::StatusOr<JobRecord> JobStore::CreateJob(int priority, const std::string& spec,
+                                              const std::string& bake_key) {
   std::lock_guard<std::mutex> lock(mu_);
   Transaction tx(db_);
   if (auto st = tx.Begun(); !st.ok()) return st;
@@ -194,8 +228,13 @@ absl::StatusOr<JobRecord> JobStore::CreateJob(int priority, const std::string& s
   j.priority = priority;
   j.spec = spec;
   j.id = absl::StrCat("job-", seq, "-", absl::Hex(rng() & 0xffffff, absl::kZeroPad6));
-  Stmt ins(db_, "INSERT INTO jobs(id, seq, priority, state, spec) VALUES(?, ?, ?, 0, ?)");
+  j.bake_key = bake_key;
+  j.submitted_unix = WallClock();
+  Stmt ins(db_,
+           "INSERT INTO jobs(id, seq, priority, state, spec, bake_key, submitted) "
+           "VALUES(?, ?, ?, 0, ?, ?, ?)");
   ins.BindText(1, j.id).Bind(2, seq).Bind(3, static_cast<int64_t>(priority)).Bind(4, spec);
+  ins.BindText(5, bake_key).Bind(6, j.submitted_unix);
   if (auto st = ins.Run(); !st.ok()) return st;
   if (auto st = tx.Commit(); !st.ok()) return st;
   return j;
@@ -237,7 +276,8 @@ absl::Status JobStore::AddTasks(const std::string& job_id,
 
 absl::StatusOr<std::vector<TaskRecord>> JobStore::Lease(const std::string& worker, int max_tasks,
                                                         double now, double lease_seconds,
-                                                        const std::vector<std::string>& skip) {
+                                                        const std::vector<std::string>& skip,
+                                                        const std::vector<std::string>& kinds) {
   std::lock_guard<std::mutex> lock(mu_);
   Transaction tx(db_);
   if (auto st = tx.Begun(); !st.ok()) return st;
@@ -247,10 +287,16 @@ absl::StatusOr<std::vector<TaskRecord>> JobStore::Lease(const std::string& worke
     for (size_t i = 0; i < skip.size(); ++i) sql += i ? ", ?" : "?";
     sql += ")";
   }
+  if (!kinds.empty()) {
+    sql += " AND kind IN (";
+    for (size_t i = 0; i < kinds.size(); ++i) sql += i ? ", ?" : "?";
+    sql += ")";
+  }
   sql += " ORDER BY priority DESC, job_seq, task_id LIMIT ?";
   Stmt q(db_, sql);
   int b = 1;
   for (const std::string& j : skip) q.BindText(b++, j);
+  for (const std::string& k : kinds) q.BindText(b++, k);
   q.Bind(b, static_cast<int64_t>(max_tasks));
   std::vector<TaskRecord> out;
   while (q.Step()) {
@@ -333,9 +379,11 @@ absl::Status JobStore::FailOrRequeueLocked(const std::string& job_id, int64_t ta
       "UPDATE tasks SET state = 3, lease_owner = '', result = ? WHERE job_id = ? AND task_id = ?");
   u.Bind(1, reason).BindText(2, job_id).Bind(3, task_id);
   if (auto st = u.Run(); !st.ok()) return st;
-  Stmt j(db_, "UPDATE jobs SET state = 3, error = ? WHERE id = ? AND state IN (0, 1)");
+  Stmt j(db_,
+         "UPDATE jobs SET state = 3, error = ?, finished = ? WHERE id = ? AND state IN (0, 1)");
   j.BindText(1, absl::StrCat("task ", task_id, " failed ", attempt, " times; last: ", reason))
-      .BindText(2, job_id);
+      .Bind(2, WallClock())
+      .BindText(3, job_id);
   if (auto st = j.Run(); !st.ok()) return st;
   Stmt c(db_, "UPDATE tasks SET state = 4, lease_owner = '' WHERE job_id = ? AND state IN (0, 1)");
   c.BindText(1, job_id);
@@ -344,7 +392,8 @@ absl::Status JobStore::FailOrRequeueLocked(const std::string& job_id, int64_t ta
 }
 
 absl::StatusOr<TaskState> JobStore::Fail(const std::string& job_id, int64_t task_id,
-                                         const std::string& worker, const std::string& reason) {
+                                         const std::string& worker, const std::string& reason,
+                                         bool count_attempt) {
   std::lock_guard<std::mutex> lock(mu_);
   Transaction tx(db_);
   if (auto st = tx.Begun(); !st.ok()) return st;
@@ -356,6 +405,15 @@ absl::StatusOr<TaskState> JobStore::Fail(const std::string& job_id, int64_t task
   }
   const auto state = static_cast<TaskState>(q.Int(1));
   if (state != TaskState::kLeased || q.Blob(2) != worker) return state;  // stale: ignored
+  if (!count_attempt) {
+    Stmt u(db_,
+           "UPDATE tasks SET state = 0, attempt = attempt - 1, lease_owner = '', "
+           "lease_deadline = 0 WHERE job_id = ? AND task_id = ?");
+    u.BindText(1, job_id).Bind(2, task_id);
+    if (auto st = u.Run(); !st.ok()) return st;
+    if (auto st = tx.Commit(); !st.ok()) return st;
+    return TaskState::kQueued;
+  }
   TaskState out;
   if (auto st = FailOrRequeueLocked(job_id, task_id, static_cast<int>(q.Int(0)), reason, &out);
       !st.ok())
@@ -415,8 +473,8 @@ absl::Status JobStore::Cancel(const std::string& job_id) {
   if (state != JobState::kQueued && state != JobState::kRunning)
     return absl::FailedPreconditionError(
         absl::StrCat("job ", job_id, " already ended: ", JobStateName(state)));
-  Stmt j(db_, "UPDATE jobs SET state = 4 WHERE id = ?");
-  j.BindText(1, job_id);
+  Stmt j(db_, "UPDATE jobs SET state = 4, finished = ? WHERE id = ?");
+  j.Bind(1, WallClock()).BindText(2, job_id);
   if (auto st = j.Run(); !st.ok()) return st;
   Stmt t(db_, "UPDATE tasks SET state = 4, lease_owner = '' WHERE job_id = ? AND state IN (0, 1)");
   t.BindText(1, job_id);
@@ -427,8 +485,10 @@ absl::Status JobStore::Cancel(const std::string& job_id) {
 absl::Status JobStore::SetJobState(const std::string& job_id, JobState state,
                                    const std::string& error) {
   std::lock_guard<std::mutex> lock(mu_);
-  Stmt u(db_, "UPDATE jobs SET state = ?, error = ? WHERE id = ?");
-  u.Bind(1, static_cast<int64_t>(state)).BindText(2, error).BindText(3, job_id);
+  const bool ended = state != JobState::kQueued && state != JobState::kRunning;
+  Stmt u(db_, "UPDATE jobs SET state = ?, error = ?, finished = ? WHERE id = ?");
+  u.Bind(1, static_cast<int64_t>(state)).BindText(2, error).Bind(3, ended ? WallClock() : 0.0);
+  u.BindText(4, job_id);
   if (auto st = u.Run(); !st.ok()) return st;
   if (sqlite3_changes(db_) != 1)
     return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
@@ -456,11 +516,89 @@ absl::StatusOr<std::vector<JobRecord>> JobStore::ListJobs() {
 }
 
 absl::StatusOr<std::vector<TaskRecord>> JobStore::Tasks(const std::string& job_id) {
+  return TasksRange(job_id, 0, int64_t{1} << 62);
+}
+
+absl::Status JobStore::SetJobMeta(const std::string& job_id, const std::string& meta) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt u(db_, "UPDATE jobs SET meta = ? WHERE id = ?");
+  u.Bind(1, meta).BindText(2, job_id);
+  if (auto st = u.Run(); !st.ok()) return st;
+  if (sqlite3_changes(db_) != 1)
+    return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::string> JobStore::PinRenderer(const std::string& job_id,
+                                                  const std::string& renderer) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt u(db_, "UPDATE jobs SET renderer = ? WHERE id = ? AND renderer = ''");
+  u.BindText(1, renderer).BindText(2, job_id);
+  if (auto st = u.Run(); !st.ok()) return st;
+  Stmt q(db_, "SELECT renderer FROM jobs WHERE id = ?");
+  q.BindText(1, job_id);
+  if (!q.Step()) {
+    if (auto st = q.status(); !st.ok()) return st;
+    return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
+  }
+  return q.Blob(0);
+}
+
+absl::StatusOr<int> JobStore::ReleaseAllLeases() {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt u(db_,
+         "UPDATE tasks SET state = 0, attempt = MAX(attempt - 1, 0), lease_owner = '', "
+         "lease_deadline = 0 WHERE state = 1");
+  if (auto st = u.Run(); !st.ok()) return st;
+  return sqlite3_changes(db_);
+}
+
+absl::StatusOr<JobRecord> JobStore::FindBakeJob(const std::string& bake_key) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt q(db_, absl::StrCat("SELECT ", kJobColumns,
+                           " FROM jobs j WHERE j.bake_key = ? AND j.state = 2 "
+                           "ORDER BY j.seq DESC LIMIT 1"));
+  q.BindText(1, bake_key);
+  if (!q.Step()) {
+    if (auto st = q.status(); !st.ok()) return st;
+    return absl::NotFoundError("no finished bake with this key");
+  }
+  return ReadJob(q);
+}
+
+absl::Status JobStore::DeleteJob(const std::string& job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Transaction tx(db_);
+  if (auto st = tx.Begun(); !st.ok()) return st;
+  for (const char* sql : {"DELETE FROM tasks WHERE job_id = ?", "DELETE FROM jobs WHERE id = ?"}) {
+    Stmt d(db_, sql);
+    d.BindText(1, job_id);
+    if (auto st = d.Run(); !st.ok()) return st;
+  }
+  return tx.Commit();
+}
+
+absl::StatusOr<std::array<int64_t, 5>> JobStore::TaskCounts(const std::string& job_id,
+                                                           int64_t first_id, int64_t count) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt q(db_,
+         "SELECT state, COUNT(*) FROM tasks WHERE job_id = ? AND task_id >= ? AND task_id < ? "
+         "GROUP BY state");
+  q.BindText(1, job_id).Bind(2, first_id).Bind(3, first_id + count);
+  std::array<int64_t, 5> out{};
+  while (q.Step())
+    if (q.Int(0) >= 0 && q.Int(0) < 5) out[q.Int(0)] = q.Int(1);
+  if (auto st = q.status(); !st.ok()) return st;
+  return out;
+}
+
+absl::StatusOr<std::vector<TaskRecord>> JobStore::TasksRange(const std::string& job_id,
+                                                             int64_t first_id, int64_t count) {
   std::lock_guard<std::mutex> lock(mu_);
   Stmt q(db_,
          "SELECT task_id, kind, payload, state, attempt, lease_owner, lease_deadline, result "
-         "FROM tasks WHERE job_id = ? ORDER BY task_id");
-  q.BindText(1, job_id);
+         "FROM tasks WHERE job_id = ? AND task_id >= ? AND task_id < ? ORDER BY task_id");
+  q.BindText(1, job_id).Bind(2, first_id).Bind(3, first_id + count);
   std::vector<TaskRecord> out;
   while (q.Step()) {
     TaskRecord t;

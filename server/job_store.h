@@ -9,6 +9,7 @@
 // No gRPC here. Thread-safe (one connection behind a mutex).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -34,6 +35,10 @@ struct JobRecord {
   std::string spec;  // opaque to the store (the serialized JobSpec and scene digests)
   std::string error;
   int64_t tasks_total = 0, tasks_done = 0;
+  std::string meta;      // opaque to the store: the planner's durable notes (JSON)
+  std::string bake_key;  // the bake-cache key (scene digests + bake settings); may be empty
+  std::string gl_renderer;  // the GL renderer the job's bake is pinned to; empty until pinned
+  double submitted_unix = 0, finished_unix = 0;  // wall clock, seconds; 0 = not yet
 };
 
 struct TaskRecord {
@@ -61,7 +66,8 @@ class JobStore {
   JobStore(const JobStore&) = delete;
   JobStore& operator=(const JobStore&) = delete;
 
-  absl::StatusOr<JobRecord> CreateJob(int priority, const std::string& spec);
+  absl::StatusOr<JobRecord> CreateJob(int priority, const std::string& spec,
+                                      const std::string& bake_key = "");
   // Appends tasks (ids continue after the job's last) in one transaction.
   absl::Status AddTasks(const std::string& job_id,
                         const std::vector<std::pair<std::string, std::string>>& kind_payload);
@@ -70,7 +76,8 @@ class JobStore {
   // them).
   absl::StatusOr<std::vector<TaskRecord>> Lease(const std::string& worker, int max_tasks,
                                                 double now, double lease_seconds,
-                                                const std::vector<std::string>& skip_jobs = {});
+                                                const std::vector<std::string>& skip_jobs = {},
+                                                const std::vector<std::string>& kinds = {});
   // Extends the worker's leases to now + lease_seconds; returns how many it still holds.
   absl::StatusOr<int> Renew(const std::string& worker, double now, double lease_seconds);
   // true: recorded; false: ignored (not leased to this worker any more, or already done).
@@ -87,9 +94,11 @@ class JobStore {
   };
   absl::StatusOr<std::vector<bool>> CompleteBatch(const std::vector<Completion>& batch);
   // The worker gives the task back with a reason: queued again, or failed (with its job)
-  // once max_attempts leases were used. Returns the task's new state.
+  // once max_attempts leases were used. Returns the task's new state. `count_attempt` false:
+  // a hand-back (worker shutting down): queued again and the lease does not count.
   absl::StatusOr<TaskState> Fail(const std::string& job_id, int64_t task_id,
-                                 const std::string& worker, const std::string& reason);
+                                 const std::string& worker, const std::string& reason,
+                                 bool count_attempt = true);
   // Leases past their deadline / of a worker that went away go back to the queue (or fail
   // when their attempts are used up). Returns how many.
   absl::StatusOr<int> ExpireLeases(double now);
@@ -102,9 +111,28 @@ class JobStore {
   // unknown id.
   absl::Status SetJobState(const std::string& job_id, JobState state, const std::string& error);
 
+  absl::Status SetJobMeta(const std::string& job_id, const std::string& meta);
+  // Pins the job's bake to `renderer` unless it is pinned already; returns the renderer the
+  // job is pinned to now.
+  absl::StatusOr<std::string> PinRenderer(const std::string& job_id, const std::string& renderer);
+  // Every lease goes back to the queue without using an attempt (a restarted server: the
+  // workers that held them are gone with their connections). Returns how many.
+  absl::StatusOr<int> ReleaseAllLeases();
+  // The latest succeeded job with this bake key, or NOT_FOUND.
+  absl::StatusOr<JobRecord> FindBakeJob(const std::string& bake_key);
+  // Removes a job and its tasks (retention). OK if absent.
+  absl::Status DeleteJob(const std::string& job_id);
+
   absl::StatusOr<JobRecord> GetJob(const std::string& job_id);
   absl::StatusOr<std::vector<JobRecord>> ListJobs();
   absl::StatusOr<std::vector<TaskRecord>> Tasks(const std::string& job_id);
+  // Tasks first_id .. first_id + count - 1 of a job (those that exist), in id order.
+  absl::StatusOr<std::vector<TaskRecord>> TasksRange(const std::string& job_id, int64_t first_id,
+                                                     int64_t count);
+  // How many tasks the job has in each state (indexed by TaskState).
+  absl::StatusOr<std::array<int64_t, 5>> TaskCounts(const std::string& job_id,
+                                                     int64_t first_id = 0,
+                                                     int64_t count = int64_t{1} << 62);
 
  private:
   JobStore(sqlite3* db, Options o) : db_(db), options_(o) {}

@@ -3,15 +3,11 @@
 #include <sys/resource.h>
 
 #include <chrono>
-#include <cmath>
-#include <filesystem>
-#include <fstream>
 
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
-#include "core/baked_scene.h"
-#include "core/lightmap.h"
+#include "core/bake_report.h"
 
 namespace rad {
 namespace {
@@ -19,8 +15,6 @@ namespace {
 double Since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
-
-nlohmann::json V3(const vec3& v) { return {v.x, v.y, v.z}; }
 
 }  // namespace
 
@@ -77,124 +71,33 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
   const double t_bake = Since(t_bake0);
   run.gl = (*gatherer)->stats();
 
-  const double probe_radius = 0.01 * run.scene.bounds.Diagonal();
-  for (const ProbeSpec& p : run.settings.probes)
-    run.probes.push_back(EvaluateProbe(run.scene, run.atlas, run.solve.lightmap, p, probe_radius));
-
-  // NaN/Inf never reaches an output.
-  for (const vec3& v : run.solve.lightmap.texels)
-    if (!IsFinite(v))
-      return absl::InternalError("non-finite lightmap value (a bug: please report with the scene)");
-
-  json report;
-  report["project"] = {{"name", "radiosity"}, {"version", RAD_VERSION}, {"commit", RAD_GIT_COMMIT}};
-  report["scene"] = {{"path", job.scene_path},
-                     {"triangles", run.scene.TriangleCount()},
-                     {"materials", run.scene.materials.size()},
-                     {"textures", run.scene.textures.size()},
-                     {"degenerate_triangles_dropped", run.scene.degenerate_dropped},
-                     {"bounds_min", V3(run.scene.bounds.lo)},
-                     {"bounds_max", V3(run.scene.bounds.hi)},
-                     {"lightmap_uvs", run.scene.uv1.empty() ? "atlas" : "TEXCOORD_1"}};
-  report["settings"] = SettingsToJson(run.settings);
-  report["atlas"] = {
-      {"pages", run.atlas.page_count},        {"page_width", run.atlas.page_width},
-      {"page_height", run.atlas.page_height}, {"charts", run.atlas.charts.size()},
-      {"texels", run.atlas.texels.size()},    {"overlapping_texels", run.atlas.overlapping_texels}};
-  report["gl"] = {
-      {"renderer", gl->renderer()}, {"version", gl->version()}, {"platform", gl->platform()}};
-  json passes = json::array();
-  for (const PassStats& p : run.solve.passes)
-    passes.push_back({{"pass", p.pass},
-                      {"residual", p.residual},
-                      {"estimated_error", p.estimated_error},
-                      {"decay_ratio", V3(p.ratio)},
-                      {"decay_ratio_measured", p.ratio_measured},
-                      {"extrapolated", p.extrapolated},
-                      {"hemicubes_rendered", p.gathered},
-                      {"texels_interpolated", p.interpolated},
-                      {"texels_skipped_converged", p.skipped_converged},
-                      {"texels_skipped_inside_geometry", p.skipped_invalid},
-                      {"seconds", p.seconds}});
-  report["passes"] = passes;
-  report["stop_reason"] = run.solve.stop_reason;
-  report["estimated_remaining_error"] =
-      run.solve.passes.empty() ? 0.0 : run.solve.passes.back().estimated_error;
-  report["hemicubes"] = {{"rendered", run.solve.total_gathered},
-                         {"interpolated", run.solve.total_interpolated},
-                         {"skipped", run.solve.total_skipped},
-                         {"per_second", t_bake > 0 ? run.solve.total_gathered / t_bake : 0.0},
-                         {"octree_chunks_drawn", run.gl.chunks_drawn},
-                         {"octree_chunks_culled", run.gl.chunks_culled}};
-  json skipped = json::array();
-  if (run.solve.stop_reason == "no_emitters")
-    skipped.push_back({{"what", "gather"},
-                       {"reason", "no emitting material in the scene: lightmaps are zero"},
-                       {"count", run.atlas.texels.size()}});
-  if (run.solve.stop_reason == "no_emitter_reachable")
-    skipped.push_back({{"what", "passes after 1"},
-                       {"reason", "no texel sees an emitter"},
-                       {"count", bs.max_passes - 1}});
-  int64_t conv = 0, inside = 0;
-  for (const PassStats& p : run.solve.passes) {
-    conv += p.skipped_converged;
-    inside += p.skipped_invalid;
-  }
-  skipped.push_back({{"what", "texel gathers"},
-                     {"reason", "neighbourhood converged in the previous pass"},
-                     {"count", conv}});
-  skipped.push_back(
-      {{"what", "texel gathers"},
-       {"reason", "inside or facing closed geometry (hemicube saw mostly back faces in pass 1)"},
-       {"count", inside}});
-  skipped.push_back({{"what", "texel gathers"},
-                     {"reason", "interpolated between agreeing neighbours (adaptive sampling)"},
-                     {"count", run.solve.total_interpolated}});
-  skipped.push_back({{"what", "octree chunks"},
-                     {"reason", "outside a hemicube face's frustum"},
-                     {"count", run.gl.chunks_culled}});
-  report["skipped"] = skipped;
-  report["invalid_texels"] = run.solve.invalid_texels;
-  json probes = json::array();
-  for (const ProbeResult& p : run.probes) {
-    json jp = {{"position", {p.spec.position.x, p.spec.position.y, p.spec.position.z}},
-               {"normal", {p.spec.normal.x, p.spec.normal.y, p.spec.normal.z}}};
-    if (!p.error.empty()) {
-      jp["error"] = p.error;
-    } else {
-      jp["surface_point"] = V3(p.surface_point);
-      jp["radiance"] = V3(p.radiance);
-      jp["irradiance"] = V3(p.irradiance);
-    }
-    probes.push_back(jp);
-  }
-  report["probes"] = probes;
-  report["warnings"] = run.scene.warnings;
-  if (run.atlas.overlapping_texels > 0)
-    report["warnings"].push_back(
-        absl::StrCat(run.atlas.overlapping_texels,
-                     " lightmap texels are claimed by overlapping TEXCOORD_1 charts"));
-
+  run.probes = EvaluateProbes(run.scene, run.atlas, run.settings, run.solve.lightmap);
+  BakeReportInputs in;
+  in.scene = &run.scene;
+  in.settings = &run.settings;
+  in.atlas = &run.atlas;
+  in.solve = &run.solve;
+  in.probes = &run.probes;
+  in.scene_label = job.scene_path;
+  in.gl_renderer = gl->renderer();
+  in.gl_version = gl->version();
+  in.gl_platform = gl->platform();
+  in.chunks_drawn = run.gl.chunks_drawn;
+  in.chunks_culled = run.gl.chunks_culled;
+  in.bake_seconds = t_bake;
+  json report = BakeReport(in);
   if (!job.out_dir.empty()) {
-    namespace fs = std::filesystem;
-    auto files =
-        WriteLightmapExr(run.solve.lightmap, (fs::path(job.out_dir) / "lightmaps").string());
-    if (!files.ok()) return files.status();
-    if (auto st = WriteBakedGltf(run.scene, run.atlas, *files, job.out_dir); !st.ok()) return st;
-    json lm = json::array();
-    for (const std::string& f : *files) lm.push_back(absl::StrCat("lightmaps/", f));
-    report["outputs"] = {{"lightmaps", lm}, {"scene", "scene.gltf"}};
+    auto outputs = WriteBakeFiles(run.scene, run.atlas, run.solve.lightmap, job.out_dir);
+    if (!outputs.ok()) return outputs.status();
+    report["outputs"] = *outputs;
   }
   report["timing"] = {{"load_seconds", t_load},
                       {"atlas_seconds", t_atlas},
                       {"bake_seconds", t_bake},
                       {"total_seconds", Since(t_start)}};
   report["peak_memory_bytes"] = PeakMemoryBytes();
-  if (!job.out_dir.empty()) {
-    std::ofstream f(std::filesystem::path(job.out_dir) / "report.json");
-    f << report.dump(2) << "\n";
-    if (!f) return absl::InternalError(absl::StrCat(job.out_dir, "/report.json: cannot write"));
-  }
+  if (!job.out_dir.empty())
+    if (auto st = WriteReportJson(report, job.out_dir); !st.ok()) return st;
   run.report = std::move(report);
   return run;
 }

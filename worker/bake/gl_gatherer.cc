@@ -273,9 +273,6 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   for (size_t t = 0; t < ntri; ++t) {
     const Material& m = scene.materials[scene.material[t]];
     if (!m.Emissive()) continue;
-    g->emitters_.push_back({{dvec3(scene.positions[3 * t]), dvec3(scene.positions[3 * t + 1]),
-                             dvec3(scene.positions[3 * t + 2])},
-                            m.ke});
     for (int k = 0; k < 3; ++k) {
       Vertex v{};
       std::memcpy(v.pos, &scene.positions[3 * t + k], sizeof(v.pos));
@@ -284,8 +281,8 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
     }
   }
   g->emitter_count_ = static_cast<int>(verts.size()) - g->emitter_first_;
-  g->stats_.analytic_direct = options.analytic_direct && static_cast<int>(g->emitters_.size()) <=
-                                                             options.max_analytic_emitters;
+  g->direct_ = std::make_unique<AnalyticDirectLight>(scene, options.max_analytic_emitters);
+  g->stats_.analytic_direct = options.analytic_direct && g->direct_->enabled();
   for (size_t c = 0; c < g->chunks_.size(); c += kGroupChunks) {
     Chunk grp{Aabb(), static_cast<int>(c),
               static_cast<int>(std::min<size_t>(kGroupChunks, g->chunks_.size() - c))};
@@ -528,7 +525,7 @@ absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points,
     for (int i = 0; i < count; ++i) {
       GatherValue& v = (*out)[base + i];
       const double* r = &results[12 * i];
-      const vec3 exact = stats_.analytic_direct ? AnalyticDirect(points[base + i]) : vec3(0.0f);
+      const vec3 exact = stats_.analytic_direct ? direct_->At(points[base + i]) : vec3(0.0f);
       for (int c = 0; c < 3; ++c) {
         // Visible / unoccluded emitter radiance is the emitters' visibility; times the exact
         // form factor it replaces the aliased hemicube estimate of the direct term.
@@ -552,42 +549,7 @@ absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points,
 }
 
 bool GlGatherer::UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) {
-  // Cost: points x emitter triangles clipped polygons; skipped where that is too much work.
-  if (!stats_.analytic_direct || emitters_.empty() ||
-      static_cast<double>(points.size()) * emitters_.size() > 2e9)
-    return false;
-  out->resize(points.size());
-  for (size_t i = 0; i < points.size(); ++i) (*out)[i] = AnalyticDirect(points[i]);
-  return true;
-}
-
-vec3 GlGatherer::AnalyticDirect(const GatherPoint& gp) const {
-  // Exact point-to-polygon form factor (Baum et al. 1989) of each emitter triangle clipped to
-  // the receiver's hemisphere, in double with atan2 (REFERENCES.md).
-  const dvec3 p(gp.position), n(gp.normal);
-  dvec3 sum(0.0);
-  for (const Emitter& e : emitters_) {
-    const dvec3 en = glm::cross(e.v[1] - e.v[0], e.v[2] - e.v[0]);
-    if (glm::dot(en, p - e.v[0]) <= 0) continue;  // behind the emitter: one-sided
-    dvec3 poly[4];
-    int m = 0;
-    for (int k = 0; k < 3; ++k) {
-      const dvec3 a = e.v[k] - p, b = e.v[(k + 1) % 3] - p;
-      const double da = glm::dot(a, n), db = glm::dot(b, n);
-      if (da >= 0) poly[m++] = a;
-      if ((da >= 0) != (db >= 0)) poly[m++] = a + (b - a) * (da / (da - db));
-    }
-    double f = 0;
-    for (int k = 0; k < m; ++k) {
-      const dvec3 a = poly[k], b = poly[(k + 1) % m];
-      const dvec3 c = glm::cross(a, b);
-      const double len = glm::length(c);
-      if (len <= 0) continue;
-      f += std::atan2(len, glm::dot(a, b)) * glm::dot(n, c) / len;
-    }
-    sum += dvec3(e.ke) * (std::fabs(f) / (2 * kPi));
-  }
-  return vec3(sum);
+  return stats_.analytic_direct && direct_->Evaluate(points, out);
 }
 
 }  // namespace rad

@@ -21,6 +21,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/atlas.h"
+#include "core/direct_light.h"
 #include "core/radiosity_solver.h"
 #include "core/scene.h"
 
@@ -77,14 +78,8 @@ class GlGatherer final : public Gatherer {
   float offset_ = 0, near_ = 0;
   std::vector<Chunk> chunks_;
   std::vector<Chunk> groups_;  // 32 chunks each: first/count index chunks_
-  struct Emitter {
-    dvec3 v[3];
-    vec3 ke;
-  };
-  std::vector<Emitter> emitters_;
+  std::unique_ptr<AnalyticDirectLight> direct_;
   int emitter_first_ = 0, emitter_count_ = 0;  // vertex range of the emitter-only pass
-  // Exact direct term sum over emitters of Ke * F(point -> triangle), front sides only.
-  vec3 AnalyticDirect(const GatherPoint& p) const;
   double weight_sum_ = 1.0;  // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   unsigned vao_ = 0, vbo_ = 0, material_ssbo_ = 0, result_ssbo_ = 0;

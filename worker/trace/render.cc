@@ -48,6 +48,43 @@ nlohmann::json OctreeJson(const OctreeStats& s) {
 
 }  // namespace
 
+nlohmann::json TraceResultsJson(const TraceStats& stats, const JobSettings& s, bool has_specular,
+                                bool has_emitters, const std::vector<vec3>& rgb,
+                                const std::vector<float>& variance, double render_seconds) {
+  nlohmann::json out;
+    // Every ray actually shot: primary rays outside the background tiles, reflection rays,
+  // shadow rays.
+  const int64_t rays =
+      stats.samples - stats.untraced_samples + stats.reflection_rays + stats.shadow_rays;
+  out["rays"] = StatsJson(stats);
+  out["rays"]["traced_total"] = rays;
+  out["rays"]["per_second"] = render_seconds > 0 ? rays / render_seconds : 0.0;
+  nlohmann::json skipped = {{"background_tiles", stats.background_tiles},
+                            {"background_samples", stats.background_samples},
+                            {"emitter_hits_unshaded", stats.emitter_hits},
+                            {"back_face_hits_black", stats.back_face_hits},
+                            {"depth_limited", stats.depth_limited}};
+  if (!has_specular)
+    skipped["reflection_rays"] = "no glossy or specular material: no reflection rays";
+  else if (s.trace.max_depth == 0)
+    skipped["reflection_rays"] = "trace.max_depth is 0: no reflection rays";
+  if (!has_emitters)
+    skipped["highlights"] = "no emitters: no highlight samples";
+  out["skipped"] = skipped;
+  const ImageError err = EstimateImageError(rgb, variance);
+  if (s.image.samples_per_pixel > 1) {
+  out["estimated_error"] = {{"rmse", err.rmse},
+                                 {"mean_relative_stderr", err.mean_relative_stderr},
+                                 {"basis", "per-pixel sample variance of luminance / samples"}};
+  } else {
+  out["estimated_error"] = {
+        {"rmse", nullptr},
+        {"mean_relative_stderr", nullptr},
+        {"basis", "image.samples_per_pixel = 1: no per-pixel variance to estimate from"}};
+  }
+  return out;
+}
+
 absl::StatusOr<LoadedBake> LoadBake(const std::string& baked_dir, const std::string& spec_path,
                                     int threads) {
   const auto start = std::chrono::steady_clock::now();
@@ -171,40 +208,17 @@ absl::Status RunRender(const RenderJob& job) {
                         {"width", tiles[0].width},
                         {"height", tiles[0].height}};
     }
-    // Every ray actually shot: primary rays outside the background tiles, reflection rays,
-    // shadow rays.
-    const int64_t rays =
-        stats.samples - stats.untraced_samples + stats.reflection_rays + stats.shadow_rays;
-    report["rays"] = StatsJson(stats);
-    report["rays"]["traced_total"] = rays;
-    report["rays"]["per_second"] = render_s > 0 ? rays / render_s : 0.0;
-    nlohmann::json skipped = {{"background_tiles", stats.background_tiles},
-                              {"background_samples", stats.background_samples},
-                              {"emitter_hits_unshaded", stats.emitter_hits},
-                              {"back_face_hits_black", stats.back_face_hits},
-                              {"depth_limited", stats.depth_limited}};
-    if (!tracer.has_specular())
-      skipped["reflection_rays"] = "no glossy or specular material: no reflection rays";
-    else if (s.trace.max_depth == 0)
-      skipped["reflection_rays"] = "trace.max_depth is 0: no reflection rays";
-    if (tracer.emitter_triangles() == 0)
-      skipped["highlights"] = "no emitters: no highlight samples";
-    report["skipped"] = skipped;
-    const ImageError err = EstimateImageError(img.pixels, variance);
-    if (s.image.samples_per_pixel > 1) {
-      report["estimated_error"] = {{"rmse", err.rmse},
-                                   {"mean_relative_stderr", err.mean_relative_stderr},
-                                   {"basis", "per-pixel sample variance of luminance / samples"}};
-    } else {
-      report["estimated_error"] = {
-          {"rmse", nullptr},
-          {"mean_relative_stderr", nullptr},
-          {"basis", "image.samples_per_pixel = 1: no per-pixel variance to estimate from"}};
-    }
+    const nlohmann::json results = TraceResultsJson(stats, s, tracer.has_specular(),
+                                                    tracer.emitter_triangles() > 0, img.pixels,
+                                                    variance, render_s);
+    for (const auto& [k, v] : results.items()) report[k] = v;
+    const int64_t rays = results["rays"]["traced_total"].get<int64_t>();
+    const double rel_err = results["estimated_error"]["mean_relative_stderr"].is_number()
+                               ? results["estimated_error"]["mean_relative_stderr"].get<double>()
+                               : 0.0;
     report["timing"] = {{"load_seconds", loaded->load_seconds}, {"render_seconds", render_s}};
     spdlog::info("rendered {} tiles in {:.2f} s, {:.3g} rays/s, estimated relative error {:.3g}",
-                 tiles.size(), render_s, render_s > 0 ? rays / render_s : 0.0,
-                 err.mean_relative_stderr);
+                 tiles.size(), render_s, render_s > 0 ? rays / render_s : 0.0, rel_err);
     if (stats.non_finite_samples > 0)
       spdlog::warn("{} non-finite samples were dropped", stats.non_finite_samples);
   }

@@ -1,0 +1,43 @@
+// Tokens in gRPC metadata (`authorization: Bearer <token>`) that separate clients from
+// workers. Without tokens configured every call is allowed (rad-server only allows that on
+// loopback addresses and Unix sockets, or with --insecure). Token files hold one token on
+// their first line (at least 16 characters). Comparison is constant-time.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <grpcpp/grpcpp.h>
+
+#include "absl/status/statusor.h"
+
+namespace rad {
+
+enum class Role { kClient, kWorker, kAny };
+
+class Authorizer {
+ public:
+  Authorizer(std::string client_token, std::string worker_token)
+      : client_(std::move(client_token)), worker_(std::move(worker_token)) {}
+  bool enabled() const { return !client_.empty() || !worker_.empty(); }
+  // OK or UNAUTHENTICATED (naming what is missing, never the token).
+  grpc::Status Check(const grpc::ServerContextBase& ctx, Role role) const;
+
+ private:
+  std::string client_, worker_;
+};
+
+// Reads a token file: INVALID_ARGUMENT for an empty or short token, NOT_FOUND for a missing file.
+absl::StatusOr<std::string> ReadTokenFile(const std::string& path);
+
+// Whether a listen address is a Unix socket or a loopback address (tokens optional there).
+bool IsLocalAddress(const std::string& address);
+
+// A channel to `target` ("unix:PATH" or "HOST:PORT") that sends `token` (if not empty) with
+// every call; TLS when `ca_file` is not empty (the server's certificate must verify against
+// it; `tls_name` overrides the name checked).
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, const std::string& token,
+                                           const std::string& ca_file = "",
+                                           const std::string& tls_name = "");
+
+}  // namespace rad

@@ -1,0 +1,255 @@
+#include "server/grpc_services.h"
+
+#include <atomic>
+#include <fstream>
+
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/health_check_service_interface.h>
+
+#include "absl/strings/str_cat.h"
+#include "server/convert.h"
+
+namespace rad {
+namespace pb = radiosity::v1;
+
+namespace {
+
+grpc::ServerUnaryReactor* Done(grpc::CallbackServerContext* ctx, const grpc::Status& st) {
+  grpc::ServerUnaryReactor* r = ctx->DefaultReactor();
+  r->Finish(st);
+  return r;
+}
+
+bool Terminal(pb::JobState s) {
+  return s == pb::JOB_STATE_SUCCEEDED || s == pb::JOB_STATE_FAILED ||
+         s == pb::JOB_STATE_CANCELLED;
+}
+
+// A worker's session: open until the worker goes away; then its leases are released.
+class ConnectReactor final : public grpc::ServerWriteReactor<pb::ConnectResponse> {
+ public:
+  ConnectReactor(RenderService* s, const Authorizer* auth, grpc::CallbackServerContext* ctx,
+                 const pb::ConnectRequest* req)
+      : s_(s) {
+    if (grpc::Status a = auth->Check(*ctx, Role::kWorker); !a.ok()) {
+      FinishOnce(a);
+      return;
+    }
+    auto id = s_->Connect(*req);
+    if (!id.ok()) {
+      FinishOnce(ToGrpc(id.status()));
+      return;
+    }
+    id_ = *id;
+    first_.set_worker_id(id_);
+    first_.set_lease_seconds(s_->options().lease_seconds);
+    StartWrite(&first_);
+  }
+  void OnWriteDone(bool ok) override {
+    if (!ok) FinishOnce(grpc::Status(grpc::StatusCode::CANCELLED, "worker went away"));
+    // Otherwise the stream stays open: its end is the worker's end.
+  }
+  void OnCancel() override { FinishOnce(grpc::Status(grpc::StatusCode::CANCELLED, "ended")); }
+  void OnDone() override {
+    if (!id_.empty()) s_->Disconnect(id_);
+    delete this;
+  }
+
+ private:
+  void FinishOnce(const grpc::Status& st) {
+    if (!finished_.exchange(true)) Finish(st);
+  }
+  RenderService* s_;
+  std::string id_;
+  pb::ConnectResponse first_;
+  std::atomic<bool> finished_{false};
+};
+
+}  // namespace
+
+// --- JobService ---
+
+grpc::Status JobServiceImpl::SubmitJob(grpc::ServerContext* ctx, const pb::SubmitJobRequest* req,
+                                       pb::Job* resp) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kClient); !a.ok()) return a;
+  auto j = s_->Submit(*req);
+  if (!j.ok()) return ToGrpc(j.status());
+  *resp = *j;
+  return grpc::Status::OK;
+}
+
+grpc::Status JobServiceImpl::GetJob(grpc::ServerContext* ctx, const pb::GetJobRequest* req,
+                                    pb::Job* resp) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kClient); !a.ok()) return a;
+  auto j = s_->GetJob(req->job_id());
+  if (!j.ok()) return ToGrpc(j.status());
+  *resp = *j;
+  return grpc::Status::OK;
+}
+
+grpc::Status JobServiceImpl::ListJobs(grpc::ServerContext* ctx, const pb::ListJobsRequest* req,
+                                      pb::ListJobsResponse* resp) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kClient); !a.ok()) return a;
+  std::set<pb::JobState> states;
+  for (int s : req->states()) states.insert(static_cast<pb::JobState>(s));
+  auto jobs = s_->ListJobs(states);
+  if (!jobs.ok()) return ToGrpc(jobs.status());
+  for (pb::Job& j : *jobs) *resp->add_jobs() = std::move(j);
+  return grpc::Status::OK;
+}
+
+grpc::Status JobServiceImpl::CancelJob(grpc::ServerContext* ctx, const pb::CancelJobRequest* req,
+                                       pb::Job* resp) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kClient); !a.ok()) return a;
+  auto j = s_->Cancel(req->job_id());
+  if (!j.ok()) return ToGrpc(j.status());
+  *resp = *j;
+  return grpc::Status::OK;
+}
+
+grpc::Status JobServiceImpl::WatchJob(grpc::ServerContext* ctx, const pb::WatchJobRequest* req,
+                                      grpc::ServerWriter<pb::JobEvent>* writer) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kClient); !a.ok()) return a;
+  std::string last;
+  while (!ctx->IsCancelled()) {
+    const uint64_t seen = s_->Version();
+    auto j = s_->GetJob(req->job_id());
+    if (!j.ok()) return ToGrpc(j.status());
+    pb::JobEvent ev;
+    *ev.mutable_job() = *j;
+    std::string bytes = ev.SerializeAsString();
+    if (bytes != last) {
+      if (!writer->Write(ev)) return grpc::Status(grpc::StatusCode::CANCELLED, "watcher left");
+      last = std::move(bytes);
+    }
+    if (Terminal(j->state())) return grpc::Status::OK;
+    s_->WaitForChange(seen, 1.0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // at most ~10 events/s
+  }
+  return grpc::Status(grpc::StatusCode::CANCELLED, "watcher left");
+}
+
+grpc::Status JobServiceImpl::ListWorkers(grpc::ServerContext* ctx, const pb::ListWorkersRequest*,
+                                         pb::ListWorkersResponse* resp) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kClient); !a.ok()) return a;
+  for (pb::WorkerInfo& w : s_->Workers()) *resp->add_workers() = std::move(w);
+  return grpc::Status::OK;
+}
+
+// --- WorkerService ---
+
+grpc::ServerWriteReactor<pb::ConnectResponse>* WorkerServiceImpl::Connect(
+    grpc::CallbackServerContext* ctx, const pb::ConnectRequest* req) {
+  return new ConnectReactor(s_, auth_, ctx, req);
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::LeaseTasks(grpc::CallbackServerContext* ctx,
+                                                        const pb::LeaseTasksRequest* req,
+                                                        pb::LeaseTasksResponse* resp) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
+  auto tasks = s_->Lease(req->worker_id(), req->max_tasks());
+  if (!tasks.ok()) return Done(ctx, ToGrpc(tasks.status()));
+  for (pb::Task& t : *tasks) *resp->add_tasks() = std::move(t);
+  resp->set_retry_after_seconds(resp->tasks_size() ? 0.0 : 0.2);
+  return Done(ctx, grpc::Status::OK);
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::Heartbeat(grpc::CallbackServerContext* ctx,
+                                                       const pb::HeartbeatRequest* req,
+                                                       pb::HeartbeatResponse* resp) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
+  auto n = s_->Heartbeat(req->worker_id());
+  if (!n.ok()) return Done(ctx, ToGrpc(n.status()));
+  resp->set_leased_tasks(*n);
+  return Done(ctx, grpc::Status::OK);
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::CompleteTasks(grpc::CallbackServerContext* ctx,
+                                                           const pb::CompleteTasksRequest* req,
+                                                           pb::CompleteTasksResponse* resp) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
+  if (req->outcomes_size() > 256)
+    return Done(ctx, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                                  "outcomes: at most 256 per call"));
+  std::vector<JobStore::Completion> done;
+  done.reserve(req->outcomes_size());
+  for (const pb::TaskOutcome& o : req->outcomes())
+    done.push_back({o.job_id(), o.task_id(), req->worker_id(), o.result()});
+  auto accepted = s_->Complete(req->worker_id(), done);
+  if (!accepted.ok()) return Done(ctx, ToGrpc(accepted.status()));
+  for (bool a : *accepted) resp->add_accepted(a);
+  return Done(ctx, grpc::Status::OK);
+}
+
+grpc::ServerUnaryReactor* WorkerServiceImpl::FailTask(grpc::CallbackServerContext* ctx,
+                                                      const pb::FailTaskRequest* req,
+                                                      pb::FailTaskResponse*) {
+  if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
+  return Done(ctx, ToGrpc(s_->Fail(req->worker_id(), req->job_id(), req->task_id(),
+                                   req->reason(), req->handed_back())));
+}
+
+// --- Server ---
+
+absl::StatusOr<std::unique_ptr<RpcServer>> RpcServer::Start(RenderService* s,
+                                                            const ServerEndpoints& ep,
+                                                            std::unique_ptr<Authorizer> auth,
+                                                            std::string* bound) {
+  auto out = std::make_unique<RpcServer>();
+  out->auth_ = std::move(auth);
+  out->blobs_ = std::make_unique<BlobServiceImpl>(s->blobs(), out->auth_.get());
+  out->jobs_ = std::make_unique<JobServiceImpl>(s, out->auth_.get());
+  out->workers_ = std::make_unique<WorkerServiceImpl>(s, out->auth_.get());
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder b;
+  std::shared_ptr<grpc::ServerCredentials> creds;
+  if (!ep.tls_cert_file.empty()) {
+    auto read = [](const std::string& p) {
+      std::ifstream f(p);
+      return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    };
+    grpc::SslServerCredentialsOptions o;
+    o.pem_key_cert_pairs.push_back({read(ep.tls_key_file), read(ep.tls_cert_file)});
+    if (o.pem_key_cert_pairs[0].private_key.empty() || o.pem_key_cert_pairs[0].cert_chain.empty())
+      return absl::InvalidArgumentError(
+          absl::StrCat("--tls-cert/--tls-key: cannot read ", ep.tls_cert_file, " or ",
+                       ep.tls_key_file));
+    creds = grpc::SslServerCredentials(o);
+  } else {
+    creds = grpc::InsecureServerCredentials();
+  }
+  int port = 0;
+  b.AddListeningPort(ep.listen, creds, &port);
+  b.RegisterService(out->blobs_.get());
+  b.RegisterService(out->jobs_.get());
+  b.RegisterService(out->workers_.get());
+  b.SetMaxReceiveMessageSize(64 << 20);
+  b.SetMaxSendMessageSize(64 << 20);
+  // Dead peers (a worker's host gone without closing its connection) are noticed within
+  // about 15 s: keepalive pings every 10 s, 5 s to answer.
+  b.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 10000);
+  b.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIMEOUT_MS, 5000);
+  b.AddChannelArgument(GRPC_ARG_KEEPALIVE_PERMIT_WITHOUT_CALLS, 1);
+  b.AddChannelArgument(GRPC_ARG_HTTP2_MAX_PINGS_WITHOUT_DATA, 0);
+  b.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 5000);
+  out->server_ = b.BuildAndStart();
+  if (!out->server_ || (ep.listen.rfind("unix:", 0) != 0 && port == 0))
+    return absl::UnavailableError(absl::StrCat("cannot listen on ", ep.listen));
+  if (ep.listen.rfind("unix:", 0) == 0) {
+    *bound = ep.listen;
+  } else {
+    const size_t colon = ep.listen.rfind(':');
+    *bound = absl::StrCat(ep.listen.substr(0, colon), ":", port);
+  }
+  return out;
+}
+
+void RpcServer::Shutdown(double grace_seconds) {
+  if (!server_) return;
+  server_->Shutdown(std::chrono::system_clock::now() +
+                    std::chrono::milliseconds(static_cast<int64_t>(grace_seconds * 1000)));
+  server_->Wait();
+}
+
+}  // namespace rad

@@ -1,0 +1,146 @@
+// rad-server: queues render jobs and shards their work across rad-baker and rad-tracer
+// workers over gRPC (docs/service.md).
+//   rad-server --listen ADDR --data DIR [options]
+// Exit codes: 0 after SIGTERM/SIGINT (clean shutdown); 1 bad configuration (the message says
+// which option); 3 internal error.
+#include <signal.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <csignal>
+#include <fstream>
+#include <thread>
+
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "core/crash.h"
+#include "server/auth.h"
+#include "server/grpc_services.h"
+#include "server/render_service.h"
+
+namespace {
+std::atomic<int> g_signal{0};
+void OnSignal(int sig) { g_signal = sig; }
+}  // namespace
+
+int main(int argc, char** argv) {
+  rad::InstallCrashHandler("rad-server", argc, argv);
+  CLI::App app{"rad-server: queues render jobs and shards them across baker and tracer workers"};
+  std::string listen, data, client_token_file, worker_token_file, tls_cert, tls_key, ready_file,
+      log_format = "text";
+  bool insecure = false;
+  rad::ServiceOptions o;
+  double retention_hours = o.retention_seconds / 3600;
+  double grace = 5;
+  app.add_option("--listen", listen,
+                 "address: unix:PATH, HOST:PORT (port 0 picks a free port; see --ready-file)")
+      ->required();
+  app.add_option("--data", data, "data directory (jobs.sqlite, blobs/, jobs/); created if missing")
+      ->required();
+  app.add_option("--client-token-file", client_token_file,
+                 "file whose first line is the token clients must send");
+  app.add_option("--worker-token-file", worker_token_file,
+                 "file whose first line is the token workers must send");
+  app.add_flag("--insecure", insecure,
+               "allow listening on a non-loopback address without tokens");
+  app.add_option("--tls-cert", tls_cert, "PEM certificate chain: serve TLS (with --tls-key)");
+  app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert");
+  app.add_option("--lease-seconds", o.lease_seconds,
+                 "seconds a task lease lasts without a heartbeat (default 30)")
+      ->check(CLI::Range(1.0, 3600.0));
+  app.add_option("--max-attempts", o.max_attempts,
+                 "leases per task before its job fails (default 3)")
+      ->check(CLI::Range(1, 100));
+  app.add_option("--retention-hours", retention_hours,
+                 "finished jobs and unreferenced blobs are removed after this (default 168)")
+      ->check(CLI::Range(0.001, 1e6));
+  app.add_option("--max-running-jobs", o.max_running_jobs,
+                 "jobs planned at once (default 4)")
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--max-queued-jobs", o.max_queued_jobs,
+                 "queued jobs beyond which Submit is RESOURCE_EXHAUSTED (default 1000)")
+      ->check(CLI::Range(1, 1000000));
+  app.add_option("--max-upload-bytes", o.max_upload_bytes, "largest blob (default 8 GiB)")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 50));
+  app.add_option("--max-job-input-bytes", o.max_job_input_bytes,
+                 "largest sum of a job's files (default 16 GiB)")
+      ->check(CLI::Range(int64_t{1}, int64_t{1} << 50));
+  app.add_option("--max-triangles", o.limits.max_triangles,
+                 "largest scene accepted, triangles (default 50 M)")
+      ->check(CLI::Range(uint64_t{1}, uint64_t{1} << 40));
+  app.add_option("--shutdown-grace-seconds", grace,
+                 "seconds open calls get to finish at SIGTERM (default 5)")
+      ->check(CLI::Range(0.0, 600.0));
+  app.add_option("--ready-file", ready_file,
+                 "write the address actually listened on to this file once serving");
+  app.add_option("--log-format", log_format, "text (key=value) or json")
+      ->check(CLI::IsMember({"text", "json"}));
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  spdlog::set_default_logger(spdlog::stderr_color_mt("rad-server"));
+  if (log_format == "json")
+    spdlog::set_pattern(
+        R"({"time":"%Y-%m-%dT%H:%M:%S.%e","level":"%l","component":"rad-server","msg":"%v"})");
+  else
+    spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
+  o.data_dir = data;
+  o.retention_seconds = retention_hours * 3600;
+  if (tls_cert.empty() != tls_key.empty()) {
+    std::fprintf(stderr, "rad-server: --tls-cert and --tls-key go together\n");
+    return 1;
+  }
+  std::string client_token, worker_token;
+  for (auto [file, token] : {std::pair{&client_token_file, &client_token},
+                             std::pair{&worker_token_file, &worker_token}}) {
+    if (file->empty()) continue;
+    auto t = rad::ReadTokenFile(*file);
+    if (!t.ok()) {
+      std::fprintf(stderr, "rad-server: %s\n", std::string(t.status().message()).c_str());
+      return 1;
+    }
+    *token = *t;
+  }
+  if (!rad::IsLocalAddress(listen) && (client_token.empty() || worker_token.empty()) && !insecure) {
+    std::fprintf(stderr,
+                 "rad-server: %s is not a loopback address or Unix socket: give "
+                 "--client-token-file and --worker-token-file (or --insecure to serve anyone)\n",
+                 listen.c_str());
+    return 1;
+  }
+  auto service = rad::RenderService::Create(o);
+  if (!service.ok()) {
+    std::fprintf(stderr, "rad-server: %s\n", std::string(service.status().message()).c_str());
+    return 1;
+  }
+  std::string bound;
+  auto rpc = rad::RpcServer::Start(service->get(), {listen, tls_cert, tls_key},
+                                   std::make_unique<rad::Authorizer>(client_token, worker_token),
+                                   &bound);
+  if (!rpc.ok()) {
+    std::fprintf(stderr, "rad-server: %s\n", std::string(rpc.status().message()).c_str());
+    return 1;
+  }
+  (*service)->Start();
+  spdlog::info("event=listening address={} data={} tls={} tokens={}", bound, data,
+               !tls_cert.empty(), !client_token.empty() || !worker_token.empty());
+  if (!ready_file.empty()) {
+    const std::string tmp = ready_file + ".tmp";
+    std::ofstream(tmp) << bound << "\n";
+    std::rename(tmp.c_str(), ready_file.c_str());
+  }
+  std::signal(SIGTERM, OnSignal);
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGPIPE, SIG_IGN);
+  while (g_signal == 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  spdlog::info("event=shutdown signal={}", g_signal.load());
+  (*rpc)->Shutdown(grace);
+  (*service)->Shutdown();
+  return 0;
+}
