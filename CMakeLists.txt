@@ -66,6 +66,7 @@ endif()
 # worker/ and tests/ build their GL parts only with RAD_BUILD_GL (the sanitizer build
 # still builds the CPU tracer and its tests).
 add_subdirectory(server)
+add_subdirectory(client)
 add_subdirectory(worker)
 add_subdirectory(tests)
 if(RAD_BUILD_GL)

@@ -2,6 +2,7 @@
 
 #include <atomic>
 #include <fstream>
+#include <mutex>
 
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
@@ -43,26 +44,55 @@ class ConnectReactor final : public grpc::ServerWriteReactor<pb::ConnectResponse
     id_ = *id;
     first_.set_worker_id(id_);
     first_.set_lease_seconds(s_->options().lease_seconds);
+    writing_ = true;
     StartWrite(&first_);
+    listener_ = s_->AddWorkListener([this] { Nudge(); });
   }
   void OnWriteDone(bool ok) override {
-    if (!ok) FinishOnce(grpc::Status(grpc::StatusCode::CANCELLED, "worker went away"));
-    // Otherwise the stream stays open: its end is the worker's end.
+    if (!ok) {
+      FinishOnce(grpc::Status(grpc::StatusCode::CANCELLED, "worker went away"));
+      return;
+    }
+    // The stream stays open (its end is the worker's end); later messages are nudges.
+    std::lock_guard<std::mutex> lock(mu_);
+    writing_ = false;
+    if (pending_ && !finished_) {
+      pending_ = false;
+      writing_ = true;
+      StartWrite(&nudge_);
+    }
   }
   void OnCancel() override { FinishOnce(grpc::Status(grpc::StatusCode::CANCELLED, "ended")); }
   void OnDone() override {
+    if (listener_ > 0) s_->RemoveWorkListener(listener_);
     if (!id_.empty()) s_->Disconnect(id_);
     delete this;
   }
 
  private:
+  // Tasks became available: tell the worker (one message in flight at a time).
+  void Nudge() {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (finished_) return;
+    if (writing_) {
+      pending_ = true;
+      return;
+    }
+    writing_ = true;
+    StartWrite(&nudge_);
+  }
   void FinishOnce(const grpc::Status& st) {
-    if (!finished_.exchange(true)) Finish(st);
+    std::lock_guard<std::mutex> lock(mu_);
+    if (finished_) return;
+    finished_ = true;
+    Finish(st);
   }
   RenderService* s_;
   std::string id_;
-  pb::ConnectResponse first_;
-  std::atomic<bool> finished_{false};
+  pb::ConnectResponse first_, nudge_;
+  std::mutex mu_;
+  bool finished_ = false, writing_ = false, pending_ = false;
+  int listener_ = 0;
 };
 
 }  // namespace
@@ -150,7 +180,9 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::LeaseTasks(grpc::CallbackServerCont
   auto tasks = s_->Lease(req->worker_id(), req->max_tasks());
   if (!tasks.ok()) return Done(ctx, ToGrpc(tasks.status()));
   for (pb::Task& t : *tasks) *resp->add_tasks() = std::move(t);
-  resp->set_retry_after_seconds(resp->tasks_size() ? 0.0 : 0.2);
+  // Idle workers are nudged over their Connect stream when work arrives; the retry delay is
+  // only the fallback.
+  resp->set_retry_after_seconds(resp->tasks_size() ? 0.0 : 2.0);
   return Done(ctx, grpc::Status::OK);
 }
 

@@ -210,6 +210,22 @@ void RenderService::Notify() {
   changed_.notify_all();
 }
 
+int RenderService::AddWorkListener(std::function<void()> f) {
+  std::lock_guard<std::mutex> lock(listeners_mu_);
+  listeners_[++next_listener_] = std::move(f);
+  return next_listener_;
+}
+
+void RenderService::RemoveWorkListener(int id) {
+  std::lock_guard<std::mutex> lock(listeners_mu_);
+  listeners_.erase(id);
+}
+
+void RenderService::NotifyWork() {
+  std::lock_guard<std::mutex> lock(listeners_mu_);
+  for (auto& [id, f] : listeners_) f();
+}
+
 void RenderService::WaitForChange(uint64_t seen, double timeout_seconds) {
   std::unique_lock<std::mutex> lock(mu_);
   changed_.wait_for(lock, std::chrono::duration<double>(timeout_seconds),
@@ -464,6 +480,7 @@ void RenderService::Disconnect(const std::string& worker_id) {
   auto n = store_->ReleaseWorker(worker_id);
   spdlog::info("event=worker_disconnected worker={} released={}", worker_id, n.ok() ? *n : -1);
   Notify();
+  if (n.ok() && *n > 0) NotifyWork();
 }
 
 absl::StatusOr<std::vector<pb::Task>> RenderService::Lease(const std::string& worker_id,
@@ -589,6 +606,7 @@ absl::Status RenderService::Fail(const std::string& worker_id, const std::string
   spdlog::info("event=task_failed job={} task={} worker={} handed_back={} reason=\"{}\" now={}",
                job_id, task_id, worker_id, handed_back, reason, TaskStateName(*st));
   Notify();
+  if (*st == TaskState::kQueued) NotifyWork();
   return absl::OkStatus();
 }
 
@@ -598,6 +616,7 @@ absl::StatusOr<std::string> RenderService::CreateNoopJob(int n, int priority) {
   std::vector<std::pair<std::string, std::string>> tasks(n, {kNoop, ""});
   if (auto st = store_->AddTasks(rec->id, tasks); !st.ok()) return st;
   Notify();
+  NotifyWork();
   return rec->id;
 }
 
@@ -676,6 +695,7 @@ absl::StatusOr<std::vector<std::string>> RenderService::RunTaskGroup(
     for (const std::string& p : payloads) tasks.push_back({kind, p});
     if (auto st = store_->AddTasks(job_id, tasks); !st.ok()) return st;
     Notify();
+    NotifyWork();
   } else {
     // Replay after a restart: the same tasks must be there.
     auto have = store_->TasksRange(job_id, first, n);

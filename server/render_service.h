@@ -19,6 +19,7 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -88,6 +89,11 @@ class RenderService {
   absl::Status Fail(const std::string& worker_id, const std::string& job_id, int64_t task_id,
                     const std::string& reason, bool handed_back);
 
+  // Work listeners: called (from any thread, without locks of the caller held) whenever
+  // tasks become available (added, returned to the queue), so idle workers can be nudged.
+  int AddWorkListener(std::function<void()> f);
+  void RemoveWorkListener(int id);
+
   // Test and benchmark hook: creates a running job of `n` noop tasks (rad-bench dispatch).
   absl::StatusOr<std::string> CreateNoopJob(int n, int priority);
   // Retention now (the background thread runs it every minute). Returns jobs removed.
@@ -110,6 +116,7 @@ class RenderService {
 
   explicit RenderService(const ServiceOptions& o) : options_(o) {}
   void Notify();
+  void NotifyWork();
   void SchedulePlanners();
   void RunPlanner(const std::string& job_id);
   absl::Status PlanJob(const std::string& job_id);
@@ -145,6 +152,9 @@ class RenderService {
   std::map<std::string, std::map<std::string, double>> job_workers_;  // job -> worker -> last lease
   std::thread background_;
   uint64_t next_worker_ = 0;
+  std::mutex listeners_mu_;
+  std::map<int, std::function<void()>> listeners_;
+  int next_listener_ = 0;
   std::mutex lease_mu_;  // serialises Lease with the pinning of a job's GL renderer
 };
 

@@ -1,7 +1,10 @@
 // rad-baker: the radiosity worker.
 //   rad-baker bake SCENE [--spec SPEC.json] --out DIR [--gpu N] [--shards N]
-// Exit codes: 0 success; 1 bad input (scene, spec, limits; the message names file/line or
-// field); 2 usage error; 3 no usable GL (EGL/driver failure) or an internal error.
+//   rad-baker serve --server ADDR [--gpu N] [connection options]   (worker for rad-server)
+//   rad-baker run-task --server ADDR --task FILE [--gpu N]          (one saved task alone)
+// Exit codes (core/exit_codes.h): 0 success; 1 bad input (scene, spec, limits, files; the
+// message names file/line or field); 2 usage error; 3 no usable GL (EGL/driver failure) or
+// an internal error.
 #include <string>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
@@ -11,25 +14,14 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "core/crash.h"
+#include "core/exit_codes.h"
 #include "core/job_spec.h"
 #include "worker/bake/baker.h"
+#include "worker/bake/bake_task.h"
 #include "worker/bake/egl_context.h"
+#include "worker/serve/serve_cli.h"
 
-namespace {
-
-int ExitCodeFor(const absl::Status& st) {
-  switch (st.code()) {
-    case absl::StatusCode::kInvalidArgument:
-    case absl::StatusCode::kNotFound:
-    case absl::StatusCode::kResourceExhausted:
-    case absl::StatusCode::kFailedPrecondition:
-      return 1;
-    default:
-      return 3;
-  }
-}
-
-}  // namespace
+using rad::ExitCodeFor;
 
 int main(int argc, char** argv) {
   rad::InstallCrashHandler("rad-baker", argc, argv);
@@ -49,6 +41,12 @@ int main(int argc, char** argv) {
   bake->add_option("--shards", shards,
                    "split every gather list into N parts (results are identical)")
       ->check(CLI::Range(1, 4096));
+  rad::ServeCommand serve;
+  serve.options.program = "rad-baker";
+  rad::AddServeCommands(&app, &serve);
+  for (CLI::App* c : {serve.serve, serve.run_task})
+    c->add_option("--gpu", gpu, "EGL device index (NVIDIA: the GPU); default: Mesa surfaceless")
+        ->check(CLI::NonNegativeNumber);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -58,6 +56,27 @@ int main(int argc, char** argv) {
   spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
   spdlog::set_default_logger(spdlog::stderr_color_mt("rad-baker"));
 
+  if (serve.serve->parsed() || serve.run_task->parsed()) {
+    std::unique_ptr<rad::EglContext> ctx;
+    return rad::RunServeCommand(
+        &serve,
+        [&](radiosity::v1::ConnectRequest* caps)
+            -> absl::StatusOr<std::unique_ptr<rad::TaskHandler>> {
+          auto c = rad::EglContext::Create({gpu});
+          if (!c.ok())
+            return absl::InternalError(
+                absl::StrCat("no OpenGL 4.5 context: ", c.status().message()));
+          ctx = *std::move(c);
+          caps->set_kind(radiosity::v1::WORKER_KIND_BAKER);
+          // Bit-identical bakes need the same renderer and driver version.
+          caps->set_gl_renderer(absl::StrCat(ctx->renderer(), " / ", ctx->version()));
+          caps->set_threads(1);
+          spdlog::info("gl_renderer=\"{}\" gl_version=\"{}\" egl_platform={}", ctx->renderer(),
+                       ctx->version(), ctx->platform());
+          return std::make_unique<rad::BakeTaskHandler>(ctx.get(),
+                                                        serve.options.cache_dir + "/work");
+        });
+  }
   rad::BakeJob job;
   job.scene_path = scene;
   job.out_dir = out;

@@ -2,9 +2,13 @@
 //   rad-tracer render --baked BAKE_DIR [--spec SPEC.json] --out DIR [--threads N] [--exposure EV]
 //   rad-tracer render-tile --baked BAKE_DIR --tile X,Y [--spec SPEC.json] --out DIR
 //   rad-tracer octree-view --baked BAKE_DIR [--spec SPEC.json] --out DIR
-// Exit codes: 0 success; 1 bad input (bake directory, spec; the message names the file or
-// field); 2 usage error; 3 internal error.
+//   rad-tracer serve --server ADDR [--parallel N] [connection options]  (worker for rad-server)
+//   rad-tracer run-task --server ADDR --task FILE                        (one saved task alone)
+// Exit codes (core/exit_codes.h): 0 success; 1 bad input (bake directory, spec, files; the
+// message names the file or field); 2 usage error; 3 internal error.
+#include <algorithm>
 #include <string>
+#include <thread>
 
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
@@ -14,6 +18,9 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "core/crash.h"
+#include "core/exit_codes.h"
+#include "worker/serve/serve_cli.h"
+#include "worker/trace/trace_task.h"
 #include "worker/trace/render.h"
 
 int main(int argc, char** argv) {
@@ -48,6 +55,10 @@ int main(int argc, char** argv) {
   auto* view =
       app.add_subcommand("octree-view", "debug image of the octree's leaf cells: DIR/octree.png");
   common(view);
+  rad::ServeCommand serve;
+  serve.options.program = "rad-tracer";
+  serve.options.parallel = 0;  // default below: all cores
+  rad::AddServeCommands(&app, &serve);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -55,6 +66,19 @@ int main(int argc, char** argv) {
   }
   spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
   spdlog::set_default_logger(spdlog::stderr_color_mt("rad-tracer"));
+  if (serve.serve->parsed() || serve.run_task->parsed()) {
+    const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+    if (serve.options.parallel <= 0) serve.options.parallel = cores;
+    return rad::RunServeCommand(
+        &serve,
+        [&](radiosity::v1::ConnectRequest* caps)
+            -> absl::StatusOr<std::unique_ptr<rad::TaskHandler>> {
+          caps->set_kind(radiosity::v1::WORKER_KIND_TRACER);
+          caps->set_threads(serve.options.parallel);
+          return std::make_unique<rad::TraceTaskHandler>(serve.options.cache_dir + "/work",
+                                                         serve.options.parallel);
+        });
+  }
   if (one->parsed()) {
     std::vector<std::string> xy = absl::StrSplit(tile, ',');
     rad::TileRect t;
@@ -66,17 +90,6 @@ int main(int argc, char** argv) {
   }
   job.octree_view = view->parsed();
   const absl::Status st = rad::RunRender(job);
-  if (!st.ok()) {
-    spdlog::error("{}", st.ToString());
-    switch (st.code()) {
-      case absl::StatusCode::kInvalidArgument:
-      case absl::StatusCode::kNotFound:
-      case absl::StatusCode::kResourceExhausted:
-      case absl::StatusCode::kPermissionDenied:
-        return 1;
-      default:
-        return 3;
-    }
-  }
-  return 0;
+  if (!st.ok()) spdlog::error("{}", st.ToString());
+  return rad::ExitCodeFor(st);
 }

@@ -1,0 +1,87 @@
+#include "worker/bake/bake_task.h"
+
+#include <filesystem>
+#include <fstream>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/job_spec.h"
+#include "core/scene_loader.h"
+#include "server/convert.h"
+
+namespace rad {
+namespace fs = std::filesystem;
+namespace pb = radiosity::v1;
+
+namespace {
+
+absl::StatusOr<std::string> ReadBlob(const BlobFetcher& fetch, const BlobDigest& d) {
+  auto path = fetch(d);
+  if (!path.ok()) return path.status();
+  std::ifstream f(*path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> BakeTaskHandler::Run(const pb::Task& task, const BlobFetcher& fetch) {
+  if (task.payload_case() != pb::Task::kGather)
+    return absl::InvalidArgumentError(
+        absl::StrCat("task ", task.job_id(), "/", task.task_id(), " is not a gather task"));
+  const pb::GatherTask& g = task.gather();
+  if (!ctx_ || context_sha_ != g.context().sha256()) {
+    ctx_.reset();
+    auto bytes = ReadBlob(fetch, FromProto(g.context()));
+    if (!bytes.ok()) return bytes.status();
+    pb::BakeContext bc;
+    if (!bc.ParseFromString(*bytes)) return absl::DataLossError("bake context does not parse");
+    const std::string dir = (fs::path(work_dir_) / g.context().sha256()).string();
+    if (auto st = MaterializeFiles(bc.files(), fetch, dir); !st.ok()) return st;
+    auto c = std::make_unique<Context>();
+    SceneLimits limits;
+    limits.confine_to_directory = true;
+    auto scene = LoadScene((fs::path(dir) / bc.scene()).string(), limits);
+    if (!scene.ok()) return scene.status();
+    c->scene = *std::move(scene);
+    auto settings = ResolveJobSpec(bc.spec(), c->scene.bounds);
+    if (!settings.ok()) return settings.status();
+    AtlasOptions ao;
+    ao.texel_size = settings->bake.texel_size;
+    ao.max_page_size = settings->bake.max_page_size;
+    auto atlas = BuildAtlas(c->scene, ao);
+    if (!atlas.ok()) return atlas.status();
+    c->atlas = *std::move(atlas);
+    GlGathererOptions go;
+    go.hemicube_resolution = settings->bake.hemicube_resolution;
+    go.batch_size = settings->bake.batch_size;
+    auto gatherer = GlGatherer::Create(c->scene, c->atlas, go);
+    if (!gatherer.ok()) return gatherer.status();
+    c->gatherer = *std::move(gatherer);
+    spdlog::info("event=bake_context job={} scene={} triangles={} texels={}", task.job_id(),
+                 bc.scene(), c->scene.TriangleCount(), c->atlas.texels.size());
+    ctx_ = std::move(c);
+    context_sha_ = g.context().sha256();
+  }
+  if (ctx_->lightmap_sha != g.lightmap().sha256()) {
+    auto bytes = ReadBlob(fetch, FromProto(g.lightmap()));
+    if (!bytes.ok()) return bytes.status();
+    auto lm = UnpackLightmap(*bytes);
+    if (!lm.ok()) return lm.status();
+    if (auto st = ctx_->gatherer->SetLightmap(*lm); !st.ok()) return st;
+    ctx_->lightmap_sha = g.lightmap().sha256();
+  }
+  auto points = UnpackPoints(g.points());
+  if (!points.ok()) return points.status();
+  const GlGathererStats before = ctx_->gatherer->stats();
+  std::vector<GatherValue> values;
+  if (auto st = ctx_->gatherer->Gather(*points, &values); !st.ok()) return st;
+  const GlGathererStats& after = ctx_->gatherer->stats();
+  pb::GatherResult r;
+  r.set_values(PackValues(values));
+  r.set_chunks_drawn(after.chunks_drawn - before.chunks_drawn);
+  r.set_chunks_culled(after.chunks_culled - before.chunks_culled);
+  return r.SerializeAsString();
+}
+
+}  // namespace rad

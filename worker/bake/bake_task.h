@@ -1,0 +1,39 @@
+// A baker's serve-mode work: "gather" tasks (worker.proto GatherTask) on the GL gatherer.
+// The scene, atlas and gatherer are built once per bake context and kept for the job's
+// following tasks; the previous pass's lightmap is uploaded once per pass. Results are
+// bit-identical to the same points gathered in a local bake (GlGatherer's contract).
+// Knows GL, not gRPC. One thread (the one whose EGL context is current).
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "core/atlas.h"
+#include "core/scene.h"
+#include "worker/bake/egl_context.h"
+#include "worker/bake/gl_gatherer.h"
+#include "worker/serve/worker_loop.h"
+
+namespace rad {
+
+class BakeTaskHandler final : public TaskHandler {
+ public:
+  // `work_dir`: where the scenes of bake contexts are laid out.
+  BakeTaskHandler(EglContext* gl, std::string work_dir) : gl_(gl), work_dir_(std::move(work_dir)) {}
+  absl::StatusOr<std::string> Run(const radiosity::v1::Task& task,
+                                  const BlobFetcher& fetch) override;
+
+ private:
+  struct Context {
+    Scene scene;
+    Atlas atlas;
+    std::unique_ptr<GlGatherer> gatherer;
+    std::string lightmap_sha;
+  };
+  EglContext* gl_;
+  std::string work_dir_;
+  std::string context_sha_;
+  std::unique_ptr<Context> ctx_;
+};
+
+}  // namespace rad
