@@ -48,7 +48,7 @@ std::string ToJson(const google::protobuf::Message& m) {
 }
 
 int Fail(const absl::Status& st, const char* what) {
-  std::fprintf(stderr, "rad %s: %s\n", what, std::string(st.message()).c_str());
+  std::fprintf(stderr, "rad%s%s: %s\n", *what ? " " : "", what, std::string(st.message()).c_str());
   if (st.code() == absl::StatusCode::kUnavailable ||
       st.code() == absl::StatusCode::kDeadlineExceeded)
     return 2;

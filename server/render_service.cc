@@ -44,10 +44,10 @@ constexpr const char* kTile = "trace_tile";
 constexpr const char* kNoop = "noop";
 
 // Gather tasks per gather list: enough to spread over many workers, each task large enough
-// (>= 128 points, about a second of llvmpipe work) that dispatch costs nothing. Depends only
+// (>= 256 points: fewer, larger GL batches) that dispatch costs nothing. Depends only
 // on the list's length, so a replay after a restart makes the same tasks.
 size_t GatherChunk(size_t n) {
-  const size_t tasks = std::clamp<size_t>((n + 127) / 128, 1, 256);
+  const size_t tasks = std::clamp<size_t>((n + 255) / 256, 1, 256);
   return (n + tasks - 1) / tasks;
 }
 

@@ -35,3 +35,9 @@ gtest_discover_tests(gl_trace_test DISCOVERY_TIMEOUT 60 PROPERTIES LABELS gl TIM
 add_test(NAME rad_tracer_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tracer_cli_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(rad_tracer_cli PROPERTIES LABELS gl TIMEOUT 300)
 endif()
+
+# The render service end to end (real processes on loopback; GL bakers on llvmpipe).
+if(RAD_BUILD_GL)
+  add_test(NAME service_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/service_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+  set_tests_properties(service_integration PROPERTIES LABELS "gl;service" TIMEOUT 1200 RUN_SERIAL TRUE)
+endif()

@@ -1,0 +1,196 @@
+#!/usr/bin/env bash
+# The render service end to end, with real processes on loopback (rad-server, rad-baker serve,
+# rad-tracer serve, rad): the service's image is bit-identical to a local bake + render and
+# with 1 or 3 workers; a worker killed with SIGKILL mid-bake and the server killed with
+# SIGKILL mid-job and restarted change nothing; cancel; two concurrent jobs; the bake cache;
+# bad input rejected at submit while the server keeps serving; tokens; TLS.
+# Usage: service_test.sh BUILD_BIN_DIR SOURCE_DIR
+set -u
+bin="$1"
+src="$2"
+tmp=$(mktemp -d)
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
+  wait 2>/dev/null
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+fail=0
+. "$(dirname "$0")/cli_lib.sh"
+scene="$src/scenes/cornell_box/cornell_box.obj"
+# Small and quick (about 10 s of llvmpipe work per bake). batch_size does not change results,
+# so specs that differ only in it have other bake keys (no cache hit) and the same image.
+spec() {  # spec NAME BATCH [extra JSON members]
+  printf '{"bake": {"texel_size": 20, "hemicube_resolution": 32, "batch_size": %s}, "image": {"width": 64, "height": 64, "samples_per_pixel": 4}%s}' \
+    "$2" "${3:-}" > "$tmp/$1.json"
+}
+spec s1 144
+spec s2 64
+spec s3 32
+spec s4 16
+spec s5 8
+spec s6 24
+# A job that runs for minutes (cancelled long before it ends).
+printf '{"bake": {"texel_size": 10, "max_passes": 10000, "tolerance": 0}}' > "$tmp/long.json"
+
+check() {  # check DESCRIPTION command...
+  local what="$1"
+  shift
+  if "$@" >"$tmp/check.out" 2>&1; then echo "ok: $what"; else echo "FAIL: $what"; cat "$tmp/check.out"; fail=1; fi
+}
+same_image() {  # same_image A.exr B.exr: every pixel bit-identical
+  idiff -fail 0 -warn 0 "$1" "$2" >/dev/null
+}
+
+start_server() {  # start_server DATA LISTEN [extra args]: sets server_pid, addr
+  local data="$1" listen="$2"
+  shift 2
+  rm -f "$tmp/ready"
+  "$bin/rad-server" --listen "$listen" --data "$data" --ready-file "$tmp/ready" "$@" \
+    >>"$tmp/server.log" 2>&1 &
+  server_pid=$!
+  pids+=("$server_pid")
+  for _ in $(seq 1 200); do [ -s "$tmp/ready" ] && break; sleep 0.05; done
+  addr=$(cat "$tmp/ready")
+}
+start_workers() {  # start_workers N TAG: N bakers and N tracers
+  for i in $(seq 1 "$1"); do
+    "$bin/rad-baker" serve --server "$addr" --cache-dir "$tmp/cache/b$2-$i" >"$tmp/baker-$2-$i.log" 2>&1 &
+    pids+=($!)
+    "$bin/rad-tracer" serve --server "$addr" --cache-dir "$tmp/cache/t$2-$i" --parallel 1 >"$tmp/tracer-$2-$i.log" 2>&1 &
+    pids+=($!)
+  done
+}
+run_job() {  # run_job SPEC OUT: submit, watch, fetch; echoes the job id
+  local id
+  id=$("$bin/rad" submit "$scene" --spec "$tmp/$1.json" --server "$addr" 2>"$tmp/submit.err" | tail -1)
+  "$bin/rad" watch "$id" --server "$addr" >/dev/null 2>"$tmp/watch.err" || { echo "watch failed: $(tail -2 "$tmp/watch.err")" >&2; }
+  "$bin/rad" fetch "$id" --server "$addr" --out "$tmp/$2" 2>"$tmp/fetch.err"
+  echo "$id"
+}
+
+# --- Reference: the local bake + render of the same spec.
+"$bin/rad-baker" bake "$scene" --spec "$tmp/s1.json" --out "$tmp/local" >/dev/null 2>&1
+"$bin/rad-tracer" render --baked "$tmp/local" --spec "$tmp/s1.json" --out "$tmp/local/render" >/dev/null 2>&1
+
+# --- One server, one worker of each kind.
+start_server "$tmp/data" 127.0.0.1:0
+port=${addr##*:}
+start_workers 1 a
+id1=$(run_job s1 j1)
+check "1 worker: job succeeded with every output" test -s "$tmp/j1/image.exr" -a -s "$tmp/j1/image.png" -a -s "$tmp/j1/report.json" -a -s "$tmp/j1/lightmaps/page_000.exr"
+check "service image == local bake + render, bit for bit" same_image "$tmp/local/render/image.exr" "$tmp/j1/image.exr"
+check "service lightmap == local lightmap, bit for bit" same_image "$tmp/local/lightmaps/page_000.exr" "$tmp/j1/lightmaps/page_000.exr"
+check "report names the GL renderer" grep -q '"gl_renderer": "llvmpipe' "$tmp/j1/report.json"
+
+# --- Cache: the same scene and bake settings again.
+id2=$(run_job s1 j2)
+check "cache hit: report says so" grep -q '"bake_cached": true' "$tmp/j2/report.json"
+check "cache hit: same image" same_image "$tmp/j1/image.exr" "$tmp/j2/image.exr"
+check "cache hit: no gather tasks" bash -c "! grep -q 'job=$id2 pass=' '$tmp/server.log'"
+
+# --- Three workers of each kind.
+start_workers 2 b
+for _ in $(seq 1 200); do [ "$("$bin/rad" workers --server "$addr" | wc -l)" = 6 ] && break; sleep 0.1; done
+check "rad workers lists 6" test "$("$bin/rad" workers --server "$addr" | wc -l)" = 6
+run_job s2 j3 >/dev/null
+check "3 workers: same image as 1 worker" same_image "$tmp/j1/image.exr" "$tmp/j3/image.exr"
+check "3 workers: same lightmap" same_image "$tmp/j1/lightmaps/page_000.exr" "$tmp/j3/lightmaps/page_000.exr"
+
+# --- A baker killed with SIGKILL mid-bake.
+id4=$("$bin/rad" submit "$scene" --spec "$tmp/s3.json" --server "$addr" 2>/dev/null | tail -1)
+for _ in $(seq 1 400); do grep -q "job=$id4 pass=2" "$tmp/server.log" && break; sleep 0.05; done
+victim=$(pgrep -f "rad-baker serve --server $addr --cache-dir $tmp/cache/bb-1")
+kill -9 "$victim"
+wait "$victim" 2>/dev/null
+"$bin/rad" watch "$id4" --server "$addr" >/dev/null 2>&1
+check "baker SIGKILLed mid-bake: job succeeded" test $? = 0
+"$bin/rad" fetch "$id4" --server "$addr" --out "$tmp/j4" 2>/dev/null
+check "baker SIGKILLed mid-bake: same image" same_image "$tmp/j1/image.exr" "$tmp/j4/image.exr"
+check "its leases went back at once" grep -q "event=worker_disconnected" "$tmp/server.log"
+
+# --- The server killed with SIGKILL mid-job, restarted on the same data directory and port.
+id5=$("$bin/rad" submit "$scene" --spec "$tmp/s4.json" --server "$addr" 2>/dev/null | tail -1)
+"$bin/rad" watch "$id5" --server "$addr" >/dev/null 2>"$tmp/watch5.err" &
+watcher=$!
+for _ in $(seq 1 400); do grep -q "job=$id5 pass=3" "$tmp/server.log" && break; sleep 0.05; done
+kill -9 "$server_pid"
+wait "$server_pid" 2>/dev/null
+sleep 1
+start_server "$tmp/data" "127.0.0.1:$port"
+wait "$watcher"
+check "server SIGKILLed mid-job: rad watch rejoined and the job succeeded" test $? = 0
+check "the restarted server resumed the job" grep -q "event=resume job=$id5" "$tmp/server.log"
+"$bin/rad" fetch "$id5" --server "$addr" --out "$tmp/j5" 2>/dev/null
+check "server SIGKILLed mid-job: same image" same_image "$tmp/j1/image.exr" "$tmp/j5/image.exr"
+check "earlier jobs survived the restart" "$bin/rad" fetch "$id1" --server "$addr" --out "$tmp/j1b"
+
+# --- Two jobs at once.
+ida=$("$bin/rad" submit "$scene" --spec "$tmp/s5.json" --server "$addr" 2>/dev/null | tail -1)
+idb=$("$bin/rad" submit "$scene" --spec "$tmp/s6.json" --server "$addr" 2>/dev/null | tail -1)
+"$bin/rad" watch "$ida" --server "$addr" >/dev/null 2>&1; ra=$?
+"$bin/rad" watch "$idb" --server "$addr" >/dev/null 2>&1; rb=$?
+check "two concurrent jobs both succeeded" test "$ra$rb" = 00
+"$bin/rad" fetch "$ida" --server "$addr" --out "$tmp/ja" 2>/dev/null
+"$bin/rad" fetch "$idb" --server "$addr" --out "$tmp/jb" 2>/dev/null
+check "concurrent jobs: both images right" bash -c "idiff -fail 0 -warn 0 '$tmp/j1/image.exr' '$tmp/ja/image.exr' >/dev/null && idiff -fail 0 -warn 0 '$tmp/j1/image.exr' '$tmp/jb/image.exr' >/dev/null"
+
+# --- Cancel.
+idc=$("$bin/rad" submit "$scene" --spec "$tmp/long.json" --server "$addr" 2>/dev/null | tail -1)
+sleep 2
+check "rad cancel" "$bin/rad" cancel "$idc" --server "$addr"
+"$bin/rad" watch "$idc" --server "$addr" >/dev/null 2>&1
+check "a cancelled job's watch exits 3" test $? = 3
+expect 1 "already ended" -- "$bin/rad" cancel "$idc" --server "$addr"
+expect 1 "FAILED_PRECONDITION\|only a succeeded job" -- "$bin/rad" fetch "$idc" --server "$addr" --out "$tmp/jc"
+
+# --- Bad input at submit: a clear error, nothing queued, the server keeps serving.
+printf 'newmtl w\nKd 0.5 0.5 0.5\nnewmtl l\nKd 0 0 0\nKe 1 1 1\n' > "$tmp/m.mtl"
+printf 'mtllib m.mtl\nusemtl w\nv 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n' > "$tmp/nan.obj"
+printf 'mtllib m.mtl\nusemtl w\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n' > "$tmp/idx.obj"
+printf 'mtllib missing.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n' > "$tmp/nomtl.obj"
+mkdir -p "$tmp/sub"
+printf 'mtllib ../m.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n' > "$tmp/sub/escape.obj"
+printf '{"bake": {"texel_sise": 1}}' > "$tmp/unknown.json"
+printf '{"bake": {"texel_size": -1}}' > "$tmp/negative.json"
+before=$("$bin/rad" list --server "$addr" | wc -l)
+expect 1 "nan.obj:4:" -- "$bin/rad" submit "$tmp/nan.obj" --server "$addr"
+expect 1 "out of range" -- "$bin/rad" submit "$tmp/idx.obj" --server "$addr"
+expect 1 "missing.mtl: no such file" -- "$bin/rad" submit "$tmp/nomtl.obj" --server "$addr"
+expect 1 "outside the scene's directory" -- "$bin/rad" submit "$tmp/sub/escape.obj" --server "$addr"
+expect 1 "no such file" -- "$bin/rad" submit "$tmp/absent.obj" --server "$addr"
+expect 1 "texel_sise" -- "$bin/rad" submit "$scene" --spec "$tmp/unknown.json" --server "$addr"
+expect 1 "bake.texel_size=-1" -- "$bin/rad" submit "$scene" --spec "$tmp/negative.json" --server "$addr"
+expect 2 "not in range" -- "$bin/rad" submit "$scene" --priority 5000 --server "$addr"
+expect 2 "does not exist" -- "$bin/rad" watch job-999-000000 --server "$addr"
+check "nothing was queued by bad input" test "$("$bin/rad" list --server "$addr" | wc -l)" = "$before"
+expect 2 "unreachable\|failed to connect\|Connection refused\|UNAVAILABLE\|connect" -- "$bin/rad" list --server 127.0.0.1:1
+kill "$server_pid"
+wait "$server_pid" 2>/dev/null
+check "rad-server exits 0 on SIGTERM" test $? = 0
+
+# --- Tokens and TLS.
+printf 'client-token-0123456789\n' > "$tmp/client.token"
+printf 'worker-token-0123456789\n' > "$tmp/worker.token"
+expect 1 "not a loopback address" -- "$bin/rad-server" --listen 0.0.0.0:0 --data "$tmp/d2"
+start_server "$tmp/d3" 127.0.0.1:0 --client-token-file "$tmp/client.token" --worker-token-file "$tmp/worker.token"
+expect 1 "needs a token" -- "$bin/rad" list --server "$addr"
+expect 1 "not a valid client token" -- "$bin/rad" list --server "$addr" --token-file "$tmp/worker.token"
+check "the client token is accepted" "$bin/rad" list --server "$addr" --token-file "$tmp/client.token"
+"$bin/rad-tracer" serve --server "$addr" --cache-dir "$tmp/cache/tok" --token-file "$tmp/client.token" >"$tmp/badworker.log" 2>&1 &
+bw=$!
+pids+=("$bw")
+sleep 1
+check "a worker with a client token is refused" grep -q "not a valid worker token" "$tmp/badworker.log"
+kill "$bw" "$server_pid"
+wait "$bw" "$server_pid" 2>/dev/null
+openssl req -x509 -newkey rsa:2048 -nodes -keyout "$tmp/key.pem" -out "$tmp/cert.pem" -days 2 \
+  -subj "/CN=localhost" -addext "subjectAltName=DNS:localhost" >/dev/null 2>&1
+start_server "$tmp/d4" 127.0.0.1:0 --tls-cert "$tmp/cert.pem" --tls-key "$tmp/key.pem"
+check "TLS: a client that verifies the certificate connects" "$bin/rad" list --server "localhost:${addr##*:}" --tls-ca "$tmp/cert.pem"
+expect 2 "" -- "$bin/rad" list --server "$addr"
+kill "$server_pid"
+
+[ $fail = 0 ] && echo "all service tests passed"
+exit $fail
