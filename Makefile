@@ -57,6 +57,7 @@ bench: build bench-deps
 	$(BUILD)/bin/rad-bench bake --out out/bench
 	$(BUILD)/bin/rad-bench trace --out out/bench
 	$(BUILD)/bin/rad-bench trace-vs-embree --out out/bench
+	$(BUILD)/bin/rad-bench dispatch --out out/bench
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cc')

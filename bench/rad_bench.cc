@@ -7,6 +7,7 @@
 //     2048 x 2048 lightmap. Writes DIR/bake.csv, DIR/bake_pareto.png, DIR/bake_summary.json.
 //   rad-bench bake-memory   one pass on a 2048 x 2048 lightmap, prints peak_memory_bytes=N
 // Protobuf (via baker.h) before OpenImageIO: OIIO's byte-swap helpers hide <byteswap.h>'s.
+#include "bench/dispatch_bench.h"
 #include "bench/trace_vs_embree.h"
 #include "core/image_io.h"
 #include "core/sysinfo.h"
@@ -580,12 +581,29 @@ int main(int argc, char** argv) {
                 "store straddling triangles in every octant they overlap (default: once)");
   tve->add_option("--octree-leaf-size", octree.max_leaf_triangles, "octree leaf size")
       ->check(CLI::Range(1, 1024));
+  auto* dispatch = app.add_subcommand(
+      "dispatch", "task dispatch over gRPC with simulated workers; last line dispatches_per_second=");
+  rad::DispatchBenchOptions dopt;
+  dispatch->add_option("--out", out, "output directory (dispatch.txt)");
+  dispatch->add_option("--workers", dopt.workers, "simulated workers (default 200)")
+      ->check(CLI::Range(1, 100000));
+  dispatch->add_option("--tasks", dopt.tasks, "noop tasks (default 20000)")
+      ->check(CLI::Range(1, 10000000));
+  dispatch->add_option("--batch", dopt.batch, "tasks per lease / completion call (default 8)")
+      ->check(CLI::Range(1, 256));
+  dispatch->add_option("--threads", dopt.threads, "client threads (default 16)")
+      ->check(CLI::Range(1, 1024));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   spdlog::set_level(spdlog::level::warn);
+  if (dispatch->parsed()) {
+    std::filesystem::create_directories(out);
+    dopt.out_dir = out;
+    return rad::DispatchBench(dopt);
+  }
   if (app.got_subcommand("bake-memory")) return rad::BakeMemory();
   if (trace->parsed()) return rad::TraceSweep(out, quick);
   if (clip) octree.straddle = rad::OctreeOptions::Straddle::kClip;
