@@ -7,7 +7,7 @@ target_compile_definitions(trace_tests PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_
 gtest_discover_tests(trace_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS trace TIMEOUT 900)
 
 # The service side (no GL): blob store and BlobService over loopback gRPC.
-add_executable(service_tests blob_service_test.cc job_store_test.cc)
+add_executable(service_tests blob_service_test.cc job_store_test.cc render_service_test.cc)
 target_compile_options(service_tests PRIVATE ${RAD_WARNINGS})
 target_link_libraries(service_tests PRIVATE rad_server GTest::gtest_main)
 gtest_discover_tests(service_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS service TIMEOUT 300)
