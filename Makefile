@@ -48,9 +48,8 @@ test: build asan
 
 demo: build
 	@mkdir -p out/cornell_box
-	$(BUILD)/bin/rad-baker bake scenes/cornell_box/cornell_box.obj --spec scenes/cornell_box/demo_spec.json --out out/cornell_box
-	$(BUILD)/bin/rad-tracer render --baked out/cornell_box --out out/cornell_box/render
-	@echo "demo: lightmaps, baked scene and report in out/cornell_box/; image in out/cornell_box/render/image.png"
+	$(BUILD)/bin/rad render scenes/cornell_box/cornell_box.obj --spec scenes/cornell_box/demo_spec.json --out out/cornell_box
+	@echo "demo: image in out/cornell_box/image.png (image.exr, lightmaps/, scene.gltf, report.json beside it)"
 
 bench: build bench-deps
 	@mkdir -p out/bench

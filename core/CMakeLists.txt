@@ -8,6 +8,7 @@ add_library(rad_core STATIC
   image_io.cc
   job_spec.cc
   lightmap.cc
+  logging.cc
   octree.cc
   octree_avx2.cc
   probes.cc

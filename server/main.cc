@@ -12,12 +12,12 @@
 #include <fstream>
 #include <thread>
 
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "core/crash.h"
+#include "core/logging.h"
 #include "server/auth.h"
 #include "server/grpc_services.h"
 #include "server/render_service.h"
@@ -84,12 +84,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  spdlog::set_default_logger(spdlog::stderr_color_mt("rad-server"));
-  if (log_format == "json")
-    spdlog::set_pattern(
-        R"({"time":"%Y-%m-%dT%H:%M:%S.%e","level":"%l","component":"rad-server","msg":"%v"})");
-  else
-    spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
+  rad::SetupLogging("rad-server", log_format);
   o.data_dir = data;
   o.retention_seconds = retention_hours * 3600;
   if (tls_cert.empty() != tls_key.empty()) {

@@ -852,7 +852,11 @@ absl::Status RenderService::PlanJob(const std::string& job_id) {
       in.solve = &*solve;
       in.probes = &probes;
       in.scene_label = req.scene();
-      in.gl_renderer = pinned.ok() ? pinned->gl_renderer : "";
+      // Bakers register as "GL_RENDERER / GL_VERSION".
+      const std::string pin = pinned.ok() ? pinned->gl_renderer : "";
+      const size_t slash = pin.find(" / ");
+      in.gl_renderer = pin.substr(0, slash);
+      in.gl_version = slash == std::string::npos ? "" : pin.substr(slash + 3);
       in.gl_platform = "rad-baker serve workers";
       in.chunks_drawn = gatherer.chunks_drawn();
       in.chunks_culled = gatherer.chunks_culled();

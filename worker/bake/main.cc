@@ -7,13 +7,13 @@
 // an internal error.
 #include <string>
 
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "core/crash.h"
+#include "core/logging.h"
 #include "core/exit_codes.h"
 #include "core/job_spec.h"
 #include "worker/bake/baker.h"
@@ -52,9 +52,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  // key=value messages; a JSON log format for collectors comes with the container stage.
-  spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
-  spdlog::set_default_logger(spdlog::stderr_color_mt("rad-baker"));
+  // key=value messages; serve --log-format json for log collectors.
+  rad::SetupLogging("rad-baker", serve.log_format);
 
   if (serve.serve->parsed() || serve.run_task->parsed()) {
     std::unique_ptr<rad::EglContext> ctx;

@@ -62,9 +62,6 @@ int RunServeCommand(ServeCommand* cmd,
                     const std::function<absl::StatusOr<std::unique_ptr<TaskHandler>>(
                         radiosity::v1::ConnectRequest* caps)>& make_handler) {
   WorkerLoopOptions& o = cmd->options;
-  if (cmd->log_format == "json")
-    spdlog::set_pattern(absl::StrCat(R"({"time":"%Y-%m-%dT%H:%M:%S.%e","level":"%l","component":")",
-                                     o.program, R"(","msg":"%v"})"));
   if (!cmd->token_file.empty()) {
     auto t = ReadTokenFile(cmd->token_file);
     if (!t.ok()) {

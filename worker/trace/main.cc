@@ -10,7 +10,6 @@
 #include <string>
 #include <thread>
 
-#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -18,6 +17,7 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "core/crash.h"
+#include "core/logging.h"
 #include "core/exit_codes.h"
 #include "worker/serve/serve_cli.h"
 #include "worker/trace/trace_task.h"
@@ -64,8 +64,7 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
   }
-  spdlog::set_pattern("%Y-%m-%d %H:%M:%S.%e %l %v");
-  spdlog::set_default_logger(spdlog::stderr_color_mt("rad-tracer"));
+  rad::SetupLogging("rad-tracer", serve.log_format);
   if (serve.serve->parsed() || serve.run_task->parsed()) {
     const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
     if (serve.options.parallel <= 0) serve.options.parallel = cores;
