@@ -136,6 +136,14 @@ check "two concurrent jobs both succeeded" test "$ra$rb" = 00
 "$bin/rad" fetch "$idb" --server "$addr" --out "$tmp/jb" 2>/dev/null
 check "concurrent jobs: both images right" bash -c "idiff -fail 0 -warn 0 '$tmp/j1/image.exr' '$tmp/ja/image.exr' >/dev/null && idiff -fail 0 -warn 0 '$tmp/j1/image.exr' '$tmp/jb/image.exr' >/dev/null"
 
+# --- SIGTERM to a worker: it stops leasing, closes its session, exits 0.
+term=$(pgrep -f "rad-tracer serve --server $addr --cache-dir $tmp/cache/tb-2")
+kill -TERM "$term"
+for _ in $(seq 1 100); do kill -0 "$term" 2>/dev/null || break; sleep 0.05; done
+wait "$term"
+check "a tracer exits 0 on SIGTERM" test $? = 0
+check "its session ended cleanly" grep -q "event=stopped" "$tmp/tracer-b-2.log"
+
 # --- Cancel.
 idc=$("$bin/rad" submit "$scene" --spec "$tmp/long.json" --server "$addr" 2>/dev/null | tail -1)
 sleep 2
