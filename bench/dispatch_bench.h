@@ -9,10 +9,10 @@
 namespace rad {
 
 struct DispatchBenchOptions {
-  int workers = 200;   // simulated workers (sessions)
-  int tasks = 20000;   // noop tasks
-  int batch = 8;       // tasks per LeaseTasks call (and per CompleteTasks)
-  int threads = 16;    // client threads driving the workers round-robin
+  int workers = 200;  // simulated workers (sessions)
+  int tasks = 20000;  // noop tasks
+  int batch = 8;      // tasks per LeaseTasks call (and per CompleteTasks)
+  int threads = 16;   // client threads driving the workers round-robin
   std::string out_dir;
 };
 

@@ -582,7 +582,8 @@ int main(int argc, char** argv) {
   tve->add_option("--octree-leaf-size", octree.max_leaf_triangles, "octree leaf size")
       ->check(CLI::Range(1, 1024));
   auto* dispatch = app.add_subcommand(
-      "dispatch", "task dispatch over gRPC with simulated workers; last line dispatches_per_second=");
+      "dispatch",
+      "task dispatch over gRPC with simulated workers; last line dispatches_per_second=");
   rad::DispatchBenchOptions dopt;
   dispatch->add_option("--out", out, "output directory (dispatch.txt)");
   dispatch->add_option("--workers", dopt.workers, "simulated workers (default 200)")

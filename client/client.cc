@@ -18,8 +18,7 @@ namespace pb = radiosity::v1;
 namespace {
 
 bool Terminal(pb::JobState s) {
-  return s == pb::JOB_STATE_SUCCEEDED || s == pb::JOB_STATE_FAILED ||
-         s == pb::JOB_STATE_CANCELLED;
+  return s == pb::JOB_STATE_SUCCEEDED || s == pb::JOB_STATE_FAILED || s == pb::JOB_STATE_CANCELLED;
 }
 
 }  // namespace
@@ -49,8 +48,8 @@ std::string ProgressLine(const pb::Job& j) {
     if (p.texels_total() > 0)
       absl::StrAppend(&s, " texels ", p.texels_done(), "/", p.texels_total());
     if (p.passes_done() > 0)
-      absl::StrAppend(&s, absl::StrFormat(" residual %.2e est_error %.2e", p.residual(),
-                                          p.estimated_error()));
+      absl::StrAppend(
+          &s, absl::StrFormat(" residual %.2e est_error %.2e", p.residual(), p.estimated_error()));
   } else if (p.stage() == "trace") {
     absl::StrAppend(&s, " tiles ", p.tiles_done(), "/", p.tiles_total());
   }
@@ -130,11 +129,10 @@ absl::StatusOr<pb::Job> RadClient::Watch(const std::string& job_id,
       unavailable_since = std::chrono::steady_clock::now();
     }
     const double waited =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - unavailable_since)
-            .count();
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - unavailable_since).count();
     if (waited > rejoin_seconds)
-      return absl::UnavailableError(absl::StrCat("server unreachable for ", waited,
-                                                 " s: ", st.error_message()));
+      return absl::UnavailableError(
+          absl::StrCat("server unreachable for ", waited, " s: ", st.error_message()));
     std::this_thread::sleep_for(std::chrono::milliseconds(static_cast<int>(backoff * 1000)));
     backoff = std::min(backoff * 2, 5.0);
   }
@@ -144,17 +142,17 @@ absl::Status RadClient::Fetch(const std::string& job_id, const std::string& out_
   auto job = Get(job_id);
   if (!job.ok()) return job.status();
   if (job->state() != pb::JOB_STATE_SUCCEEDED)
-    return absl::FailedPreconditionError(absl::StrCat("job ", job_id, " is ",
-                                                      StateName(job->state()),
-                                                      ": only a succeeded job has outputs"));
+    return absl::FailedPreconditionError(absl::StrCat(
+        "job ", job_id, " is ", StateName(job->state()), ": only a succeeded job has outputs"));
   auto blob_stub = pb::BlobService::NewStub(channel_);
   for (const pb::OutputFile& o : job->outputs()) {
     if (auto st = ValidateSceneFileName(o.name(), "output name"); !st.ok()) return st;
     const fs::path dest = fs::path(out_dir) / o.name();
     std::error_code ec;
     fs::create_directories(dest.parent_path(), ec);
-    if (ec) return absl::PermissionDeniedError(absl::StrCat(dest.parent_path().string(), ": ",
-                                                            ec.message()));
+    if (ec)
+      return absl::PermissionDeniedError(
+          absl::StrCat(dest.parent_path().string(), ": ", ec.message()));
     if (auto st = DownloadToFile(blob_stub.get(), FromProto(o.digest()), dest.string()); !st.ok())
       return absl::Status(st.code(), absl::StrCat(o.name(), ": ", st.message()));
   }

@@ -181,7 +181,8 @@ void PrintLogTails(const std::vector<Child>& children) {
 int Render(const Global& g, const std::string& scene, const pb::JobSpec& spec,
            const std::string& out, int workers, bool keep_temp) {
   char tmpl[] = "/tmp/rad-render-XXXXXX";
-  if (!mkdtemp(tmpl)) return Fail(absl::InternalError("cannot create a temporary directory"), "render");
+  if (!mkdtemp(tmpl))
+    return Fail(absl::InternalError("cannot create a temporary directory"), "render");
   const std::string tmp = tmpl;
   const fs::path bin = fs::read_symlink("/proc/self/exe").parent_path();
   const std::string sock = "unix:" + tmp + "/server.sock";
@@ -227,7 +228,8 @@ int Render(const Global& g, const std::string& scene, const pb::JobSpec& spec,
     return Fail(job.status(), "render");
   }
   ProgressPrinter progress(g.quiet);
-  auto final_job = client.Watch(job->id(), [&](const pb::Job& j) { progress(j); }, 30);
+  auto final_job = client.Watch(
+      job->id(), [&](const pb::Job& j) { progress(j); }, 30);
   int code = 0;
   if (!final_job.ok()) {
     PrintLogTails(children);
@@ -272,9 +274,10 @@ int main(int argc, char** argv) {
   render->add_option("SCENE", scene, "scene file (.obj, .gltf, .glb)")->required();
   render->add_option("--spec", spec_path, "job spec JSON (radiosity.v1.JobSpec)");
   render->add_option("--out", out, "output directory")->required();
-  render->add_option("--workers", workers,
-                     "local bakers and tracers to start, N of each (default 1: one GL device; the "
-                     "tracer uses every core)")
+  render
+      ->add_option("--workers", workers,
+                   "local bakers and tracers to start, N of each (default 1: one GL device; the "
+                   "tracer uses every core)")
       ->check(CLI::Range(1, 64));
   render->add_flag("--json", g.json, "print the finished job as JSON");
   render->add_flag("--quiet", g.quiet, "no progress output");

@@ -53,12 +53,13 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
   report["stop_reason"] = solve.stop_reason;
   report["estimated_remaining_error"] =
       solve.passes.empty() ? 0.0 : solve.passes.back().estimated_error;
-  report["hemicubes"] = {{"rendered", solve.total_gathered},
-                         {"interpolated", solve.total_interpolated},
-                         {"skipped", solve.total_skipped},
-                         {"per_second", in.bake_seconds > 0 ? solve.total_gathered / in.bake_seconds : 0.0},
-                         {"octree_chunks_drawn", in.chunks_drawn},
-                         {"octree_chunks_culled", in.chunks_culled}};
+  report["hemicubes"] = {
+      {"rendered", solve.total_gathered},
+      {"interpolated", solve.total_interpolated},
+      {"skipped", solve.total_skipped},
+      {"per_second", in.bake_seconds > 0 ? solve.total_gathered / in.bake_seconds : 0.0},
+      {"octree_chunks_drawn", in.chunks_drawn},
+      {"octree_chunks_culled", in.chunks_culled}};
   json skipped = json::array();
   if (solve.stop_reason == "no_emitters")
     skipped.push_back({{"what", "gather"},
@@ -104,9 +105,8 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
   report["probes"] = probes;
   report["warnings"] = s.warnings;
   if (atlas.overlapping_texels > 0)
-    report["warnings"].push_back(
-        absl::StrCat(atlas.overlapping_texels,
-                     " lightmap texels are claimed by overlapping TEXCOORD_1 charts"));
+    report["warnings"].push_back(absl::StrCat(
+        atlas.overlapping_texels, " lightmap texels are claimed by overlapping TEXCOORD_1 charts"));
 
   return report;
 }

@@ -5,14 +5,14 @@
 #include <algorithm>
 #include <atomic>
 #include <csignal>
-#include <mutex>
 #include <cstring>
+#include <mutex>
 #include <string>
 
 namespace rad {
 namespace {
 
-std::string g_message;  // built once, written with async-signal-safe write(2)
+std::string g_message;    // built once, written with async-signal-safe write(2)
 char g_context[2][2048];  // double-buffered: the writer fills the idle one, then flips
 std::atomic<int> g_context_index{0};
 std::atomic<size_t> g_context_size[2] = {0, 0};

@@ -19,8 +19,7 @@ AnalyticDirectLight::AnalyticDirectLight(const Scene& scene, int max_emitters) {
 bool AnalyticDirectLight::Evaluate(const std::vector<GatherPoint>& points,
                                    std::vector<vec3>* out) const {
   // Cost: points x emitter triangles clipped polygons; skipped where that is too much work.
-  if (!enabled_ || emitters_.empty() ||
-      static_cast<double>(points.size()) * emitters_.size() > 2e9)
+  if (!enabled_ || emitters_.empty() || static_cast<double>(points.size()) * emitters_.size() > 2e9)
     return false;
   out->resize(points.size());
   for (size_t i = 0; i < points.size(); ++i) (*out)[i] = At(points[i]);

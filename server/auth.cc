@@ -32,8 +32,7 @@ class TokenInterceptor final : public grpc::experimental::Interceptor {
   const std::string& header_;
 };
 
-class TokenInterceptorFactory final
-    : public grpc::experimental::ClientInterceptorFactoryInterface {
+class TokenInterceptorFactory final : public grpc::experimental::ClientInterceptorFactoryInterface {
  public:
   explicit TokenInterceptorFactory(const std::string& token) : header_("Bearer " + token) {}
   grpc::experimental::Interceptor* CreateClientInterceptor(
@@ -73,7 +72,7 @@ grpc::Status Authorizer::Check(const grpc::ServerContextBase& ctx, Role role) co
                                           : client_ok || worker_ok;
   if (!ok)
     return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
-                        role == Role::kWorker ? "not a valid worker token"
+                        role == Role::kWorker   ? "not a valid worker token"
                         : role == Role::kClient ? "not a valid client token"
                                                 : "not a valid token");
   return grpc::Status::OK;
@@ -114,8 +113,7 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, const std:
   if (token.empty()) return grpc::CreateCustomChannel(target, creds, args);
   std::vector<std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>> f;
   f.push_back(std::make_unique<TokenInterceptorFactory>(token));
-  return grpc::experimental::CreateCustomChannelWithInterceptors(target, creds, args,
-                                                                 std::move(f));
+  return grpc::experimental::CreateCustomChannelWithInterceptors(target, creds, args, std::move(f));
 }
 
 }  // namespace rad

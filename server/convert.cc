@@ -19,9 +19,8 @@ void AppendFloats(std::string* out, const T* v, size_t n) {
 absl::StatusOr<std::vector<float>> Floats(const std::string& bytes, size_t per_item,
                                           const char* what) {
   if (bytes.size() % (per_item * sizeof(float)) != 0)
-    return absl::InvalidArgumentError(absl::StrCat(what, ": ", bytes.size(),
-                                                   " bytes is not a multiple of ",
-                                                   per_item * sizeof(float)));
+    return absl::InvalidArgumentError(absl::StrCat(
+        what, ": ", bytes.size(), " bytes is not a multiple of ", per_item * sizeof(float)));
   std::vector<float> f(bytes.size() / sizeof(float));
   if (!f.empty()) std::memcpy(f.data(), bytes.data(), bytes.size());
   return f;
@@ -128,13 +127,13 @@ absl::StatusOr<Lightmap> UnpackLightmap(const std::string& bytes) {
   lm.width = dims[0];
   lm.height = dims[1];
   lm.pages = dims[2];
-  const size_t n = static_cast<size_t>(std::max(0, lm.width)) * std::max(0, lm.height) *
-                   std::max(0, lm.pages);
+  const size_t n =
+      static_cast<size_t>(std::max(0, lm.width)) * std::max(0, lm.height) * std::max(0, lm.pages);
   if (lm.width <= 0 || lm.height <= 0 || lm.pages <= 0 ||
       bytes.size() != sizeof(dims) + n * 3 * sizeof(float))
     return absl::InvalidArgumentError(absl::StrCat("lightmap blob: ", bytes.size(),
-                                                   " bytes do not match ", lm.width, "x",
-                                                   lm.height, "x", lm.pages, " texels"));
+                                                   " bytes do not match ", lm.width, "x", lm.height,
+                                                   "x", lm.pages, " texels"));
   lm.texels.resize(n);
   std::memcpy(lm.texels.data(), bytes.data() + sizeof(dims), n * 3 * sizeof(float));
   return lm;

@@ -22,8 +22,7 @@ grpc::ServerUnaryReactor* Done(grpc::CallbackServerContext* ctx, const grpc::Sta
 }
 
 bool Terminal(pb::JobState s) {
-  return s == pb::JOB_STATE_SUCCEEDED || s == pb::JOB_STATE_FAILED ||
-         s == pb::JOB_STATE_CANCELLED;
+  return s == pb::JOB_STATE_SUCCEEDED || s == pb::JOB_STATE_FAILED || s == pb::JOB_STATE_CANCELLED;
 }
 
 // A worker's session: open until the worker goes away; then its leases are released.
@@ -201,8 +200,8 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::CompleteTasks(grpc::CallbackServerC
                                                            pb::CompleteTasksResponse* resp) {
   if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
   if (req->outcomes_size() > 256)
-    return Done(ctx, grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
-                                  "outcomes: at most 256 per call"));
+    return Done(ctx,
+                grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "outcomes: at most 256 per call"));
   std::vector<JobStore::Completion> done;
   done.reserve(req->outcomes_size());
   for (const pb::TaskOutcome& o : req->outcomes())
@@ -217,8 +216,8 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::FailTask(grpc::CallbackServerContex
                                                       const pb::FailTaskRequest* req,
                                                       pb::FailTaskResponse*) {
   if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
-  return Done(ctx, ToGrpc(s_->Fail(req->worker_id(), req->job_id(), req->task_id(),
-                                   req->reason(), req->handed_back())));
+  return Done(ctx, ToGrpc(s_->Fail(req->worker_id(), req->job_id(), req->task_id(), req->reason(),
+                                   req->handed_back())));
 }
 
 // --- Server ---
@@ -244,9 +243,8 @@ absl::StatusOr<std::unique_ptr<RpcServer>> RpcServer::Start(RenderService* s,
     grpc::SslServerCredentialsOptions o;
     o.pem_key_cert_pairs.push_back({read(ep.tls_key_file), read(ep.tls_cert_file)});
     if (o.pem_key_cert_pairs[0].private_key.empty() || o.pem_key_cert_pairs[0].cert_chain.empty())
-      return absl::InvalidArgumentError(
-          absl::StrCat("--tls-cert/--tls-key: cannot read ", ep.tls_cert_file, " or ",
-                       ep.tls_key_file));
+      return absl::InvalidArgumentError(absl::StrCat("--tls-cert/--tls-key: cannot read ",
+                                                     ep.tls_cert_file, " or ", ep.tls_key_file));
     creds = grpc::SslServerCredentials(o);
   } else {
     creds = grpc::InsecureServerCredentials();

@@ -63,7 +63,7 @@ class WorkerServiceImpl final : public radiosity::v1::WorkerService::CallbackSer
 
 // All services of rad-server on one grpc::Server.
 struct ServerEndpoints {
-  std::string listen;  // "unix:PATH" or "HOST:PORT" (port 0: any free port)
+  std::string listen;                       // "unix:PATH" or "HOST:PORT" (port 0: any free port)
   std::string tls_cert_file, tls_key_file;  // both or neither
 };
 

@@ -135,8 +135,7 @@ constexpr const char* kJobColumns =
     "j.meta, j.bake_key, j.submitted, j.finished, j.renderer";
 
 double WallClock() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
 // Schema version in PRAGMA user_version: a data directory of another version is refused.
@@ -153,8 +152,8 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path
     return absl::PermissionDeniedError(absl::StrCat(path, ": ", msg));
   }
   std::unique_ptr<JobStore> store(new JobStore(db, o));
-  for (const char* sql : {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL",
-                          "PRAGMA busy_timeout=5000"})
+  for (const char* sql :
+       {"PRAGMA journal_mode=WAL", "PRAGMA synchronous=FULL", "PRAGMA busy_timeout=5000"})
     if (auto st = store->Exec(sql); !st.ok())
       return absl::Status(st.code(), absl::StrCat(path, ": ", st.message()));
   int64_t version = 0, tables = 0;
@@ -165,9 +164,9 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path
     if (t.Step()) tables = t.Int(0);
   }
   if (tables > 0 && version != kSchemaVersion)
-    return absl::FailedPreconditionError(
-        absl::StrCat(path, ": job database schema version ", version, ", this build uses ",
-                     kSchemaVersion, " (use a new --data directory)"));
+    return absl::FailedPreconditionError(absl::StrCat(path, ": job database schema version ",
+                                                      version, ", this build uses ", kSchemaVersion,
+                                                      " (use a new --data directory)"));
   if (auto st = store->Exec(kSchema); !st.ok())
     return absl::Status(st.code(), absl::StrCat(path, ": ", st.message()));
   if (auto st = store->Exec(absl::StrCat("PRAGMA user_version = ", kSchemaVersion)); !st.ok())
@@ -579,7 +578,7 @@ absl::Status JobStore::DeleteJob(const std::string& job_id) {
 }
 
 absl::StatusOr<std::array<int64_t, 5>> JobStore::TaskCounts(const std::string& job_id,
-                                                           int64_t first_id, int64_t count) {
+                                                            int64_t first_id, int64_t count) {
   std::lock_guard<std::mutex> lock(mu_);
   Stmt q(db_,
          "SELECT state, COUNT(*) FROM tasks WHERE job_id = ? AND task_id >= ? AND task_id < ? "

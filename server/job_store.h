@@ -35,8 +35,8 @@ struct JobRecord {
   std::string spec;  // opaque to the store (the serialized JobSpec and scene digests)
   std::string error;
   int64_t tasks_total = 0, tasks_done = 0;
-  std::string meta;      // opaque to the store: the planner's durable notes (JSON)
-  std::string bake_key;  // the bake-cache key (scene digests + bake settings); may be empty
+  std::string meta;         // opaque to the store: the planner's durable notes (JSON)
+  std::string bake_key;     // the bake-cache key (scene digests + bake settings); may be empty
   std::string gl_renderer;  // the GL renderer the job's bake is pinned to; empty until pinned
   double submitted_unix = 0, finished_unix = 0;  // wall clock, seconds; 0 = not yet
 };
@@ -130,9 +130,8 @@ class JobStore {
   absl::StatusOr<std::vector<TaskRecord>> TasksRange(const std::string& job_id, int64_t first_id,
                                                      int64_t count);
   // How many tasks the job has in each state (indexed by TaskState).
-  absl::StatusOr<std::array<int64_t, 5>> TaskCounts(const std::string& job_id,
-                                                     int64_t first_id = 0,
-                                                     int64_t count = int64_t{1} << 62);
+  absl::StatusOr<std::array<int64_t, 5>> TaskCounts(const std::string& job_id, int64_t first_id = 0,
+                                                    int64_t count = int64_t{1} << 62);
 
  private:
   JobStore(sqlite3* db, Options o) : db_(db), options_(o) {}

@@ -45,8 +45,7 @@ int main(int argc, char** argv) {
                  "file whose first line is the token clients must send");
   app.add_option("--worker-token-file", worker_token_file,
                  "file whose first line is the token workers must send");
-  app.add_flag("--insecure", insecure,
-               "allow listening on a non-loopback address without tokens");
+  app.add_flag("--insecure", insecure, "allow listening on a non-loopback address without tokens");
   app.add_option("--tls-cert", tls_cert, "PEM certificate chain: serve TLS (with --tls-key)");
   app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert");
   app.add_option("--lease-seconds", o.lease_seconds,
@@ -58,8 +57,7 @@ int main(int argc, char** argv) {
   app.add_option("--retention-hours", retention_hours,
                  "finished jobs and unreferenced blobs are removed after this (default 168)")
       ->check(CLI::Range(0.001, 1e6));
-  app.add_option("--max-running-jobs", o.max_running_jobs,
-                 "jobs planned at once (default 4)")
+  app.add_option("--max-running-jobs", o.max_running_jobs, "jobs planned at once (default 4)")
       ->check(CLI::Range(1, 1000));
   app.add_option("--max-queued-jobs", o.max_queued_jobs,
                  "queued jobs beyond which Submit is RESOURCE_EXHAUSTED (default 1000)")
@@ -115,9 +113,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::string bound;
-  auto rpc = rad::RpcServer::Start(service->get(), {listen, tls_cert, tls_key},
-                                   std::make_unique<rad::Authorizer>(client_token, worker_token),
-                                   &bound);
+  auto rpc =
+      rad::RpcServer::Start(service->get(), {listen, tls_cert, tls_key},
+                            std::make_unique<rad::Authorizer>(client_token, worker_token), &bound);
   if (!rpc.ok()) {
     std::fprintf(stderr, "rad-server: %s\n", std::string(rpc.status().message()).c_str());
     return 1;

@@ -8,8 +8,8 @@
 #include <fstream>
 #include <random>
 
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
+#include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
@@ -31,8 +31,7 @@ namespace pb = radiosity::v1;
 namespace {
 
 double Now() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
 double Since(std::chrono::steady_clock::time_point t0) {
@@ -76,7 +75,10 @@ class RenderService::TaskGatherer final : public Gatherer {
  public:
   TaskGatherer(RenderService* s, std::string job, BlobDigest context, const Scene& scene,
                int64_t* cursor)
-      : s_(s), job_(std::move(job)), context_(std::move(context)), direct_(scene, 4096),
+      : s_(s),
+        job_(std::move(job)),
+        context_(std::move(context)),
+        direct_(scene, 4096),
         cursor_(cursor) {}
 
   absl::Status SetLightmap(const Lightmap& h) override {
@@ -254,9 +256,9 @@ absl::StatusOr<std::string> RenderService::MaterializeInputs(const pb::SubmitJob
     const pb::SceneFile& f = req.files(i);
     auto src = blobs_->PathOf(FromProto(f.digest()));
     if (!src.ok())
-      return absl::FailedPreconditionError(absl::StrCat(
-          "files[", i, "] '", f.name(), "': blob ", f.digest().sha256(),
-          " is not on the server (upload it with BlobService.UploadBlob first)"));
+      return absl::FailedPreconditionError(
+          absl::StrCat("files[", i, "] '", f.name(), "': blob ", f.digest().sha256(),
+                       " is not on the server (upload it with BlobService.UploadBlob first)"));
     const fs::path dest = fs::path(dir) / f.name();  // the name passed ValidateSceneFileName
     std::error_code ec;
     fs::create_directories(dest.parent_path(), ec);
@@ -336,10 +338,9 @@ absl::StatusOr<pb::Job> RenderService::Submit(const pb::SubmitJobRequest& req) {
             [](const auto& a, const auto& b) { return a.first < b.first; });
   Sha256 h;
   const json all = SettingsToJson(*settings);
-  const std::string key_text =
-      absl::StrCat(RAD_VERSION, "\n", RAD_GIT_COMMIT, "\n", req.scene(), "\n",
-                   FilesJson(files).dump(), "\n", all["bake"].dump(), "\n",
-                   all.value("probes", json::array()).dump());
+  const std::string key_text = absl::StrCat(RAD_VERSION, "\n", RAD_GIT_COMMIT, "\n", req.scene(),
+                                            "\n", FilesJson(files).dump(), "\n", all["bake"].dump(),
+                                            "\n", all.value("probes", json::array()).dump());
   h.Update(key_text.data(), key_text.size());
   const std::string key = h.HexDigest();
   auto rec = store_->CreateJob(req.priority(), req.SerializeAsString(), key);
@@ -600,8 +601,8 @@ absl::Status RenderService::Fail(const std::string& worker_id, const std::string
     if (!handed_back) ++it->second.failures[job_id];
     it->second.leased = std::max(0, it->second.leased - 1);
   }
-  auto st = store_->Fail(job_id, task_id, worker_id, absl::StrCat(worker_id, ": ", reason),
-                         !handed_back);
+  auto st =
+      store_->Fail(job_id, task_id, worker_id, absl::StrCat(worker_id, ": ", reason), !handed_back);
   if (!st.ok()) return st.status();
   spdlog::info("event=task_failed job={} task={} worker={} handed_back={} reason=\"{}\" now={}",
                job_id, task_id, worker_id, handed_back, reason, TaskStateName(*st));
@@ -774,13 +775,13 @@ absl::Status RenderService::PlanJob(const std::string& job_id) {
   // --- Bake (or reuse) ---
   if (!meta.contains("bake")) {
     auto cached = store_->FindBakeJob(rec->bake_key);
-    json cmeta = cached.ok() ? json::parse(cached->meta.empty() ? "{}" : cached->meta, nullptr,
-                                           false)
-                             : json();
-    bool reuse = cached.ok() && cached->id != job_id && cmeta.is_object() &&
-                 cmeta.contains("bake");
+    json cmeta = cached.ok()
+                     ? json::parse(cached->meta.empty() ? "{}" : cached->meta, nullptr, false)
+                     : json();
+    bool reuse = cached.ok() && cached->id != job_id && cmeta.is_object() && cmeta.contains("bake");
     if (reuse)
-      for (const auto& [name, d] : FilesFromJson(cmeta["bake"]["files"])) reuse &= blobs_->Contains(d);
+      for (const auto& [name, d] : FilesFromJson(cmeta["bake"]["files"]))
+        reuse &= blobs_->Contains(d);
     if (reuse) {
       meta["bake"] = cmeta["bake"];
       meta["bake_cached_from"] = cached->id;
@@ -989,14 +990,13 @@ absl::Status RenderService::PlanJob(const std::string& job_id) {
     }
   }
   auto final_rec = store_->GetJob(job_id);
-  report["service"] = {
-      {"job_id", job_id},
-      {"bake_cached", meta.contains("bake_cached_from")},
-      {"bake_cached_from", meta.value("bake_cached_from", "")},
-      {"gl_renderer", final_rec.ok() ? final_rec->gl_renderer : ""},
-      {"tasks", final_rec.ok() ? final_rec->tasks_total : 0},
-      {"plan_seconds_this_run", Since(t_start)},
-      {"skipped", skipped}};
+  report["service"] = {{"job_id", job_id},
+                       {"bake_cached", meta.contains("bake_cached_from")},
+                       {"bake_cached_from", meta.value("bake_cached_from", "")},
+                       {"gl_renderer", final_rec.ok() ? final_rec->gl_renderer : ""},
+                       {"tasks", final_rec.ok() ? final_rec->tasks_total : 0},
+                       {"plan_seconds_this_run", Since(t_start)},
+                       {"skipped", skipped}};
   json names = json::array();
   for (const auto& o : outputs) names.push_back(o.first);
   names.push_back("report.json");
@@ -1069,7 +1069,8 @@ int RenderService::RunRetention() {
     const json meta = json::parse(j.meta.empty() ? "{}" : j.meta, nullptr, false);
     if (meta.is_object()) {
       if (meta.contains("bake"))
-        for (const auto& f : FilesFromJson(meta["bake"]["files"])) referenced.insert(f.second.sha256);
+        for (const auto& f : FilesFromJson(meta["bake"]["files"]))
+          referenced.insert(f.second.sha256);
       if (meta.contains("outputs"))
         for (const auto& f : FilesFromJson(meta["outputs"])) referenced.insert(f.second.sha256);
     }

@@ -38,16 +38,16 @@
 namespace rad {
 
 struct ServiceOptions {
-  std::string data_dir;             // jobs.sqlite, blobs/, jobs/<id>/
-  double lease_seconds = 30;        // a lease without Heartbeat lasts this long, > 0
-  int max_attempts = 3;             // leases per task before the job fails, >= 1
-  int worker_job_failures = 2;      // a worker failing this many tasks of a job stops getting them
+  std::string data_dir;         // jobs.sqlite, blobs/, jobs/<id>/
+  double lease_seconds = 30;    // a lease without Heartbeat lasts this long, > 0
+  int max_attempts = 3;         // leases per task before the job fails, >= 1
+  int worker_job_failures = 2;  // a worker failing this many tasks of a job stops getting them
   double retention_seconds = 7 * 86400;  // finished jobs and unreferenced blobs, > 0
-  int max_running_jobs = 4;         // jobs planned at once (their tasks interleave by priority)
-  int max_queued_jobs = 1000;       // Submit beyond it: RESOURCE_EXHAUSTED
-  int64_t max_upload_bytes = 8ll << 30;   // one blob
+  int max_running_jobs = 4;    // jobs planned at once (their tasks interleave by priority)
+  int max_queued_jobs = 1000;  // Submit beyond it: RESOURCE_EXHAUSTED
+  int64_t max_upload_bytes = 8ll << 30;      // one blob
   int64_t max_job_input_bytes = 16ll << 30;  // all files of one job
-  SceneLimits limits;               // confine_to_directory is always set
+  SceneLimits limits;                        // confine_to_directory is always set
 };
 
 class RenderService {

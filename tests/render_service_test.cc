@@ -175,7 +175,8 @@ TEST(RenderService, RetentionRemovesFinishedJobsAndUnreferencedBlobs) {
   EXPECT_FALSE(s->blobs()->Contains(orphan));
   EXPECT_TRUE(s->GetJob(live.id()).ok());
   pb::SubmitJobRequest req = Request(s.get());
-  for (const pb::SceneFile& f : req.files()) EXPECT_TRUE(s->blobs()->Contains(FromProto(f.digest())));
+  for (const pb::SceneFile& f : req.files())
+    EXPECT_TRUE(s->blobs()->Contains(FromProto(f.digest())));
   s->Shutdown();
 }
 

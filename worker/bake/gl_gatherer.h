@@ -80,7 +80,7 @@ class GlGatherer final : public Gatherer {
   std::vector<Chunk> groups_;  // 32 chunks each: first/count index chunks_
   std::unique_ptr<AnalyticDirectLight> direct_;
   int emitter_first_ = 0, emitter_count_ = 0;  // vertex range of the emitter-only pass
-  double weight_sum_ = 1.0;  // double sum of the float weights
+  double weight_sum_ = 1.0;                    // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   unsigned vao_ = 0, vbo_ = 0, material_ssbo_ = 0, result_ssbo_ = 0;
   unsigned albedo_tex_ = 0, h_tex_ = 0, weight_tex_ = 0, color_tex_ = 0, emit_tex_ = 0,

@@ -13,11 +13,11 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "core/crash.h"
-#include "core/logging.h"
 #include "core/exit_codes.h"
 #include "core/job_spec.h"
-#include "worker/bake/baker.h"
+#include "core/logging.h"
 #include "worker/bake/bake_task.h"
+#include "worker/bake/baker.h"
 #include "worker/bake/egl_context.h"
 #include "worker/serve/serve_cli.h"
 

@@ -54,8 +54,7 @@ void AddServeCommands(CLI::App* app, ServeCommand* cmd) {
   cmd->run_task = app->add_subcommand(
       "run-task", "run one saved task alone (the reproduce line a failed task prints)");
   AddConnection(cmd->run_task, cmd);
-  cmd->run_task->add_option("--task", cmd->task_file, "task file (radiosity.v1.Task)")
-      ->required();
+  cmd->run_task->add_option("--task", cmd->task_file, "task file (radiosity.v1.Task)")->required();
 }
 
 int RunServeCommand(ServeCommand* cmd,

@@ -39,7 +39,8 @@ void SleepUnlessStopped(double seconds, const std::atomic<bool>* stop) {
 std::string TaskName(const pb::Task& t) { return absl::StrCat(t.job_id(), "/", t.task_id()); }
 
 std::string SaveTask(const WorkerLoopOptions& o, const pb::Task& t) {
-  const fs::path p = fs::path(o.cache_dir) / "tasks" / absl::StrCat(t.job_id(), "-", t.task_id(), ".pb");
+  const fs::path p =
+      fs::path(o.cache_dir) / "tasks" / absl::StrCat(t.job_id(), "-", t.task_id(), ".pb");
   std::error_code ec;
   fs::create_directories(p.parent_path(), ec);
   std::ofstream(p, std::ios::binary) << t.SerializeAsString();
@@ -74,8 +75,8 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
     b.AddListeningPort(o.health_listen, grpc::InsecureServerCredentials(), &port);
     health = b.BuildAndStart();
     if (!health || (o.health_listen.rfind("unix:", 0) != 0 && port == 0))
-      return absl::UnavailableError(absl::StrCat("--health-listen ", o.health_listen,
-                                                 ": cannot listen"));
+      return absl::UnavailableError(
+          absl::StrCat("--health-listen ", o.health_listen, ": cannot listen"));
     // "" (liveness) serves while the process runs; "radiosity.v1.Worker" (readiness) only
     // while connected to the server.
     health->GetHealthCheckService()->SetServingStatus("radiosity.v1.Worker", false);
@@ -95,8 +96,7 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
       const grpc::Status st = reader->Finish();
       if (st.error_code() == grpc::StatusCode::UNAUTHENTICATED ||
           st.error_code() == grpc::StatusCode::INVALID_ARGUMENT)
-        spdlog::error("event=connect_refused server={} error=\"{}\"", o.server,
-                      st.error_message());
+        spdlog::error("event=connect_refused server={} error=\"{}\"", o.server, st.error_message());
       else
         spdlog::warn("event=connect_failed server={} retry_in={:.2f}s error=\"{}\"", o.server,
                      backoff, st.error_message());
@@ -184,8 +184,7 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
                                        " run-task --server ", o.server, " --task ", file, "\n"));
           const auto t0 = std::chrono::steady_clock::now();
           results[i] = handler->Run(t, fetch);
-          seconds[i] =
-              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          seconds[i] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
           if (results[i].ok()) {
             std::error_code ec;
             fs::remove(file, ec);
@@ -212,12 +211,13 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
                        t.task_id(), t.attempt(), seconds[i]);
           continue;
         }
-        spdlog::warn("event=task_failed job={} task={} error=\"{}\" reproduce=\"{} run-task "
-                     "--server {} --task {}\"",
-                     t.job_id(), t.task_id(), std::string(results[i].status().message()),
-                     o.program, o.server, (fs::path(o.cache_dir) / "tasks" /
-                                           absl::StrCat(t.job_id(), "-", t.task_id(), ".pb"))
-                                              .string());
+        spdlog::warn(
+            "event=task_failed job={} task={} error=\"{}\" reproduce=\"{} run-task "
+            "--server {} --task {}\"",
+            t.job_id(), t.task_id(), std::string(results[i].status().message()), o.program,
+            o.server,
+            (fs::path(o.cache_dir) / "tasks" / absl::StrCat(t.job_id(), "-", t.task_id(), ".pb"))
+                .string());
         grpc::ClientContext fctx;
         pb::FailTaskRequest freq;
         freq.set_worker_id(id);

@@ -29,15 +29,15 @@ class TaskHandler {
 };
 
 struct WorkerLoopOptions {
-  std::string program;             // "rad-baker" / "rad-tracer" (logs, reproduce lines)
-  std::string server;              // "unix:PATH" or "HOST:PORT"
-  std::string token;               // worker token (empty: none)
-  std::string ca_file, tls_name;   // TLS to the server when ca_file is set
+  std::string program;            // "rad-baker" / "rad-tracer" (logs, reproduce lines)
+  std::string server;             // "unix:PATH" or "HOST:PORT"
+  std::string token;              // worker token (empty: none)
+  std::string ca_file, tls_name;  // TLS to the server when ca_file is set
   radiosity::v1::ConnectRequest caps;
-  std::string cache_dir;           // blob cache (and the task files for reproduce lines)
+  std::string cache_dir;            // blob cache (and the task files for reproduce lines)
   int64_t cache_bytes = 4ll << 30;  // evicted down to this after each task
-  int parallel = 1;                // tasks leased and run at once, >= 1
-  std::string health_listen;       // optional: gRPC health service for container probes
+  int parallel = 1;                 // tasks leased and run at once, >= 1
+  std::string health_listen;        // optional: gRPC health service for container probes
   double max_backoff_seconds = 10;  // reconnect delay grows to this
 };
 

@@ -17,11 +17,11 @@
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "core/crash.h"
-#include "core/logging.h"
 #include "core/exit_codes.h"
+#include "core/logging.h"
 #include "worker/serve/serve_cli.h"
-#include "worker/trace/trace_task.h"
 #include "worker/trace/render.h"
+#include "worker/trace/trace_task.h"
 
 int main(int argc, char** argv) {
   rad::InstallCrashHandler("rad-tracer", argc, argv);
@@ -68,15 +68,14 @@ int main(int argc, char** argv) {
   if (serve.serve->parsed() || serve.run_task->parsed()) {
     const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
     if (serve.options.parallel <= 0) serve.options.parallel = cores;
-    return rad::RunServeCommand(
-        &serve,
-        [&](radiosity::v1::ConnectRequest* caps)
-            -> absl::StatusOr<std::unique_ptr<rad::TaskHandler>> {
-          caps->set_kind(radiosity::v1::WORKER_KIND_TRACER);
-          caps->set_threads(serve.options.parallel);
-          return std::make_unique<rad::TraceTaskHandler>(serve.options.cache_dir + "/work",
-                                                         serve.options.parallel);
-        });
+    return rad::RunServeCommand(&serve,
+                                [&](radiosity::v1::ConnectRequest* caps)
+                                    -> absl::StatusOr<std::unique_ptr<rad::TaskHandler>> {
+                                  caps->set_kind(radiosity::v1::WORKER_KIND_TRACER);
+                                  caps->set_threads(serve.options.parallel);
+                                  return std::make_unique<rad::TraceTaskHandler>(
+                                      serve.options.cache_dir + "/work", serve.options.parallel);
+                                });
   }
   if (one->parsed()) {
     std::vector<std::string> xy = absl::StrSplit(tile, ',');

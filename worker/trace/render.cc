@@ -52,7 +52,7 @@ nlohmann::json TraceResultsJson(const TraceStats& stats, const JobSettings& s, b
                                 bool has_emitters, const std::vector<vec3>& rgb,
                                 const std::vector<float>& variance, double render_seconds) {
   nlohmann::json out;
-    // Every ray actually shot: primary rays outside the background tiles, reflection rays,
+  // Every ray actually shot: primary rays outside the background tiles, reflection rays,
   // shadow rays.
   const int64_t rays =
       stats.samples - stats.untraced_samples + stats.reflection_rays + stats.shadow_rays;
@@ -68,16 +68,15 @@ nlohmann::json TraceResultsJson(const TraceStats& stats, const JobSettings& s, b
     skipped["reflection_rays"] = "no glossy or specular material: no reflection rays";
   else if (s.trace.max_depth == 0)
     skipped["reflection_rays"] = "trace.max_depth is 0: no reflection rays";
-  if (!has_emitters)
-    skipped["highlights"] = "no emitters: no highlight samples";
+  if (!has_emitters) skipped["highlights"] = "no emitters: no highlight samples";
   out["skipped"] = skipped;
   const ImageError err = EstimateImageError(rgb, variance);
   if (s.image.samples_per_pixel > 1) {
-  out["estimated_error"] = {{"rmse", err.rmse},
-                                 {"mean_relative_stderr", err.mean_relative_stderr},
-                                 {"basis", "per-pixel sample variance of luminance / samples"}};
+    out["estimated_error"] = {{"rmse", err.rmse},
+                              {"mean_relative_stderr", err.mean_relative_stderr},
+                              {"basis", "per-pixel sample variance of luminance / samples"}};
   } else {
-  out["estimated_error"] = {
+    out["estimated_error"] = {
         {"rmse", nullptr},
         {"mean_relative_stderr", nullptr},
         {"basis", "image.samples_per_pixel = 1: no per-pixel variance to estimate from"}};
@@ -208,9 +207,9 @@ absl::Status RunRender(const RenderJob& job) {
                         {"width", tiles[0].width},
                         {"height", tiles[0].height}};
     }
-    const nlohmann::json results = TraceResultsJson(stats, s, tracer.has_specular(),
-                                                    tracer.emitter_triangles() > 0, img.pixels,
-                                                    variance, render_s);
+    const nlohmann::json results =
+        TraceResultsJson(stats, s, tracer.has_specular(), tracer.emitter_triangles() > 0,
+                         img.pixels, variance, render_s);
     for (const auto& [k, v] : results.items()) report[k] = v;
     const int64_t rays = results["rays"]["traced_total"].get<int64_t>();
     const double rel_err = results["estimated_error"]["mean_relative_stderr"].is_number()

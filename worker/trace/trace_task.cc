@@ -14,8 +14,8 @@ namespace rad {
 namespace fs = std::filesystem;
 namespace pb = radiosity::v1;
 
-absl::StatusOr<std::shared_ptr<const LoadedBake>> TraceTaskHandler::Load(
-    const pb::Digest& context, const BlobFetcher& fetch) {
+absl::StatusOr<std::shared_ptr<const LoadedBake>> TraceTaskHandler::Load(const pb::Digest& context,
+                                                                         const BlobFetcher& fetch) {
   std::lock_guard<std::mutex> lock(mu_);
   if (bake_ && context_sha_ == context.sha256()) return bake_;
   bake_.reset();
@@ -56,8 +56,8 @@ absl::StatusOr<std::string> TraceTaskHandler::Run(const pb::Task& task, const Bl
   if (t.x0() < 0 || t.y0() < 0 || t.width() < 1 || t.height() < 1 ||
       t.x0() + t.width() > img.width || t.y0() + t.height() > img.height)
     return absl::InvalidArgumentError(absl::StrCat("tile ", t.x0(), ",", t.y0(), " ", t.width(),
-                                                   "x", t.height(), " is outside the ",
-                                                   img.width, "x", img.height, " image"));
+                                                   "x", t.height(), " is outside the ", img.width,
+                                                   "x", img.height, " image"));
   const auto t0 = std::chrono::steady_clock::now();
   const TileResult r = tracer.RenderTile(TileRect{t.x0(), t.y0(), t.width(), t.height()});
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
