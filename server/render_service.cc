@@ -917,7 +917,11 @@ absl::Status RenderService::PlanJob(const std::string& job_id) {
       f->set_name(name);
       *f->mutable_digest() = ToProto(d);
     }
+    // The bake is done: its settings come from the bake's report (TraceSpecFromBake), and
+    // probes belong to the bake stage.
     *tctx.mutable_spec() = req.spec();
+    tctx.mutable_spec()->clear_bake();
+    tctx.mutable_spec()->clear_probes();
     auto tctx_digest = blobs_->Put(tctx.SerializeAsString());
     if (!tctx_digest.ok()) return tctx_digest.status();
     const ImageSettings& img = settings->image;

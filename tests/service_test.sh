@@ -22,7 +22,7 @@ scene="$src/scenes/cornell_box/cornell_box.obj"
 # Small and quick (about 10 s of llvmpipe work per bake). batch_size does not change results,
 # so specs that differ only in it have other bake keys (no cache hit) and the same image.
 spec() {  # spec NAME BATCH [extra JSON members]
-  printf '{"bake": {"texel_size": 20, "hemicube_resolution": 32, "batch_size": %s}, "image": {"width": 64, "height": 64, "samples_per_pixel": 4}%s}' \
+  printf '{"bake": {"texel_size": 20, "hemicube_resolution": 32, "batch_size": %s}, "image": {"width": 64, "height": 64, "samples_per_pixel": 4}, "probes": [{"position": [278, 450, 559.2], "normal": [0, 0, -1]}]%s}' \
     "$2" "${3:-}" > "$tmp/$1.json"
 }
 spec s1 144
@@ -83,6 +83,7 @@ check "1 worker: job succeeded with every output" test -s "$tmp/j1/image.exr" -a
 check "service image == local bake + render, bit for bit" same_image "$tmp/local/render/image.exr" "$tmp/j1/image.exr"
 check "service lightmap == local lightmap, bit for bit" same_image "$tmp/local/lightmaps/page_000.exr" "$tmp/j1/lightmaps/page_000.exr"
 check "report names the GL renderer" grep -q '"gl_renderer": "llvmpipe' "$tmp/j1/report.json"
+check "probes in the service report == local probes" python3 -c "import json,sys; a=json.load(open(sys.argv[1]))['probes']; b=json.load(open(sys.argv[2]))['probes']; sys.exit(0 if a == b and 'radiance' in a[0] else 1)" "$tmp/local/report.json" "$tmp/j1/report.json"
 
 # --- Cache: the same scene and bake settings again.
 id2=$(run_job s1 j2)
