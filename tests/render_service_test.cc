@@ -220,5 +220,56 @@ TEST(RpcServer, ServesTheStandardHealthService) {
   s->Shutdown();
 }
 
+// What grpcurl does first: ServerReflectionInfo with list_services.
+TEST(RpcServer, ServesReflectionListingTheServices) {
+  ServiceOptions o;
+  o.data_dir = DataDir("reflection");
+  auto s = *RenderService::Create(o);
+  std::string addr;
+  auto rpc = RpcServer::Start(s.get(), {"127.0.0.1:0", "", ""},
+                              std::make_unique<Authorizer>("", ""), &addr);
+  ASSERT_TRUE(rpc.ok()) << rpc.status();
+  grpc::GenericStub stub(grpc::CreateChannel(addr, grpc::InsecureChannelCredentials()));
+  grpc::CompletionQueue cq;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  auto call =
+      stub.PrepareCall(&ctx, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+  void* tag = nullptr;
+  bool ok = false;
+  auto step = [&](int want) {
+    EXPECT_TRUE(cq.Next(&tag, &ok));
+    EXPECT_EQ(tag, reinterpret_cast<void*>(want));
+    return ok;
+  };
+  call->StartCall(reinterpret_cast<void*>(1));
+  ASSERT_TRUE(step(1));
+  // ServerReflectionRequest{list_services: ""}: field 7, length 0.
+  grpc::Slice req(std::string("\x3a\x00", 2));
+  grpc::ByteBuffer request(&req, 1), response;
+  call->Write(request, reinterpret_cast<void*>(2));
+  ASSERT_TRUE(step(2));
+  call->Read(&response, reinterpret_cast<void*>(3));
+  ASSERT_TRUE(step(3));
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(response.Dump(&slices).ok());
+  std::string bytes;
+  for (const grpc::Slice& sl : slices)
+    bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  for (const char* name : {"radiosity.v1.JobService", "radiosity.v1.BlobService",
+                           "radiosity.v1.WorkerService", "grpc.health.v1.Health"})
+    EXPECT_NE(bytes.find(name), std::string::npos) << name;
+  call->WritesDone(reinterpret_cast<void*>(4));
+  step(4);
+  grpc::Status status;
+  call->Finish(&status, reinterpret_cast<void*>(5));
+  step(5);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  (*rpc)->Shutdown(1);
+  cq.Shutdown();
+  while (cq.Next(&tag, &ok)) {
+  }
+}
+
 }  // namespace
 }  // namespace rad
