@@ -42,11 +42,15 @@ constexpr const char* kGather = "gather";
 constexpr const char* kTile = "trace_tile";
 constexpr const char* kNoop = "noop";
 
-// Gather tasks per gather list: enough to spread over many workers, each task large enough
-// (>= 256 points: fewer, larger GL batches) that dispatch costs nothing. Depends only
-// on the list's length, so a replay after a restart makes the same tasks.
-size_t GatherChunk(size_t n) {
-  const size_t tasks = std::clamp<size_t>((n + 255) / 256, 1, 256);
+// Points per gather task: at least two tasks per baker that was connected when the bake
+// started, otherwise tasks of about 256 points (fewer, larger GL batches), never under 32
+// points nor over 256 tasks per list. Depends only on the list's length and that recorded
+// worker count (persisted with the job), so a replay after a restart makes the same tasks.
+size_t GatherChunk(size_t n, int bakers) {
+  const size_t by_size = (n + 255) / 256;
+  const size_t most = std::max<size_t>(1, std::min<size_t>(256, (n + 31) / 32));
+  const size_t tasks =
+      std::clamp<size_t>(std::max<size_t>(by_size, 2 * std::max(0, bakers)), 1, most);
   return (n + tasks - 1) / tasks;
 }
 
@@ -74,11 +78,12 @@ absl::Status Named(const absl::Status& st, const std::string& prefix_to_strip) {
 class RenderService::TaskGatherer final : public Gatherer {
  public:
   TaskGatherer(RenderService* s, std::string job, BlobDigest context, const Scene& scene,
-               int64_t* cursor)
+               int bakers, int64_t* cursor)
       : s_(s),
         job_(std::move(job)),
         context_(std::move(context)),
         direct_(scene, 4096),
+        bakers_(bakers),
         cursor_(cursor) {}
 
   absl::Status SetLightmap(const Lightmap& h) override {
@@ -90,7 +95,7 @@ class RenderService::TaskGatherer final : public Gatherer {
 
   absl::Status Gather(const std::vector<GatherPoint>& points,
                       std::vector<GatherValue>* out) override {
-    const size_t chunk = GatherChunk(points.size());
+    const size_t chunk = GatherChunk(points.size(), bakers_);
     std::vector<std::string> payloads;
     std::vector<size_t> counts;
     for (size_t first = 0; first < points.size(); first += chunk) {
@@ -140,6 +145,7 @@ class RenderService::TaskGatherer final : public Gatherer {
   std::string job_;
   BlobDigest context_, lightmap_;
   AnalyticDirectLight direct_;
+  int bakers_;
   int64_t* cursor_;
   int64_t chunks_drawn_ = 0, chunks_culled_ = 0;
 };
@@ -810,7 +816,14 @@ absl::Status RenderService::PlanJob(const std::string& job_id) {
       *ctx.mutable_spec() = req.spec();
       auto ctx_digest = blobs_->Put(ctx.SerializeAsString());
       if (!ctx_digest.ok()) return ctx_digest.status();
-      TaskGatherer gatherer(this, job_id, *ctx_digest, *scene, &cursor);
+      if (!meta.contains("gather_bakers")) {
+        int bakers = 0;
+        for (const pb::WorkerInfo& w : Workers()) bakers += w.kind() == pb::WORKER_KIND_BAKER;
+        meta["gather_bakers"] = bakers;
+        if (auto st = store_->SetJobMeta(job_id, meta.dump()); !st.ok()) return st;
+      }
+      TaskGatherer gatherer(this, job_id, *ctx_digest, *scene, meta["gather_bakers"].get<int>(),
+                            &cursor);
       SolveOptions so;
       std::vector<double> pass_seconds;
       so.on_pass = [&](const PassStats& ps) {

@@ -72,7 +72,9 @@ run_job() {  # run_job SPEC OUT: submit, watch, fetch; echoes the job id
 
 # --- Reference: the local bake + render of the same spec.
 "$bin/rad-baker" bake "$scene" --spec "$tmp/s1.json" --out "$tmp/local" >/dev/null 2>&1
-"$bin/rad-tracer" render --baked "$tmp/local" --spec "$tmp/s1.json" --out "$tmp/local/render" >/dev/null 2>&1
+# (rad-tracer takes the spec without its bake-stage parts: the bake is done.)
+printf '{"image": {"width": 64, "height": 64, "samples_per_pixel": 4}}' > "$tmp/trace_only.json"
+"$bin/rad-tracer" render --baked "$tmp/local" --spec "$tmp/trace_only.json" --out "$tmp/local/render" >/dev/null 2>&1
 
 # --- One server, one worker of each kind.
 start_server "$tmp/data" 127.0.0.1:0
