@@ -641,9 +641,14 @@ void RenderService::SchedulePlanners() {
     std::string best;
     int best_prio = 0;
     int64_t best_seq = 0;
-    for (const std::string& id : pending_) {
+    for (auto it = pending_.begin(); it != pending_.end();) {
+      const std::string id = *it;
       auto r = store_->GetJob(id);
-      if (!r.ok()) continue;
+      if (!r.ok() || (r->state != JobState::kQueued && r->state != JobState::kRunning)) {
+        it = pending_.erase(it);  // cancelled (or removed) while waiting
+        continue;
+      }
+      ++it;
       if (best.empty() || r->priority > best_prio ||
           (r->priority == best_prio && r->seq < best_seq)) {
         best = id;
