@@ -8,7 +8,7 @@ target_compile_options(rad_convert PRIVATE ${RAD_WARNINGS})
 target_link_libraries(rad_convert PUBLIC rad_grpc_proto rad_trace absl::status absl::statusor
   absl::strings OpenSSL::Crypto)
 
-add_library(rad_server STATIC job_store.cc render_service.cc grpc_services.cc)
+add_library(rad_server STATIC job_store.cc render_service.cc grpc_services.cc metrics_http.cc)
 target_include_directories(rad_server PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_options(rad_server PRIVATE ${RAD_WARNINGS})
 target_link_libraries(rad_server PUBLIC rad_convert rad_core rad_trace SQLite::SQLite3

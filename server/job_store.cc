@@ -591,6 +591,15 @@ absl::StatusOr<std::array<int64_t, 5>> JobStore::TaskCounts(const std::string& j
   return out;
 }
 
+absl::StatusOr<std::map<std::pair<std::string, TaskState>, int64_t>> JobStore::TaskTotals() {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt q(db_, "SELECT kind, state, COUNT(*) FROM tasks WHERE state IN (0, 1) GROUP BY kind, state");
+  std::map<std::pair<std::string, TaskState>, int64_t> out;
+  while (q.Step()) out[{q.Blob(0), static_cast<TaskState>(q.Int(1))}] = q.Int(2);
+  if (auto st = q.status(); !st.ok()) return st;
+  return out;
+}
+
 absl::StatusOr<std::vector<TaskRecord>> JobStore::TasksRange(const std::string& job_id,
                                                              int64_t first_id, int64_t count) {
   std::lock_guard<std::mutex> lock(mu_);

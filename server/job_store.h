@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -132,6 +133,8 @@ class JobStore {
   // How many tasks the job has in each state (indexed by TaskState).
   absl::StatusOr<std::array<int64_t, 5>> TaskCounts(const std::string& job_id, int64_t first_id = 0,
                                                     int64_t count = int64_t{1} << 62);
+  // Tasks of unfinished jobs by (kind, state): queue depth and leases per stage (metrics).
+  absl::StatusOr<std::map<std::pair<std::string, TaskState>, int64_t>> TaskTotals();
 
  private:
   JobStore(sqlite3* db, Options o) : db_(db), options_(o) {}

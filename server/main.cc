@@ -20,6 +20,7 @@
 #include "core/logging.h"
 #include "server/auth.h"
 #include "server/grpc_services.h"
+#include "server/metrics_http.h"
 #include "server/render_service.h"
 
 namespace {
@@ -73,6 +74,9 @@ int main(int argc, char** argv) {
   app.add_option("--shutdown-grace-seconds", grace,
                  "seconds open calls get to finish at SIGTERM (default 5)")
       ->check(CLI::Range(0.0, 600.0));
+  std::string metrics;
+  app.add_option("--metrics", metrics,
+                 "serve Prometheus metrics over HTTP at HOST:PORT/metrics (default: off)");
   app.add_option("--ready-file", ready_file,
                  "write the address actually listened on to this file once serving");
   app.add_option("--log-format", log_format, "text (key=value) or json")
@@ -121,6 +125,20 @@ int main(int argc, char** argv) {
     return 1;
   }
   (*service)->Start();
+  std::unique_ptr<rad::MetricsHttpServer> metrics_server;
+  if (!metrics.empty()) {
+    std::string metrics_bound;
+    rad::RenderService* svc = service->get();
+    auto m = rad::MetricsHttpServer::Start(
+        metrics, [svc] { return svc->MetricsText(); }, &metrics_bound);
+    if (!m.ok()) {
+      std::fprintf(stderr, "rad-server: %s\n", std::string(m.status().message()).c_str());
+      (*rpc)->Shutdown(0);
+      return 1;
+    }
+    metrics_server = *std::move(m);
+    spdlog::info("event=metrics address={}", metrics_bound);
+  }
   spdlog::info("event=listening address={} data={} tls={} tokens={}", bound, data,
                !tls_cert.empty(), !client_token.empty() || !worker_token.empty());
   if (!ready_file.empty()) {
@@ -134,6 +152,7 @@ int main(int argc, char** argv) {
   while (g_signal == 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   spdlog::info("event=shutdown signal={}", g_signal.load());
   (*rpc)->Shutdown(grace);
+  metrics_server.reset();
   (*service)->Shutdown();
   return 0;
 }

@@ -126,6 +126,7 @@ class RenderService::TaskGatherer final : public Gatherer {
         return absl::DataLossError("a gather result does not parse (worker bug)");
       auto v = UnpackValues(r.values(), counts[i]);
       if (!v.ok()) return v.status();
+      s_->hemicubes_ += static_cast<int64_t>(counts[i]);
       out->insert(out->end(), v->begin(), v->end());
       chunks_drawn_ += r.chunks_drawn();
       chunks_culled_ += r.chunks_culled();
@@ -485,6 +486,7 @@ void RenderService::Disconnect(const std::string& worker_id) {
     workers_.erase(worker_id);
   }
   auto n = store_->ReleaseWorker(worker_id);
+  if (n.ok()) released_ += *n;
   spdlog::info("event=worker_disconnected worker={} released={}", worker_id, n.ok() ? *n : -1);
   Notify();
   if (n.ok() && *n > 0) NotifyWork();
@@ -513,6 +515,7 @@ absl::StatusOr<std::vector<pb::Task>> RenderService::Lease(const std::string& wo
   const std::vector<std::string> kinds = {baker ? kGather : kTile, kNoop};
   auto leased = store_->Lease(worker_id, max_tasks, Now(), options_.lease_seconds, skip, kinds);
   if (!leased.ok()) return leased.status();
+  leased_ += static_cast<int64_t>(leased->size());
   std::vector<pb::Task> out;
   for (TaskRecord& t : *leased) {
     if (t.kind == kGather) {
@@ -585,6 +588,7 @@ absl::StatusOr<std::vector<bool>> RenderService::Complete(
   if (!accepted.ok()) return accepted.status();
   int n = 0;
   for (bool a : *accepted) n += a;
+  completed_ += n;
   {
     std::lock_guard<std::mutex> lock(mu_);
     auto it = workers_.find(worker_id);
@@ -610,6 +614,10 @@ absl::Status RenderService::Fail(const std::string& worker_id, const std::string
   auto st =
       store_->Fail(job_id, task_id, worker_id, absl::StrCat(worker_id, ": ", reason), !handed_back);
   if (!st.ok()) return st.status();
+  if (handed_back)
+    ++handed_back_;
+  else
+    ++failed_;
   spdlog::info("event=task_failed job={} task={} worker={} handed_back={} reason=\"{}\" now={}",
                job_id, task_id, worker_id, handed_back, reason, TaskStateName(*st));
   Notify();
@@ -665,6 +673,84 @@ void RenderService::SchedulePlanners() {
   }
 }
 
+void RenderService::ObserveJobEnd(const std::string& job_id) {
+  static constexpr double kBounds[kDurationBuckets] = {1,   5,    15,    60,    300,
+                                                       900, 3600, 14400, 86400, 1e300};
+  auto r = store_->GetJob(job_id);
+  if (!r.ok() || r->finished_unix <= 0) return;
+  const double d = std::max(0.0, r->finished_unix - r->submitted_unix);
+  std::lock_guard<std::mutex> lock(mu_);
+  DurationHistogram& h = durations_[JobStateName(r->state)];
+  for (int i = 0; i < kDurationBuckets; ++i) h.buckets[i] += d <= kBounds[i];
+  ++h.count;
+  h.sum += d;
+}
+
+std::string RenderService::MetricsText() {
+  std::string out;
+  auto metric = [&](const char* name, const char* type, const char* help) {
+    absl::StrAppend(&out, "# HELP ", name, " ", help, "\n# TYPE ", name, " ", type, "\n");
+  };
+  metric("rad_tasks", "gauge", "Tasks of unfinished jobs by kind (stage) and state.");
+  std::map<std::string, std::array<int64_t, 2>> depth;
+  for (const char* k : {kGather, kTile}) depth[k] = {0, 0};
+  if (auto totals = store_->TaskTotals(); totals.ok())
+    for (const auto& [key, n] : *totals)
+      depth[key.first][key.second == TaskState::kQueued ? 0 : 1] += n;
+  for (const auto& [kind, n] : depth) {
+    absl::StrAppend(&out, "rad_tasks{kind=\"", kind, "\",state=\"queued\"} ", n[0], "\n");
+    absl::StrAppend(&out, "rad_tasks{kind=\"", kind, "\",state=\"leased\"} ", n[1], "\n");
+  }
+  metric("rad_jobs", "gauge", "Jobs by state.");
+  std::map<std::string, int64_t> jobs;
+  for (JobState st : {JobState::kQueued, JobState::kRunning, JobState::kSucceeded,
+                      JobState::kFailed, JobState::kCancelled})
+    jobs[JobStateName(st)] = 0;
+  if (auto all = store_->ListJobs(); all.ok())
+    for (const JobRecord& j : *all)
+      if (!j.spec.empty()) ++jobs[JobStateName(j.state)];
+  for (const auto& [state, n] : jobs)
+    absl::StrAppend(&out, "rad_jobs{state=\"", state, "\"} ", n, "\n");
+  metric("rad_workers", "gauge", "Connected workers by kind.");
+  int bakers = 0, tracers = 0;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    for (const auto& [id, w] : workers_)
+      (w.caps.kind() == pb::WORKER_KIND_BAKER ? bakers : tracers)++;
+  }
+  absl::StrAppend(&out, "rad_workers{kind=\"baker\"} ", bakers, "\n");
+  absl::StrAppend(&out, "rad_workers{kind=\"tracer\"} ", tracers, "\n");
+  const std::pair<const char*, const std::atomic<int64_t>*> counters[] = {
+      {"rad_tasks_leased_total", &leased_},          {"rad_tasks_completed_total", &completed_},
+      {"rad_tasks_failed_total", &failed_},          {"rad_tasks_handed_back_total", &handed_back_},
+      {"rad_leases_expired_total", &expired_},       {"rad_leases_released_total", &released_},
+      {"rad_hemicubes_gathered_total", &hemicubes_}, {"rad_rays_traced_total", &rays_}};
+  const char* helps[] = {"Task leases handed out.",
+                         "Task results accepted.",
+                         "Tasks a worker reported as failed (retried until max attempts).",
+                         "Tasks handed back by stopping workers (retried, no attempt used).",
+                         "Leases that expired without heartbeat (retried).",
+                         "Leases returned when a worker's session ended (retried).",
+                         "Hemicubes gathered by bakers (texels/s: rate of this).",
+                         "Rays traced by tracers (rays/s: rate of this)."};
+  for (size_t i = 0; i < std::size(counters); ++i) {
+    metric(counters[i].first, "counter", helps[i]);
+    absl::StrAppend(&out, counters[i].first, " ", counters[i].second->load(), "\n");
+  }
+  metric("rad_job_duration_seconds", "histogram", "Submission to end, by final state.");
+  static constexpr const char* kLe[kDurationBuckets] = {"1",   "5",    "15",    "60",    "300",
+                                                        "900", "3600", "14400", "86400", "+Inf"};
+  std::lock_guard<std::mutex> lock(mu_);
+  for (const auto& [state, h] : durations_) {
+    for (int i = 0; i < kDurationBuckets; ++i)
+      absl::StrAppend(&out, "rad_job_duration_seconds_bucket{state=\"", state, "\",le=\"", kLe[i],
+                      "\"} ", h.buckets[i], "\n");
+    absl::StrAppend(&out, "rad_job_duration_seconds_sum{state=\"", state, "\"} ", h.sum, "\n");
+    absl::StrAppend(&out, "rad_job_duration_seconds_count{state=\"", state, "\"} ", h.count, "\n");
+  }
+  return out;
+}
+
 void RenderService::RunPlanner(const std::string& job_id) {
   const absl::Status st = PlanJob(job_id);
   if (!st.ok() && !stopping_) {
@@ -686,6 +772,7 @@ void RenderService::RunPlanner(const std::string& job_id) {
     pinned_.erase(job_id);
     job_workers_.erase(job_id);
   }
+  if (!stopping_) ObserveJobEnd(job_id);
   reschedule_ = true;
   Notify();
 }
@@ -985,6 +1072,8 @@ absl::Status RenderService::PlanJob(const std::string& job_id) {
       if (!tile.ok()) return tile.status();
       worker_seconds += m.seconds();
       stats.Add(tile->stats);
+      rays_ += tile->stats.samples - tile->stats.untraced_samples + tile->stats.reflection_rays +
+               tile->stats.shadow_rays;
       const TileRect& r = tiles[i];
       for (int y = 0; y < r.height; ++y)
         for (int x = 0; x < r.width; ++x) {
@@ -1055,6 +1144,7 @@ void RenderService::BackgroundLoop() {
     if (Since(last_expiry) >= 1.0) {
       last_expiry = std::chrono::steady_clock::now();
       if (auto n = store_->ExpireLeases(Now()); n.ok() && *n > 0) {
+        expired_ += *n;
         spdlog::info("event=leases_expired count={}", *n);
         Notify();
       }

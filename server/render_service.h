@@ -94,6 +94,10 @@ class RenderService {
   int AddWorkListener(std::function<void()> f);
   void RemoveWorkListener(int id);
 
+  // Prometheus text exposition (version 0.0.4) of the service's state and counters
+  // (docs/service.md lists the metrics).
+  std::string MetricsText();
+
   // Test and benchmark hook: creates a running job of `n` noop tasks (rad-bench dispatch).
   absl::StatusOr<std::string> CreateNoopJob(int n, int priority);
   // Retention now (the background thread runs it every minute). Returns jobs removed.
@@ -152,6 +156,17 @@ class RenderService {
   std::map<std::string, std::map<std::string, double>> job_workers_;  // job -> worker -> last lease
   std::thread background_;
   uint64_t next_worker_ = 0;
+  // Counters since start (metrics).
+  std::atomic<int64_t> leased_{0}, completed_{0}, failed_{0}, handed_back_{0}, expired_{0},
+      released_{0}, hemicubes_{0}, rays_{0};
+  static constexpr int kDurationBuckets = 10;
+  struct DurationHistogram {
+    int64_t buckets[kDurationBuckets] = {};  // cumulative counts per upper bound
+    int64_t count = 0;
+    double sum = 0;
+  };
+  std::map<std::string, DurationHistogram> durations_;  // by final state; guarded by mu_
+  void ObserveJobEnd(const std::string& job_id);
   std::mutex listeners_mu_;
   std::map<int, std::function<void()>> listeners_;
   int next_listener_ = 0;

@@ -4,8 +4,16 @@
 // with a clear error, retention, and the gRPC health service.
 #include "server/render_service.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
 #include <thread>
 
 #include <grpcpp/generic/generic_stub.h>
@@ -13,6 +21,7 @@
 
 #include "server/convert.h"
 #include "server/grpc_services.h"
+#include "server/metrics_http.h"
 
 namespace rad {
 namespace {
@@ -217,6 +226,77 @@ TEST(RpcServer, ServesTheStandardHealthService) {
     bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
   EXPECT_EQ(bytes, std::string("\x08\x01", 2)) << "HealthCheckResponse{status: SERVING}";
   (*rpc)->Shutdown(1);
+  s->Shutdown();
+}
+
+std::string HttpGet(const std::string& addr, const std::string& path) {
+  const size_t colon = addr.rfind(':');
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons(static_cast<uint16_t>(std::stoi(addr.substr(colon + 1))));
+  inet_pton(AF_INET, addr.substr(0, colon).c_str(), &sa.sin_addr);
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&sa), sizeof(sa)) != 0) {
+    close(fd);
+    return "";
+  }
+  const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\n\r\n";
+  (void)!write(fd, req.data(), req.size());
+  std::string out;
+  char buf[4096];
+  ssize_t n;
+  while ((n = read(fd, buf, sizeof(buf))) > 0) out.append(buf, static_cast<size_t>(n));
+  close(fd);
+  return out;
+}
+
+TEST(Metrics, PrometheusTextIsWellFormedAndCounts) {
+  ServiceOptions o;
+  o.data_dir = DataDir("metrics");
+  auto s = *RenderService::Create(o);
+  s->Start();
+  const std::string job = *s->CreateNoopJob(3, 0);
+  const std::string w = *s->Connect(Baker("r"));
+  auto t = *s->Lease(w, 3);
+  ASSERT_EQ(t.size(), 3u);
+  ASSERT_TRUE(s->Complete(w, {{job, t[0].task_id(), w, ""}, {job, t[1].task_id(), w, ""}}).ok());
+  ASSERT_TRUE(s->Fail(w, job, t[2].task_id(), "boom", false).ok());
+  std::string addr;
+  auto http = MetricsHttpServer::Start(
+      "127.0.0.1:0", [&] { return s->MetricsText(); }, &addr);
+  ASSERT_TRUE(http.ok()) << http.status();
+  const std::string resp = HttpGet(addr, "/metrics");
+  ASSERT_EQ(resp.rfind("HTTP/1.1 200 OK\r\n", 0), 0u) << resp;
+  EXPECT_NE(resp.find("Content-Type: text/plain; version=0.0.4"), std::string::npos);
+  const std::string body = resp.substr(resp.find("\r\n\r\n") + 4);
+  // Every line: a HELP/TYPE comment or `name{labels} value` (the text exposition format).
+  const std::regex sample(
+      R"(^[a-zA-Z_:][a-zA-Z0-9_:]*(\{([a-zA-Z_][a-zA-Z0-9_]*="[^"]*",?)*\})? (-?[0-9.eE+-]+|\+Inf)$)");
+  const std::regex comment(R"(^# (HELP|TYPE) [a-zA-Z_:][a-zA-Z0-9_:]* .+$)");
+  std::map<std::string, double> values;
+  std::istringstream lines(body);
+  std::string line;
+  int samples = 0;
+  while (std::getline(lines, line)) {
+    if (line.rfind("#", 0) == 0) {
+      EXPECT_TRUE(std::regex_match(line, comment)) << line;
+      continue;
+    }
+    ASSERT_TRUE(std::regex_match(line, sample)) << line;
+    const size_t sp = line.rfind(' ');
+    values[line.substr(0, sp)] = std::stod(line.substr(sp + 1));
+    ++samples;
+  }
+  EXPECT_GT(samples, 15);
+  EXPECT_EQ(values["rad_tasks_leased_total"], 3);
+  EXPECT_EQ(values["rad_tasks_completed_total"], 2);
+  EXPECT_EQ(values["rad_tasks_failed_total"], 1);
+  EXPECT_EQ(values["rad_workers{kind=\"baker\"}"], 1);
+  EXPECT_EQ(values["rad_workers{kind=\"tracer\"}"], 0);
+  EXPECT_TRUE(values.count("rad_tasks{kind=\"gather\",state=\"queued\"}"));
+  EXPECT_EQ(HttpGet(addr, "/nothing").rfind("HTTP/1.1 404", 0), 0u);
+  EXPECT_EQ(HttpGet(addr, "/healthz").rfind("HTTP/1.1 200", 0), 0u);
+  http->reset();
   s->Shutdown();
 }
 

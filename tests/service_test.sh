@@ -77,7 +77,7 @@ printf '{"image": {"width": 64, "height": 64, "samples_per_pixel": 4}}' > "$tmp/
 "$bin/rad-tracer" render --baked "$tmp/local" --spec "$tmp/trace_only.json" --out "$tmp/local/render" >/dev/null 2>&1
 
 # --- One server, one worker of each kind.
-start_server "$tmp/data" 127.0.0.1:0
+start_server "$tmp/data" 127.0.0.1:0 --metrics 127.0.0.1:0
 port=${addr##*:}
 start_workers 1 a
 id1=$(run_job s1 j1)
@@ -121,7 +121,7 @@ for _ in $(seq 1 400); do grep -q "job=$id5 pass=3" "$tmp/server.log" && break; 
 kill -9 "$server_pid"
 wait "$server_pid" 2>/dev/null
 sleep 1
-start_server "$tmp/data" "127.0.0.1:$port"
+start_server "$tmp/data" "127.0.0.1:$port" --metrics 127.0.0.1:0
 wait "$watcher"
 check "server SIGKILLed mid-job: rad watch rejoined and the job succeeded" test $? = 0
 check "the restarted server resumed the job" grep -q "event=resume job=$id5" "$tmp/server.log"
@@ -177,6 +177,9 @@ expect 2 "not in range" -- "$bin/rad" submit "$scene" --priority 5000 --server "
 expect 2 "does not exist" -- "$bin/rad" watch job-999-000000 --server "$addr"
 check "nothing was queued by bad input" test "$("$bin/rad" list --server "$addr" | wc -l)" = "$before"
 expect 2 "unreachable\|failed to connect\|Connection refused\|UNAVAILABLE\|connect" -- "$bin/rad" list --server 127.0.0.1:1
+metrics=$(grep -o 'event=metrics address=[0-9.:]*' "$tmp/server.log" | tail -1 | cut -d= -f3)
+curl -s "http://$metrics/metrics" > "$tmp/metrics.txt"
+check "metrics: hemicubes and rays counted, workers by kind" bash -c "grep -q '^rad_hemicubes_gathered_total [1-9]' '$tmp/metrics.txt' && grep -q '^rad_rays_traced_total [1-9]' '$tmp/metrics.txt' && grep -q '^rad_workers{kind=\"baker\"} [1-9]' '$tmp/metrics.txt' && grep -q '^rad_job_duration_seconds_count{state=\"succeeded\"} [1-9]' '$tmp/metrics.txt'"
 kill "$server_pid"
 wait "$server_pid" 2>/dev/null
 check "rad-server exits 0 on SIGTERM" test $? = 0
