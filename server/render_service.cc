@@ -807,13 +807,16 @@ absl::StatusOr<std::vector<std::string>> RenderService::RunTaskGroup(
                                                 " differs from the plan (changed build?)"));
   }
   const auto start = std::chrono::steady_clock::now();
+  int64_t last_done = -1;
   while (true) {
     if (stopping_) return absl::AbortedError("server shutting down");
     const uint64_t seen = version_.load();
     counts = store_->TaskCounts(job_id, first, n);
     if (!counts.ok()) return counts.status();
     const int64_t done = (*counts)[static_cast<int>(TaskState::kDone)];
-    if (on_progress) on_progress(done, n);
+    // Only real progress notifies (a notification wakes this loop and every watcher).
+    if (on_progress && done != last_done) on_progress(done, n);
+    last_done = done;
     auto job = store_->GetJob(job_id);
     if (!job.ok()) return job.status();
     if (job->state == JobState::kCancelled) return absl::CancelledError("cancelled");
