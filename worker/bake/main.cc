@@ -61,6 +61,10 @@ int main(int argc, char** argv) {
         &serve,
         [&](radiosity::v1::ConnectRequest* caps)
             -> absl::StatusOr<std::unique_ptr<rad::TaskHandler>> {
+          if (serve.options.parallel != 1)  // tasks run on the thread whose context is current
+            return absl::InvalidArgumentError(
+                "--parallel: a baker computes one task at a time (one GL context); start one "
+                "baker per GPU instead");
           auto c = rad::EglContext::Create({gpu});
           if (!c.ok())
             return absl::InternalError(
