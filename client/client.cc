@@ -15,14 +15,6 @@ namespace rad {
 namespace fs = std::filesystem;
 namespace pb = radiosity::v1;
 
-namespace {
-
-bool Terminal(pb::JobState s) {
-  return s == pb::JOB_STATE_SUCCEEDED || s == pb::JOB_STATE_FAILED || s == pb::JOB_STATE_CANCELLED;
-}
-
-}  // namespace
-
 const char* StateName(pb::JobState s) {
   switch (s) {
     case pb::JOB_STATE_QUEUED:
@@ -118,7 +110,7 @@ absl::StatusOr<pb::Job> RadClient::Watch(const std::string& job_id,
       if (on_event) on_event(last);
     }
     const grpc::Status st = reader->Finish();
-    if (got && Terminal(last.state())) return last;
+    if (got && IsTerminal(last.state())) return last;
     if (st.ok() && !got) return absl::InternalError("the watch stream ended without an event");
     if (!st.ok() && st.error_code() != grpc::StatusCode::UNAVAILABLE &&
         st.error_code() != grpc::StatusCode::CANCELLED)

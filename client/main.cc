@@ -27,6 +27,7 @@
 #include "core/exit_codes.h"
 #include "core/job_spec.h"
 #include "server/auth.h"
+#include "server/convert.h"
 
 namespace fs = std::filesystem;
 namespace pb = radiosity::v1;
@@ -84,13 +85,12 @@ class ProgressPrinter {
       const int n = static_cast<int>(f * 20);
       std::fprintf(stderr, "\r[%s%s] %-100.100s", std::string(n, '#').c_str(),
                    std::string(20 - n, ' ').c_str(), line.c_str());
-      if (j.state() != pb::JOB_STATE_QUEUED && j.state() != pb::JOB_STATE_RUNNING)
-        std::fprintf(stderr, "\n");
+      if (rad::IsTerminal(j.state())) std::fprintf(stderr, "\n");
       std::fflush(stderr);
       return;
     }
     const auto now = std::chrono::steady_clock::now();
-    const bool end = j.state() != pb::JOB_STATE_QUEUED && j.state() != pb::JOB_STATE_RUNNING;
+    const bool end = rad::IsTerminal(j.state());
     if (line != last_ && (end || now - last_time_ > std::chrono::seconds(1))) {
       std::fprintf(stderr, "%s\n", line.c_str());
       last_ = line;

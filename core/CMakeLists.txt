@@ -4,6 +4,7 @@ add_library(rad_core STATIC
   baked_scene.cc
   brdf.cc
   crash.cc
+  file_util.cc
   direct_light.cc
   image_io.cc
   job_spec.cc

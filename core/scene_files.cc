@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
+#include "core/file_util.h"
 
 namespace rad {
 namespace fs = std::filesystem;
@@ -99,8 +100,9 @@ absl::StatusOr<std::vector<SceneFileRef>> SceneFiles(const std::string& scene_pa
         }
       }
     } else if (ext == ".gltf" || ext == ".glb") {
-      std::ifstream f(path, std::ios::binary);
-      std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+      auto read = ReadFileBytes(path.string());
+      if (!read.ok()) return read.status();
+      const std::string& bytes = *read;
       std::string text = bytes;
       if (ext == ".glb") {
         // 12-byte header, then chunk 0 (JSON): length, type, data.

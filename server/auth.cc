@@ -7,6 +7,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "core/file_util.h"
 
 namespace rad {
 namespace {
@@ -43,11 +44,6 @@ class TokenInterceptorFactory final : public grpc::experimental::ClientIntercept
  private:
   std::string header_;
 };
-
-std::string ReadWhole(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-}
 
 }  // namespace
 
@@ -104,7 +100,7 @@ std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, const std:
   args.SetMaxSendMessageSize(64 << 20);
   if (!ca_file.empty()) {
     grpc::SslCredentialsOptions o;
-    o.pem_root_certs = ReadWhole(ca_file);
+    o.pem_root_certs = ReadFileBytes(ca_file).value_or("");
     creds = grpc::SslCredentials(o);
     if (!tls_name.empty()) args.SetSslTargetNameOverride(tls_name);
   } else {

@@ -61,6 +61,11 @@ radiosity::v1::JobState ToProto(JobState s) {
   return radiosity::v1::JOB_STATE_UNSPECIFIED;
 }
 
+bool IsTerminal(radiosity::v1::JobState s) {
+  return s == radiosity::v1::JOB_STATE_SUCCEEDED || s == radiosity::v1::JOB_STATE_FAILED ||
+         s == radiosity::v1::JOB_STATE_CANCELLED;
+}
+
 std::string PackPoints(const std::vector<GatherPoint>& points, size_t first, size_t count) {
   std::string out;
   out.reserve(count * 6 * sizeof(float));

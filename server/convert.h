@@ -25,6 +25,8 @@ absl::Status FromGrpc(const grpc::Status& s);
 grpc::Status ToGrpc(const absl::Status& s);
 
 radiosity::v1::JobState ToProto(JobState s);
+// SUCCEEDED, FAILED or CANCELLED: the job will not change any more.
+bool IsTerminal(radiosity::v1::JobState s);
 
 // Gather points: 6 little-endian float32 per point.
 std::string PackPoints(const std::vector<GatherPoint>& points, size_t first, size_t count);

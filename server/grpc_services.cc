@@ -8,6 +8,7 @@
 #include <grpcpp/health_check_service_interface.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_util.h"
 #include "server/convert.h"
 
 namespace rad {
@@ -19,10 +20,6 @@ grpc::ServerUnaryReactor* Done(grpc::CallbackServerContext* ctx, const grpc::Sta
   grpc::ServerUnaryReactor* r = ctx->DefaultReactor();
   r->Finish(st);
   return r;
-}
-
-bool Terminal(pb::JobState s) {
-  return s == pb::JOB_STATE_SUCCEEDED || s == pb::JOB_STATE_FAILED || s == pb::JOB_STATE_CANCELLED;
 }
 
 // A worker's session: open until the worker goes away; then its leases are released.
@@ -151,7 +148,7 @@ grpc::Status JobServiceImpl::WatchJob(grpc::ServerContext* ctx, const pb::WatchJ
       if (!writer->Write(ev)) return grpc::Status(grpc::StatusCode::CANCELLED, "watcher left");
       last = std::move(bytes);
     }
-    if (Terminal(j->state())) return grpc::Status::OK;
+    if (IsTerminal(j->state())) return grpc::Status::OK;
     s_->WaitForChange(seen, 1.0);
     std::this_thread::sleep_for(std::chrono::milliseconds(100));  // at most ~10 events/s
   }
@@ -236,12 +233,9 @@ absl::StatusOr<std::unique_ptr<RpcServer>> RpcServer::Start(RenderService* s,
   grpc::ServerBuilder b;
   std::shared_ptr<grpc::ServerCredentials> creds;
   if (!ep.tls_cert_file.empty()) {
-    auto read = [](const std::string& p) {
-      std::ifstream f(p);
-      return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-    };
     grpc::SslServerCredentialsOptions o;
-    o.pem_key_cert_pairs.push_back({read(ep.tls_key_file), read(ep.tls_cert_file)});
+    o.pem_key_cert_pairs.push_back({ReadFileBytes(ep.tls_key_file).value_or(""),
+                                    ReadFileBytes(ep.tls_cert_file).value_or("")});
     if (o.pem_key_cert_pairs[0].private_key.empty() || o.pem_key_cert_pairs[0].cert_chain.empty())
       return absl::InvalidArgumentError(absl::StrCat("--tls-cert/--tls-key: cannot read ",
                                                      ep.tls_cert_file, " or ", ep.tls_key_file));

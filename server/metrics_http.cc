@@ -49,8 +49,8 @@ absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
   s->fd_ = socket(res->ai_family, res->ai_socktype | SOCK_CLOEXEC, 0);
   const int one = 1;
   setsockopt(s->fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof(one));
-  const bool ok = s->fd_ >= 0 && bind(s->fd_, res->ai_addr, res->ai_addrlen) == 0 &&
-                  listen(s->fd_, 16) == 0;
+  const bool ok =
+      s->fd_ >= 0 && bind(s->fd_, res->ai_addr, res->ai_addrlen) == 0 && listen(s->fd_, 16) == 0;
   freeaddrinfo(res);
   if (!ok)
     return absl::UnavailableError(
@@ -79,8 +79,8 @@ void MetricsHttpServer::Serve() {
     if (c < 0) continue;
     std::string req;
     char buf[2048];
-    for (int waited = 0; waited < 5000 && !absl::StrContains(req, "\r\n\r\n") &&
-                         req.size() < 16384;) {
+    for (int waited = 0;
+         waited < 5000 && !absl::StrContains(req, "\r\n\r\n") && req.size() < 16384;) {
       pollfd q{c, POLLIN, 0};
       if (poll(&q, 1, 100) <= 0) {
         waited += 100;

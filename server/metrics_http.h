@@ -18,8 +18,9 @@ class MetricsHttpServer {
  public:
   // `address` is HOST:PORT (IPv4 or a name that resolves to one; port 0: any free port).
   // `bound` receives the address actually listened on.
-  static absl::StatusOr<std::unique_ptr<MetricsHttpServer>> Start(
-      const std::string& address, std::function<std::string()> body, std::string* bound);
+  static absl::StatusOr<std::unique_ptr<MetricsHttpServer>> Start(const std::string& address,
+                                                                  std::function<std::string()> body,
+                                                                  std::string* bound);
   ~MetricsHttpServer();
   MetricsHttpServer(const MetricsHttpServer&) = delete;
   MetricsHttpServer& operator=(const MetricsHttpServer&) = delete;

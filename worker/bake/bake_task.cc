@@ -6,6 +6,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_util.h"
 #include "core/job_spec.h"
 #include "core/scene_loader.h"
 #include "server/convert.h"
@@ -19,8 +20,7 @@ namespace {
 absl::StatusOr<std::string> ReadBlob(const BlobFetcher& fetch, const BlobDigest& d) {
   auto path = fetch(d);
   if (!path.ok()) return path.status();
-  std::ifstream f(*path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  return ReadFileBytes(*path);
 }
 
 }  // namespace

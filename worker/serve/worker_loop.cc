@@ -15,6 +15,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/crash.h"
+#include "core/file_util.h"
 #include "core/scene_files.h"
 #include "radiosity/v1/blob.grpc.pb.h"
 #include "radiosity/v1/worker.grpc.pb.h"
@@ -174,11 +175,12 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
       std::vector<absl::StatusOr<std::string>> results(leased.tasks_size(),
                                                        absl::UnknownError("not run"));
       std::vector<double> seconds(leased.tasks_size(), 0);
+      std::vector<std::string> task_files(leased.tasks_size());
       std::vector<std::thread> threads;
       for (int i = 0; i < leased.tasks_size(); ++i) {
         auto run = [&, i] {
           const pb::Task& t = leased.tasks(i);
-          const std::string file = SaveTask(o, t);
+          const std::string& file = task_files[i] = SaveTask(o, t);
           SetCrashContext(absl::StrCat("while running task ", TaskName(t),
                                        "; rerun that task alone with:\n  ", o.program,
                                        " run-task --server ", o.server, " --task ", file, "\n"));
@@ -215,9 +217,7 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
             "event=task_failed job={} task={} error=\"{}\" reproduce=\"{} run-task "
             "--server {} --task {}\"",
             t.job_id(), t.task_id(), std::string(results[i].status().message()), o.program,
-            o.server,
-            (fs::path(o.cache_dir) / "tasks" / absl::StrCat(t.job_id(), "-", t.task_id(), ".pb"))
-                .string());
+            o.server, task_files[i]);
         grpc::ClientContext fctx;
         pb::FailTaskRequest freq;
         freq.set_worker_id(id);
@@ -284,11 +284,10 @@ absl::Status MaterializeFiles(const google::protobuf::RepeatedPtrField<pb::Scene
 
 absl::Status RunSavedTask(const WorkerLoopOptions& o, const std::string& task_file,
                           TaskHandler* handler) {
-  std::ifstream f(task_file, std::ios::binary);
-  if (!f) return absl::NotFoundError(absl::StrCat(task_file, ": cannot read"));
-  std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  auto bytes = ReadFileBytes(task_file);
+  if (!bytes.ok()) return bytes.status();
   pb::Task task;
-  if (!task.ParseFromString(bytes))
+  if (!task.ParseFromString(*bytes))
     return absl::InvalidArgumentError(absl::StrCat(task_file, ": not a radiosity.v1.Task"));
   auto cache = BlobStore::Open(o.cache_dir);
   if (!cache.ok()) return cache.status();

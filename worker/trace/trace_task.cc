@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_util.h"
 #include "server/convert.h"
 
 namespace rad {
@@ -21,10 +22,10 @@ absl::StatusOr<std::shared_ptr<const LoadedBake>> TraceTaskHandler::Load(const p
   bake_.reset();
   auto path = fetch(FromProto(context));
   if (!path.ok()) return path.status();
-  std::ifstream f(*path, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  auto bytes = ReadFileBytes(*path);
+  if (!bytes.ok()) return bytes.status();
   pb::TraceContext tc;
-  if (!tc.ParseFromString(bytes)) return absl::DataLossError("trace context does not parse");
+  if (!tc.ParseFromString(*bytes)) return absl::DataLossError("trace context does not parse");
   const std::string dir = (fs::path(work_dir_) / context.sha256()).string();
   if (auto st = MaterializeFiles(tc.files(), fetch, dir); !st.ok()) return st;
   std::string json;
