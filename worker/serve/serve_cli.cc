@@ -51,6 +51,11 @@ void AddServeCommands(CLI::App* app, ServeCommand* cmd) {
       ->add_option("--parallel", cmd->options.parallel,
                    "tasks leased and computed at once (tracer default: all cores; baker: 1)")
       ->check(CLI::Range(1, 256));
+  cmd->serve
+      ->add_option("--drain-seconds", cmd->options.drain_seconds,
+                   "after SIGTERM: seconds the tasks in hand may run to completion before "
+                   "they are handed back and the worker exits (default 30; 0: hand back at once)")
+      ->check(CLI::Range(0.0, 86400.0));
   cmd->run_task = app->add_subcommand(
       "run-task", "run one saved task alone (the reproduce line a failed task prints)");
   AddConnection(cmd->run_task, cmd);

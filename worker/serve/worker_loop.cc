@@ -54,6 +54,51 @@ struct Session {
   std::unique_ptr<pb::BlobService::Stub> blobs;
 };
 
+// The tasks this worker holds, shared between the loop and the drain watchdog.
+struct InHand {
+  std::mutex mu;
+  std::condition_variable cv;
+  pb::WorkerService::Stub* stub = nullptr;  // the session the tasks were leased on
+  std::string worker_id;
+  std::vector<std::pair<std::string, int64_t>> tasks;  // (job, task) being computed
+  bool reporting = false;    // the loop is reporting them: the watchdog waits
+  bool handed_back = false;  // the watchdog handed them back: the loop must not report
+  bool done = false;         // the loop returned
+};
+
+// After *stop: lets the tasks in hand run for o.drain_seconds, then hands them back (the
+// server re-queues them without using an attempt) and ends the process, exit status 0.
+void DrainWatchdog(const WorkerLoopOptions& o, const std::atomic<bool>* stop, InHand* h) {
+  std::unique_lock<std::mutex> lock(h->mu);
+  while (!*stop && !h->done) h->cv.wait_for(lock, std::chrono::milliseconds(50));
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(o.drain_seconds * 1000));
+  if (!h->done && !h->tasks.empty())
+    spdlog::info("event=draining tasks={} drain_seconds={}", h->tasks.size(), o.drain_seconds);
+  while (!h->done &&
+         (h->tasks.empty() || h->reporting || std::chrono::steady_clock::now() < deadline))
+    h->cv.wait_for(lock, std::chrono::milliseconds(20));
+  if (h->done) return;
+  h->handed_back = true;
+  for (const auto& [job, task] : h->tasks) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    pb::FailTaskRequest req;
+    req.set_worker_id(h->worker_id);
+    req.set_job_id(job);
+    req.set_task_id(task);
+    req.set_reason(absl::StrCat("worker stopping: still running ", o.drain_seconds,
+                                " s after SIGTERM (--drain-seconds)"));
+    req.set_handed_back(true);
+    pb::FailTaskResponse resp;
+    const grpc::Status st = h->stub->FailTask(&ctx, req, &resp);
+    spdlog::warn("event=handed_back job={} task={} ok={}", job, task, st.ok());
+  }
+  spdlog::info("event=stopped drain_timeout=true handed_back={}", h->tasks.size());
+  spdlog::default_logger()->flush();
+  std::_Exit(0);  // the task threads cannot be interrupted (a GL gather runs to its end)
+}
+
 Session Open(const WorkerLoopOptions& o) {
   Session s;
   s.channel = MakeChannel(o.server, o.token, o.ca_file, o.tls_name);
@@ -85,6 +130,9 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
   auto set_ready = [&](bool ready) {
     if (health) health->GetHealthCheckService()->SetServingStatus("radiosity.v1.Worker", ready);
   };
+
+  InHand in_hand;
+  std::thread watchdog([&] { DrainWatchdog(o, stop, &in_hand); });
 
   double backoff = 0.25;
   while (!*stop) {
@@ -171,6 +219,21 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
           nudge_cv.wait_for(lock, std::chrono::milliseconds(50));
         continue;
       }
+      {
+        std::lock_guard<std::mutex> lock(in_hand.mu);
+        in_hand.stub = s.workers.get();
+        in_hand.worker_id = id;
+        in_hand.tasks.clear();
+        for (const pb::Task& t : leased.tasks())
+          in_hand.tasks.emplace_back(t.job_id(), t.task_id());
+      }
+      // Cleared whichever way this iteration ends (reported, or the session broke).
+      auto release = [&in_hand] {
+        std::lock_guard<std::mutex> lock(in_hand.mu);
+        in_hand.tasks.clear();
+        in_hand.reporting = false;
+        in_hand.cv.notify_all();
+      };
       // Run the leased tasks (in parallel up to o.parallel); report them together.
       std::vector<absl::StatusOr<std::string>> results(leased.tasks_size(),
                                                        absl::UnknownError("not run"));
@@ -200,6 +263,12 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
       }
       for (std::thread& t : threads) t.join();
       SetCrashContext("");
+      {
+        std::unique_lock<std::mutex> lock(in_hand.mu);
+        // Handed back by the watchdog, which is ending the process: report nothing.
+        while (in_hand.handed_back) in_hand.cv.wait(lock);
+        in_hand.reporting = true;
+      }
       pb::CompleteTasksRequest creq;
       creq.set_worker_id(id);
       for (int i = 0; i < leased.tasks_size(); ++i) {
@@ -234,9 +303,11 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
         const grpc::Status cst = s.workers->CompleteTasks(&cctx, creq, &cresp);
         if (!cst.ok()) {
           spdlog::warn("event=complete_failed worker={} error=\"{}\"", id, cst.error_message());
+          release();
           break;
         }
       }
+      release();
       (*cache)->EvictToBudget(o.cache_bytes);
     }
     set_ready(false);
@@ -251,6 +322,12 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
       SleepUnlessStopped(backoff, stop);
     }
   }
+  {
+    std::lock_guard<std::mutex> lock(in_hand.mu);
+    in_hand.done = true;
+    in_hand.cv.notify_all();
+  }
+  watchdog.join();
   spdlog::info("event=stopped");
   if (health) health->Shutdown(std::chrono::system_clock::now());
   return absl::OkStatus();

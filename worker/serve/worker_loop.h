@@ -1,8 +1,11 @@
 // The serve mode shared by rad-baker and rad-tracer: connect to rad-server, lease tasks, run
 // them through a TaskHandler, report results; reconnect with backoff when the server goes
-// away; on stop (SIGTERM) finish the tasks being computed, hand back the ones not started,
-// then return. The protocol is proto/radiosity/v1/worker.proto. This module knows gRPC but
-// not GL: the handlers (worker/bake/bake_task.h, worker/trace/trace_task.h) know the work.
+// away; on stop (SIGTERM) finish the tasks being computed and report them, then return; tasks
+// still running `drain_seconds` after the stop are handed back (the server re-queues them
+// without using an attempt) and the process exits 0 at once. Container stop grace periods
+// should be drain_seconds plus a margin (deploy/README.md). The protocol is
+// proto/radiosity/v1/worker.proto. This module knows gRPC but not GL: the handlers
+// (worker/bake/bake_task.h, worker/trace/trace_task.h) know the work.
 #pragma once
 
 #include <atomic>
@@ -39,10 +42,13 @@ struct WorkerLoopOptions {
   int parallel = 1;                 // tasks leased and run at once, >= 1
   std::string health_listen;        // optional: gRPC health service for container probes
   double max_backoff_seconds = 10;  // reconnect delay grows to this
+  double drain_seconds = 30;        // after stop: how long tasks in hand may run before hand-back
 };
 
 // Runs until *stop becomes true. Returns OK after a clean stop; an error only for a bad
-// configuration (cache directory unusable, health address taken).
+// configuration (cache directory unusable, health address taken). When the tasks in hand
+// outlive options.drain_seconds after the stop, hands them back and calls std::_Exit(0)
+// (they cannot be interrupted: a GL gather runs to its end).
 absl::Status RunWorkerLoop(const WorkerLoopOptions& options, TaskHandler* handler,
                            std::atomic<bool>* stop);
 

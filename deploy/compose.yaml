@@ -1,0 +1,70 @@
+# One host: rad-server with a data volume, bakers and tracers (podman-compose 1.0.3 or
+# docker compose). Images come from deploy/images.sh; tokens from deploy/make-tokens.sh.
+#
+#   deploy/images.sh && deploy/make-tokens.sh deploy/secrets
+#   cd deploy && podman-compose up -d
+#   RAD_BAKERS=4 podman-compose up -d baker        # scale the bakers up (down: see README)
+#   rad submit ... --server 127.0.0.1:7000 --token-file deploy/secrets/client.token
+#   podman-compose down -t 60                       # -t: the workers' drain time (+ margin)
+#
+# Variables (environment or deploy/.env):
+#   RAD_TAG          image tag (default latest)
+#   RAD_BAKERS       baker containers (default 2)     RAD_TRACERS  tracer containers (default 1)
+#   RAD_PORT         host port of the gRPC API on 127.0.0.1 (default 7000)
+#   RAD_METRICS_PORT host port of /metrics on 127.0.0.1 (default 9100)
+#   RAD_SECRETS_DIR  directory holding client.token and worker.token (default ./secrets)
+#   RAD_TRACER_THREADS  threads per tracer container (default 2)
+version: "3.8"
+
+services:
+  server:
+    image: localhost/rad-server:${RAD_TAG:-latest}
+    command: ["--listen", "0.0.0.0:7000", "--data", "/var/lib/rad",
+              "--client-token-file", "/run/secrets/client-token",
+              "--worker-token-file", "/run/secrets/worker-token",
+              "--metrics", "0.0.0.0:9100", "--log-format", "json"]
+    ports:
+      - "127.0.0.1:${RAD_PORT:-7000}:7000"
+      - "127.0.0.1:${RAD_METRICS_PORT:-9100}:9100"
+    volumes:
+      - rad-data:/var/lib/rad
+    secrets:
+      - client-token
+      - worker-token
+    stop_signal: SIGTERM
+    restart: unless-stopped
+
+  baker:
+    image: localhost/rad-baker:${RAD_TAG:-latest}
+    # Reconnects with backoff until the server answers, so start order does not matter.
+    command: ["--server", "server:7000", "--token-file", "/run/secrets/worker-token",
+              "--cache-dir", "/var/cache/rad", "--drain-seconds", "30", "--log-format", "json"]
+    depends_on: [server]
+    secrets:
+      - worker-token
+    deploy:
+      replicas: ${RAD_BAKERS:-2}
+    stop_signal: SIGTERM
+    restart: unless-stopped
+
+  tracer:
+    image: localhost/rad-tracer:${RAD_TAG:-latest}
+    command: ["--server", "server:7000", "--token-file", "/run/secrets/worker-token",
+              "--cache-dir", "/var/cache/rad", "--parallel", "${RAD_TRACER_THREADS:-2}",
+              "--drain-seconds", "30", "--log-format", "json"]
+    depends_on: [server]
+    secrets:
+      - worker-token
+    deploy:
+      replicas: ${RAD_TRACERS:-1}
+    stop_signal: SIGTERM
+    restart: unless-stopped
+
+volumes:
+  rad-data: {}
+
+secrets:
+  client-token:
+    file: ${RAD_SECRETS_DIR:-./secrets}/client.token
+  worker-token:
+    file: ${RAD_SECRETS_DIR:-./secrets}/worker.token

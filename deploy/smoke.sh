@@ -1,0 +1,120 @@
+#!/usr/bin/env bash
+# The compose stack end to end (`make deploy-smoke`): builds the images (deploy/images.sh),
+# starts deploy/compose.yaml (server + 2 bakers + 1 tracer, tokens, a data volume) under a
+# private project name and free ports, runs a Cornell box job through it with the host's `rad`,
+# checks the image against a local bake + render of the same spec (bit for bit), scales the
+# bakers to 3, scrapes /metrics, stops every container with SIGTERM (exit status 0 expected)
+# and tears everything down (containers, network, volume), also on failure.
+#
+#   deploy/smoke.sh [--no-build] [--keep]     --keep: leave the stack up (prints how to stop)
+# Exit status: 0 every check passed, 1 a check failed, 3 the stack could not be set up.
+set -uo pipefail
+
+here=$(cd "$(dirname "$0")" && pwd)
+root=$(cd "$here/.." && pwd)
+bin="$root/build/bin"
+build=1
+keep=0
+for a in "$@"; do
+  case "$a" in
+    --no-build) build=0 ;;
+    --keep) keep=1 ;;
+    *) echo "smoke.sh: unknown argument '$a'" >&2; exit 1 ;;
+  esac
+done
+export CONTAINERS_CONF="${CONTAINERS_CONF:-$here/containers.conf}"
+for tool in podman podman-compose curl idiff python3; do
+  command -v "$tool" >/dev/null || { echo "smoke.sh: $tool is missing: run 'make deploy-deps'" >&2; exit 3; }
+done
+
+tmp=$(mktemp -d /tmp/rad-smoke-XXXXXX)
+project="radsmoke$$"
+export COMPOSE_PROJECT_NAME=$project
+export RAD_SECRETS_DIR="$tmp/secrets" RAD_BAKERS=2 RAD_TRACERS=1 RAD_TRACER_THREADS=2
+read -r RAD_PORT RAD_METRICS_PORT < <(python3 -c '
+import socket
+s = [socket.socket() for _ in range(2)]
+for x in s: x.bind(("127.0.0.1", 0))
+print(*[x.getsockname()[1] for x in s])')
+export RAD_PORT RAD_METRICS_PORT
+compose() { (cd "$here" && podman-compose -p "$project" -f compose.yaml "$@"); }
+teardown() {
+  if [ "$keep" = 1 ]; then
+    echo "smoke.sh: stack left up: (cd $here && RAD_SECRETS_DIR=$RAD_SECRETS_DIR podman-compose -p $project down -v)"
+    return
+  fi
+  # (podman-compose 1.0.3's down removes only the replicas the compose file names now: the
+  # scaled-up baker goes by its project label.)
+  podman ps -aq --filter "label=io.podman.compose.project=$project" | xargs -r podman rm -f -t 5 >/dev/null 2>&1
+  compose down -v -t 5 >"$tmp/down.log" 2>&1
+  podman volume rm -f "${project}_rad-data" >/dev/null 2>&1
+  podman network rm -f "${project}_default" >/dev/null 2>&1
+  rm -rf "$tmp"
+}
+trap teardown EXIT
+fail=0
+check() {  # check DESCRIPTION command...
+  local what="$1"
+  shift
+  if "$@" >"$tmp/check.out" 2>&1; then echo "ok: $what"; else echo "FAIL: $what"; cat "$tmp/check.out"; fail=1; fi
+}
+die() { echo "smoke.sh: $*" >&2; for c in $(podman ps -a --filter "label=io.podman.compose.project=$project" --format '{{.Names}}'); do echo "--- $c"; podman logs --tail 20 "$c" 2>&1; done; exit 3; }
+
+t0=$(date +%s)
+if [ "$build" = 1 ]; then "$here/images.sh" || exit 3; fi
+"$here/make-tokens.sh" "$RAD_SECRETS_DIR" >/dev/null
+
+# The job: the service test's small Cornell box (about 10 s of llvmpipe work).
+spec="$tmp/spec.json"
+printf '{"bake": {"texel_size": 20, "hemicube_resolution": 32}, "image": {"width": 64, "height": 64, "samples_per_pixel": 4}}' >"$spec"
+printf '{"image": {"width": 64, "height": 64, "samples_per_pixel": 4}}' >"$tmp/trace_only.json"
+scene="$root/scenes/cornell_box/cornell_box.obj"
+
+echo "smoke.sh: starting project $project (gRPC 127.0.0.1:$RAD_PORT, metrics 127.0.0.1:$RAD_METRICS_PORT)"
+compose up -d >"$tmp/up.log" 2>&1 || { cat "$tmp/up.log"; die "podman-compose up failed"; }
+server="127.0.0.1:$RAD_PORT"
+token="$RAD_SECRETS_DIR/client.token"
+workers() { "$bin/rad" workers --server "$server" --token-file "$token" 2>/dev/null; }
+for _ in $(seq 1 120); do [ "$(workers | wc -l)" -ge 3 ] && break; sleep 0.5; done
+check "3 workers registered (2 bakers, 1 tracer)" test "$(workers | wc -l)" = 3
+
+# Meanwhile, the reference on the host: the same spec baked and rendered locally.
+"$bin/rad-baker" bake "$scene" --spec "$spec" --out "$tmp/local" >"$tmp/local.log" 2>&1 &&
+  "$bin/rad-tracer" render --baked "$tmp/local" --spec "$tmp/trace_only.json" \
+    --out "$tmp/local/render" >>"$tmp/local.log" 2>&1 &
+ref=$!
+
+id=$("$bin/rad" submit "$scene" --spec "$spec" --server "$server" --token-file "$token" 2>"$tmp/submit.err" | tail -1)
+[ -n "$id" ] || { cat "$tmp/submit.err"; die "rad submit failed"; }
+check "job $id succeeded (rad watch)" "$bin/rad" watch "$id" --server "$server" --token-file "$token"
+check "rad fetch" "$bin/rad" fetch "$id" --server "$server" --token-file "$token" --out "$tmp/job"
+wait "$ref" || { cat "$tmp/local.log"; die "the local reference bake failed"; }
+check "container image == local bake + render, bit for bit" idiff -fail 0 -warn 0 "$tmp/local/render/image.exr" "$tmp/job/image.exr"
+check "container lightmap == local lightmap, bit for bit" idiff -fail 0 -warn 0 "$tmp/local/lightmaps/page_000.exr" "$tmp/job/lightmaps/page_000.exr"
+check "the containers' bakers ran Mesa llvmpipe through EGL" grep -q '"gl_renderer": "llvmpipe' "$tmp/job/report.json"
+
+# Scale the bakers up.
+RAD_BAKERS=3 compose up -d baker >"$tmp/scale.log" 2>&1
+for _ in $(seq 1 120); do [ "$(workers | grep -c baker)" -ge 3 ] && break; sleep 0.5; done
+check "scaled to 3 bakers" test "$(workers | grep -c baker)" = 3
+
+curl -sf "http://127.0.0.1:$RAD_METRICS_PORT/metrics" >"$tmp/metrics.txt"
+check "metrics: 3 bakers, 1 tracer, 1 succeeded job, hemicubes and rays counted" bash -c "
+  grep -q '^rad_workers{kind=\"baker\"} 3$' '$tmp/metrics.txt' &&
+  grep -q '^rad_workers{kind=\"tracer\"} 1$' '$tmp/metrics.txt' &&
+  grep -q '^rad_jobs{state=\"succeeded\"} 1$' '$tmp/metrics.txt' &&
+  grep -q '^rad_hemicubes_gathered_total [1-9]' '$tmp/metrics.txt' &&
+  grep -q '^rad_rays_traced_total [1-9]' '$tmp/metrics.txt'"
+server_ctr=$(podman ps --filter "label=io.podman.compose.project=$project" \
+  --filter "label=com.docker.compose.service=server" --format '{{.Names}}')
+check "the server logs JSON lines" bash -c "podman logs '$server_ctr' 2>&1 | grep -q '^{.*\"component\":\"rad-server\"'"
+
+# Every container gets SIGTERM (its PID 1 is the rad binary) and must exit 0.
+ctrs=$(podman ps --filter "label=io.podman.compose.project=$project" --format '{{.Names}}')
+podman stop -t 40 $ctrs >/dev/null
+for c in $ctrs; do
+  check "$c exits 0 on SIGTERM" test "$(podman inspect -f '{{.State.ExitCode}}' "$c")" = 0
+done
+echo "smoke.sh: $(( $(date +%s) - t0 )) s in all"
+[ "$fail" = 0 ] && echo "smoke.sh: all checks passed" || echo "smoke.sh: some checks FAILED"
+exit "$fail"
