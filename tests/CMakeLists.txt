@@ -41,3 +41,10 @@ if(RAD_BUILD_GL)
   add_test(NAME service_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/service_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
   set_tests_properties(service_integration PROPERTIES LABELS "gl;service" TIMEOUT 1200 RUN_SERIAL TRUE)
 endif()
+
+# deploy/k8s rendered with kubectl kustomize and validated offline (schemas, unknown fields, the
+# binaries' options, probes, grace periods, metrics); exit 77 = skipped without kubectl/node.
+if(RAD_BUILD_GL)
+  add_test(NAME k8s_manifests COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/k8s_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+  set_tests_properties(k8s_manifests PROPERTIES LABELS deploy TIMEOUT 600 SKIP_RETURN_CODE 77)
+endif()

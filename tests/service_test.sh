@@ -184,6 +184,34 @@ kill "$server_pid"
 wait "$server_pid" 2>/dev/null
 check "rad-server exits 0 on SIGTERM" test $? = 0
 
+# --- A worker stopped while a task outlives its --drain-seconds: it hands the task back (no
+# attempt used), exits 0 at once, and the task is queued again.
+start_server "$tmp/d4" 127.0.0.1:0 --metrics 127.0.0.1:0
+metrics=$(grep -o 'event=metrics address=[0-9.:]*' "$tmp/server.log" | tail -1 | cut -d= -f3)
+"$bin/rad-baker" serve --server "$addr" --cache-dir "$tmp/cache/drain" --drain-seconds 0.3 >"$tmp/drain.log" 2>&1 &
+drainer=$!
+pids+=("$drainer")
+# Hemicubes of 512^2: one 256-point gather task takes seconds on llvmpipe.
+printf '{"bake": {"texel_size": 20, "hemicube_resolution": 512}}' > "$tmp/slow.json"
+ids=$("$bin/rad" submit "$scene" --spec "$tmp/slow.json" --server "$addr" 2>/dev/null | tail -1)
+for _ in $(seq 1 600); do
+  curl -s "http://$metrics/metrics" | grep -q '^rad_tasks{kind="gather",state="leased"} 1$' && break
+  sleep 0.05
+done
+t_term=$(date +%s.%N)
+kill -TERM "$drainer"
+wait "$drainer"
+rc=$?
+t_exit=$(date +%s.%N)
+check "a baker stopped mid-task exits 0" test "$rc" = 0
+check "... within its drain time (+1 s), not after the task" python3 -c "import sys; sys.exit(0 if $t_exit - $t_term < 1.3 else 1)"
+check "... handing the task back" grep -q "event=handed_back job=$ids task=[0-9]* ok=true" "$tmp/drain.log"
+curl -s "http://$metrics/metrics" > "$tmp/metrics2.txt"
+check "the server re-queued it without using an attempt" bash -c "grep -q 'job=$ids .*handed_back=true.*now=queued' '$tmp/server.log' && grep -q '^rad_tasks_handed_back_total 1$' '$tmp/metrics2.txt' && grep -q '^rad_tasks_failed_total 0$' '$tmp/metrics2.txt'"
+"$bin/rad" cancel "$ids" --server "$addr" >/dev/null 2>&1
+kill "$server_pid"
+wait "$server_pid" 2>/dev/null
+
 # --- Tokens and TLS.
 printf 'client-token-0123456789\n' > "$tmp/client.token"
 printf 'worker-token-0123456789\n' > "$tmp/worker.token"

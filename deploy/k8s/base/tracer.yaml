@@ -1,0 +1,69 @@
+# rad-tracer: ray-traced image tiles on the CPU, one task per core of its CPU limit.
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: rad-tracer
+  labels: {app.kubernetes.io/name: rad-tracer}
+spec:
+  replicas: 1
+  selector:
+    matchLabels: {app.kubernetes.io/name: rad-tracer}
+  template:
+    metadata:
+      labels: {app.kubernetes.io/name: rad-tracer, app.kubernetes.io/component: worker}
+    spec:
+      # --drain-seconds (60) for the tiles in hand, plus 15 s to hand them back and exit.
+      terminationGracePeriodSeconds: 75
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        seccompProfile: {type: RuntimeDefault}
+      containers:
+        - name: tracer
+          image: rad-tracer
+          imagePullPolicy: IfNotPresent
+          env:
+            # Whole cores of the CPU limit (rounded up): tiles computed at once.
+            - name: RAD_CPUS
+              valueFrom:
+                resourceFieldRef: {containerName: tracer, resource: limits.cpu, divisor: "1"}
+          args:
+            - --server=rad-server:7000
+            - --token-file=/etc/rad/tokens/worker-token
+            - --cache-dir=/var/cache/rad
+            - --cache-bytes=4294967296
+            - --health-listen=0.0.0.0:7001
+            - --parallel=$(RAD_CPUS)
+            - --drain-seconds=60
+            - --log-format=json
+          ports:
+            - {name: health, containerPort: 7001}
+          livenessProbe:
+            grpc: {port: 7001}
+            periodSeconds: 10
+            failureThreshold: 3
+          readinessProbe:
+            grpc: {port: 7001, service: radiosity.v1.Worker}
+            periodSeconds: 5
+          resources:
+            requests: {cpu: "4", memory: 2Gi}
+            limits: {cpu: "4", memory: 8Gi}
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            capabilities: {drop: [ALL]}
+          volumeMounts:
+            - {name: cache, mountPath: /var/cache/rad}
+            - {name: tokens, mountPath: /etc/rad/tokens, readOnly: true}
+            - {name: tmp, mountPath: /tmp}
+      volumes:
+        - name: cache
+          emptyDir: {sizeLimit: 6Gi}
+        - name: tmp
+          emptyDir: {}
+        - name: tokens
+          secret:
+            secretName: rad-tokens
+            items: [{key: worker-token, path: worker-token}]
+            defaultMode: 0440

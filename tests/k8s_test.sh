@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# deploy/k8s offline: `kubectl kustomize` renders the base and both overlays; every object is
+# checked against the Kubernetes/KEDA schemas, for unknown fields, and against the project's
+# contracts (deploy/k8s/validate/validate.mjs, with the real binaries' --help and a real
+# rad-server's /metrics). Then broken copies (a wrong type, an unknown field, a misspelt option,
+# a short grace period, a wrong health service, a metric that does not exist, a GPU baker
+# without a GPU, a missing Secret key) must each be rejected with the right message.
+# Usage: k8s_test.sh BUILD_BIN_DIR SOURCE_DIR       Exit 77 (skipped) without kubectl/node/npm.
+set -u
+bin="$1"
+src="$2"
+for tool in kubectl node npm curl; do
+  command -v "$tool" >/dev/null || { echo "SKIP: $tool is not installed (needed to render and validate deploy/k8s)"; exit 77; }
+done
+tmp=$(mktemp -d)
+server_pid=""
+cleanup() {
+  [ -n "$server_pid" ] && kill "$server_pid" 2>/dev/null
+  wait 2>/dev/null
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+fail=0
+check() {  # check DESCRIPTION command...
+  local what="$1"
+  shift
+  if "$@" >"$tmp/check.out" 2>&1; then echo "ok: $what"; else echo "FAIL: $what"; cat "$tmp/check.out"; fail=1; fi
+}
+
+# The validator's packages (pinned in package-lock.json), once per checkout.
+val="$src/deploy/k8s/validate"
+if [ ! -d "$val/node_modules" ] || [ "$val/package-lock.json" -nt "$val/node_modules" ]; then
+  (cd "$val" && npm ci --no-audit --no-fund --loglevel=error) || { echo "FAIL: npm ci in $val"; exit 1; }
+  touch "$val/node_modules"
+fi
+
+# Render from a copy with throwaway tokens (the real ones are never in the tree).
+cp -r "$src/deploy/k8s" "$tmp/k8s"
+rm -rf "$tmp/k8s/validate" "$tmp/k8s/base/secrets"
+"$src/deploy/make-tokens.sh" "$tmp/k8s/base/secrets" >/dev/null
+for set in base overlays/cpu overlays/gpu; do
+  name=$(basename "$set")
+  check "kubectl kustomize $set" bash -c "kubectl kustomize '$tmp/k8s/$set' > '$tmp/$name.yaml'"
+done
+rm -rf "$tmp/k8s/base/secrets"
+kubectl kustomize "$tmp/k8s/base" >"$tmp/nosecrets.out" 2>&1
+rc=$?
+check "without the token files kustomize fails, naming the file" bash -c "[ $rc != 0 ] && grep -q 'client.token' '$tmp/nosecrets.out'"
+
+# What rad-server really exports.
+"$bin/rad-server" --listen 127.0.0.1:0 --data "$tmp/data" --metrics 127.0.0.1:0 >"$tmp/server.log" 2>&1 &
+server_pid=$!
+for _ in $(seq 1 100); do grep -q 'event=metrics address=' "$tmp/server.log" && break; sleep 0.05; done
+metrics=$(grep -o 'event=metrics address=[0-9.:]*' "$tmp/server.log" | cut -d= -f3)
+curl -sf "http://$metrics/metrics" >"$tmp/metrics.txt"
+kill "$server_pid"
+wait "$server_pid" 2>/dev/null
+server_pid=""
+
+validate() { node "$val/validate.mjs" --bin "$bin" --metrics "$tmp/metrics.txt" "$@"; }
+check "base, cpu and gpu manifests: schemas, fields and contracts" \
+  validate base="$tmp/base.yaml" cpu="$tmp/cpu.yaml" gpu="$tmp/gpu.yaml"
+
+# Each broken copy must fail, naming the problem (one validator run for all of them; a set's
+# lines start with its name). The sed must change the file.
+sets=()
+expects=()
+whats=()
+broken() {  # broken DESCRIPTION SED_SCRIPT EXPECTED_MESSAGE
+  local n=${#sets[@]}
+  sed -e "$2" "$tmp/gpu.yaml" >"$tmp/broken$n.yaml"
+  if cmp -s "$tmp/gpu.yaml" "$tmp/broken$n.yaml"; then
+    echo "FAIL: $1: the edit '$2' changed nothing"
+    fail=1
+  fi
+  sets+=("gpu-broken$n=$tmp/broken$n.yaml")
+  whats+=("$1")
+  expects+=("$3")
+}
+broken "replicas as a word" '0,/replicas: 1/s//replicas: one/' "must be integer"
+broken "an unknown field (readinessprobe)" '0,/readinessProbe:/s//readinessprobe:/' "'\"readinessprobe\"' does not exist"
+broken "an option the worker does not have" '0,/--drain-seconds=60/s//--drain-second=60/' "has no option --drain-second"
+broken "a grace period shorter than the drain" 's/terminationGracePeriodSeconds: 75/terminationGracePeriodSeconds: 30/' "pods are killed before"
+broken "readiness on the wrong health service" '0,/service: radiosity.v1.Worker/s//service: radiosity.v1.Workers/' 'expected "radiosity.v1.Worker"'
+broken "liveness on another port" '0,/port: 7001/s//port: 7002/' "the health service listens on 7001"
+broken "autoscaling on a metric that does not exist" 's/sum(rad_tasks{kind="gather"})/sum(rad_task{kind="gather"})/' "rad_task, which rad-server does not export"
+broken "autoscaling on a stage that does not exist" 's/kind="gather"/kind="gathers"/' 'never exports'
+broken "a GPU baker without a GPU" '/nvidia.com\/gpu: "1"/d' "must limit nvidia.com/gpu"
+broken "a token file from a key the Secret lacks" 's/key: worker-token/key: worker_token/' "no key for it in Secret"
+broken "workers pointed at a port the Service lacks" 's/--server=rad-server:7000/--server=rad-server:7070/' "is not a Service port"
+validate "${sets[@]}" >"$tmp/broken.out" 2>&1
+check "the validator fails on the broken copies" test $? = 1
+for i in "${!sets[@]}"; do
+  if grep "^gpu-broken$i: " "$tmp/broken.out" | grep -q -- "${expects[$i]}"; then
+    echo "ok: rejected: ${whats[$i]}"
+  else
+    echo "FAIL: not rejected as expected (${expects[$i]}): ${whats[$i]}"
+    grep "^gpu-broken$i: " "$tmp/broken.out"
+    fail=1
+  fi
+done
+
+[ "$fail" = 0 ] && echo "all k8s manifest checks passed"
+exit "$fail"
