@@ -26,6 +26,7 @@
 #include "core/crash.h"
 #include "core/exit_codes.h"
 #include "core/job_spec.h"
+#include "core/sysinfo.h"
 #include "server/auth.h"
 #include "server/convert.h"
 
@@ -207,7 +208,7 @@ int Render(const Global& g, const std::string& scene, const pb::JobSpec& spec,
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  const int cores = rad::UsableCores();
   for (int i = 0; i < workers; ++i) {
     auto b = Spawn(absl::StrCat("rad-baker ", i),
                    {(bin / "rad-baker").string(), "serve", "--server", sock, "--cache-dir",

@@ -39,7 +39,8 @@ add_executable(core_tests
   lightmap_test.cc
   octree_test.cc
   radiosity_solver_test.cc
-  scene_loader_test.cc)
+  scene_loader_test.cc
+  sysinfo_test.cc)
 target_compile_options(core_tests PRIVATE ${RAD_WARNINGS})
 target_link_libraries(core_tests PRIVATE rad_core GTest::gtest_main)
 target_compile_definitions(core_tests PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -10,6 +10,7 @@
 // The traversal kernels, baseline x86-64 build (octree_avx2.cc has the AVX2 build).
 #define RAD_OCTREE_KERNEL_NS octree_base
 #include "core/octree_traverse.inc"
+#include "core/sysinfo.h"
 #undef RAD_OCTREE_KERNEL_NS
 
 namespace rad {
@@ -297,7 +298,7 @@ Octree Octree::Build(const std::vector<vec3>& positions, const OctreeOptions& op
     Sink sinks[8];
     int32_t codes[8];
     std::fill(codes, codes + 8, kEmpty);
-    const int hw = threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency());
+    const int hw = threads > 0 ? threads : UsableCores();
     std::atomic<int> next{0};
     auto work = [&] {
       for (int i; (i = next.fetch_add(1)) < 8;)

@@ -13,7 +13,7 @@
 #   RAD_PORT         host port of the gRPC API on 127.0.0.1 (default 7000)
 #   RAD_METRICS_PORT host port of /metrics on 127.0.0.1 (default 9100)
 #   RAD_SECRETS_DIR  directory holding client.token and worker.token (default ./secrets)
-#   RAD_TRACER_THREADS  threads per tracer container (default 2)
+#   RAD_TRACER_CPUS  CPU limit of each tracer container (default 2): its tiles computed at once
 version: "3.8"
 
 services:
@@ -50,8 +50,9 @@ services:
   tracer:
     image: localhost/rad-tracer:${RAD_TAG:-latest}
     command: ["--server", "server:7000", "--token-file", "/run/secrets/worker-token",
-              "--cache-dir", "/var/cache/rad", "--parallel", "${RAD_TRACER_THREADS:-2}",
-              "--drain-seconds", "30", "--log-format", "json"]
+              "--cache-dir", "/var/cache/rad", "--drain-seconds", "30", "--log-format", "json"]
+    # The tracer computes one tile per core of its CPU limit (cgroup quota, rounded up).
+    cpus: ${RAD_TRACER_CPUS:-2}
     depends_on: [server]
     secrets:
       - worker-token

@@ -30,7 +30,7 @@ done
 tmp=$(mktemp -d /tmp/rad-smoke-XXXXXX)
 project="radsmoke$$"
 export COMPOSE_PROJECT_NAME=$project
-export RAD_SECRETS_DIR="$tmp/secrets" RAD_BAKERS=2 RAD_TRACERS=1 RAD_TRACER_THREADS=2
+export RAD_SECRETS_DIR="$tmp/secrets" RAD_BAKERS=2 RAD_TRACERS=1 RAD_TRACER_CPUS=1
 read -r RAD_PORT RAD_METRICS_PORT < <(python3 -c '
 import socket
 s = [socket.socket() for _ in range(2)]
@@ -77,6 +77,8 @@ token="$RAD_SECRETS_DIR/client.token"
 workers() { "$bin/rad" workers --server "$server" --token-file "$token" 2>/dev/null; }
 for _ in $(seq 1 120); do [ "$(workers | wc -l)" -ge 3 ] && break; sleep 0.5; done
 check "3 workers registered (2 bakers, 1 tracer)" test "$(workers | wc -l)" = 3
+check "the tracer uses its container's CPU limit (1 core), not the host's cores" bash -c \
+  "'$bin/rad' workers --json --server '$server' --token-file '$token' | grep -q '\"kind\": *\"WORKER_KIND_TRACER\".*\"threads\": *1[,}]'"
 
 # Meanwhile, the reference on the host: the same spec baked and rendered locally.
 "$bin/rad-baker" bake "$scene" --spec "$spec" --out "$tmp/local" >"$tmp/local.log" 2>&1 &&

@@ -614,10 +614,12 @@ absl::Status RenderService::Fail(const std::string& worker_id, const std::string
   auto st =
       store_->Fail(job_id, task_id, worker_id, absl::StrCat(worker_id, ": ", reason), !handed_back);
   if (!st.ok()) return st.status();
-  if (handed_back)
+  if (handed_back) {
     ++handed_back_;
-  else
+  } else {
     ++failed_;
+    if (*st == TaskState::kQueued) ++retried_;  // another attempt is coming
+  }
   spdlog::info("event=task_failed job={} task={} worker={} handed_back={} reason=\"{}\" now={}",
                job_id, task_id, worker_id, handed_back, reason, TaskStateName(*st));
   Notify();
@@ -720,22 +722,28 @@ std::string RenderService::MetricsText() {
   }
   absl::StrAppend(&out, "rad_workers{kind=\"baker\"} ", bakers, "\n");
   absl::StrAppend(&out, "rad_workers{kind=\"tracer\"} ", tracers, "\n");
-  const std::pair<const char*, const std::atomic<int64_t>*> counters[] = {
-      {"rad_tasks_leased_total", &leased_},          {"rad_tasks_completed_total", &completed_},
-      {"rad_tasks_failed_total", &failed_},          {"rad_tasks_handed_back_total", &handed_back_},
-      {"rad_leases_expired_total", &expired_},       {"rad_leases_released_total", &released_},
-      {"rad_hemicubes_gathered_total", &hemicubes_}, {"rad_rays_traced_total", &rays_}};
-  const char* helps[] = {"Task leases handed out.",
-                         "Task results accepted.",
-                         "Tasks a worker reported as failed (retried until max attempts).",
-                         "Tasks handed back by stopping workers (retried, no attempt used).",
-                         "Leases that expired without heartbeat (retried).",
-                         "Leases returned when a worker's session ended (retried).",
-                         "Hemicubes gathered by bakers (texels/s: rate of this).",
-                         "Rays traced by tracers (rays/s: rate of this)."};
-  for (size_t i = 0; i < std::size(counters); ++i) {
-    metric(counters[i].first, "counter", helps[i]);
-    absl::StrAppend(&out, counters[i].first, " ", counters[i].second->load(), "\n");
+  struct Counter {
+    const char* name;
+    const std::atomic<int64_t>* value;
+    const char* help;
+  };
+  const Counter counters[] = {
+      {"rad_tasks_leased_total", &leased_, "Task leases handed out."},
+      {"rad_tasks_completed_total", &completed_, "Task results accepted."},
+      {"rad_tasks_failed_total", &failed_,
+       "Tasks a worker reported as failed (retried until max attempts)."},
+      {"rad_tasks_retried_total", &retried_, "Failed tasks queued again for another attempt."},
+      {"rad_tasks_handed_back_total", &handed_back_,
+       "Tasks handed back by stopping workers (retried, no attempt used)."},
+      {"rad_leases_expired_total", &expired_, "Leases that expired without heartbeat (retried)."},
+      {"rad_leases_released_total", &released_,
+       "Leases returned when a worker's session ended (retried)."},
+      {"rad_hemicubes_gathered_total", &hemicubes_,
+       "Hemicubes gathered by bakers (texels/s: rate of this)."},
+      {"rad_rays_traced_total", &rays_, "Rays traced by tracers (rays/s: rate of this)."}};
+  for (const Counter& c : counters) {
+    metric(c.name, "counter", c.help);
+    absl::StrAppend(&out, c.name, " ", c.value->load(), "\n");
   }
   metric("rad_job_duration_seconds", "histogram", "Submission to end, by final state.");
   static constexpr const char* kLe[kDurationBuckets] = {"1",   "5",    "15",    "60",    "300",

@@ -157,8 +157,8 @@ class RenderService {
   std::thread background_;
   uint64_t next_worker_ = 0;
   // Counters since start (metrics).
-  std::atomic<int64_t> leased_{0}, completed_{0}, failed_{0}, handed_back_{0}, expired_{0},
-      released_{0}, hemicubes_{0}, rays_{0};
+  std::atomic<int64_t> leased_{0}, completed_{0}, failed_{0}, retried_{0}, handed_back_{0},
+      expired_{0}, released_{0}, hemicubes_{0}, rays_{0};
   static constexpr int kDurationBuckets = 10;
   struct DurationHistogram {
     int64_t buckets[kDurationBuckets] = {};  // cumulative counts per upper bound

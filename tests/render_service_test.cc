@@ -291,6 +291,8 @@ TEST(Metrics, PrometheusTextIsWellFormedAndCounts) {
   EXPECT_EQ(values["rad_tasks_leased_total"], 3);
   EXPECT_EQ(values["rad_tasks_completed_total"], 2);
   EXPECT_EQ(values["rad_tasks_failed_total"], 1);
+  EXPECT_EQ(values["rad_tasks_retried_total"], 1);  // the failed task went back to the queue
+  EXPECT_EQ(values["rad_tasks_handed_back_total"], 0);
   EXPECT_EQ(values["rad_workers{kind=\"baker\"}"], 1);
   EXPECT_EQ(values["rad_workers{kind=\"tracer\"}"], 0);
   EXPECT_TRUE(values.count("rad_tasks{kind=\"gather\",state=\"queued\"}"));

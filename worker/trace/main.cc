@@ -19,6 +19,7 @@
 #include "core/crash.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/sysinfo.h"
 #include "worker/serve/serve_cli.h"
 #include "worker/trace/render.h"
 #include "worker/trace/trace_task.h"
@@ -66,7 +67,7 @@ int main(int argc, char** argv) {
   }
   rad::SetupLogging("rad-tracer", serve.log_format);
   if (serve.serve->parsed() || serve.run_task->parsed()) {
-    const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+    const int cores = rad::UsableCores();
     if (serve.options.parallel <= 0) serve.options.parallel = cores;
     return rad::RunServeCommand(&serve,
                                 [&](radiosity::v1::ConnectRequest* caps)

@@ -157,10 +157,8 @@ absl::Status RunRender(const RenderJob& job) {
                         {"trace", all["trace"]},
                         {"seed", all["seed"]}};
   report["octree"] = OctreeJson(os);
-  report["device"] = {
-      {"cpu", CpuModel()},
-      {"threads",
-       job.threads > 0 ? job.threads : static_cast<int>(std::thread::hardware_concurrency())}};
+  report["device"] = {{"cpu", CpuModel()},
+                      {"threads", job.threads > 0 ? job.threads : UsableCores()}};
 
   if (job.octree_view) {
     RgbImage img{s.image.width, s.image.height, tracer.RenderOctreeView()};

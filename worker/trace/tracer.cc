@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/check.h"
+#include "core/sysinfo.h"
 
 namespace rad {
 
@@ -495,8 +496,7 @@ RenderedImage RenderTiles(const Tracer& tracer, const std::vector<TileRect>& til
       if (progress) progress(done, tiles.size());
     }
   };
-  const int n =
-      std::max(1, threads > 0 ? threads : static_cast<int>(std::thread::hardware_concurrency()));
+  const int n = threads > 0 ? threads : UsableCores();
   std::vector<std::thread> pool;
   for (int t = 1; t < n; ++t) pool.emplace_back(work);
   work();
