@@ -17,10 +17,15 @@ DEPS := cmake ninja-build g++ pkg-config git \
 # rad-bench's plot labels use DejaVu Sans.
 BENCH_DEPS := fonts-dejavu-core
 
-.PHONY: deps bench-deps build test demo bench format clean asan
+# Containers (deploy/): podman with runc, netavark + aardvark-dns (service names resolve in a
+# compose network), debootstrap for the base image, podman-compose; curl for /metrics.
+DEPLOY_DEPS := podman runc fuse-overlayfs slirp4netns uidmap netavark aardvark-dns \
+  debootstrap podman-compose curl
 
-deps bench-deps: PKGS = $(if $(filter bench-deps,$@),$(BENCH_DEPS),$(DEPS))
-deps bench-deps:
+.PHONY: deps bench-deps deploy-deps build test demo bench format clean asan images deploy-smoke k8s-check
+
+deps bench-deps deploy-deps: PKGS = $(if $(filter bench-deps,$@),$(BENCH_DEPS),$(if $(filter deploy-deps,$@),$(DEPLOY_DEPS),$(DEPS)))
+deps bench-deps deploy-deps:
 	@missing=$$(for p in $(PKGS); do dpkg-query -W -f='$${Status}\n' $$p 2>/dev/null | grep -q "install ok installed" || echo $$p; done); \
 	if [ -n "$$missing" ]; then \
 	  echo "installing: $$missing"; \
@@ -57,6 +62,19 @@ bench: build bench-deps
 	$(BUILD)/bin/rad-bench trace --out out/bench
 	$(BUILD)/bin/rad-bench trace-vs-embree --out out/bench
 	$(BUILD)/bin/rad-bench dispatch --out out/bench
+
+# Container images of rad-server, rad-baker, rad-tracer (podman; Debian base by debootstrap).
+images: build deploy-deps
+	deploy/images.sh
+
+# The compose stack end to end: images, a Cornell box job through the containers, teardown
+# (about 1 minute with the base image made, 3 the first time). Not part of `make test`.
+deploy-smoke: build deploy-deps
+	deploy/smoke.sh
+
+# The Kubernetes manifests rendered and validated offline (also part of `make test`).
+k8s-check: build
+	tests/k8s_test.sh $(BUILD)/bin .
 
 format:
 	clang-format -i $$(git ls-files '*.h' '*.cc')

@@ -80,6 +80,7 @@ broken() {  # broken DESCRIPTION SED_SCRIPT EXPECTED_MESSAGE
 broken "replicas as a word" '0,/replicas: 1/s//replicas: one/' "must be integer"
 broken "an unknown field (readinessprobe)" '0,/readinessProbe:/s//readinessprobe:/' "'\"readinessprobe\"' does not exist"
 broken "an option the worker does not have" '0,/--drain-seconds=60/s//--drain-second=60/' "has no option --drain-second"
+broken "an argument naming an undefined variable" '0,/--drain-seconds=60/s//--drain-seconds=$(DRAIN)/' "refers to undefined env DRAIN"
 broken "a grace period shorter than the drain" 's/terminationGracePeriodSeconds: 75/terminationGracePeriodSeconds: 30/' "pods are killed before"
 broken "readiness on the wrong health service" '0,/service: radiosity.v1.Worker/s//service: radiosity.v1.Workers/' 'expected "radiosity.v1.Worker"'
 broken "liveness on another port" '0,/port: 7001/s//port: 7002/' "the health service listens on 7001"

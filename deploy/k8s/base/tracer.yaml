@@ -1,4 +1,5 @@
-# rad-tracer: ray-traced image tiles on the CPU, one task per core of its CPU limit.
+# rad-tracer: ray-traced image tiles on the CPU, one tile at a time per core of its CPU limit
+# (the tracer reads its cgroup quota; no --parallel needed).
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -23,18 +24,12 @@ spec:
         - name: tracer
           image: rad-tracer
           imagePullPolicy: IfNotPresent
-          env:
-            # Whole cores of the CPU limit (rounded up): tiles computed at once.
-            - name: RAD_CPUS
-              valueFrom:
-                resourceFieldRef: {containerName: tracer, resource: limits.cpu, divisor: "1"}
           args:
             - --server=rad-server:7000
             - --token-file=/etc/rad/tokens/worker-token
             - --cache-dir=/var/cache/rad
             - --cache-bytes=4294967296
             - --health-listen=0.0.0.0:7001
-            - --parallel=$(RAD_CPUS)
             - --drain-seconds=60
             - --log-format=json
           ports:
