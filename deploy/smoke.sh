@@ -53,11 +53,7 @@ teardown() {
 }
 trap teardown EXIT
 fail=0
-check() {  # check DESCRIPTION command...
-  local what="$1"
-  shift
-  if "$@" >"$tmp/check.out" 2>&1; then echo "ok: $what"; else echo "FAIL: $what"; cat "$tmp/check.out"; fail=1; fi
-}
+. "$root/tests/cli_lib.sh"
 die() { echo "smoke.sh: $*" >&2; for c in $(podman ps -a --filter "label=io.podman.compose.project=$project" --format '{{.Names}}'); do echo "--- $c"; podman logs --tail 20 "$c" 2>&1; done; exit 3; }
 
 t0=$(date +%s)
@@ -110,6 +106,17 @@ check "metrics: 3 bakers, 1 tracer, 1 succeeded job, hemicubes and rays counted"
 server_ctr=$(podman ps --filter "label=io.podman.compose.project=$project" \
   --filter "label=com.docker.compose.service=server" --format '{{.Names}}')
 check "the server logs JSON lines" bash -c "podman logs '$server_ctr' 2>&1 | grep -q '^{.*\"component\":\"rad-server\"'"
+
+# The Kubernetes pods run with a read-only root filesystem (only /tmp, the cache and the data
+# volume writable): a bake in the baker image under the same constraint writes nothing else.
+mkdir -p "$tmp/ro" && chmod 0777 "$tmp/ro"
+printf '{"bake": {"texel_size": 40, "hemicube_resolution": 16}}' >"$tmp/ro/spec.json"
+podman run --rm --pull=never --read-only --read-only-tmpfs=false --tmpfs /tmp \
+  -v "$root/scenes/cornell_box:/scene:ro" -v "$tmp/ro:/out" --entrypoint /usr/local/bin/rad-baker \
+  "localhost/rad-baker:${RAD_TAG:-latest}" bake /scene/cornell_box.obj --spec /out/spec.json --out /out/bake \
+  >"$tmp/ro.log" 2>&1
+check "a bake in the baker image with a read-only root filesystem" bash -c \
+  "test -s '$tmp/ro/bake/lightmaps/page_000.exr' && ! grep -i 'read-only\|failed to create' '$tmp/ro.log'"
 
 # Every container gets SIGTERM (its PID 1 is the rad binary) and must exit 0.
 ctrs=$(podman ps --filter "label=io.podman.compose.project=$project" --format '{{.Names}}')

@@ -1,6 +1,7 @@
-# Shared by the CLI tests: `expect CODE PATTERN -- command...` runs the command and checks its
-# exit code and that stderr contains PATTERN; on mismatch prints why and sets fail=1.
-# The caller sets $tmp (a scratch directory) and fail=0.
+# Shared by the shell tests (tests/*.sh, deploy/smoke.sh). The caller sets $tmp (a scratch
+# directory) and fail=0.
+# `expect CODE PATTERN -- command...` runs the command and checks its exit code and that
+# stderr contains PATTERN; on mismatch prints why and sets fail=1.
 expect() {
   local code="$1" pattern="$2"
   shift 3
@@ -11,4 +12,12 @@ expect() {
   else
     echo "ok: exit $got: $(grep -m1 -- "$pattern" "$tmp/err")"
   fi
+}
+
+# `check DESCRIPTION command...`: "ok: DESCRIPTION" when the command succeeds, else "FAIL:",
+# its output, and fail=1.
+check() {
+  local what="$1"
+  shift
+  if "$@" >"$tmp/check.out" 2>&1; then echo "ok: $what"; else echo "FAIL: $what"; cat "$tmp/check.out"; fail=1; fi
 }

@@ -21,11 +21,7 @@ cleanup() {
 }
 trap cleanup EXIT
 fail=0
-check() {  # check DESCRIPTION command...
-  local what="$1"
-  shift
-  if "$@" >"$tmp/check.out" 2>&1; then echo "ok: $what"; else echo "FAIL: $what"; cat "$tmp/check.out"; fail=1; fi
-}
+. "$(dirname "$0")/cli_lib.sh"
 
 # The validator's packages (pinned in package-lock.json), once per checkout.
 val="$src/deploy/k8s/validate"

@@ -34,11 +34,6 @@ spec s6 24
 # A job that runs for minutes (cancelled long before it ends).
 printf '{"bake": {"texel_size": 10, "max_passes": 10000, "tolerance": 0}}' > "$tmp/long.json"
 
-check() {  # check DESCRIPTION command...
-  local what="$1"
-  shift
-  if "$@" >"$tmp/check.out" 2>&1; then echo "ok: $what"; else echo "FAIL: $what"; cat "$tmp/check.out"; fail=1; fi
-}
 same_image() {  # same_image A.exr B.exr: every pixel bit-identical
   idiff -fail 0 -warn 0 "$1" "$2" >/dev/null
 }

@@ -11,8 +11,12 @@ RUN apt-get update \
       libegl1 libopengl0 libegl-mesa0 libgl1-mesa-dri \
  && apt-get clean && rm -rf /var/lib/apt/lists/* /var/cache/apt/*.bin
 COPY bin/rad-baker /usr/local/bin/rad-baker
+# Shader caches (Mesa: $XDG_CACHE_HOME/mesa_shader_cache; NVIDIA: its own path) under /tmp,
+# which stays writable with a read-only root filesystem (a tmpfs/emptyDir there).
 ENV NVIDIA_VISIBLE_DEVICES=all \
-    NVIDIA_DRIVER_CAPABILITIES=graphics,compute,utility
+    NVIDIA_DRIVER_CAPABILITIES=graphics,compute,utility \
+    XDG_CACHE_HOME=/tmp/.cache \
+    __GL_SHADER_DISK_CACHE_PATH=/tmp/.cache/nvidia
 USER rad
 WORKDIR /var/cache/rad
 EXPOSE 7001
