@@ -107,6 +107,14 @@ server_ctr=$(podman ps --filter "label=io.podman.compose.project=$project" \
   --filter "label=com.docker.compose.service=server" --format '{{.Names}}')
 check "the server logs JSON lines" bash -c "podman logs '$server_ctr' 2>&1 | grep -q '^{.*\"component\":\"rad-server\"'"
 
+# The server container restarted: the job and its outputs are on the volume, the workers
+# reconnect by themselves.
+podman restart -t 20 "$server_ctr" >/dev/null
+for _ in $(seq 1 120); do [ "$(workers | wc -l)" -ge 4 ] && break; sleep 0.5; done
+check "after a server restart all 4 workers are back" test "$(workers | wc -l)" = 4
+check "after a server restart the job's image is still there" bash -c \
+  "'$bin/rad' fetch '$id' --server '$server' --token-file '$token' --out '$tmp/job2' && idiff -fail 0 -warn 0 '$tmp/job/image.exr' '$tmp/job2/image.exr'"
+
 # The Kubernetes pods run with a read-only root filesystem (only /tmp, the cache and the data
 # volume writable): a bake in the baker image under the same constraint writes nothing else.
 mkdir -p "$tmp/ro" && chmod 0777 "$tmp/ro"

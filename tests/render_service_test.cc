@@ -189,13 +189,16 @@ TEST(RenderService, RetentionRemovesFinishedJobsAndUnreferencedBlobs) {
   s->Shutdown();
 }
 
-TEST(RpcServer, ServesTheStandardHealthService) {
+// Kubernetes probes (kubelet's gRPC probe) send no token: the health service must answer
+// on a server that requires tokens for everything else.
+TEST(RpcServer, ServesTheStandardHealthServiceWithoutAToken) {
   ServiceOptions o;
   o.data_dir = DataDir("health");
   auto s = *RenderService::Create(o);
   std::string addr;
-  auto rpc = RpcServer::Start(s.get(), {"127.0.0.1:0", "", ""},
-                              std::make_unique<Authorizer>("", ""), &addr);
+  auto rpc = RpcServer::Start(
+      s.get(), {"127.0.0.1:0", "", ""},
+      std::make_unique<Authorizer>("client-token-0123456789", "worker-token-0123456789"), &addr);
   ASSERT_TRUE(rpc.ok()) << rpc.status();
   s->Start();
   grpc::GenericStub stub(grpc::CreateChannel(addr, grpc::InsecureChannelCredentials()));
@@ -225,6 +228,13 @@ TEST(RpcServer, ServesTheStandardHealthService) {
   for (const grpc::Slice& sl : slices)
     bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
   EXPECT_EQ(bytes, std::string("\x08\x01", 2)) << "HealthCheckResponse{status: SERVING}";
+  // ... while the job service, on the same channel, refuses the call without a token.
+  auto jobs =
+      pb::JobService::NewStub(grpc::CreateChannel(addr, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext jctx;
+  pb::ListJobsRequest lreq;
+  pb::ListJobsResponse lresp;
+  EXPECT_EQ(jobs->ListJobs(&jctx, lreq, &lresp).error_code(), grpc::StatusCode::UNAUTHENTICATED);
   (*rpc)->Shutdown(1);
   s->Shutdown();
 }
