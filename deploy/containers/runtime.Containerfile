@@ -8,5 +8,6 @@ RUN apt-get update \
       libabsl20220623 libfmt9 libgrpc++1.51 libgrpc29 libprotobuf32 libspdlog1.10 \
       libsqlite3-0 libssl3 libopenimageio2.4 libtinygltf2d libtinyobjloader2rc10 \
  && apt-get clean && rm -rf /var/lib/apt/lists/* /var/cache/apt/*.bin \
- && useradd --system --uid 10001 --user-group --home-dir /var/lib/rad --create-home rad \
+ && groupadd --gid 10001 rad \
+ && useradd --uid 10001 --gid 10001 --home-dir /var/lib/rad --create-home --shell /usr/sbin/nologin rad \
  && mkdir -p /var/cache/rad && chown rad:rad /var/cache/rad
