@@ -1,10 +1,12 @@
 # Bakers on NVIDIA GPUs. The image's libEGL (glvnd) dispatches to libEGL_nvidia, which the
 # NVIDIA container toolkit mounts from the host driver when NVIDIA_DRIVER_CAPABILITIES includes
 # "graphics". Only NVIDIA's EGL vendor is loaded, so a node without a working driver fails the
-# baker at start ("EGL: no devices") instead of falling back to llvmpipe; --gpu=0 picks the
-# pod's GPU through EGL_EXT_platform_device. Jobs record the renderer ("GL_RENDERER /
-# GL_VERSION") and keep one kind of baker per bake. If your cluster needs a RuntimeClass for
-# the toolkit (e.g. "nvidia"), add `runtimeClassName` to the pod spec here.
+# baker at start ("no OpenGL 4.5 context: EGL: no devices", exit 3, CrashLoopBackOff) instead
+# of falling back to llvmpipe; --gpu=0 picks the pod's GPU through EGL_EXT_platform_device.
+# Jobs record the renderer ("GL_RENDERER / GL_VERSION") and keep one kind of baker per bake.
+# NVIDIA_VISIBLE_DEVICES is left to the device plugin (it names the pod's GPU; setting it
+# here could expose every GPU of the node). If your cluster needs a RuntimeClass for the
+# toolkit (e.g. "nvidia"), add `runtimeClassName` to the pod spec here.
 apiVersion: apps/v1
 kind: Deployment
 metadata:
@@ -28,7 +30,6 @@ spec:
             - --log-format=json
             - --gpu=0
           env:
-            - {name: NVIDIA_VISIBLE_DEVICES, value: all}
             - {name: NVIDIA_DRIVER_CAPABILITIES, value: "graphics,compute,utility"}
             - {name: __EGL_VENDOR_LIBRARY_FILENAMES, value: /usr/share/glvnd/egl_vendor.d/10_nvidia.json}
           resources:
