@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
-# deploy/k8s offline: `kubectl kustomize` renders the base and both overlays; every object is
-# checked against the Kubernetes/KEDA schemas, for unknown fields, and against the project's
-# contracts (deploy/k8s/validate/validate.mjs, with the real binaries' --help and a real
-# rad-server's /metrics). Then broken copies (a wrong type, an unknown field, a misspelt option,
-# a short grace period, a wrong health service, a metric that does not exist, a GPU baker
-# without a GPU, a missing Secret key) must each be rejected with the right message.
+# deploy/k8s offline: `kubectl kustomize` renders the base, both overlays and the base with
+# components/hpa; every object is checked against the Kubernetes/KEDA schemas, for unknown
+# fields, and against the project's contracts (deploy/k8s/validate/validate.mjs, with the real
+# binaries' --help and a real rad-server's /metrics). Then 15 broken copies (a wrong type, an
+# unknown field, a misspelt option, a short grace period, a wrong health service, metrics that
+# do not exist, a GPU baker without a GPU, a missing Secret key, two autoscalers, ...) must
+# each be rejected with the right message.
 # Usage: k8s_test.sh BUILD_BIN_DIR SOURCE_DIR       Exit 77 (skipped) without kubectl/node/npm.
 set -u
 bin="$1"
@@ -34,7 +35,11 @@ fi
 cp -r "$src/deploy/k8s" "$tmp/k8s"
 rm -rf "$tmp/k8s/validate" "$tmp/k8s/base/secrets"
 "$src/deploy/make-tokens.sh" "$tmp/k8s/base/secrets" >/dev/null
-for set in base overlays/cpu overlays/gpu; do
+# components/hpa is for an overlay of the user's own: render it on the base here.
+mkdir -p "$tmp/k8s/overlays/hpa"
+printf 'apiVersion: kustomize.config.k8s.io/v1beta1\nkind: Kustomization\nresources: [../../base]\ncomponents: [../../components/hpa]\n' \
+  >"$tmp/k8s/overlays/hpa/kustomization.yaml"
+for set in base overlays/cpu overlays/gpu overlays/hpa; do
   name=$(basename "$set")
   check "kubectl kustomize $set" bash -c "kubectl kustomize '$tmp/k8s/$set' > '$tmp/$name.yaml'"
 done
@@ -54,22 +59,24 @@ wait "$server_pid" 2>/dev/null
 server_pid=""
 
 validate() { node "$val/validate.mjs" --bin "$bin" --metrics "$tmp/metrics.txt" "$@"; }
-check "base, cpu and gpu manifests: schemas, fields and contracts" \
-  validate base="$tmp/base.yaml" cpu="$tmp/cpu.yaml" gpu="$tmp/gpu.yaml"
+check "base, cpu, gpu and base+hpa manifests: schemas, fields and contracts" \
+  validate base="$tmp/base.yaml" cpu="$tmp/cpu.yaml" gpu="$tmp/gpu.yaml" hpa="$tmp/hpa.yaml"
 
 # Each broken copy must fail, naming the problem (one validator run for all of them; a set's
-# lines start with its name). The sed must change the file.
+# lines start with its name). The sed must change the file (of the gpu set unless named).
 sets=()
+names=()
 expects=()
 whats=()
-broken() {  # broken DESCRIPTION SED_SCRIPT EXPECTED_MESSAGE
-  local n=${#sets[@]}
-  sed -e "$2" "$tmp/gpu.yaml" >"$tmp/broken$n.yaml"
-  if cmp -s "$tmp/gpu.yaml" "$tmp/broken$n.yaml"; then
+broken() {  # broken DESCRIPTION SED_SCRIPT EXPECTED_MESSAGE [SOURCE_SET (default gpu)]
+  local n=${#sets[@]} from="$tmp/${4:-gpu}.yaml"
+  sed -e "$2" "$from" >"$tmp/broken$n.yaml"
+  if cmp -s "$from" "$tmp/broken$n.yaml"; then
     echo "FAIL: $1: the edit '$2' changed nothing"
     fail=1
   fi
-  sets+=("gpu-broken$n=$tmp/broken$n.yaml")
+  names+=("${4:-gpu}-broken$n")
+  sets+=("${4:-gpu}-broken$n=$tmp/broken$n.yaml")
   whats+=("$1")
   expects+=("$3")
 }
@@ -85,14 +92,26 @@ broken "autoscaling on a stage that does not exist" 's/kind="gather"/kind="gathe
 broken "a GPU baker without a GPU" '/nvidia.com\/gpu: "1"/d' "must limit nvidia.com/gpu"
 broken "a token file from a key the Secret lacks" 's/key: worker-token/key: worker_token/' "no key for it in Secret"
 broken "workers pointed at a port the Service lacks" 's/--server=rad-server:7000/--server=rad-server:7070/' "is not a Service port"
+broken "an HPA on a stage that does not exist" 's/kind: trace_tile/kind: tile/' 'rad_tasks{kind="tile"}, which rad-server never exports' hpa
+broken "an HPA on a metric that does not exist" '0,/name: rad_tasks/s//name: rad_queue/' "external metric rad_queue" hpa
+# KEDA and plain HPAs together: two autoscalers on one Deployment (no edit needed).
+mkdir -p "$tmp/k8s/overlays/both"
+printf 'apiVersion: kustomize.config.k8s.io/v1beta1\nkind: Kustomization\nresources: [../../base]\ncomponents: [../../components/keda, ../../components/hpa]\n' \
+  >"$tmp/k8s/overlays/both/kustomization.yaml"
+"$src/deploy/make-tokens.sh" "$tmp/k8s/base/secrets" >/dev/null
+kubectl kustomize "$tmp/k8s/overlays/both" >"$tmp/both.yaml" 2>&1
+names+=("both")
+sets+=("both=$tmp/both.yaml")
+whats+=("KEDA and an HPA on the same Deployment")
+expects+=("is already scaled by")
 validate "${sets[@]}" >"$tmp/broken.out" 2>&1
 check "the validator fails on the broken copies" test $? = 1
 for i in "${!sets[@]}"; do
-  if grep "^gpu-broken$i: " "$tmp/broken.out" | grep -q -- "${expects[$i]}"; then
+  if grep "^${names[$i]}: " "$tmp/broken.out" | grep -q -- "${expects[$i]}"; then
     echo "ok: rejected: ${whats[$i]}"
   else
     echo "FAIL: not rejected as expected (${expects[$i]}): ${whats[$i]}"
-    grep "^gpu-broken$i: " "$tmp/broken.out"
+    grep "^${names[$i]}: " "$tmp/broken.out"
     fail=1
   fi
 done

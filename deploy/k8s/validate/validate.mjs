@@ -5,8 +5,8 @@
 //     compiler against the models' interfaces, whose excess-property check names the field;
 //  3. the project's contracts: container args are options the binary accepts (its --help),
 //     probes hit the port --health-listen/--listen opens and the right health service,
-//     termination grace covers --drain-seconds, Services/PDBs/ScaledObjects select what
-//     exists, token files come from the Secret, autoscaling queries name metrics rad-server
+//     termination grace covers --drain-seconds, Services/PDBs/ScaledObjects/HPAs select what
+//     exists (and one autoscaler per Deployment), token files come from the Secret, autoscaling queries name metrics rad-server
 //     really exports, and a GPU overlay really asks for a GPU.
 //
 //   node validate.mjs --bin BUILD_BIN --metrics SCRAPE.txt NAME=RENDERED.yaml...
@@ -222,7 +222,29 @@ for (const { name: set, file } of inputs) {
   for (const pdb of byKind("PodDisruptionBudget"))
     if (!workloads.some((w) => matches(pdb.spec.selector?.matchLabels, w.spec.template.metadata.labels)))
       report(set, pdb, "selects no workload");
+  const autoscaled = new Map();  // Deployment -> what scales it (two autoscalers would fight)
+  const scaledBy = (obj, name) => {
+    if (autoscaled.has(name))
+      report(set, obj, `${name} is already scaled by ${autoscaled.get(name)}: use one autoscaler`);
+    autoscaled.set(name, `${obj.kind}/${obj.metadata.name}`);
+  };
+  const sampleHas = (metric, label, value) =>
+    metricsText.split("\n").some((l) => l.startsWith(`${metric}{`) && l.includes(`${label}="${value}"`));
+  for (const hpa of byKind("HorizontalPodAutoscaler")) {
+    const t = hpa.spec.scaleTargetRef;
+    if (!workloads.some((w) => w.kind === t.kind && w.metadata.name === t.name))
+      report(set, hpa, `scaleTargetRef ${t.kind}/${t.name} is not here`);
+    scaledBy(hpa, t.name);
+    for (const m of hpa.spec.metrics || []) {
+      if (m.type !== "External") continue;
+      const name = m.external.metric.name;
+      if (!metricNames.has(name)) report(set, hpa, `external metric ${name}: rad-server does not export it`);
+      for (const [k, v] of Object.entries(m.external.metric.selector?.matchLabels || {}))
+        if (!sampleHas(name, k, v)) report(set, hpa, `selects ${name}{${k}="${v}"}, which rad-server never exports`);
+    }
+  }
   for (const so of byKind("ScaledObject")) {
+    scaledBy(so, so.spec.scaleTargetRef.name);
     const t = so.spec.scaleTargetRef;
     if (!workloads.some((w) => w.kind === (t.kind || "Deployment") && w.metadata.name === t.name))
       report(set, so, `scaleTargetRef ${t.name} is not a Deployment here`);
@@ -232,8 +254,8 @@ for (const { name: set, file } of inputs) {
         if (!metricNames.has(m)) report(set, so, `query names ${m}, which rad-server does not export`);
       for (const sel of q.matchAll(/(rad_[a-z_]+)\{([^}]*)\}/g))
         for (const lv of sel[2].split(",").map((x) => x.trim()).filter(Boolean)) {
-          const sample = `${lv.split("=")[0]}=${lv.split("=")[1]}`;
-          if (!metricsText.split("\n").some((l) => l.startsWith(`${sel[1]}{`) && l.includes(sample)))
+          const [k, v] = lv.split("=");
+          if (!sampleHas(sel[1], k, v.replace(/"/g, "")))
             report(set, so, `query selects ${sel[1]}{${lv}}, which rad-server never exports`);
         }
     }
