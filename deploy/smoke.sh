@@ -3,10 +3,13 @@
 # starts deploy/compose.yaml (server + 2 bakers + 1 tracer, tokens, a data volume) under a
 # private project name and free ports, runs a Cornell box job through it with the host's `rad`,
 # checks the image against a local bake + render of the same spec (bit for bit), scales the
-# bakers to 3, scrapes /metrics, stops every container with SIGTERM (exit status 0 expected)
-# and tears everything down (containers, network, volume), also on failure.
+# bakers to 3, scrapes /metrics, restarts the server container (job kept, workers back), bakes
+# in the baker image with a read-only root filesystem, stops every container with SIGTERM
+# (exit status 0 expected) and tears everything down (containers, network, volume), also on
+# failure.
 #
-#   deploy/smoke.sh [--no-build] [--keep]     --keep: leave the stack up (prints how to stop)
+#   deploy/smoke.sh [--no-build] [--keep]     --keep: leave the stack up, skip the SIGTERM
+#                                             checks (prints how to remove it)
 # Exit status: 0 every check passed, 1 a check failed, 3 the stack could not be set up.
 set -uo pipefail
 
@@ -40,7 +43,9 @@ export RAD_PORT RAD_METRICS_PORT
 compose() { (cd "$here" && podman-compose -p "$project" -f compose.yaml "$@"); }
 teardown() {
   if [ "$keep" = 1 ]; then
-    echo "smoke.sh: stack left up: (cd $here && RAD_SECRETS_DIR=$RAD_SECRETS_DIR podman-compose -p $project down -v)"
+    echo "smoke.sh: stack left up; to remove it:"
+    echo "  export CONTAINERS_CONF=$CONTAINERS_CONF; podman ps -aq --filter label=io.podman.compose.project=$project | xargs podman rm -f"
+    echo "  podman volume rm ${project}_rad-data; podman network rm ${project}_default; rm -rf $tmp"
     return
   fi
   # (podman-compose 1.0.3's down removes only the replicas the compose file names now: the
@@ -126,12 +131,15 @@ podman run --rm --pull=never --read-only --read-only-tmpfs=false --tmpfs /tmp \
 check "a bake in the baker image with a read-only root filesystem" bash -c \
   "test -s '$tmp/ro/bake/lightmaps/page_000.exr' && ! grep -i 'read-only\|failed to create' '$tmp/ro.log'"
 
-# Every container gets SIGTERM (its PID 1 is the rad binary) and must exit 0.
-ctrs=$(podman ps --filter "label=io.podman.compose.project=$project" --format '{{.Names}}')
-podman stop -t 40 $ctrs >/dev/null
-for c in $ctrs; do
-  check "$c exits 0 on SIGTERM" test "$(podman inspect -f '{{.State.ExitCode}}' "$c")" = 0
-done
+# Every container gets SIGTERM (its PID 1 is the rad binary) and must exit 0 (not with
+# --keep: the stack stays up).
+if [ "$keep" = 0 ]; then
+  ctrs=$(podman ps --filter "label=io.podman.compose.project=$project" --format '{{.Names}}')
+  podman stop -t 40 $ctrs >/dev/null
+  for c in $ctrs; do
+    check "$c exits 0 on SIGTERM" test "$(podman inspect -f '{{.State.ExitCode}}' "$c")" = 0
+  done
+fi
 echo "smoke.sh: $(( $(date +%s) - t0 )) s in all"
 [ "$fail" = 0 ] && echo "smoke.sh: all checks passed" || echo "smoke.sh: some checks FAILED"
 exit "$fail"
