@@ -252,7 +252,7 @@ absl::Status JobStore::AddTasks(const std::string& job_id,
   }
   const int64_t seq = job.Int(0), priority = job.Int(1);
   const auto state = static_cast<JobState>(job.Int(2));
-  if (state != JobState::kQueued && state != JobState::kRunning)
+  if (IsTerminal(state))
     return absl::FailedPreconditionError(
         absl::StrCat("job ", job_id, " is ", JobStateName(state), ": no new tasks"));
   Stmt last(db_, "SELECT COALESCE(MAX(task_id), -1) FROM tasks WHERE job_id = ?");
@@ -469,7 +469,7 @@ absl::Status JobStore::Cancel(const std::string& job_id) {
     return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
   }
   const auto state = static_cast<JobState>(q.Int(0));
-  if (state != JobState::kQueued && state != JobState::kRunning)
+  if (IsTerminal(state))
     return absl::FailedPreconditionError(
         absl::StrCat("job ", job_id, " already ended: ", JobStateName(state)));
   Stmt j(db_, "UPDATE jobs SET state = 4, finished = ? WHERE id = ?");
@@ -484,7 +484,7 @@ absl::Status JobStore::Cancel(const std::string& job_id) {
 absl::Status JobStore::SetJobState(const std::string& job_id, JobState state,
                                    const std::string& error) {
   std::lock_guard<std::mutex> lock(mu_);
-  const bool ended = state != JobState::kQueued && state != JobState::kRunning;
+  const bool ended = IsTerminal(state);
   Stmt u(db_, "UPDATE jobs SET state = ?, error = ?, finished = ? WHERE id = ?");
   u.Bind(1, static_cast<int64_t>(state)).BindText(2, error).Bind(3, ended ? WallClock() : 0.0);
   u.BindText(4, job_id);

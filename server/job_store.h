@@ -27,6 +27,8 @@ enum class JobState { kQueued, kRunning, kSucceeded, kFailed, kCancelled };
 enum class TaskState { kQueued, kLeased, kDone, kFailed, kCancelled };
 const char* JobStateName(JobState s);
 const char* TaskStateName(TaskState s);
+// Succeeded, failed or cancelled: the job will not change any more.
+inline bool IsTerminal(JobState s) { return s != JobState::kQueued && s != JobState::kRunning; }
 
 struct JobRecord {
   std::string id;

@@ -654,7 +654,7 @@ void RenderService::SchedulePlanners() {
     for (auto it = pending_.begin(); it != pending_.end();) {
       const std::string id = *it;
       auto r = store_->GetJob(id);
-      if (!r.ok() || (r->state != JobState::kQueued && r->state != JobState::kRunning)) {
+      if (!r.ok() || IsTerminal(r->state)) {
         it = pending_.erase(it);  // cancelled (or removed) while waiting
         continue;
       }
@@ -1132,8 +1132,7 @@ absl::Status RenderService::PlanJob(const std::string& job_id) {
   // The job may have been cancelled meanwhile: only a running job succeeds.
   auto now_rec = store_->GetJob(job_id);
   if (!now_rec.ok()) return now_rec.status();
-  if (now_rec->state != JobState::kQueued && now_rec->state != JobState::kRunning)
-    return absl::CancelledError(JobStateName(now_rec->state));
+  if (IsTerminal(now_rec->state)) return absl::CancelledError(JobStateName(now_rec->state));
   if (auto st = store_->SetJobState(job_id, JobState::kSucceeded, ""); !st.ok()) return st;
   UpdateProgress(job_id, [](pb::Progress* p) {
     p->set_stage("done");
@@ -1177,7 +1176,7 @@ int RenderService::RunRetention() {
   int removed = 0;
   std::set<std::string> referenced;
   for (const JobRecord& j : *jobs) {
-    const bool ended = j.state != JobState::kQueued && j.state != JobState::kRunning;
+    const bool ended = IsTerminal(j.state);
     if (ended && j.finished_unix > 0 && j.finished_unix < cutoff) {
       std::error_code ec;
       fs::remove_all(JobDir(j.id), ec);
