@@ -675,15 +675,17 @@ void RenderService::SchedulePlanners() {
   }
 }
 
+// Upper bounds of the job-duration histogram's buckets, seconds (the last one is +Inf).
+constexpr double kDurationBounds[] = {1, 5, 15, 60, 300, 900, 3600, 14400, 86400, 1e300};
+
 void RenderService::ObserveJobEnd(const std::string& job_id) {
-  static constexpr double kBounds[kDurationBuckets] = {1,   5,    15,    60,    300,
-                                                       900, 3600, 14400, 86400, 1e300};
+  static_assert(std::size(kDurationBounds) == kDurationBuckets);
   auto r = store_->GetJob(job_id);
   if (!r.ok() || r->finished_unix <= 0) return;
   const double d = std::max(0.0, r->finished_unix - r->submitted_unix);
   std::lock_guard<std::mutex> lock(mu_);
   DurationHistogram& h = durations_[JobStateName(r->state)];
-  for (int i = 0; i < kDurationBuckets; ++i) h.buckets[i] += d <= kBounds[i];
+  for (int i = 0; i < kDurationBuckets; ++i) h.buckets[i] += d <= kDurationBounds[i];
   ++h.count;
   h.sum += d;
 }
@@ -746,13 +748,12 @@ std::string RenderService::MetricsText() {
     absl::StrAppend(&out, c.name, " ", c.value->load(), "\n");
   }
   metric("rad_job_duration_seconds", "histogram", "Submission to end, by final state.");
-  static constexpr const char* kLe[kDurationBuckets] = {"1",   "5",    "15",    "60",    "300",
-                                                        "900", "3600", "14400", "86400", "+Inf"};
   std::lock_guard<std::mutex> lock(mu_);
   for (const auto& [state, h] : durations_) {
     for (int i = 0; i < kDurationBuckets; ++i)
-      absl::StrAppend(&out, "rad_job_duration_seconds_bucket{state=\"", state, "\",le=\"", kLe[i],
-                      "\"} ", h.buckets[i], "\n");
+      absl::StrAppend(&out, "rad_job_duration_seconds_bucket{state=\"", state, "\",le=\"",
+                      i + 1 < kDurationBuckets ? absl::StrCat(kDurationBounds[i]) : "+Inf", "\"} ",
+                      h.buckets[i], "\n");
     absl::StrAppend(&out, "rad_job_duration_seconds_sum{state=\"", state, "\"} ", h.sum, "\n");
     absl::StrAppend(&out, "rad_job_duration_seconds_count{state=\"", state, "\"} ", h.count, "\n");
   }
