@@ -21,3 +21,9 @@ check() {
   shift
   if "$@" >"$tmp/check.out" 2>&1; then echo "ok: $what"; else echo "FAIL: $what"; cat "$tmp/check.out"; fail=1; fi
 }
+
+# `metrics_address LOG`: the /metrics address the last rad-server logging to LOG bound
+# (its `event=metrics address=HOST:PORT` line).
+metrics_address() {
+  grep -o 'event=metrics address=[0-9.:]*' "$1" | tail -1 | cut -d= -f3
+}

@@ -52,7 +52,7 @@ check "without the token files kustomize fails, naming the file" bash -c "[ $rc 
 "$bin/rad-server" --listen 127.0.0.1:0 --data "$tmp/data" --metrics 127.0.0.1:0 >"$tmp/server.log" 2>&1 &
 server_pid=$!
 for _ in $(seq 1 100); do grep -q 'event=metrics address=' "$tmp/server.log" && break; sleep 0.05; done
-metrics=$(grep -o 'event=metrics address=[0-9.:]*' "$tmp/server.log" | cut -d= -f3)
+metrics=$(metrics_address "$tmp/server.log")
 curl -sf "http://$metrics/metrics" >"$tmp/metrics.txt"
 kill "$server_pid"
 wait "$server_pid" 2>/dev/null

@@ -172,7 +172,7 @@ expect 2 "not in range" -- "$bin/rad" submit "$scene" --priority 5000 --server "
 expect 2 "does not exist" -- "$bin/rad" watch job-999-000000 --server "$addr"
 check "nothing was queued by bad input" test "$("$bin/rad" list --server "$addr" | wc -l)" = "$before"
 expect 2 "unreachable\|failed to connect\|Connection refused\|UNAVAILABLE\|connect" -- "$bin/rad" list --server 127.0.0.1:1
-metrics=$(grep -o 'event=metrics address=[0-9.:]*' "$tmp/server.log" | tail -1 | cut -d= -f3)
+metrics=$(metrics_address "$tmp/server.log")
 curl -s "http://$metrics/metrics" > "$tmp/metrics.txt"
 check "metrics: hemicubes and rays counted, workers by kind" bash -c "grep -q '^rad_hemicubes_gathered_total [1-9]' '$tmp/metrics.txt' && grep -q '^rad_rays_traced_total [1-9]' '$tmp/metrics.txt' && grep -q '^rad_workers{kind=\"baker\"} [1-9]' '$tmp/metrics.txt' && grep -q '^rad_job_duration_seconds_count{state=\"succeeded\"} [1-9]' '$tmp/metrics.txt'"
 kill "$server_pid"
@@ -182,7 +182,7 @@ check "rad-server exits 0 on SIGTERM" test $? = 0
 # --- A worker stopped while a task outlives its --drain-seconds: it hands the task back (no
 # attempt used), exits 0 at once, and the task is queued again.
 start_server "$tmp/d4" 127.0.0.1:0 --metrics 127.0.0.1:0
-metrics=$(grep -o 'event=metrics address=[0-9.:]*' "$tmp/server.log" | tail -1 | cut -d= -f3)
+metrics=$(metrics_address "$tmp/server.log")
 "$bin/rad-baker" serve --server "$addr" --cache-dir "$tmp/cache/drain" --drain-seconds 0.3 >"$tmp/drain.log" 2>&1 &
 drainer=$!
 pids+=("$drainer")

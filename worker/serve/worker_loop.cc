@@ -54,6 +54,21 @@ struct Session {
   std::unique_ptr<pb::BlobService::Stub> blobs;
 };
 
+// Tells the server a task will not be reported done: it failed here, or (handed_back) this
+// worker is stopping before it finished, which re-queues it without using an attempt.
+grpc::Status ReportFailure(pb::WorkerService::Stub* stub, grpc::ClientContext* ctx,
+                           const std::string& worker_id, const std::string& job_id, int64_t task_id,
+                           const std::string& reason, bool handed_back) {
+  pb::FailTaskRequest req;
+  req.set_worker_id(worker_id);
+  req.set_job_id(job_id);
+  req.set_task_id(task_id);
+  req.set_reason(reason);
+  req.set_handed_back(handed_back);
+  pb::FailTaskResponse resp;
+  return stub->FailTask(ctx, req, &resp);
+}
+
 // The tasks this worker holds, shared between the loop and the drain watchdog.
 struct InHand {
   std::mutex mu;
@@ -83,15 +98,11 @@ void DrainWatchdog(const WorkerLoopOptions& o, const std::atomic<bool>* stop, In
   for (const auto& [job, task] : h->tasks) {
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
-    pb::FailTaskRequest req;
-    req.set_worker_id(h->worker_id);
-    req.set_job_id(job);
-    req.set_task_id(task);
-    req.set_reason(absl::StrCat("worker stopping: still running ", o.drain_seconds,
-                                " s after SIGTERM (--drain-seconds)"));
-    req.set_handed_back(true);
-    pb::FailTaskResponse resp;
-    const grpc::Status st = h->stub->FailTask(&ctx, req, &resp);
+    const grpc::Status st =
+        ReportFailure(h->stub, &ctx, h->worker_id, job, task,
+                      absl::StrCat("worker stopping: still running ", o.drain_seconds,
+                                   " s after SIGTERM (--drain-seconds)"),
+                      /*handed_back=*/true);
     spdlog::warn("event=handed_back job={} task={} ok={}", job, task, st.ok());
   }
   spdlog::info("event=stopped drain_timeout=true handed_back={}", h->tasks.size());
@@ -288,13 +299,8 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
             t.job_id(), t.task_id(), std::string(results[i].status().message()), o.program,
             o.server, task_files[i]);
         grpc::ClientContext fctx;
-        pb::FailTaskRequest freq;
-        freq.set_worker_id(id);
-        freq.set_job_id(t.job_id());
-        freq.set_task_id(t.task_id());
-        freq.set_reason(std::string(results[i].status().message()));
-        pb::FailTaskResponse fresp;
-        (void)s.workers->FailTask(&fctx, freq, &fresp);
+        (void)ReportFailure(s.workers.get(), &fctx, id, t.job_id(), t.task_id(),
+                            std::string(results[i].status().message()), /*handed_back=*/false);
       }
       if (creq.outcomes_size() > 0) {
         grpc::ClientContext cctx;
