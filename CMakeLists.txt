@@ -15,8 +15,7 @@ endif()
 option(RAD_SANITIZE "Build the CPU unit tests (core, tracer) with AddressSanitizer and UBSan" OFF)
 option(RAD_BUILD_GL "Build the GL baker and its tests" ON)
 
-# Warnings as errors for the project's own code only (third-party headers are SYSTEM).
-set(RAD_WARNINGS -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wno-missing-field-initializers -Werror)
+include(cmake/RadTargets.cmake)
 if(RAD_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -57,14 +56,19 @@ endforeach()
 
 enable_testing()
 
-add_subdirectory(proto)
-add_subdirectory(core)
 if(RAD_BUILD_GL)
   find_package(OpenGL REQUIRED COMPONENTS EGL OpenGL)
-  find_package(benchmark CONFIG REQUIRED)
 endif()
-# worker/ and tests/ build their GL parts only with RAD_BUILD_GL (the sanitizer build
-# still builds the CPU tracer and its tests).
+
+# Layers, bottom up (docs/architecture.md; tests/layering_test.sh enforces the direction):
+# proto < core (util < scene < bake | trace) < cas < rpc < server | worker ; client uses rpc.
+# testing/ is test-only. worker/ and tests/ build their GL parts only with RAD_BUILD_GL (the
+# sanitizer build still builds the CPU tracer and its tests).
+add_subdirectory(proto)
+add_subdirectory(core)
+add_subdirectory(cas)
+add_subdirectory(rpc)
+add_subdirectory(testing)
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(worker)

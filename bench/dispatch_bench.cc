@@ -9,11 +9,12 @@
 
 #include <spdlog/spdlog.h>
 
-#include "core/sysinfo.h"
+#include "core/util/sysinfo.h"
 #include "radiosity/v1/worker.grpc.pb.h"
-#include "server/auth.h"
+#include "rpc/auth.h"
 #include "server/grpc_services.h"
 #include "server/render_service.h"
+#include "testing/noop_jobs.h"
 
 namespace rad {
 namespace fs = std::filesystem;
@@ -90,7 +91,7 @@ int DispatchBench(const DispatchBenchOptions& o) {
     w.id = first.worker_id();
   }
   const int64_t rss_connected = RssBytes();
-  auto job = (*service)->CreateNoopJob(o.tasks, 0);
+  auto job = testing::CreateNoopJob(service->get(), o.tasks, 0);
   if (!job.ok()) return 1;
 
   std::atomic<int64_t> done{0}, lease_calls{0}, empty_leases{0};

@@ -9,8 +9,8 @@
 // Protobuf (via baker.h) before OpenImageIO: OIIO's byte-swap helpers hide <byteswap.h>'s.
 #include "bench/dispatch_bench.h"
 #include "bench/trace_vs_embree.h"
-#include "core/image_io.h"
-#include "core/sysinfo.h"
+#include "core/scene/image_io.h"
+#include "core/util/sysinfo.h"
 #include "worker/bake/baker.h"
 #include "worker/trace/render.h"
 
@@ -31,9 +31,9 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "core/probes.h"
-#include "core/scene_loader.h"
-#include "tests/test_scenes.h"
+#include "core/bake/probes.h"
+#include "core/scene/scene_loader.h"
+#include "testing/test_scenes.h"
 
 namespace rad {
 namespace {

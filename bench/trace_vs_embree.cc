@@ -18,11 +18,11 @@
 #include <nlohmann/json.hpp>
 
 #include "bench/trace_vs_embree.h"
-#include "core/octree.h"
-#include "core/procedural.h"
-#include "core/scene_loader.h"
-#include "core/sysinfo.h"
-#include "tests/embree_oracle.h"
+#include "core/scene/scene_loader.h"
+#include "core/trace/octree.h"
+#include "core/util/sysinfo.h"
+#include "testing/embree_oracle.h"
+#include "testing/procedural.h"
 
 namespace rad {
 namespace {

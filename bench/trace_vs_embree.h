@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "core/octree.h"
+#include "core/trace/octree.h"
 
 namespace rad {
 

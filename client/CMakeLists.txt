@@ -1,9 +1,4 @@
-# The thin client: rad (and the client calls the tests and benchmarks use).
-add_library(rad_client STATIC client.cc)
-target_include_directories(rad_client PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_options(rad_client PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad_client PUBLIC rad_convert rad_core)
-
-add_executable(rad main.cc)
-target_compile_options(rad PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad PRIVATE rad_client CLI11::CLI11)
+# The thin client: rad (and the client calls the tests and benchmarks use). Links rad_rpc and
+# the scene layer only: no solver, no tracer, no GL (tests/layering_test.sh checks the link).
+rad_library(rad_client SOURCES client.cc DEPS rad_rpc rad_scene)
+rad_executable(rad SOURCES main.cc DEPS rad_client CLI11::CLI11)

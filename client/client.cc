@@ -6,10 +6,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "core/scene_files.h"
+#include "core/scene/scene_files.h"
 #include "radiosity/v1/blob.grpc.pb.h"
-#include "server/blob_service.h"
-#include "server/convert.h"
+#include "rpc/blob_client.h"
+#include "rpc/convert.h"
+#include "rpc/grpc_status.h"
 
 namespace rad {
 namespace fs = std::filesystem;

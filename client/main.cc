@@ -23,12 +23,12 @@
 
 #include "absl/strings/str_cat.h"
 #include "client/client.h"
-#include "core/crash.h"
-#include "core/exit_codes.h"
-#include "core/job_spec.h"
-#include "core/sysinfo.h"
-#include "server/auth.h"
-#include "server/convert.h"
+#include "core/scene/job_spec.h"
+#include "core/util/crash.h"
+#include "core/util/exit_codes.h"
+#include "core/util/sysinfo.h"
+#include "rpc/auth.h"
+#include "rpc/convert.h"
 
 namespace fs = std::filesystem;
 namespace pb = radiosity::v1;

@@ -1,48 +1,36 @@
-add_library(rad_core STATIC
-  atlas.cc
-  bake_report.cc
-  baked_scene.cc
-  brdf.cc
-  crash.cc
-  file_util.cc
-  direct_light.cc
-  image_io.cc
-  job_spec.cc
-  lightmap.cc
-  logging.cc
-  octree.cc
-  octree_avx2.cc
-  probes.cc
-  procedural.cc
-  radiosity_solver.cc
-  scene.cc
-  scene_loader.cc
-  scene_files.cc
-  sysinfo.cc)
-target_include_directories(rad_core PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_options(rad_core PRIVATE ${RAD_WARNINGS})
+# core/: no GL, no gRPC. Four libraries, each using only those before it:
+# util < scene < bake, trace (bake and trace do not know each other).
+rad_library(rad_util
+  SOURCES util/crash.cc util/file_util.cc util/logging.cc util/sysinfo.cc
+  DEPS absl::status absl::statusor absl::strings glm::glm spdlog::spdlog)
+target_compile_definitions(rad_util PUBLIC RAD_VERSION="${PROJECT_VERSION}" RAD_GIT_COMMIT="${RAD_GIT_COMMIT}")
+
+rad_library(rad_scene
+  SOURCES scene/scene.cc scene/scene_loader.cc scene/obj_loader.cc scene/gltf_loader.cc
+          scene/texture_decode.cc scene/scene_files.cc scene/image_io.cc
+          scene/job_spec.cc
+  DEPS rad_util rad_proto nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO
+       tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF)
+
+rad_library(rad_bake_core
+  SOURCES bake/atlas.cc bake/lightmap.cc bake/radiosity_solver.cc bake/direct_light.cc
+          bake/probes.cc bake/bake_report.cc bake/baked_scene.cc bake/bake_pipeline.cc
+  DEPS rad_scene)
+
+rad_library(rad_trace_core
+  SOURCES trace/octree.cc trace/octree_avx2.cc trace/brdf.cc trace/tiles.cc
+  DEPS rad_scene Threads::Threads)
 # The octree's 8-wide box tests use GCC vector extensions; -O3 lets them vectorise.
 # octree_avx2.cc is the same kernel for AVX2 CPUs (picked at run time); no FMA contraction,
 # so both kernels give bit-identical hits.
-set_source_files_properties(octree.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi;-ffp-contract=off")
-set_source_files_properties(octree_avx2.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi;-ffp-contract=off;-mavx2;-mfma")
-target_link_libraries(rad_core PUBLIC rad_proto absl::status absl::statusor absl::strings glm::glm
-  nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF
-  spdlog::spdlog)
-target_compile_definitions(rad_core PUBLIC RAD_VERSION="${PROJECT_VERSION}" RAD_GIT_COMMIT="${RAD_GIT_COMMIT}")
+set_source_files_properties(trace/octree.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi;-ffp-contract=off")
+set_source_files_properties(trace/octree_avx2.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi;-ffp-contract=off;-mavx2;-mfma")
 
 # Unit tests next to the code (no GL): also built with ASan/UBSan by `make test`.
-add_executable(core_tests
-  atlas_test.cc
-  brdf_test.cc
-  job_spec_test.cc
-  lightmap_test.cc
-  octree_test.cc
-  radiosity_solver_test.cc
-  scene_loader_test.cc
-  sysinfo_test.cc)
-target_compile_options(core_tests PRIVATE ${RAD_WARNINGS})
-target_link_libraries(core_tests PRIVATE rad_core GTest::gtest_main)
-target_compile_definitions(core_tests PRIVATE RAD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-include(GoogleTest)
-gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS core)
+rad_gtest(core_tests LABELS core
+  SOURCES util/sysinfo_test.cc
+          scene/job_spec_test.cc scene/scene_loader_test.cc
+          bake/atlas_test.cc bake/baked_scene_test.cc bake/lightmap_test.cc
+          bake/radiosity_solver_test.cc
+          trace/brdf_test.cc trace/octree_test.cc
+  DEPS rad_bake_core rad_trace_core rad_testing)

@@ -22,7 +22,8 @@ target_link_libraries(rad_proto PUBLIC protobuf::libprotobuf)
 # Services (messages + gRPC stubs): their own library, so code that only needs the JobSpec
 # (core, the workers' local modes) does not link gRPC.
 set(RAD_GRPC_PROTOS ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/blob.proto
-    ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/job.proto ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/worker.proto)
+    ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/job.proto ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/worker.proto
+    ${CMAKE_CURRENT_SOURCE_DIR}/radiosity/v1/planner_state.proto)
 set(RAD_GRPC_SRCS)
 foreach(proto ${RAD_GRPC_PROTOS})
   get_filename_component(name ${proto} NAME_WE)

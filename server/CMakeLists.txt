@@ -1,19 +1,18 @@
-# The service side: the content-addressed blob store and its gRPC service, the durable
-# job/task store (SQLite, WAL), the planner (RenderService), the RPC layer and rad-server.
-# No GL here. rad_convert is the one place protobuf messages convert to core types; the
-# workers and the client use it too.
-add_library(rad_convert STATIC convert.cc auth.cc blob_store.cc blob_service.cc)
-target_include_directories(rad_convert PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_options(rad_convert PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad_convert PUBLIC rad_grpc_proto rad_trace absl::status absl::statusor
-  absl::strings OpenSSL::Crypto)
+# server/: rad-server. The RPC services over a RenderService facade; its parts: the job store
+# (SQLite), the blob service over cas/, the worker registry, the planner (one file per stage,
+# planner/), live progress, metrics, retention. No GL; never includes worker/.
+rad_library(rad_server
+  SOURCES blob_service.cc job_store.cc job_progress.cc worker_registry.cc metrics.cc retention.cc
+          render_service.cc grpc_services.cc metrics_http.cc
+          planner/planner.cc planner/planner_state.cc planner/task_group.cc planner/analyse.cc
+          planner/bake_stage.cc planner/trace_stage.cc planner/write_stage.cc
+  DEPS rad_rpc rad_rpc_tasks rad_bake_core rad_trace_core SQLite::SQLite3
+       gRPC::grpc++_reflection spdlog::spdlog)
 
-add_library(rad_server STATIC job_store.cc render_service.cc grpc_services.cc metrics_http.cc)
-target_include_directories(rad_server PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_options(rad_server PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad_server PUBLIC rad_convert rad_core rad_trace SQLite::SQLite3
-  gRPC::grpc++_reflection spdlog::spdlog)
+rad_executable(rad-server SOURCES main.cc DEPS rad_server CLI11::CLI11)
 
-add_executable(rad-server main.cc)
-target_compile_options(rad-server PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad-server PRIVATE rad_server CLI11::CLI11)
+# The service side (no GL): blob store and BlobService over loopback gRPC, the job store, the
+# RenderService with in-process workers. Also under ASan/UBSan.
+rad_gtest(service_tests LABELS service TIMEOUT 300
+  SOURCES blob_service_test.cc job_store_test.cc render_service_test.cc
+  DEPS rad_server rad_testing_service)

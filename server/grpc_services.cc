@@ -8,8 +8,9 @@
 #include <grpcpp/health_check_service_interface.h>
 
 #include "absl/strings/str_cat.h"
-#include "core/file_util.h"
-#include "server/convert.h"
+#include "core/util/file_util.h"
+#include "rpc/convert.h"
+#include "rpc/grpc_status.h"
 
 namespace rad {
 namespace pb = radiosity::v1;
@@ -32,7 +33,7 @@ class ConnectReactor final : public grpc::ServerWriteReactor<pb::ConnectResponse
       FinishOnce(a);
       return;
     }
-    auto id = s_->Connect(*req);
+    auto id = s_->workers()->Connect(*req);
     if (!id.ok()) {
       FinishOnce(ToGrpc(id.status()));
       return;
@@ -42,7 +43,7 @@ class ConnectReactor final : public grpc::ServerWriteReactor<pb::ConnectResponse
     first_.set_lease_seconds(s_->options().lease_seconds);
     writing_ = true;
     StartWrite(&first_);
-    listener_ = s_->AddWorkListener([this] { Nudge(); });
+    listener_ = s_->workers()->AddWorkListener([this] { Nudge(); });
   }
   void OnWriteDone(bool ok) override {
     if (!ok) {
@@ -60,8 +61,8 @@ class ConnectReactor final : public grpc::ServerWriteReactor<pb::ConnectResponse
   }
   void OnCancel() override { FinishOnce(grpc::Status(grpc::StatusCode::CANCELLED, "ended")); }
   void OnDone() override {
-    if (listener_ > 0) s_->RemoveWorkListener(listener_);
-    if (!id_.empty()) s_->Disconnect(id_);
+    if (listener_ > 0) s_->workers()->RemoveWorkListener(listener_);
+    if (!id_.empty()) s_->workers()->Disconnect(id_);
     delete this;
   }
 
@@ -173,7 +174,7 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::LeaseTasks(grpc::CallbackServerCont
                                                         const pb::LeaseTasksRequest* req,
                                                         pb::LeaseTasksResponse* resp) {
   if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
-  auto tasks = s_->Lease(req->worker_id(), req->max_tasks());
+  auto tasks = s_->workers()->Lease(req->worker_id(), req->max_tasks());
   if (!tasks.ok()) return Done(ctx, ToGrpc(tasks.status()));
   for (pb::Task& t : *tasks) *resp->add_tasks() = std::move(t);
   // Idle workers are nudged over their Connect stream when work arrives; the retry delay is
@@ -186,7 +187,7 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::Heartbeat(grpc::CallbackServerConte
                                                        const pb::HeartbeatRequest* req,
                                                        pb::HeartbeatResponse* resp) {
   if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
-  auto n = s_->Heartbeat(req->worker_id());
+  auto n = s_->workers()->Heartbeat(req->worker_id());
   if (!n.ok()) return Done(ctx, ToGrpc(n.status()));
   resp->set_leased_tasks(*n);
   return Done(ctx, grpc::Status::OK);
@@ -203,7 +204,7 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::CompleteTasks(grpc::CallbackServerC
   done.reserve(req->outcomes_size());
   for (const pb::TaskOutcome& o : req->outcomes())
     done.push_back({o.job_id(), o.task_id(), req->worker_id(), o.result()});
-  auto accepted = s_->Complete(req->worker_id(), done);
+  auto accepted = s_->workers()->Complete(req->worker_id(), done);
   if (!accepted.ok()) return Done(ctx, ToGrpc(accepted.status()));
   for (bool a : *accepted) resp->add_accepted(a);
   return Done(ctx, grpc::Status::OK);
@@ -213,8 +214,8 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::FailTask(grpc::CallbackServerContex
                                                       const pb::FailTaskRequest* req,
                                                       pb::FailTaskResponse*) {
   if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
-  return Done(ctx, ToGrpc(s_->Fail(req->worker_id(), req->job_id(), req->task_id(), req->reason(),
-                                   req->handed_back())));
+  return Done(ctx, ToGrpc(s_->workers()->Fail(req->worker_id(), req->job_id(), req->task_id(),
+                                              req->reason(), req->handed_back())));
 }
 
 // --- Server ---

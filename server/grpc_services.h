@@ -11,7 +11,7 @@
 
 #include "radiosity/v1/job.grpc.pb.h"
 #include "radiosity/v1/worker.grpc.pb.h"
-#include "server/auth.h"
+#include "rpc/auth.h"
 #include "server/blob_service.h"
 #include "server/render_service.h"
 

@@ -16,9 +16,9 @@
 #include <CLI/CLI.hpp>
 
 #include "absl/strings/str_cat.h"
-#include "core/crash.h"
-#include "core/logging.h"
-#include "server/auth.h"
+#include "core/util/crash.h"
+#include "core/util/logging.h"
+#include "rpc/auth.h"
 #include "server/grpc_services.h"
 #include "server/metrics_http.h"
 #include "server/render_service.h"

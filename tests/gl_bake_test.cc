@@ -6,10 +6,10 @@
 
 #include <gtest/gtest.h>
 
-#include "core/probes.h"
-#include "core/scene_loader.h"
-#include "tests/gl_fixture.h"
-#include "tests/test_scenes.h"
+#include "core/bake/probes.h"
+#include "core/scene/scene_loader.h"
+#include "testing/gl_fixture.h"
+#include "testing/test_scenes.h"
 
 namespace rad::testing {
 namespace {

@@ -3,8 +3,8 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/gl_fixture.h"
-#include "tests/test_scenes.h"
+#include "testing/gl_fixture.h"
+#include "testing/test_scenes.h"
 
 namespace rad::testing {
 namespace {

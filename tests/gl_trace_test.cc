@@ -8,8 +8,8 @@
 
 #include <gtest/gtest.h>
 
-#include "core/image_io.h"
-#include "tests/gl_fixture.h"
+#include "core/scene/image_io.h"
+#include "testing/gl_fixture.h"
 #include "worker/bake/baker.h"
 #include "worker/trace/render.h"
 

@@ -1,27 +1,26 @@
+# worker/: the two worker binaries and what they run. serve/ (the loop both share: gRPC, no
+# GL), bake/ (EGL + GL hemicubes), trace/ (the octree ray tracer on CPU threads). Task
+# handlers live in libraries so tests can run them without a server.
+
+rad_library(rad_worker_serve SOURCES serve/worker_loop.cc serve/serve_cli.cc
+  DEPS rad_rpc rad_scene spdlog::spdlog CLI11::CLI11)
+
+# The image stage: tracer (camera, shading, tiles), the local render pipeline, the tile task.
+rad_library(rad_tracer SOURCES trace/tracer.cc trace/render.cc
+  DEPS rad_trace_core rad_bake_core spdlog::spdlog Threads::Threads)
+rad_library(rad_trace_task SOURCES trace/trace_task.cc DEPS rad_tracer rad_worker_serve rad_rpc_tasks)
+rad_executable(rad-tracer SOURCES trace/main.cc DEPS rad_trace_task CLI11::CLI11)
+
+# The tracer's CPU tests (octree against Embree as an oracle, shading, tiles); also under
+# ASan/UBSan.
+rad_gtest(trace_tests LABELS trace TIMEOUT 900
+  SOURCES ${PROJECT_SOURCE_DIR}/core/trace/octree_embree_test.cc trace/tracer_test.cc
+  DEPS rad_tracer rad_testing embree)
+
 if(RAD_BUILD_GL)
-# The GL side: EGL context, hemicube gatherer, the bake pipeline and rad-baker.
-add_library(rad_bake STATIC bake/egl_context.cc bake/gl_gatherer.cc bake/baker.cc)
-target_include_directories(rad_bake PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_options(rad_bake PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad_bake PUBLIC rad_core OpenGL::EGL OpenGL::OpenGL spdlog::spdlog)
-
-add_executable(rad-baker bake/main.cc bake/bake_task.cc)
-target_compile_options(rad-baker PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad-baker PRIVATE rad_bake rad_worker_serve CLI11::CLI11)
+  # The GL side: EGL context, hemicube gatherer, the local bake, the gather task, rad-baker.
+  rad_library(rad_bake SOURCES bake/egl_context.cc bake/gl_gatherer.cc bake/baker.cc
+    DEPS rad_bake_core OpenGL::EGL OpenGL::OpenGL spdlog::spdlog)
+  rad_library(rad_bake_task SOURCES bake/bake_task.cc DEPS rad_bake rad_worker_serve rad_rpc_tasks)
+  rad_executable(rad-baker SOURCES bake/main.cc DEPS rad_bake_task CLI11::CLI11)
 endif()
-
-# The CPU side of the image stage: octree ray tracer over the baked lightmaps, rad-tracer.
-add_library(rad_trace STATIC trace/tracer.cc trace/render.cc)
-target_include_directories(rad_trace PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_options(rad_trace PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad_trace PUBLIC rad_core spdlog::spdlog Threads::Threads)
-
-# The serve mode shared by both workers (gRPC, no GL); the handlers live with their worker.
-add_library(rad_worker_serve STATIC serve/worker_loop.cc serve/serve_cli.cc)
-target_include_directories(rad_worker_serve PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_options(rad_worker_serve PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad_worker_serve PUBLIC rad_convert rad_core spdlog::spdlog CLI11::CLI11)
-
-add_executable(rad-tracer trace/main.cc trace/trace_task.cc)
-target_compile_options(rad-tracer PRIVATE ${RAD_WARNINGS})
-target_link_libraries(rad-tracer PRIVATE rad_trace rad_worker_serve CLI11::CLI11)

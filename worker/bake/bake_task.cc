@@ -6,10 +6,10 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
-#include "core/file_util.h"
-#include "core/job_spec.h"
-#include "core/scene_loader.h"
-#include "server/convert.h"
+#include "core/bake/bake_pipeline.h"
+#include "core/util/file_util.h"
+#include "rpc/convert.h"
+#include "rpc/task_codec.h"
 
 namespace rad {
 namespace fs = std::filesystem;
@@ -41,25 +41,15 @@ absl::StatusOr<std::string> BakeTaskHandler::Run(const pb::Task& task, const Blo
     auto c = std::make_unique<Context>();
     SceneLimits limits;
     limits.confine_to_directory = true;
-    auto scene = LoadScene((fs::path(dir) / bc.scene()).string(), limits);
-    if (!scene.ok()) return scene.status();
-    c->scene = *std::move(scene);
-    auto settings = ResolveJobSpec(bc.spec(), c->scene.bounds);
-    if (!settings.ok()) return settings.status();
-    AtlasOptions ao;
-    ao.texel_size = settings->bake.texel_size;
-    ao.max_page_size = settings->bake.max_page_size;
-    auto atlas = BuildAtlas(c->scene, ao);
-    if (!atlas.ok()) return atlas.status();
-    c->atlas = *std::move(atlas);
-    GlGathererOptions go;
-    go.hemicube_resolution = settings->bake.hemicube_resolution;
-    go.batch_size = settings->bake.batch_size;
-    auto gatherer = GlGatherer::Create(c->scene, c->atlas, go);
+    auto bake = PrepareBake((fs::path(dir) / bc.scene()).string(), bc.spec(), limits);
+    if (!bake.ok()) return bake.status();
+    c->bake = *std::move(bake);
+    auto gatherer = GlGatherer::Create(c->bake.scene, c->bake.atlas,
+                                       GlGathererOptions::ForBake(c->bake.settings.bake));
     if (!gatherer.ok()) return gatherer.status();
     c->gatherer = *std::move(gatherer);
     spdlog::info("event=bake_context job={} scene={} triangles={} texels={}", task.job_id(),
-                 bc.scene(), c->scene.TriangleCount(), c->atlas.texels.size());
+                 bc.scene(), c->bake.scene.TriangleCount(), c->bake.atlas.texels.size());
     ctx_ = std::move(c);
     context_sha_ = g.context().sha256();
   }

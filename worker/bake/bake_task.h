@@ -1,5 +1,6 @@
 // A baker's serve-mode work: "gather" tasks (worker.proto GatherTask) on the GL gatherer.
-// The scene, atlas and gatherer are built once per bake context and kept for the job's
+// The scene, atlas and gatherer are built once per bake context (the bake pipeline's
+// prepare half, core/bake/bake_pipeline.h) and kept for the job's
 // following tasks; the previous pass's lightmap is uploaded once per pass. Results are
 // bit-identical to the same points gathered in a local bake (GlGatherer's contract).
 // Knows GL, not gRPC. One thread (the one whose EGL context is current).
@@ -8,8 +9,7 @@
 #include <memory>
 #include <string>
 
-#include "core/atlas.h"
-#include "core/scene.h"
+#include "core/bake/bake_pipeline.h"
 #include "worker/bake/egl_context.h"
 #include "worker/bake/gl_gatherer.h"
 #include "worker/serve/worker_loop.h"
@@ -25,8 +25,7 @@ class BakeTaskHandler final : public TaskHandler {
 
  private:
   struct Context {
-    Scene scene;
-    Atlas atlas;
+    PreparedBake bake;  // scene, settings, atlas (the gatherer refers to them)
     std::unique_ptr<GlGatherer> gatherer;
     std::string lightmap_sha;
   };

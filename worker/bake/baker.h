@@ -1,6 +1,5 @@
-// The whole bake in one process: load and validate the scene, resolve the spec, build the
-// atlas, solve on GL, evaluate probes, write lightmaps, the baked glTF and report.json.
-// Used by `rad-baker bake`, rad-bench and the GL tests.
+// `rad-baker bake`: the bake pipeline (core/bake/bake_pipeline.h) in one process with the GL
+// gatherer. Used by rad-baker, rad-bench and the GL tests.
 #pragma once
 
 #include <functional>
@@ -9,12 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/status/statusor.h"
-#include "core/atlas.h"
-#include "core/job_spec.h"
-#include "core/probes.h"
-#include "core/radiosity_solver.h"
-#include "core/scene.h"
-#include "core/scene_loader.h"
+#include "core/bake/bake_pipeline.h"
 #include "worker/bake/egl_context.h"
 #include "worker/bake/gl_gatherer.h"
 
@@ -30,9 +24,7 @@ struct BakeJob {
 };
 
 struct BakeRun {
-  Scene scene;
-  JobSettings settings;
-  Atlas atlas;
+  PreparedBake bake;  // scene, resolved settings, atlas
   SolveResult solve;
   std::vector<ProbeResult> probes;
   GlGathererStats gl;
@@ -40,8 +32,5 @@ struct BakeRun {
 };
 
 absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl);
-
-// Peak resident memory of this process so far, bytes (getrusage).
-int64_t PeakMemoryBytes();
 
 }  // namespace rad

@@ -9,8 +9,8 @@
 #include <GL/glcorearb.h>
 
 #include "absl/strings/str_cat.h"
-#include "core/check.h"
-#include "core/job_spec.h"
+#include "core/scene/job_spec.h"
+#include "core/util/check.h"
 
 namespace rad {
 namespace {
@@ -215,6 +215,13 @@ glm::mat4 FaceMatrix(const Face& f, float n) {
 }
 
 }  // namespace
+
+GlGathererOptions GlGathererOptions::ForBake(const BakeSettings& bake) {
+  GlGathererOptions o;
+  o.hemicube_resolution = bake.hemicube_resolution;
+  o.batch_size = bake.batch_size;
+  return o;
+}
 
 absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scene,
                                                                const Atlas& atlas,

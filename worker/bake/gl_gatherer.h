@@ -20,10 +20,11 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/atlas.h"
-#include "core/direct_light.h"
-#include "core/radiosity_solver.h"
-#include "core/scene.h"
+#include "core/bake/atlas.h"
+#include "core/bake/direct_light.h"
+#include "core/bake/radiosity_solver.h"
+#include "core/scene/job_spec.h"
+#include "core/scene/scene.h"
 
 namespace rad {
 
@@ -44,6 +45,9 @@ struct GlGathererOptions {
   // is the same, only slower).
   bool cull = true;
   int max_analytic_emitters = 4096;
+  // The options a bake's resolved settings ask for (hemicube_resolution, batch_size); the
+  // rest at their defaults. Every bake front end builds its gatherer from this.
+  static GlGathererOptions ForBake(const BakeSettings& bake);
 };
 
 struct GlGathererStats {

@@ -12,10 +12,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
-#include "core/crash.h"
-#include "core/exit_codes.h"
-#include "core/job_spec.h"
-#include "core/logging.h"
+#include "core/scene/job_spec.h"
+#include "core/util/crash.h"
+#include "core/util/exit_codes.h"
+#include "core/util/logging.h"
+#include "rpc/convert.h"
 #include "worker/bake/bake_task.h"
 #include "worker/bake/baker.h"
 #include "worker/bake/egl_context.h"
@@ -72,7 +73,7 @@ int main(int argc, char** argv) {
           ctx = *std::move(c);
           caps->set_kind(radiosity::v1::WORKER_KIND_BAKER);
           // Bit-identical bakes need the same renderer and driver version.
-          caps->set_gl_renderer(absl::StrCat(ctx->renderer(), " / ", ctx->version()));
+          caps->set_gl_renderer(rad::GlRendererId(ctx->renderer(), ctx->version()));
           caps->set_threads(1);
           spdlog::info("gl_renderer=\"{}\" gl_version=\"{}\" egl_platform={}", ctx->renderer(),
                        ctx->version(), ctx->platform());

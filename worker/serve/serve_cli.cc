@@ -10,9 +10,9 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
-#include "core/exit_codes.h"
-#include "core/sysinfo.h"
-#include "server/auth.h"
+#include "core/util/exit_codes.h"
+#include "core/util/sysinfo.h"
+#include "rpc/auth.h"
 
 namespace rad {
 namespace {

@@ -14,14 +14,14 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
-#include "core/crash.h"
-#include "core/file_util.h"
-#include "core/scene_files.h"
+#include "core/scene/scene_files.h"
+#include "core/util/crash.h"
+#include "core/util/file_util.h"
 #include "radiosity/v1/blob.grpc.pb.h"
 #include "radiosity/v1/worker.grpc.pb.h"
-#include "server/auth.h"
-#include "server/blob_service.h"
-#include "server/convert.h"
+#include "rpc/auth.h"
+#include "rpc/blob_client.h"
+#include "rpc/convert.h"
 
 namespace rad {
 namespace fs = std::filesystem;

@@ -13,8 +13,8 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "cas/blob_store.h"
 #include "radiosity/v1/worker.pb.h"
-#include "server/blob_store.h"
 
 namespace rad {
 

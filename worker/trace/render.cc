@@ -1,5 +1,6 @@
 #include "worker/trace/render.h"
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -8,9 +9,9 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
-#include "core/image_io.h"
-#include "core/scene_loader.h"
-#include "core/sysinfo.h"
+#include "core/scene/image_io.h"
+#include "core/scene/scene_loader.h"
+#include "core/util/sysinfo.h"
 
 namespace rad {
 namespace fs = std::filesystem;
@@ -19,15 +20,6 @@ namespace {
 
 double Seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
-
-nlohmann::json StatsJson(const TraceStats& s) {
-  return {{"samples", s.samples},
-          {"reflection_rays", s.reflection_rays},
-          {"shadow_rays", s.shadow_rays},
-          {"glossy_branches", s.glossy_branches},
-          {"mirror_bounces", s.mirror_bounces},
-          {"non_finite_samples", s.non_finite_samples}};
 }
 
 nlohmann::json OctreeJson(const OctreeStats& s) {
@@ -47,42 +39,6 @@ nlohmann::json OctreeJson(const OctreeStats& s) {
 }
 
 }  // namespace
-
-nlohmann::json TraceResultsJson(const TraceStats& stats, const JobSettings& s, bool has_specular,
-                                bool has_emitters, const std::vector<vec3>& rgb,
-                                const std::vector<float>& variance, double render_seconds) {
-  nlohmann::json out;
-  // Every ray actually shot: primary rays outside the background tiles, reflection rays,
-  // shadow rays.
-  const int64_t rays =
-      stats.samples - stats.untraced_samples + stats.reflection_rays + stats.shadow_rays;
-  out["rays"] = StatsJson(stats);
-  out["rays"]["traced_total"] = rays;
-  out["rays"]["per_second"] = render_seconds > 0 ? rays / render_seconds : 0.0;
-  nlohmann::json skipped = {{"background_tiles", stats.background_tiles},
-                            {"background_samples", stats.background_samples},
-                            {"emitter_hits_unshaded", stats.emitter_hits},
-                            {"back_face_hits_black", stats.back_face_hits},
-                            {"depth_limited", stats.depth_limited}};
-  if (!has_specular)
-    skipped["reflection_rays"] = "no glossy or specular material: no reflection rays";
-  else if (s.trace.max_depth == 0)
-    skipped["reflection_rays"] = "trace.max_depth is 0: no reflection rays";
-  if (!has_emitters) skipped["highlights"] = "no emitters: no highlight samples";
-  out["skipped"] = skipped;
-  const ImageError err = EstimateImageError(rgb, variance);
-  if (s.image.samples_per_pixel > 1) {
-    out["estimated_error"] = {{"rmse", err.rmse},
-                              {"mean_relative_stderr", err.mean_relative_stderr},
-                              {"basis", "per-pixel sample variance of luminance / samples"}};
-  } else {
-    out["estimated_error"] = {
-        {"rmse", nullptr},
-        {"mean_relative_stderr", nullptr},
-        {"basis", "image.samples_per_pixel = 1: no per-pixel variance to estimate from"}};
-  }
-  return out;
-}
 
 absl::StatusOr<LoadedBake> LoadBake(const std::string& baked_dir, const std::string& spec_path,
                                     int threads) {
@@ -151,11 +107,7 @@ absl::Status RunRender(const RenderJob& job) {
       {"scene", loaded->bake_report.value("scene", nlohmann::json::object())},
       {"gl_renderer",
        loaded->bake_report.contains("gl") ? loaded->bake_report["gl"].value("renderer", "") : ""}};
-  const nlohmann::json all = SettingsToJson(s);
-  report["settings"] = {{"camera", all["camera"]},
-                        {"image", all["image"]},
-                        {"trace", all["trace"]},
-                        {"seed", all["seed"]}};
+  report["settings"] = TraceSettingsJson(s);
   report["octree"] = OctreeJson(os);
   report["device"] = {{"cpu", CpuModel()},
                       {"threads", job.threads > 0 ? job.threads : UsableCores()}};
@@ -168,13 +120,13 @@ absl::Status RunRender(const RenderJob& job) {
     std::vector<TileRect> tiles = tracer.Tiles();
     if (job.tile) {
       const TileRect t = *job.tile;
-      if (t.x0 < 0 || t.y0 < 0 || t.x0 >= s.image.width || t.y0 >= s.image.height ||
-          t.x0 % s.trace.tile_size || t.y0 % s.trace.tile_size)
+      auto it = std::find_if(tiles.begin(), tiles.end(),
+                             [&](const TileRect& r) { return r.x0 == t.x0 && r.y0 == t.y0; });
+      if (it == tiles.end())
         return absl::InvalidArgumentError(absl::StrCat(
             "--tile ", t.x0, ",", t.y0, ": must be a tile corner (multiples of trace.tile_size=",
             s.trace.tile_size, ") inside the ", s.image.width, "x", s.image.height, " image"));
-      tiles = {TileRect{t.x0, t.y0, std::min(s.trace.tile_size, s.image.width - t.x0),
-                        std::min(s.trace.tile_size, s.image.height - t.y0)}};
+      tiles = {*it};
     }
     const auto start = std::chrono::steady_clock::now();
     auto last_log = start;

@@ -31,12 +31,6 @@ struct LoadedBake {
   double load_seconds = 0;
   nlohmann::json bake_report;
 };
-// The image stage's report sections "rays", "skipped" and "estimated_error"
-// (docs/report.md), from the stats and pixels of all tiles.
-nlohmann::json TraceResultsJson(const TraceStats& stats, const JobSettings& settings,
-                                bool has_specular, bool has_emitters, const std::vector<vec3>& rgb,
-                                const std::vector<float>& variance, double render_seconds);
-
 absl::StatusOr<LoadedBake> LoadBake(const std::string& baked_dir, const std::string& spec_path,
                                     int threads);
 

@@ -8,8 +8,9 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
-#include "core/file_util.h"
-#include "server/convert.h"
+#include "core/util/file_util.h"
+#include "rpc/convert.h"
+#include "rpc/task_codec.h"
 
 namespace rad {
 namespace fs = std::filesystem;

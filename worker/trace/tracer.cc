@@ -7,25 +7,10 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
-#include "core/check.h"
-#include "core/sysinfo.h"
+#include "core/util/check.h"
+#include "core/util/sysinfo.h"
 
 namespace rad {
-
-void TraceStats::Add(const TraceStats& o) {
-  samples += o.samples;
-  reflection_rays += o.reflection_rays;
-  shadow_rays += o.shadow_rays;
-  background_samples += o.background_samples;
-  background_tiles += o.background_tiles;
-  untraced_samples += o.untraced_samples;
-  back_face_hits += o.back_face_hits;
-  emitter_hits += o.emitter_hits;
-  glossy_branches += o.glossy_branches;
-  mirror_bounces += o.mirror_bounces;
-  depth_limited += o.depth_limited;
-  non_finite_samples += o.non_finite_samples;
-}
 
 // ---------------------------------------------------------------------------------------------
 // Camera
@@ -191,13 +176,7 @@ absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lig
 }
 
 std::vector<TileRect> Tracer::Tiles() const {
-  std::vector<TileRect> tiles;
-  const int ts = settings_.trace.tile_size;
-  for (int y = 0; y < camera_.height; y += ts)
-    for (int x = 0; x < camera_.width; x += ts)
-      tiles.push_back(
-          TileRect{x, y, std::min(ts, camera_.width - x), std::min(ts, camera_.height - y)});
-  return tiles;
+  return PlanTiles(camera_.width, camera_.height, settings_.trace.tile_size);
 }
 
 SurfaceBsdf Tracer::BsdfAt(uint32_t tri, float b1, float b2) const {
@@ -463,35 +442,15 @@ std::vector<vec3> Tracer::RenderOctreeView() const {
 
 RenderedImage RenderTiles(const Tracer& tracer, const std::vector<TileRect>& tiles, int threads,
                           const std::function<void(size_t, size_t)>& progress) {
-  RenderedImage out;
-  if (tiles.empty()) return out;
-  int x0 = tiles[0].x0, y0 = tiles[0].y0, x1 = x0, y1 = y0;
-  for (const TileRect& t : tiles) {
-    x0 = std::min(x0, t.x0);
-    y0 = std::min(y0, t.y0);
-    x1 = std::max(x1, t.x0 + t.width);
-    y1 = std::max(y1, t.y0 + t.height);
-  }
-  out.rect = TileRect{x0, y0, x1 - x0, y1 - y0};
-  const size_t pixels = static_cast<size_t>(out.rect.width) * out.rect.height;
-  out.rgb.assign(pixels, vec3(0.0f));
-  out.variance.assign(pixels, 0.0f);
+  RenderedImage out = BlankImageFor(tiles);
   std::mutex mu;
   std::atomic<size_t> next{0};
   size_t done = 0;
   auto work = [&] {
     for (size_t i; (i = next.fetch_add(1)) < tiles.size();) {
       const TileResult r = tracer.RenderTile(tiles[i]);
-      for (int y = 0; y < r.rect.height; ++y)
-        for (int x = 0; x < r.rect.width; ++x) {
-          const size_t dst =
-              static_cast<size_t>(r.rect.y0 - y0 + y) * out.rect.width + (r.rect.x0 - x0 + x);
-          const size_t src = static_cast<size_t>(y) * r.rect.width + x;
-          out.rgb[dst] = r.rgb[src];
-          out.variance[dst] = r.variance[src];
-        }
       std::lock_guard<std::mutex> lock(mu);
-      out.stats.Add(r.stats);
+      PasteTile(r, &out);
       ++done;
       if (progress) progress(done, tiles.size());
     }
@@ -502,28 +461,6 @@ RenderedImage RenderTiles(const Tracer& tracer, const std::vector<TileRect>& til
   work();
   for (auto& t : pool) t.join();
   return out;
-}
-
-ImageError EstimateImageError(const std::vector<vec3>& rgb, const std::vector<float>& variance) {
-  ImageError e;
-  if (rgb.empty()) return e;
-  double mean = 0, var = 0;
-  for (size_t i = 0; i < rgb.size(); ++i) {
-    mean += Luminance(rgb[i]);
-    var += variance[i];
-  }
-  mean /= static_cast<double>(rgb.size());
-  e.rmse = std::sqrt(var / static_cast<double>(rgb.size()));
-  double rel = 0;
-  int64_t count = 0;
-  for (size_t i = 0; i < rgb.size(); ++i) {
-    const double l = Luminance(rgb[i]);
-    if (l <= 1e-3 * mean || l <= 0) continue;
-    rel += std::sqrt(variance[i]) / l;
-    ++count;
-  }
-  e.mean_relative_stderr = count > 0 ? rel / static_cast<double>(count) : 0;
-  return e;
 }
 
 }  // namespace rad

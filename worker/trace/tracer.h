@@ -19,40 +19,14 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
-#include "core/brdf.h"
-#include "core/job_spec.h"
-#include "core/lightmap.h"
-#include "core/octree.h"
-#include "core/scene.h"
+#include "core/bake/lightmap.h"
+#include "core/scene/job_spec.h"
+#include "core/scene/scene.h"
+#include "core/trace/brdf.h"
+#include "core/trace/octree.h"
+#include "core/trace/tiles.h"
 
 namespace rad {
-
-struct TraceStats {
-  int64_t samples = 0;             // camera samples (primary rays)
-  int64_t reflection_rays = 0;     // specular/glossy rays after the primary hit
-  int64_t shadow_rays = 0;         // emitter-area samples for highlights
-  int64_t background_samples = 0;  // primary rays that hit nothing (fast path)
-  int64_t background_tiles = 0;    // tiles whose pixels cannot see the scene (not traced)
-  int64_t untraced_samples = 0;    // samples of those tiles (counted in background_samples)
-  int64_t back_face_hits = 0;      // shaded black (DESIGN.md)
-  int64_t emitter_hits = 0;        // emission + lightmap only, no specular shading
-  int64_t glossy_branches = 0;     // first glossy hits that shot trace.glossy_rays rays
-  int64_t mirror_bounces = 0;
-  int64_t depth_limited = 0;       // specular hits at trace.max_depth (not reflected further)
-  int64_t non_finite_samples = 0;  // samples that were NaN/Inf and dropped (should stay 0)
-  void Add(const TraceStats& o);
-};
-
-struct TileRect {
-  int x0 = 0, y0 = 0, width = 0, height = 0;
-};
-
-struct TileResult {
-  TileRect rect;
-  std::vector<vec3> rgb;        // width * height, row-major, top row first
-  std::vector<float> variance;  // variance of each pixel's mean luminance (sample variance / n)
-  TraceStats stats;
-};
 
 struct PinholeCamera {
   vec3 position{0.0f}, forward{0, 0, 1}, right{1, 0, 0}, up{0, 1, 0};
@@ -117,21 +91,7 @@ class Tracer {
 // Tiles rendered on `threads` threads (0 = all cores) and assembled into the image of
 // their bounding rectangle (the whole image for Tiles(), one tile for render-tile).
 // `progress(done, total)` is called after each tile, under a lock.
-struct RenderedImage {
-  TileRect rect;                // what the pixels cover
-  std::vector<vec3> rgb;        // rect.width * rect.height, top row first
-  std::vector<float> variance;  // per pixel, as TileResult::variance
-  TraceStats stats;
-};
 RenderedImage RenderTiles(const Tracer& tracer, const std::vector<TileRect>& tiles, int threads,
                           const std::function<void(size_t, size_t)>& progress = {});
-
-// Luminance statistics of an image's per-pixel variance: the estimated error of the image.
-struct ImageError {
-  double rmse = 0;                  // sqrt(mean variance of the pixel means), luminance
-  double mean_relative_stderr = 0;  // mean of stderr / mean over pixels brighter than 1e-3 x
-                                    // the image mean
-};
-ImageError EstimateImageError(const std::vector<vec3>& rgb, const std::vector<float>& variance);
 
 }  // namespace rad

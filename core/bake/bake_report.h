@@ -1,0 +1,47 @@
+// The bake's outputs, shared by the local bake (rad-baker bake) and the service (rad-server,
+// whose solve runs on its workers): the report.json contents (docs/report.md) and the files
+// (lightmaps/*.exr, scene.gltf with scene.bin and textures). No GL here.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/status/statusor.h"
+#include "core/bake/atlas.h"
+#include "core/bake/probes.h"
+#include "core/bake/radiosity_solver.h"
+#include "core/scene/job_spec.h"
+#include "core/scene/scene.h"
+
+namespace rad {
+
+struct BakeReportInputs {
+  const Scene* scene = nullptr;
+  const JobSettings* settings = nullptr;
+  const Atlas* atlas = nullptr;
+  const SolveResult* solve = nullptr;
+  const std::vector<ProbeResult>* probes = nullptr;
+  std::string scene_label;  // the scene's path (local) or submitted name (service)
+  std::string gl_renderer, gl_version, gl_platform;
+  int64_t chunks_drawn = 0, chunks_culled = 0;  // frustum culling of triangle chunks
+  double bake_seconds = 0;                      // the solve's wall time
+};
+
+// Everything but "outputs", "timing" and "peak_memory_bytes" (the caller's).
+nlohmann::json BakeReport(const BakeReportInputs& in);
+
+// The probes of the spec, evaluated on the solved lightmap.
+std::vector<ProbeResult> EvaluateProbes(const Scene& scene, const Atlas& atlas,
+                                        const JobSettings& settings, const Lightmap& lightmap);
+
+// Writes DIR/lightmaps/page_*.exr and DIR/scene.gltf (+ scene.bin, textures); returns the
+// report's "outputs" object. INTERNAL if a lightmap value is not finite (a bug).
+absl::StatusOr<nlohmann::json> WriteBakeFiles(const Scene& scene, const Atlas& atlas,
+                                              const Lightmap& lightmap, const std::string& dir);
+
+// Writes `report` as DIR/report.json (2-space indented, newline-terminated).
+absl::Status WriteReportJson(const nlohmann::json& report, const std::string& dir);
+
+}  // namespace rad

@@ -1,0 +1,38 @@
+// The exact unoccluded direct term of a scene's emitters at a point: sum over emitting
+// triangles of Ke x the point-to-polygon form factor (Baum et al. 1989) of the triangle
+// clipped to the receiver's hemisphere, in double (REFERENCES.md). Used by the GL gatherer
+// (to replace the hemicube's aliased view of small emitters) and by the radiosity solve's
+// adaptive sampling (core/radiosity_solver.h), on the server as in a local bake, so both
+// compute the same values. CPU only; thread-safe after construction.
+#pragma once
+
+#include <vector>
+
+#include "core/bake/radiosity_solver.h"
+#include "core/scene/scene.h"
+#include "core/util/math.h"
+
+namespace rad {
+
+class AnalyticDirectLight {
+ public:
+  // Collects the scene's emitting triangles; enabled() is false with more than
+  // max_emitters of them (the cost is points x emitters).
+  AnalyticDirectLight(const Scene& scene, int max_emitters);
+  bool enabled() const { return enabled_; }
+  int emitter_count() const { return static_cast<int>(emitters_.size()); }
+  vec3 At(const GatherPoint& p) const;
+  // Gatherer::UnoccludedDirect: false (and nothing computed) when disabled, without emitters
+  // or when points x emitters exceeds 2e9.
+  bool Evaluate(const std::vector<GatherPoint>& points, std::vector<vec3>* out) const;
+
+ private:
+  struct Emitter {
+    dvec3 v[3];
+    vec3 ke;
+  };
+  std::vector<Emitter> emitters_;
+  bool enabled_ = false;
+};
+
+}  // namespace rad

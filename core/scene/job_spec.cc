@@ -1,0 +1,290 @@
+#include "core/scene/job_spec.h"
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include <google/protobuf/util/json_util.h>
+
+#include "absl/strings/str_cat.h"
+
+namespace rad {
+namespace {
+
+using radiosity::v1::JobSpec;
+
+absl::Status FieldError(const std::string& field, double value, const std::string& rule) {
+  return absl::InvalidArgumentError(absl::StrCat(field, "=", value, ": ", rule));
+}
+
+absl::StatusOr<dvec3> Vec3Field(const google::protobuf::RepeatedField<double>& f,
+                                const std::string& name, const dvec3& fallback) {
+  if (f.empty()) return fallback;
+  if (f.size() != 3)
+    return absl::InvalidArgumentError(
+        absl::StrCat(name, ": needs exactly 3 numbers, got ", f.size()));
+  dvec3 v(f[0], f[1], f[2]);
+  for (int k = 0; k < 3; ++k)
+    if (!std::isfinite(v[k]))
+      return absl::InvalidArgumentError(absl::StrCat(name, "[", k, "] is not finite"));
+  return v;
+}
+
+absl::Status IntRange(const std::string& field, int64_t v, int64_t lo, int64_t hi) {
+  if (v < lo || v > hi)
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, "=", v, ": must be in [", lo, ", ", hi, "]"));
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+int DefaultBatchSize(int n) {
+  // A hemicube layer is 3N x 2N texels of RGBA32F (twice) + DEPTH32F = 216 N^2 bytes.
+  return std::max(1, static_cast<int>((128ll << 20) / (216ll * n * n)));
+}
+
+absl::StatusOr<JobSpec> ParseJobSpecJson(const std::string& json, const std::string& source) {
+  JobSpec spec;
+  google::protobuf::util::JsonParseOptions options;
+  options.ignore_unknown_fields = false;
+  options.case_insensitive_enum_parsing = false;
+  const auto st = google::protobuf::util::JsonStringToMessage(json, &spec, options);
+  if (!st.ok())
+    return absl::InvalidArgumentError(absl::StrCat(source, ": ", std::string(st.message())));
+  return spec;
+}
+
+absl::StatusOr<JobSpec> ReadJobSpecFile(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) return absl::NotFoundError(absl::StrCat(path, ": cannot open spec file"));
+  std::stringstream ss;
+  ss << f.rdbuf();
+  if (ss.str().size() > (16u << 20))
+    return absl::ResourceExhaustedError(absl::StrCat(path, ": spec file over 16 MiB"));
+  return ParseJobSpecJson(ss.str(), path);
+}
+
+absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& bounds) {
+  JobSettings s;
+  const double diag = bounds.Diagonal();
+  // Bake.
+  const auto& b = spec.bake();
+  BakeSettings& bk = s.bake;
+  bk.texel_size = b.has_texel_size() ? b.texel_size() : (diag > 0 ? diag / 128.0 : 1.0);
+  if (!(bk.texel_size > 0) || !std::isfinite(bk.texel_size))
+    return FieldError("bake.texel_size", bk.texel_size, "must be a finite number > 0");
+  if (b.has_hemicube_resolution())
+    bk.hemicube_resolution = static_cast<int>(b.hemicube_resolution());
+  if (auto st = IntRange(
+          "bake.hemicube_resolution",
+          b.has_hemicube_resolution() ? b.hemicube_resolution() : bk.hemicube_resolution, 8, 1024);
+      !st.ok())
+    return st;
+  if (bk.hemicube_resolution % 2 != 0)
+    return FieldError("bake.hemicube_resolution", bk.hemicube_resolution,
+                      "must be even (side faces are N x N/2)");
+  if (b.has_max_passes()) {
+    if (auto st = IntRange("bake.max_passes", b.max_passes(), 1, 10000); !st.ok()) return st;
+    bk.max_passes = static_cast<int>(b.max_passes());
+  }
+  if (b.has_tolerance()) bk.tolerance = b.tolerance();
+  if (!(bk.tolerance >= 0 && bk.tolerance <= 1))
+    return FieldError("bake.tolerance", bk.tolerance, "must be in [0, 1]");
+  if (b.has_interpolation_threshold()) bk.interpolation_threshold = b.interpolation_threshold();
+  if (!(bk.interpolation_threshold >= 0 && bk.interpolation_threshold <= 10))
+    return FieldError("bake.interpolation_threshold", bk.interpolation_threshold,
+                      "must be in [0, 10]");
+  if (b.has_adaptive_step()) {
+    if (auto st = IntRange("bake.adaptive_step", b.adaptive_step(), 1, 64); !st.ok()) return st;
+    bk.adaptive_step = static_cast<int>(b.adaptive_step());
+    if ((bk.adaptive_step & (bk.adaptive_step - 1)) != 0)
+      return FieldError("bake.adaptive_step", bk.adaptive_step, "must be a power of two");
+  }
+  if (bk.interpolation_threshold == 0) bk.adaptive_step = 1;
+  if (b.has_max_page_size()) {
+    if (auto st = IntRange("bake.max_page_size", b.max_page_size(), 64, 8192); !st.ok()) return st;
+    bk.max_page_size = static_cast<int>(b.max_page_size());
+  }
+  if (b.has_batch_size()) {
+    if (auto st = IntRange("bake.batch_size", b.batch_size(), 1, 65536); !st.ok()) return st;
+    bk.batch_size = static_cast<int>(b.batch_size());
+  }
+  if (bk.batch_size == 0) bk.batch_size = DefaultBatchSize(bk.hemicube_resolution);
+  if (b.has_extrapolate()) bk.extrapolate = b.extrapolate();
+
+  // Camera: default looks at the box centre from -z far enough to see it all.
+  const auto& c = spec.camera();
+  CameraSettings& cam = s.camera;
+  if (c.has_vertical_fov_deg()) cam.vertical_fov_deg = c.vertical_fov_deg();
+  if (!(cam.vertical_fov_deg > 0 && cam.vertical_fov_deg < 180))
+    return FieldError("camera.vertical_fov_deg", cam.vertical_fov_deg, "must be in (0, 180)");
+  const dvec3 centre(bounds.Empty() ? vec3(0.0f) : bounds.Center());
+  const double half_fov = 0.5 * cam.vertical_fov_deg * kPi / 180.0;
+  const dvec3 default_pos = centre - dvec3(0, 0, (0.5 * diag) / std::tan(half_fov) + 0.5 * diag);
+  auto pos = Vec3Field(c.position(), "camera.position", default_pos);
+  if (!pos.ok()) return pos.status();
+  auto look = Vec3Field(c.look_at(), "camera.look_at", centre);
+  if (!look.ok()) return look.status();
+  auto up = Vec3Field(c.up(), "camera.up", dvec3(0, 1, 0));
+  if (!up.ok()) return up.status();
+  cam.position = *pos;
+  cam.look_at = *look;
+  cam.up = *up;
+  const dvec3 dir = cam.look_at - cam.position;
+  if (!(glm::length(dir) > 0))
+    return absl::InvalidArgumentError("camera.look_at: must differ from camera.position");
+  if (!(glm::length(cam.up) > 0) ||
+      glm::length(glm::cross(glm::normalize(dir), glm::normalize(cam.up))) < 1e-6)
+    return absl::InvalidArgumentError(
+        "camera.up: must be non-zero and not parallel to the view direction");
+
+  const auto& im = spec.image();
+  if (im.has_width()) s.image.width = static_cast<int>(im.width());
+  if (im.has_height()) s.image.height = static_cast<int>(im.height());
+  if (im.has_samples_per_pixel())
+    s.image.samples_per_pixel = static_cast<int>(im.samples_per_pixel());
+  if (auto st = IntRange("image.width", im.has_width() ? im.width() : s.image.width, 1, 16384);
+      !st.ok())
+    return st;
+  if (auto st = IntRange("image.height", im.has_height() ? im.height() : s.image.height, 1, 16384);
+      !st.ok())
+    return st;
+  if (static_cast<int64_t>(s.image.width) * s.image.height > (64ll << 20))
+    return absl::ResourceExhaustedError(absl::StrCat("image.width x image.height = ", s.image.width,
+                                                     " x ", s.image.height, ": over 64 Mpixel"));
+  if (auto st =
+          IntRange("image.samples_per_pixel",
+                   im.has_samples_per_pixel() ? im.samples_per_pixel() : s.image.samples_per_pixel,
+                   1, 65536);
+      !st.ok())
+    return st;
+
+  const auto& tr = spec.trace();
+  if (tr.has_max_depth()) s.trace.max_depth = static_cast<int>(tr.max_depth());
+  if (tr.has_glossy_rays()) s.trace.glossy_rays = static_cast<int>(tr.glossy_rays());
+  if (tr.has_tile_size()) s.trace.tile_size = static_cast<int>(tr.tile_size());
+  if (tr.has_octree_max_depth()) s.trace.octree_max_depth = static_cast<int>(tr.octree_max_depth());
+  if (tr.has_octree_leaf_size()) s.trace.octree_leaf_size = static_cast<int>(tr.octree_leaf_size());
+  if (auto st = IntRange(
+          "trace.octree_max_depth",
+          tr.has_octree_max_depth() ? tr.octree_max_depth() : s.trace.octree_max_depth, 0, 24);
+      !st.ok())
+    return st;
+  if (auto st = IntRange(
+          "trace.octree_leaf_size",
+          tr.has_octree_leaf_size() ? tr.octree_leaf_size() : s.trace.octree_leaf_size, 1, 1024);
+      !st.ok())
+    return st;
+  if (auto st = IntRange("trace.max_depth", tr.has_max_depth() ? tr.max_depth() : s.trace.max_depth,
+                         0, 64);
+      !st.ok())
+    return st;
+  if (auto st = IntRange("trace.glossy_rays",
+                         tr.has_glossy_rays() ? tr.glossy_rays() : s.trace.glossy_rays, 1, 1024);
+      !st.ok())
+    return st;
+  if (auto st = IntRange("trace.tile_size", tr.has_tile_size() ? tr.tile_size() : s.trace.tile_size,
+                         1, 4096);
+      !st.ok())
+    return st;
+
+  for (int i = 0; i < spec.probes_size(); ++i) {
+    const std::string name = absl::StrCat("probes[", i, "]");
+    auto p = Vec3Field(spec.probes(i).position(), name + ".position", dvec3(0.0));
+    if (!p.ok()) return p.status();
+    auto n = Vec3Field(spec.probes(i).normal(), name + ".normal", dvec3(0.0));
+    if (!n.ok()) return n.status();
+    if (spec.probes(i).position_size() != 3)
+      return absl::InvalidArgumentError(name + ".position: required (3 numbers)");
+    if (!(glm::length(*n) > 0))
+      return absl::InvalidArgumentError(name + ".normal: must be 3 numbers, not all zero");
+    s.probes.push_back({*p, glm::normalize(*n)});
+  }
+  s.seed = spec.seed();
+  s.bake_only = spec.bake_only();
+  return s;
+}
+
+absl::StatusOr<JobSpec> TraceSpecFromBake(const nlohmann::json& baked, const JobSpec* user,
+                                          const std::string& source) {
+  using nlohmann::json;
+  if (!baked.is_object())
+    return absl::InvalidArgumentError(absl::StrCat(source, ": bake settings are not an object"));
+  json merged = json::object();
+  for (const char* key : {"camera", "image", "trace", "seed"})
+    if (baked.contains(key)) merged[key] = baked[key];
+  if (user != nullptr) {
+    std::string text;
+    google::protobuf::util::JsonPrintOptions opt;
+    opt.preserve_proto_field_names = true;
+    if (!google::protobuf::util::MessageToJsonString(*user, &text, opt).ok())
+      return absl::InternalError("cannot print the spec");
+    const json u = json::parse(text);
+    if (u.contains("probes"))
+      return absl::InvalidArgumentError(
+          "probes: belong to the bake (rad-baker bake --spec), not to the image stage");
+    if (u.contains("bake")) {
+      const json& have = baked.contains("bake") ? baked["bake"] : json::object();
+      for (const auto& [field, value] : u["bake"].items()) {
+        const bool same = have.contains(field) &&
+                          (value.is_number() && have[field].is_number()
+                               ? std::fabs(value.get<double>() - have[field].get<double>()) <=
+                                     1e-9 * std::fabs(have[field].get<double>())
+                               : value == have[field]);
+        if (!same)
+          return absl::InvalidArgumentError(
+              absl::StrCat("bake.", field, "=", value.dump(), ": the bake in ", source, " used ",
+                           have.contains(field) ? have[field].dump() : "its default",
+                           "; a finished bake cannot change (bake again with rad-baker)"));
+      }
+    }
+    for (const char* key : {"camera", "image", "trace"}) {
+      if (!u.contains(key)) continue;
+      if (!merged.contains(key)) merged[key] = json::object();
+      for (const auto& [field, value] : u[key].items()) merged[key][field] = value;
+    }
+    if (u.contains("seed")) merged["seed"] = u["seed"];
+  }
+  return ParseJobSpecJson(merged.dump(), source);
+}
+
+nlohmann::json SettingsToJson(const JobSettings& s) {
+  using nlohmann::json;
+  auto v3 = [](const dvec3& v) { return json::array({v.x, v.y, v.z}); };
+  json probes = json::array();
+  for (const ProbeSpec& p : s.probes)
+    probes.push_back({{"position", v3(p.position)}, {"normal", v3(p.normal)}});
+  return {
+      {"camera",
+       {{"position", v3(s.camera.position)},
+        {"look_at", v3(s.camera.look_at)},
+        {"up", v3(s.camera.up)},
+        {"vertical_fov_deg", s.camera.vertical_fov_deg}}},
+      {"image",
+       {{"width", s.image.width},
+        {"height", s.image.height},
+        {"samples_per_pixel", s.image.samples_per_pixel}}},
+      {"bake",
+       {{"texel_size", s.bake.texel_size},
+        {"hemicube_resolution", s.bake.hemicube_resolution},
+        {"max_passes", s.bake.max_passes},
+        {"tolerance", s.bake.tolerance},
+        {"interpolation_threshold", s.bake.interpolation_threshold},
+        {"adaptive_step", s.bake.adaptive_step},
+        {"max_page_size", s.bake.max_page_size},
+        {"batch_size", s.bake.batch_size},
+        {"extrapolate", s.bake.extrapolate}}},
+      {"trace",
+       {{"max_depth", s.trace.max_depth},
+        {"glossy_rays", s.trace.glossy_rays},
+        {"tile_size", s.trace.tile_size},
+        {"octree_max_depth", s.trace.octree_max_depth},
+        {"octree_leaf_size", s.trace.octree_leaf_size}}},
+      {"probes", probes},
+      {"seed", s.seed},
+      {"bake_only", s.bake_only},
+  };
+}
+
+}  // namespace rad

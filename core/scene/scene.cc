@@ -1,0 +1,61 @@
+#include "core/scene/scene.h"
+
+#include <cmath>
+
+namespace rad {
+
+vec3 Texture::Sample(vec2 uv) const {
+  if (width == 0 || height == 0) return vec3(1.0f);
+  const float x = uv.x * static_cast<float>(width) - 0.5f;
+  const float y = uv.y * static_cast<float>(height) - 0.5f;
+  const float fx = std::floor(x), fy = std::floor(y);
+  const float tx = x - fx, ty = y - fy;
+  auto wrap = [](long i, int n) { return static_cast<int>(((i % n) + n) % n); };
+  const int x0 = wrap(static_cast<long>(fx), width), x1 = wrap(static_cast<long>(fx) + 1, width);
+  const int y0 = wrap(static_cast<long>(fy), height), y1 = wrap(static_cast<long>(fy) + 1, height);
+  auto at = [&](int xx, int yy) { return texels[static_cast<size_t>(yy) * width + xx]; };
+  return (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x1, y0)) +
+         ty * ((1 - tx) * at(x0, y1) + tx * at(x1, y1));
+}
+
+vec3 Scene::GeometricNormal(size_t t) const {
+  const dvec3 a(positions[3 * t]), b(positions[3 * t + 1]), c(positions[3 * t + 2]);
+  return vec3(glm::normalize(glm::cross(b - a, c - a)));
+}
+
+double Scene::Area(size_t t) const {
+  const dvec3 a(positions[3 * t]), b(positions[3 * t + 1]), c(positions[3 * t + 2]);
+  return 0.5 * glm::length(glm::cross(b - a, c - a));
+}
+
+vec3 Scene::Albedo(size_t t, float b1, float b2) const {
+  const Material& m = materials[material[t]];
+  if (m.kd_texture < 0) return m.kd;
+  const vec2 uv = (1 - b1 - b2) * uv0[3 * t] + b1 * uv0[3 * t + 1] + b2 * uv0[3 * t + 2];
+  return m.kd * textures[m.kd_texture].Sample(uv);
+}
+
+bool Scene::HasEmitters() const {
+  for (uint32_t m : material)
+    if (materials[m].Emissive()) return true;
+  return false;
+}
+
+vec3 Scene::MaxAlbedo() const {
+  vec3 hi(0.0f);
+  std::vector<bool> used(materials.size(), false);
+  for (uint32_t m : material) used[m] = true;
+  for (size_t i = 0; i < materials.size(); ++i) {
+    if (!used[i]) continue;
+    const Material& m = materials[i];
+    vec3 tex_max(1.0f);
+    if (m.kd_texture >= 0) {
+      tex_max = vec3(0.0f);
+      for (const vec3& c : textures[m.kd_texture].texels) tex_max = glm::max(tex_max, c);
+    }
+    hi = glm::max(hi, m.kd * tex_max);
+  }
+  return hi;
+}
+
+}  // namespace rad

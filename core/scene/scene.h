@@ -1,0 +1,73 @@
+// The in-memory scene every stage works on: a flat triangle soup (3 corners per triangle),
+// materials and textures. Loaded and validated once (scene_loader.h); immutable afterwards.
+// Thread-safety: const access from any number of threads.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/util/math.h"
+
+namespace rad {
+
+// Linear-light RGB texture, row 0 = top row (v = 0), as glTF. sRGB 8-bit files are decoded
+// to linear at load time.
+struct Texture {
+  std::string path;  // as referenced by the scene file, for messages
+  int width = 0;
+  int height = 0;
+  std::vector<vec3> texels;  // width * height, row-major from the top row
+  // true: data, not colour (glTF metallicRoughnessTexture): stored and written without the
+  // sRGB transfer function.
+  bool linear = false;
+  bool from_srgb = false;  // decoded from an 8/16-bit (sRGB-encoded) file
+  // Bilinear, wrapping (GL_REPEAT), uv in texture space (u right, v down).
+  vec3 Sample(vec2 uv) const;
+};
+
+struct Material {
+  std::string name;
+  vec3 kd{0.8f};        // diffuse albedo (glTF base colour), linear, each channel in [0, 1)
+  vec3 ke{0.0f};        // emitted radiance from the front face, scene units, >= 0
+  int kd_texture = -1;  // index into Scene::textures, multiplies kd
+  // Specular parameters (used by the tracer; the baker treats every surface as Lambertian
+  // with albedo kd). docs/materials.md has the MTL and glTF mappings.
+  vec3 ks{0.0f};           // F0 of the dielectric layer; 0 (and metallic 0): no specular
+  float roughness = 1.0f;  // perceptual roughness in [0, 1] (alpha = roughness^2)
+  float metallic = 0.0f;   // in [0, 1]; F0 = mix(ks, base colour, metallic)
+  int mr_texture = -1;     // glTF metallicRoughnessTexture (G: roughness, B: metallic factors)
+  bool Specular() const { return metallic > 0 || ks.r > 0 || ks.g > 0 || ks.b > 0; }
+  bool Emissive() const { return ke.r > 0 || ke.g > 0 || ke.b > 0; }
+};
+
+struct Scene {
+  std::string source_path;
+  // 3 entries per triangle, corners in counter-clockwise order seen from the front face.
+  std::vector<vec3> positions;
+  std::vector<vec3> normals;  // shading normals (geometric where the file has none)
+  std::vector<vec2> uv0;      // texture coordinates (v = 0 at the image's top row)
+  std::vector<vec2> uv1;      // lightmap coordinates from the file (glTF TEXCOORD_1); may be empty
+  std::vector<uint32_t> material;  // one per triangle
+  std::vector<Material> materials;
+  std::vector<Texture> textures;
+  Aabb bounds;
+  // From a baked scene (rad-baker's scene.gltf): the lightmap page of every triangle and the
+  // page files (absolute paths); empty for other scenes.
+  std::vector<uint32_t> lightmap_page;
+  std::vector<std::string> lightmap_files;
+  std::vector<std::string> warnings;
+  int64_t degenerate_dropped = 0;
+
+  size_t TriangleCount() const { return material.size(); }
+  vec3 GeometricNormal(size_t t) const;  // unit length (validated non-degenerate)
+  double Area(size_t t) const;
+  // Diffuse albedo at a corner-interpolated point (barycentrics b1, b2), texture applied.
+  vec3 Albedo(size_t t, float b1, float b2) const;
+  bool HasEmitters() const;
+  // Largest albedo channel over all materials and texels, per channel: the bound on how fast
+  // diffuse bounces decay (used by the convergence estimate).
+  vec3 MaxAlbedo() const;
+};
+
+}  // namespace rad

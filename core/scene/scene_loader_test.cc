@@ -1,0 +1,276 @@
+#include "core/scene/scene_loader.h"
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+
+namespace rad {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Dir() {
+  const fs::path d = fs::path(::testing::TempDir()) / "rad_scene_loader_test";
+  fs::create_directories(d);
+  return d.string();
+}
+
+std::string Write(const std::string& name, const std::string& text) {
+  const std::string path = (fs::path(Dir()) / name).string();
+  std::ofstream(path) << text;
+  return path;
+}
+
+// A size x size 8-bit RGB PNG whose every value is 128 (sRGB 128/255 = 0.2158605 linear).
+void WriteGreyPng(const std::string& name, int size) {
+  const std::string png = (fs::path(Dir()) / name).string();
+  std::vector<unsigned char> px(static_cast<size_t>(size) * size * 3, 128);
+  auto out = OIIO::ImageOutput::create(png);
+  ASSERT_TRUE(out && out->open(png, OIIO::ImageSpec(size, size, 3, OIIO::TypeDesc::UINT8)));
+  ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+}
+
+const char* kMtl = "newmtl white\nKd 0.5 0.5 0.5\nnewmtl light\nKd 0 0 0\nKe 10 10 10\n";
+
+std::string Obj(const std::string& body) { return "mtllib ok.mtl\nusemtl white\n" + body; }
+
+void ExpectError(const std::string& path, absl::StatusCode code,
+                 const std::vector<std::string>& parts, const SceneLimits& limits = {}) {
+  auto s = LoadScene(path, limits);
+  ASSERT_FALSE(s.ok()) << path;
+  EXPECT_EQ(s.status().code(), code) << s.status();
+  for (const std::string& p : parts)
+    EXPECT_NE(s.status().message().find(p), std::string::npos) << s.status() << " lacks " << p;
+}
+
+class SceneLoader : public ::testing::Test {
+ protected:
+  void SetUp() override { Write("ok.mtl", kMtl); }
+};
+
+TEST_F(SceneLoader, CornellBox) {
+  auto s = LoadScene(std::string(RAD_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.obj");
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_EQ(s->TriangleCount(), 32u);
+  EXPECT_TRUE(s->HasEmitters());
+  bool light = false;
+  for (const Material& m : s->materials)
+    if (m.name == "light") {
+      light = true;
+      EXPECT_EQ(m.ke, vec3(17, 12, 4));
+      EXPECT_EQ(m.kd, vec3(0.0f));
+    }
+  EXPECT_TRUE(light);
+  EXPECT_NEAR(s->bounds.hi.x, 556.0f, 1e-3f);
+  EXPECT_NEAR(s->MaxAlbedo().r, 0.725f, 1e-6f);
+  // The light faces down (-y), the floor up.
+  for (size_t t = 0; t < s->TriangleCount(); ++t) {
+    if (s->materials[s->material[t]].name == "light") {
+      EXPECT_NEAR(s->GeometricNormal(t).y, -1.0f, 1e-6f);
+    }
+  }
+}
+
+TEST_F(SceneLoader, QuadsAreTriangulated) {
+  auto s = LoadScene(Write(
+      "quad.obj", Obj("v 0 0 0\nv 1 0 0\nv 1.5 1 0\nv 0.5 1.8 0\nv -0.5 1 0\nf 1 2 3 4 5\n")));
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_EQ(s->TriangleCount(), 3u);
+}
+
+TEST_F(SceneLoader, BadObjInputsNameFileAndLine) {
+  using C = absl::StatusCode;
+  ExpectError(Write("nan.obj", Obj("v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"nan.obj:4:", "not finite"});
+  ExpectError(Write("inf.obj", Obj("v 0 0 0\nv 1 inf 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"inf.obj:4:", "not finite"});
+  ExpectError(Write("ovf.obj", Obj("v 0 0 1e39\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"ovf.obj:3:"});
+  ExpectError(Write("big.obj", Obj("v 0 0 1e20\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"big.obj:3:", "beyond"});
+  ExpectError(Write("abc.obj", Obj("v 0 abc 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")), C::kInvalidArgument,
+              {"abc.obj:3:", "not a number"});
+  ExpectError(Write("idx.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n")), C::kInvalidArgument,
+              {"idx.obj:6:", "out of range"});
+  ExpectError(Write("neg.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n")), C::kInvalidArgument,
+              {"neg.obj:6:", "out of range"});
+  ExpectError(Write("zero.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n")), C::kInvalidArgument,
+              {"zero.obj:6:"});
+  ExpectError(Write("vt.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1/1 2/1 3/1\n")),
+              C::kInvalidArgument, {"vt.obj:6:", "texture coordinate"});
+  ExpectError(Write("noface.obj", Obj("v 0 0 0\n")), C::kInvalidArgument, {"no faces"});
+  ExpectError(Write("degen.obj", Obj("v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n")),
+              C::kInvalidArgument, {"no usable triangles", "2 degenerate"});
+  ExpectError(Write("nomtl.obj", "mtllib missing.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+              C::kNotFound, {"missing.mtl"});
+  Write("tex.mtl", "newmtl t\nKd 1 1 1\nmap_Kd nothere.png\n");
+  ExpectError(Write("notex.obj", "mtllib tex.mtl\nusemtl t\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+              C::kNotFound, {"map_Kd", "nothere.png"});
+  Write("bright.mtl", "newmtl b\nKd 1.5 0.5 0.5\n");
+  ExpectError(
+      Write("bright.obj", "mtllib bright.mtl\nusemtl b\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"),
+      C::kInvalidArgument, {"'b'", "outside [0, 1]"});
+  ExpectError(Write("scene.fbx", "x"), C::kInvalidArgument, {"unknown scene format"});
+  ExpectError((fs::path(Dir()) / "absent.obj").string(), C::kNotFound, {"absent.obj"});
+}
+
+TEST_F(SceneLoader, DegenerateTrianglesAreDroppedAndCounted) {
+  auto s = LoadScene(Write("somedegen.obj",
+                           Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 3 3 3\n")));
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_EQ(s->TriangleCount(), 1u);
+  EXPECT_EQ(s->degenerate_dropped, 2);
+  ASSERT_FALSE(s->warnings.empty());
+  EXPECT_NE(s->warnings.back().find("dropped 2 degenerate"), std::string::npos);
+}
+
+TEST_F(SceneLoader, ResourceLimits) {
+  const std::string path =
+      Write("limits.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\n"));
+  SceneLimits bytes;
+  bytes.max_file_bytes = 10;
+  ExpectError(path, absl::StatusCode::kResourceExhausted, {"bytes"}, bytes);
+  SceneLimits tris;
+  tris.max_triangles = 1;
+  ExpectError(path, absl::StatusCode::kResourceExhausted, {"triangles"}, tris);
+}
+
+TEST_F(SceneLoader, TexturesAreDecodedFromSrgb) {
+  WriteGreyPng("grey.png", 4);
+  Write("grey.mtl", "newmtl g\nKd 1 1 1\nmap_Kd grey.png\n");
+  auto s = LoadScene(Write("grey.obj",
+                           "mtllib grey.mtl\nusemtl g\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 "
+                           "0\nvt 0 1\nf 1/1 2/2 3/3\n"));
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_EQ(s->textures.size(), 1u);
+  // sRGB 128/255 = 0.2158605 linear.
+  EXPECT_NEAR(s->Albedo(0, 0.3f, 0.3f).g, 0.2158605f, 1e-5f);
+}
+
+std::string Base64(const std::string& in) {
+  static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string out;
+  size_t i = 0;
+  for (; i + 2 < in.size(); i += 3) {
+    const uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8) | uint8_t(in[i + 2]);
+    for (int s = 18; s >= 0; s -= 6) out.push_back(k[(v >> s) & 63]);
+  }
+  if (i + 1 == in.size()) {
+    const uint32_t v = uint8_t(in[i]) << 16;
+    out += {k[(v >> 18) & 63], k[(v >> 12) & 63], '=', '='};
+  } else if (i + 2 == in.size()) {
+    const uint32_t v = (uint8_t(in[i]) << 16) | (uint8_t(in[i + 1]) << 8);
+    out += {k[(v >> 18) & 63], k[(v >> 12) & 63], k[(v >> 6) & 63], '='};
+  }
+  return out;
+}
+
+// One triangle; positions then uint16 indices in one embedded buffer.
+std::string Gltf(const float pos[9], const uint16_t idx[3], const std::string& extra_node = "") {
+  std::string bin(reinterpret_cast<const char*>(pos), 36);
+  bin.append(reinterpret_cast<const char*>(idx), 6);
+  bin.append(2, '\0');
+  return R"({"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+    "nodes": [{"mesh": 0 )" +
+         extra_node + R"(}],
+    "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "indices": 1, "material": 0}]}],
+    "materials": [{"pbrMetallicRoughness": {"baseColorFactor": [0.5, 0.25, 0.125, 1]},
+                   "emissiveFactor": [1, 0.5, 0],
+                   "extensions": {"KHR_materials_emissive_strength": {"emissiveStrength": 40}}}],
+    "extensionsUsed": ["KHR_materials_emissive_strength"],
+    "buffers": [{"byteLength": 44, "uri": "data:application/octet-stream;base64,)" +
+         Base64(bin) + R"("}],
+    "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 6}],
+    "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0,0,0], "max": [1,1,0]},
+                  {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}]})";
+}
+
+TEST_F(SceneLoader, GltfTransformsMaterialsAndEmissiveStrength) {
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint16_t idx[3] = {0, 1, 2};
+  auto s = LoadScene(
+      Write("tri.gltf", Gltf(pos, idx, R"(, "translation": [10, 0, 0], "scale": [2, 2, 2])")));
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_EQ(s->TriangleCount(), 1u);
+  EXPECT_EQ(s->positions[1], vec3(12, 0, 0));
+  const Material& m = s->materials[s->material[0]];
+  EXPECT_EQ(m.kd, vec3(0.5f, 0.25f, 0.125f));
+  EXPECT_EQ(m.ke, vec3(40, 20, 0));
+  EXPECT_NEAR(s->GeometricNormal(0).z, 1.0f, 1e-6f);
+  // A mirroring transform keeps the front face: winding is flipped back.
+  auto mirrored = LoadScene(Write("mirror.gltf", Gltf(pos, idx, R"(, "scale": [-1, 1, 1])")));
+  ASSERT_TRUE(mirrored.ok());
+  EXPECT_NEAR(mirrored->GeometricNormal(0).z, 1.0f, 1e-6f);
+}
+
+TEST_F(SceneLoader, GltfBaseColorTextureIsDecodedOnce) {
+  WriteGreyPng("tex.png", 2);
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint16_t idx[3] = {0, 1, 2};
+  std::string doc = Gltf(pos, idx);
+  const std::string mat = R"("materials": [)";
+  doc.replace(doc.find(mat), mat.size(),
+              R"("images": [{"uri": "tex.png"}], "textures": [{"source": 0}],
+                 "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}},)");
+  auto s = LoadScene(Write("textured.gltf", doc));
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_EQ(s->textures.size(), 1u);
+  EXPECT_EQ(s->materials[s->material[0]].kd_texture, 0);
+  EXPECT_NEAR(s->Albedo(0, 0.2f, 0.2f).r, 0.2158605f, 1e-5f);  // sRGB 128 -> linear
+  // A missing image file is an error naming it.
+  std::string missing = doc;
+  missing.replace(missing.find("tex.png"), 7, "gone.png");
+  ExpectError(Write("missingtex.gltf", missing), absl::StatusCode::kNotFound, {"gone.png"});
+}
+
+// metallicRoughnessTexture is data: the same 8-bit image read as colour is sRGB-decoded, read
+// as metallic-roughness it is not. KHR_materials_specular scales the dielectric F0.
+TEST_F(SceneLoader, GltfMetallicRoughnessTextureAndSpecular) {
+  WriteGreyPng("mr.png", 2);
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint16_t idx[3] = {0, 1, 2};
+  std::string doc = Gltf(pos, idx);
+  const std::string mat = R"("materials": [)";
+  doc.replace(doc.find(mat), mat.size(),
+              R"("images": [{"uri": "mr.png"}], "textures": [{"source": 0}],
+                 "materials": [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0},
+                    "metallicRoughnessTexture": {"index": 0}, "metallicFactor": 1,
+                    "roughnessFactor": 0.5},
+                  "extensions": {"KHR_materials_specular": {"specularFactor": 0.5}}},)");
+  auto s = LoadScene(Write("mr.gltf", doc));
+  ASSERT_TRUE(s.ok()) << s.status();
+  const Material& m = s->materials[s->material[0]];
+  ASSERT_GE(m.kd_texture, 0);
+  ASSERT_GE(m.mr_texture, 0);
+  EXPECT_NE(m.kd_texture, m.mr_texture);
+  EXPECT_NEAR(s->textures[m.kd_texture].texels[0].g, 0.2158605f, 1e-5f);       // colour: decoded
+  EXPECT_NEAR(s->textures[m.mr_texture].texels[0].g, 128.0f / 255.0f, 1e-4f);  // data: raw
+  EXPECT_TRUE(s->textures[m.mr_texture].linear);
+  EXPECT_FLOAT_EQ(m.metallic, 1.0f);
+  EXPECT_FLOAT_EQ(m.roughness, 0.5f);
+  EXPECT_NEAR(m.ks.r, 0.02f, 1e-6f);  // 0.04 (ior 1.5) x specularFactor 0.5
+  // Without extensions a glTF dielectric has F0 = 0.04.
+  auto plain = LoadScene(Write("plain.gltf", Gltf(pos, idx)));
+  ASSERT_TRUE(plain.ok());
+  EXPECT_NEAR(plain->materials[0].ks.g, 0.04f, 1e-6f);
+}
+
+TEST_F(SceneLoader, BadGltfInputsNameTheElement) {
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint16_t bad_idx[3] = {0, 1, 7};
+  ExpectError(Write("badidx.gltf", Gltf(pos, bad_idx)), absl::StatusCode::kInvalidArgument,
+              {"meshes[0].primitives[0].indices[2] = 7", "out of range"});
+  const float nan_pos[9] = {0, 0, 0, std::nanf(""), 0, 0, 0, 1, 0};
+  const uint16_t idx[3] = {0, 1, 2};
+  ExpectError(Write("nan.gltf", Gltf(nan_pos, idx)), absl::StatusCode::kInvalidArgument,
+              {"POSITION[1]", "not finite"});
+  ExpectError(Write("garbage.gltf", "{ this is not json"), absl::StatusCode::kInvalidArgument,
+              {"garbage.gltf"});
+}
+
+}  // namespace
+}  // namespace rad

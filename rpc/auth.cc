@@ -1,0 +1,115 @@
+#include "rpc/auth.h"
+
+#include <fstream>
+
+#include <grpcpp/support/client_interceptor.h>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
+#include "core/util/file_util.h"
+
+namespace rad {
+namespace {
+
+bool ConstantTimeEqual(const std::string& a, const std::string& b) {
+  if (a.size() != b.size()) return false;
+  unsigned char d = 0;
+  for (size_t i = 0; i < a.size(); ++i) d |= static_cast<unsigned char>(a[i] ^ b[i]);
+  return d == 0;
+}
+
+class TokenInterceptor final : public grpc::experimental::Interceptor {
+ public:
+  explicit TokenInterceptor(const std::string& header) : header_(header) {}
+  void Intercept(grpc::experimental::InterceptorBatchMethods* m) override {
+    if (m->QueryInterceptionHookPoint(
+            grpc::experimental::InterceptionHookPoints::PRE_SEND_INITIAL_METADATA))
+      m->GetSendInitialMetadata()->insert({"authorization", header_});
+    m->Proceed();
+  }
+
+ private:
+  const std::string& header_;
+};
+
+class TokenInterceptorFactory final : public grpc::experimental::ClientInterceptorFactoryInterface {
+ public:
+  explicit TokenInterceptorFactory(const std::string& token) : header_("Bearer " + token) {}
+  grpc::experimental::Interceptor* CreateClientInterceptor(
+      grpc::experimental::ClientRpcInfo*) override {
+    return new TokenInterceptor(header_);
+  }
+
+ private:
+  std::string header_;
+};
+
+}  // namespace
+
+grpc::Status Authorizer::Check(const grpc::ServerContextBase& ctx, Role role) const {
+  if (!enabled()) return grpc::Status::OK;
+  const auto& md = ctx.client_metadata();
+  auto it = md.find("authorization");
+  if (it == md.end())
+    return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                        "this server needs a token (metadata 'authorization: Bearer TOKEN'; "
+                        "rad: --token-file or RAD_TOKEN_FILE)");
+  std::string value(it->second.data(), it->second.size());
+  absl::string_view v = value;
+  if (!absl::ConsumePrefix(&v, "Bearer "))
+    return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                        "authorization metadata must be 'Bearer TOKEN'");
+  const std::string token(v);
+  const bool client_ok = !client_.empty() && ConstantTimeEqual(token, client_);
+  const bool worker_ok = !worker_.empty() && ConstantTimeEqual(token, worker_);
+  const bool ok = role == Role::kClient   ? client_ok
+                  : role == Role::kWorker ? worker_ok
+                                          : client_ok || worker_ok;
+  if (!ok)
+    return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
+                        role == Role::kWorker   ? "not a valid worker token"
+                        : role == Role::kClient ? "not a valid client token"
+                                                : "not a valid token");
+  return grpc::Status::OK;
+}
+
+absl::StatusOr<std::string> ReadTokenFile(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) return absl::NotFoundError(absl::StrCat(path, ": cannot read the token file"));
+  std::string line;
+  std::getline(f, line);
+  const std::string token(absl::StripAsciiWhitespace(line));
+  if (token.size() < 16)
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": the token must be at least 16 characters on the first line"));
+  return token;
+}
+
+bool IsLocalAddress(const std::string& a) {
+  return absl::StartsWith(a, "unix:") || absl::StartsWith(a, "127.") ||
+         absl::StartsWith(a, "localhost:") || absl::StartsWith(a, "[::1]:");
+}
+
+std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, const std::string& token,
+                                           const std::string& ca_file,
+                                           const std::string& tls_name) {
+  std::shared_ptr<grpc::ChannelCredentials> creds;
+  grpc::ChannelArguments args;
+  args.SetMaxReceiveMessageSize(64 << 20);
+  args.SetMaxSendMessageSize(64 << 20);
+  if (!ca_file.empty()) {
+    grpc::SslCredentialsOptions o;
+    o.pem_root_certs = ReadFileBytes(ca_file).value_or("");
+    creds = grpc::SslCredentials(o);
+    if (!tls_name.empty()) args.SetSslTargetNameOverride(tls_name);
+  } else {
+    creds = grpc::InsecureChannelCredentials();
+  }
+  if (token.empty()) return grpc::CreateCustomChannel(target, creds, args);
+  std::vector<std::unique_ptr<grpc::experimental::ClientInterceptorFactoryInterface>> f;
+  f.push_back(std::make_unique<TokenInterceptorFactory>(token));
+  return grpc::experimental::CreateCustomChannelWithInterceptors(target, creds, args, std::move(f));
+}
+
+}  // namespace rad

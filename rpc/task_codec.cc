@@ -1,0 +1,172 @@
+#include "rpc/task_codec.h"
+
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+
+namespace rad {
+namespace {
+
+static_assert(sizeof(float) == 4, "float32 payloads");
+
+template <typename T>
+void AppendFloats(std::string* out, const T* v, size_t n) {
+  const size_t at = out->size();
+  out->resize(at + n * sizeof(T));
+  std::memcpy(out->data() + at, v, n * sizeof(T));
+}
+
+absl::StatusOr<std::vector<float>> Floats(const std::string& bytes, size_t per_item,
+                                          const char* what) {
+  if (bytes.size() % (per_item * sizeof(float)) != 0)
+    return absl::InvalidArgumentError(absl::StrCat(
+        what, ": ", bytes.size(), " bytes is not a multiple of ", per_item * sizeof(float)));
+  std::vector<float> f(bytes.size() / sizeof(float));
+  if (!f.empty()) std::memcpy(f.data(), bytes.data(), bytes.size());
+  return f;
+}
+
+}  // namespace
+
+std::string PackPoints(const std::vector<GatherPoint>& points, size_t first, size_t count) {
+  std::string out;
+  out.reserve(count * 6 * sizeof(float));
+  for (size_t i = first; i < first + count; ++i) {
+    const float v[6] = {points[i].position.x, points[i].position.y, points[i].position.z,
+                        points[i].normal.x,   points[i].normal.y,   points[i].normal.z};
+    AppendFloats(&out, v, 6);
+  }
+  return out;
+}
+
+absl::StatusOr<std::vector<GatherPoint>> UnpackPoints(const std::string& bytes) {
+  auto f = Floats(bytes, 6, "gather.points");
+  if (!f.ok()) return f.status();
+  std::vector<GatherPoint> out(f->size() / 6);
+  for (size_t i = 0; i < out.size(); ++i) {
+    const float* v = f->data() + 6 * i;
+    out[i].position = vec3(v[0], v[1], v[2]);
+    out[i].normal = vec3(v[3], v[4], v[5]);
+    if (!IsFinite(out[i].position) || !IsFinite(out[i].normal))
+      return absl::InvalidArgumentError(absl::StrCat("gather.points[", i, "] is not finite"));
+  }
+  return out;
+}
+
+std::string PackValues(const std::vector<GatherValue>& values) {
+  std::string out;
+  out.reserve(values.size() * 4 * sizeof(float));
+  for (const GatherValue& g : values) {
+    const float v[4] = {g.h.x, g.h.y, g.h.z, g.backface};
+    AppendFloats(&out, v, 4);
+  }
+  return out;
+}
+
+absl::StatusOr<std::vector<GatherValue>> UnpackValues(const std::string& bytes, size_t expected) {
+  auto f = Floats(bytes, 4, "gather result values");
+  if (!f.ok()) return f.status();
+  if (f->size() / 4 != expected)
+    return absl::InvalidArgumentError(
+        absl::StrCat("gather result has ", f->size() / 4, " values for ", expected, " points"));
+  std::vector<GatherValue> out(expected);
+  for (size_t i = 0; i < expected; ++i) {
+    const float* v = f->data() + 4 * i;
+    out[i].h = vec3(v[0], v[1], v[2]);
+    out[i].backface = v[3];
+  }
+  return out;
+}
+
+std::string PackLightmap(const Lightmap& lm) {
+  std::string out;
+  const int32_t dims[3] = {lm.width, lm.height, lm.pages};
+  out.append(reinterpret_cast<const char*>(dims), sizeof(dims));
+  AppendFloats(&out, reinterpret_cast<const float*>(lm.texels.data()), lm.texels.size() * 3);
+  return out;
+}
+
+absl::StatusOr<Lightmap> UnpackLightmap(const std::string& bytes) {
+  int32_t dims[3];
+  if (bytes.size() < sizeof(dims)) return absl::InvalidArgumentError("lightmap blob too short");
+  std::memcpy(dims, bytes.data(), sizeof(dims));
+  Lightmap lm;
+  lm.width = dims[0];
+  lm.height = dims[1];
+  lm.pages = dims[2];
+  const size_t n =
+      static_cast<size_t>(std::max(0, lm.width)) * std::max(0, lm.height) * std::max(0, lm.pages);
+  if (lm.width <= 0 || lm.height <= 0 || lm.pages <= 0 ||
+      bytes.size() != sizeof(dims) + n * 3 * sizeof(float))
+    return absl::InvalidArgumentError(absl::StrCat("lightmap blob: ", bytes.size(),
+                                                   " bytes do not match ", lm.width, "x", lm.height,
+                                                   "x", lm.pages, " texels"));
+  lm.texels.resize(n);
+  std::memcpy(lm.texels.data(), bytes.data() + sizeof(dims), n * 3 * sizeof(float));
+  return lm;
+}
+
+radiosity::v1::TraceStatsMessage ToProto(const TraceStats& s) {
+  radiosity::v1::TraceStatsMessage m;
+  m.set_samples(s.samples);
+  m.set_reflection_rays(s.reflection_rays);
+  m.set_shadow_rays(s.shadow_rays);
+  m.set_background_samples(s.background_samples);
+  m.set_background_tiles(s.background_tiles);
+  m.set_untraced_samples(s.untraced_samples);
+  m.set_back_face_hits(s.back_face_hits);
+  m.set_emitter_hits(s.emitter_hits);
+  m.set_glossy_branches(s.glossy_branches);
+  m.set_mirror_bounces(s.mirror_bounces);
+  m.set_depth_limited(s.depth_limited);
+  m.set_non_finite_samples(s.non_finite_samples);
+  return m;
+}
+
+TraceStats FromProto(const radiosity::v1::TraceStatsMessage& m) {
+  TraceStats s;
+  s.samples = m.samples();
+  s.reflection_rays = m.reflection_rays();
+  s.shadow_rays = m.shadow_rays();
+  s.background_samples = m.background_samples();
+  s.background_tiles = m.background_tiles();
+  s.untraced_samples = m.untraced_samples();
+  s.back_face_hits = m.back_face_hits();
+  s.emitter_hits = m.emitter_hits();
+  s.glossy_branches = m.glossy_branches();
+  s.mirror_bounces = m.mirror_bounces();
+  s.depth_limited = m.depth_limited();
+  s.non_finite_samples = m.non_finite_samples();
+  return s;
+}
+
+radiosity::v1::TraceTileResult ToProto(const TileResult& r, double seconds) {
+  radiosity::v1::TraceTileResult m;
+  std::string rgb, var;
+  AppendFloats(&rgb, reinterpret_cast<const float*>(r.rgb.data()), r.rgb.size() * 3);
+  AppendFloats(&var, r.variance.data(), r.variance.size());
+  m.set_rgb(std::move(rgb));
+  m.set_variance(std::move(var));
+  *m.mutable_stats() = ToProto(r.stats);
+  m.set_seconds(seconds);
+  return m;
+}
+
+absl::StatusOr<TileResult> FromProto(const radiosity::v1::TraceTileResult& m,
+                                     const TileRect& rect) {
+  const size_t n = static_cast<size_t>(rect.width) * rect.height;
+  if (m.rgb().size() != n * 3 * sizeof(float) || m.variance().size() != n * sizeof(float))
+    return absl::InvalidArgumentError(absl::StrCat("tile result at ", rect.x0, ",", rect.y0,
+                                                   ": wrong size for ", rect.width, "x",
+                                                   rect.height, " pixels"));
+  TileResult r;
+  r.rect = rect;
+  r.rgb.resize(n);
+  r.variance.resize(n);
+  std::memcpy(r.rgb.data(), m.rgb().data(), m.rgb().size());
+  std::memcpy(r.variance.data(), m.variance().data(), m.variance().size());
+  r.stats = FromProto(m.stats());
+  return r;
+}
+
+}  // namespace rad

@@ -1,0 +1,248 @@
+// The bake stage: reuse a finished bake with the same bake key, or run the bake pipeline
+// (core/bake/bake_pipeline.h) with a Gatherer whose hemicubes are gather tasks on the bakers.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "core/bake/direct_light.h"
+#include "rpc/convert.h"
+#include "rpc/task_codec.h"
+#include "server/planner/planner_state.h"
+#include "server/planner/stage.h"
+#include "server/task_kinds.h"
+
+namespace rad {
+namespace fs = std::filesystem;
+namespace pb = radiosity::v1;
+
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Points per gather task: at least two tasks per baker that was connected when the bake
+// started, otherwise tasks of about 256 points (fewer, larger GL batches), never under 32
+// points nor over 256 tasks per list. Depends only on the list's length and that recorded
+// worker count (persisted with the job), so a replay after a restart makes the same tasks.
+size_t GatherChunk(size_t n, int bakers) {
+  const size_t by_size = (n + 255) / 256;
+  const size_t most = std::max<size_t>(1, std::min<size_t>(256, (n + 31) / 32));
+  const size_t tasks =
+      std::clamp<size_t>(std::max<size_t>(by_size, 2 * std::max(0, bakers)), 1, most);
+  return (n + tasks - 1) / tasks;
+}
+
+// The solve's Gatherer on the server: each gather list becomes tasks on baker workers. The
+// unoccluded direct term is evaluated here (the same analytic code the GL gatherer uses).
+class TaskGatherer final : public Gatherer {
+ public:
+  TaskGatherer(const StageEnv& env, std::string job, BlobDigest context, const Scene& scene,
+               int bakers, int64_t* cursor)
+      : env_(env),
+        job_(std::move(job)),
+        context_(std::move(context)),
+        direct_(scene, 4096),
+        bakers_(bakers),
+        cursor_(cursor) {}
+
+  absl::Status SetLightmap(const Lightmap& h) override {
+    auto d = env_.blobs->Put(PackLightmap(h));
+    if (!d.ok()) return d.status();
+    lightmap_ = *d;
+    return absl::OkStatus();
+  }
+
+  absl::Status Gather(const std::vector<GatherPoint>& points,
+                      std::vector<GatherValue>* out) override {
+    const size_t chunk = GatherChunk(points.size(), bakers_);
+    std::vector<std::string> payloads;
+    std::vector<size_t> counts;
+    for (size_t first = 0; first < points.size(); first += chunk) {
+      const size_t n = std::min(chunk, points.size() - first);
+      pb::GatherTask t;
+      *t.mutable_context() = ToProto(context_);
+      *t.mutable_lightmap() = ToProto(lightmap_);
+      t.set_points(PackPoints(points, first, n));
+      payloads.push_back(t.SerializeAsString());
+      counts.push_back(n);
+    }
+    const int64_t total = static_cast<int64_t>(points.size());
+    auto results =
+        RunTaskGroup(env_, job_, cursor_, kGatherTask, payloads, [&](int64_t done, int64_t) {
+          int64_t texels = 0;
+          for (int64_t i = 0; i < done && i < static_cast<int64_t>(counts.size()); ++i)
+            texels += static_cast<int64_t>(counts[i]);
+          env_.Progress(job_, [&](pb::Progress* p) {
+            p->set_texels_done(texels);
+            p->set_texels_total(total);
+          });
+        });
+    if (!results.ok()) return results.status();
+    out->clear();
+    out->reserve(points.size());
+    for (size_t i = 0; i < results->size(); ++i) {
+      pb::GatherResult r;
+      if (!r.ParseFromString((*results)[i]))
+        return absl::DataLossError("a gather result does not parse (worker bug)");
+      auto v = UnpackValues(r.values(), counts[i]);
+      if (!v.ok()) return v.status();
+      env_.counters->hemicubes += static_cast<int64_t>(counts[i]);
+      out->insert(out->end(), v->begin(), v->end());
+      chunks_drawn_ += r.chunks_drawn();
+      chunks_culled_ += r.chunks_culled();
+    }
+    return absl::OkStatus();
+  }
+
+  std::string Renderer() const override { return "rad-baker serve workers"; }
+  bool UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) override {
+    return direct_.Evaluate(points, out);
+  }
+  int64_t chunks_drawn() const { return chunks_drawn_; }
+  int64_t chunks_culled() const { return chunks_culled_; }
+
+ private:
+  const StageEnv& env_;
+  std::string job_;
+  BlobDigest context_, lightmap_;
+  AnalyticDirectLight direct_;
+  int bakers_;
+  int64_t* cursor_;
+  int64_t chunks_drawn_ = 0, chunks_culled_ = 0;
+};
+
+// A finished bake with the same key whose files are all still stored.
+bool ReuseCachedBake(const StageEnv& env, JobPlan* plan) {
+  auto rec = env.store->GetJob(plan->job_id);
+  if (!rec.ok()) return false;
+  auto cached = env.store->FindBakeJob(rec->bake_key);
+  if (!cached.ok() || cached->id == plan->job_id) return false;
+  auto cstate = ParsePlannerState(cached->meta);
+  if (!cstate.ok() || !cstate->has_bake()) return false;
+  for (const pb::OutputFile& f : cstate->bake().files())
+    if (!env.blobs->Contains(FromProto(f.digest()))) return false;
+  *plan->state.mutable_bake() = cstate->bake();
+  plan->state.set_bake_cached_from(cached->id);
+  plan->state.set_trace_cursor(0);
+  plan->skipped.push_back(
+      absl::StrCat("bake: reused from job ", cached->id, " (same scene files and bake settings)"));
+  env.board->Update(plan->job_id, [](JobProgressBoard::Entry* e) { e->bake_cached = true; });
+  spdlog::info("event=bake_cached job={} from={}", plan->job_id, cached->id);
+  return true;
+}
+
+// The solve's progress after each pass: pass, residual, estimated error, ETA.
+void ReportPass(const StageEnv& env, const std::string& job_id, const BakeSettings& bs,
+                const PassStats& ps, std::vector<double>* pass_seconds) {
+  pass_seconds->push_back(ps.seconds);
+  double eta = -1;
+  const double tol = bs.tolerance;
+  const float ratio = std::max({ps.ratio.x, ps.ratio.y, ps.ratio.z});
+  const int left_max = bs.max_passes - ps.pass;
+  if (left_max <= 0 || (tol > 0 && ps.estimated_error <= tol)) {
+    eta = 0;
+  } else if (ps.ratio_measured && ratio > 0 && ratio < 1 && tol > 0) {
+    double mean = 0;
+    for (double s : *pass_seconds) mean += s;
+    mean /= static_cast<double>(pass_seconds->size());
+    const double passes = std::ceil(std::log(tol / ps.estimated_error) / std::log(ratio));
+    eta = std::min<double>(left_max, std::max(1.0, passes)) * mean;
+  }
+  spdlog::info("event=pass job={} pass={} residual={:.3e} estimated_error={:.3e}", job_id, ps.pass,
+               ps.residual, ps.estimated_error);
+  env.Progress(job_id, [&](pb::Progress* p) {
+    p->set_pass(static_cast<uint32_t>(ps.pass + 1));
+    p->set_passes_done(static_cast<uint32_t>(ps.pass));
+    p->set_residual(ps.residual);
+    p->set_estimated_error(ps.estimated_error);
+    p->set_eta_seconds(eta);
+  });
+}
+
+// Bakes with gather tasks; the bake's files become blobs named in plan->state.bake.
+absl::Status Bake(const StageEnv& env, JobPlan* plan) {
+  PreparedBake& bake = plan->bake;
+  const BakeSettings& bs = bake.settings.bake;
+  env.Progress(plan->job_id, [&](pb::Progress* p) {
+    p->set_stage("bake");
+    p->set_max_passes(static_cast<uint32_t>(bs.max_passes));
+    for (const std::string& s : plan->skipped) p->add_skipped(s);
+  });
+  if (auto st = BuildBakeAtlas(&bake); !st.ok()) return st;
+  pb::BakeContext ctx;
+  *ctx.mutable_files() = plan->req.files();
+  ctx.set_scene(plan->req.scene());
+  *ctx.mutable_spec() = plan->req.spec();
+  auto ctx_digest = env.blobs->Put(ctx.SerializeAsString());
+  if (!ctx_digest.ok()) return ctx_digest.status();
+  if (!plan->state.has_gather_bakers()) {
+    plan->state.set_gather_bakers(env.workers->Count(pb::WORKER_KIND_BAKER));
+    if (auto st = env.Save(plan->job_id, plan->state); !st.ok()) return st;
+  }
+  TaskGatherer gatherer(env, plan->job_id, *ctx_digest, bake.scene, plan->state.gather_bakers(),
+                        &plan->cursor);
+  SolveOptions so;
+  std::vector<double> pass_seconds;
+  so.on_pass = [&](const PassStats& ps) { ReportPass(env, plan->job_id, bs, ps, &pass_seconds); };
+  env.Progress(plan->job_id, [](pb::Progress* p) { p->set_pass(1); });
+  const auto t_bake = std::chrono::steady_clock::now();
+  auto solve = SolveRadiosity(bake.scene, bake.atlas, bs, &gatherer, so);
+  if (!solve.ok()) return solve.status();
+  const double bake_seconds = Since(t_bake);
+  env.Progress(plan->job_id, [](pb::Progress* p) { p->set_stage("write"); });
+
+  const fs::path bake_dir = fs::path(plan->dir) / "bake";
+  std::error_code ec;
+  fs::remove_all(bake_dir, ec);
+  fs::create_directories(bake_dir, ec);
+  auto rec = env.store->GetJob(plan->job_id);
+  const GlRendererParts gl = SplitGlRendererId(rec.ok() ? rec->gl_renderer : "");
+  BakeFinishInputs in;
+  in.scene_label = plan->req.scene();
+  in.renderer = {gl.renderer, gl.version, "rad-baker serve workers", gatherer.chunks_drawn(),
+                 gatherer.chunks_culled()};
+  in.bake_seconds = bake_seconds;
+  in.out_dir = bake_dir.string();
+  in.complete_report = [&](nlohmann::json* report) {
+    (*report)["timing"] = {{"bake_seconds", bake_seconds}};
+  };
+  auto finished = FinishBake(bake, *solve, in);
+  if (!finished.ok()) return finished.status();
+
+  std::vector<pb::OutputFile> files;
+  for (const auto& e : fs::recursive_directory_iterator(bake_dir, ec)) {
+    if (!e.is_regular_file()) continue;
+    auto d = env.blobs->PutFile(e.path().string());
+    if (!d.ok()) return d.status();
+    pb::OutputFile f;
+    f.set_name(fs::relative(e.path(), bake_dir).generic_string());
+    *f.mutable_digest() = ToProto(*d);
+    files.push_back(std::move(f));
+  }
+  std::sort(files.begin(), files.end(),
+            [](const pb::OutputFile& a, const pb::OutputFile& b) { return a.name() < b.name(); });
+  plan->state.mutable_bake()->mutable_files()->Assign(files.begin(), files.end());
+  plan->state.set_trace_cursor(plan->cursor);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status RunBakeStage(const StageEnv& env, JobPlan* plan) {
+  if (plan->state.has_bake()) {  // done before a restart
+    if (!plan->state.bake_cached_from().empty())
+      env.board->Update(plan->job_id, [](JobProgressBoard::Entry* e) { e->bake_cached = true; });
+  } else {
+    if (!ReuseCachedBake(env, plan))
+      if (auto st = Bake(env, plan); !st.ok()) return st;
+    if (auto st = env.Save(plan->job_id, plan->state); !st.ok()) return st;
+  }
+  plan->cursor = plan->state.trace_cursor();
+  return absl::OkStatus();
+}
+
+}  // namespace rad

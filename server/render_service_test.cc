@@ -1,0 +1,371 @@
+// The server's planner and worker rules without GL: bad submissions rejected with the field
+// named (client checks bypassed), a job's bake pinned to the first baker's GL renderer, a
+// worker that keeps failing a job's tasks stops getting them and bounded retries fail the job
+// with a clear error, retention, and the gRPC health service.
+#include "server/render_service.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include <grpcpp/generic/generic_stub.h>
+#include <gtest/gtest.h>
+
+#include "rpc/convert.h"
+#include "server/grpc_services.h"
+#include "server/metrics_http.h"
+#include "testing/noop_jobs.h"
+
+namespace rad {
+namespace {
+
+namespace fs = std::filesystem;
+namespace pb = radiosity::v1;
+
+std::string DataDir(const std::string& name) {
+  const fs::path d = fs::path(::testing::TempDir()) / "render_service_test" / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d.string();
+}
+
+// A closed unit box with an emitting ceiling patch: a valid scene.
+constexpr const char* kMtl = "newmtl w\nKd 0.5 0.5 0.5\nnewmtl l\nKd 0 0 0\nKe 5 5 5\n";
+constexpr const char* kObj =
+    "mtllib m.mtl\nusemtl w\n"
+    "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nv 0 1 0\nv 1 1 0\nv 1 1 1\nv 0 1 1\n"
+    "f 1 2 3\nf 1 3 4\nf 5 8 7\nf 5 7 6\nf 1 5 6\nf 1 6 2\nf 2 6 7\nf 2 7 3\n"
+    "f 3 7 8\nf 3 8 4\nf 4 8 5\nf 4 5 1\n"
+    "usemtl l\nv 0.4 0.99 0.4\nv 0.6 0.99 0.4\nv 0.6 0.99 0.6\nv 0.4 0.99 0.6\n"
+    "f 9 11 10\nf 9 12 11\n";
+
+pb::SubmitJobRequest Request(RenderService* s) {
+  pb::SubmitJobRequest req;
+  for (auto [name, text] : {std::pair{"room.obj", kObj}, std::pair{"m.mtl", kMtl}}) {
+    pb::SceneFile* f = req.add_files();
+    f->set_name(name);
+    *f->mutable_digest() = ToProto(*s->blobs()->Put(text));
+  }
+  req.set_scene("room.obj");
+  req.mutable_spec()->mutable_bake()->set_texel_size(0.1);
+  return req;
+}
+
+pb::ConnectRequest Baker(const std::string& renderer) {
+  pb::ConnectRequest c;
+  c.set_kind(pb::WORKER_KIND_BAKER);
+  c.set_gl_renderer(renderer);
+  c.set_threads(1);
+  return c;
+}
+
+// Leases until some task comes (the planner adds tasks asynchronously) or ~5 s pass.
+std::vector<pb::Task> LeaseSoon(RenderService* s, const std::string& worker, int n = 1) {
+  for (int i = 0; i < 250; ++i) {
+    auto t = s->workers()->Lease(worker, n);
+    if (t.ok() && !t->empty()) return *t;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return {};
+}
+
+TEST(RenderService, RejectsBadSubmissionsNamingTheField) {
+  ServiceOptions o;
+  o.data_dir = DataDir("bad");
+  auto s = *RenderService::Create(o);
+  s->Start();
+  auto code = [&](const pb::SubmitJobRequest& r) { return s->Submit(r).status(); };
+  pb::SubmitJobRequest r = Request(s.get());
+  r.mutable_files(1)->set_name("../m.mtl");
+  EXPECT_EQ(code(r).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(code(r).message().find("files[1].name"), std::string::npos) << code(r);
+  r = Request(s.get());
+  r.mutable_files(1)->set_name("/etc/passwd");
+  EXPECT_EQ(code(r).code(), absl::StatusCode::kInvalidArgument);
+  r = Request(s.get());
+  r.mutable_files(1)->set_name("room.obj");
+  EXPECT_NE(code(r).message().find("appears twice"), std::string::npos) << code(r);
+  r = Request(s.get());
+  r.set_scene("other.obj");
+  EXPECT_NE(code(r).message().find("scene"), std::string::npos) << code(r);
+  r = Request(s.get());
+  r.mutable_files(1)->mutable_digest()->set_sha256(std::string(64, 'a'));
+  EXPECT_EQ(code(r).code(), absl::StatusCode::kFailedPrecondition) << code(r);
+  r = Request(s.get());
+  r.mutable_files()->RemoveLast();  // the MTL (with the emitter) is not submitted
+  EXPECT_EQ(code(r).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(code(r).message().find("must be submitted"), std::string::npos) << code(r);
+  r = Request(s.get());
+  r.mutable_spec()->mutable_image()->set_width(0);
+  EXPECT_NE(code(r).message().find("image.width"), std::string::npos) << code(r);
+  EXPECT_TRUE(s->ListJobs({})->empty());
+  EXPECT_TRUE(s->Submit(Request(s.get())).ok());
+  s->Shutdown();
+}
+
+TEST(RenderService, PinsABakeToOneGlRendererAndSkipsFailingWorkers) {
+  ServiceOptions o;
+  o.data_dir = DataDir("pin");
+  o.max_attempts = 3;
+  o.worker_job_failures = 2;
+  auto s = *RenderService::Create(o);
+  s->Start();
+  auto job = *s->Submit(Request(s.get()));
+  const std::string a = *s->workers()->Connect(Baker("renderer A"));
+  const std::string b = *s->workers()->Connect(Baker("renderer B"));
+  const std::string a2 = *s->workers()->Connect(Baker("renderer A"));
+  auto first = LeaseSoon(s.get(), a);
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_EQ(first[0].job_id(), job.id());
+  ASSERT_EQ(first[0].payload_case(), pb::Task::kGather);
+  EXPECT_EQ(s->GetJob(job.id())->gl_renderer(), "renderer A");
+  EXPECT_TRUE(s->workers()->Lease(b, 4)->empty())
+      << "a baker of another renderer must not get the job";
+  // Worker a fails its task twice: it stops getting the job; a2 (same renderer) gets it.
+  ASSERT_TRUE(s->workers()->Fail(a, job.id(), first[0].task_id(), "driver crash", false).ok());
+  auto again = LeaseSoon(s.get(), a);
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].attempt(), 2);
+  ASSERT_TRUE(s->workers()->Fail(a, job.id(), again[0].task_id(), "driver crash", false).ok());
+  EXPECT_TRUE(s->workers()->Lease(a, 4)->empty())
+      << "a worker that keeps failing must stop getting tasks";
+  auto third = LeaseSoon(s.get(), a2);
+  ASSERT_FALSE(third.empty());
+  EXPECT_EQ(third[0].attempt(), 3);
+  // The last attempt fails too: the job fails, naming the task and the reason.
+  ASSERT_TRUE(s->workers()->Fail(a2, job.id(), third[0].task_id(), "driver crash", false).ok());
+  for (int i = 0; i < 100 && s->GetJob(job.id())->state() != pb::JOB_STATE_FAILED; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const pb::Job failed = *s->GetJob(job.id());
+  EXPECT_EQ(failed.state(), pb::JOB_STATE_FAILED);
+  EXPECT_NE(failed.error().find("failed 3 times"), std::string::npos) << failed.error();
+  EXPECT_NE(failed.error().find("driver crash"), std::string::npos) << failed.error();
+  s->Shutdown();
+}
+
+TEST(RenderService, HandedBackTasksKeepTheirAttemptsAndDisconnectRequeues) {
+  ServiceOptions o;
+  o.data_dir = DataDir("handback");
+  auto s = *RenderService::Create(o);
+  s->Start();
+  const std::string job = *testing::CreateNoopJob(s.get(), 2, 0);
+  const std::string w = *s->workers()->Connect(Baker("r"));
+  auto t = *s->workers()->Lease(w, 1);
+  ASSERT_EQ(t.size(), 1u);
+  ASSERT_TRUE(s->workers()->Fail(w, job, t[0].task_id(), "SIGTERM", true).ok());
+  t = *s->workers()->Lease(w, 2);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_EQ(t[0].attempt(), 1) << "a hand-back must not use an attempt";
+  s->workers()->Disconnect(w);  // the connection dropped: both leases go back at once
+  const std::string w2 = *s->workers()->Connect(Baker("r"));
+  EXPECT_EQ(s->workers()->Lease(w2, 4)->size(), 2u);
+  EXPECT_EQ(s->workers()->Lease(w, 1).status().code(), absl::StatusCode::kNotFound);
+  s->Shutdown();
+}
+
+TEST(RenderService, RetentionRemovesFinishedJobsAndUnreferencedBlobs) {
+  ServiceOptions o;
+  o.data_dir = DataDir("retention");
+  o.retention_seconds = 0.05;
+  auto s = *RenderService::Create(o);
+  s->Start();
+  const BlobDigest orphan = *s->blobs()->Put("an upload nobody submitted");
+  auto live = *s->Submit(Request(s.get()));  // queued, no workers: its files stay
+  const std::string done = *testing::CreateNoopJob(s.get(), 1, 0);
+  ASSERT_TRUE(s->jobs()->SetJobState(done, JobState::kSucceeded, "").ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_GE(s->RunRetention(), 1);
+  EXPECT_EQ(s->jobs()->GetJob(done).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_FALSE(s->blobs()->Contains(orphan));
+  EXPECT_TRUE(s->GetJob(live.id()).ok());
+  pb::SubmitJobRequest req = Request(s.get());
+  for (const pb::SceneFile& f : req.files())
+    EXPECT_TRUE(s->blobs()->Contains(FromProto(f.digest())));
+  s->Shutdown();
+}
+
+// Kubernetes probes (kubelet's gRPC probe) send no token: the health service must answer
+// on a server that requires tokens for everything else.
+TEST(RpcServer, ServesTheStandardHealthServiceWithoutAToken) {
+  ServiceOptions o;
+  o.data_dir = DataDir("health");
+  auto s = *RenderService::Create(o);
+  std::string addr;
+  auto rpc = RpcServer::Start(
+      s.get(), {"127.0.0.1:0", "", ""},
+      std::make_unique<Authorizer>("client-token-0123456789", "worker-token-0123456789"), &addr);
+  ASSERT_TRUE(rpc.ok()) << rpc.status();
+  s->Start();
+  grpc::GenericStub stub(grpc::CreateChannel(addr, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext ctx;
+  grpc::Slice empty("");  // HealthCheckRequest{service: ""} serializes to no bytes
+  grpc::ByteBuffer request(&empty, 1), response;
+  std::mutex mu;
+  std::condition_variable cv;
+  bool finished = false;
+  grpc::Status status;
+  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
+                 [&](grpc::Status st) {
+                   std::lock_guard<std::mutex> lock(mu);
+                   status = st;
+                   finished = true;
+                   cv.notify_all();
+                 });
+  {
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait_for(lock, std::chrono::seconds(10), [&] { return finished; });
+  }
+  ASSERT_TRUE(finished);
+  ASSERT_TRUE(status.ok()) << status.error_message();
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(response.Dump(&slices).ok());
+  std::string bytes;
+  for (const grpc::Slice& sl : slices)
+    bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  EXPECT_EQ(bytes, std::string("\x08\x01", 2)) << "HealthCheckResponse{status: SERVING}";
+  // ... while the job service, on the same channel, refuses the call without a token.
+  auto jobs =
+      pb::JobService::NewStub(grpc::CreateChannel(addr, grpc::InsecureChannelCredentials()));
+  grpc::ClientContext jctx;
+  pb::ListJobsRequest lreq;
+  pb::ListJobsResponse lresp;
+  EXPECT_EQ(jobs->ListJobs(&jctx, lreq, &lresp).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  (*rpc)->Shutdown(1);
+  s->Shutdown();
+}
+
+std::string HttpGet(const std::string& addr, const std::string& path) {
+  const size_t colon = addr.rfind(':');
+  sockaddr_in sa{};
+  sa.sin_family = AF_INET;
+  sa.sin_port = htons(static_cast<uint16_t>(std::stoi(addr.substr(colon + 1))));
+  inet_pton(AF_INET, addr.substr(0, colon).c_str(), &sa.sin_addr);
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&sa), sizeof(sa)) != 0) {
+    close(fd);
+    return "";
+  }
+  const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\n\r\n";
+  (void)!write(fd, req.data(), req.size());
+  std::string out;
+  char buf[4096];
+  ssize_t n;
+  while ((n = read(fd, buf, sizeof(buf))) > 0) out.append(buf, static_cast<size_t>(n));
+  close(fd);
+  return out;
+}
+
+TEST(Metrics, PrometheusTextIsWellFormedAndCounts) {
+  ServiceOptions o;
+  o.data_dir = DataDir("metrics");
+  auto s = *RenderService::Create(o);
+  s->Start();
+  const std::string job = *testing::CreateNoopJob(s.get(), 3, 0);
+  const std::string w = *s->workers()->Connect(Baker("r"));
+  auto t = *s->workers()->Lease(w, 3);
+  ASSERT_EQ(t.size(), 3u);
+  ASSERT_TRUE(
+      s->workers()->Complete(w, {{job, t[0].task_id(), w, ""}, {job, t[1].task_id(), w, ""}}).ok());
+  ASSERT_TRUE(s->workers()->Fail(w, job, t[2].task_id(), "boom", false).ok());
+  std::string addr;
+  auto http = MetricsHttpServer::Start(
+      "127.0.0.1:0", [&] { return s->MetricsText(); }, &addr);
+  ASSERT_TRUE(http.ok()) << http.status();
+  const std::string resp = HttpGet(addr, "/metrics");
+  ASSERT_EQ(resp.rfind("HTTP/1.1 200 OK\r\n", 0), 0u) << resp;
+  EXPECT_NE(resp.find("Content-Type: text/plain; version=0.0.4"), std::string::npos);
+  const std::string body = resp.substr(resp.find("\r\n\r\n") + 4);
+  // Every line: a HELP/TYPE comment or `name{labels} value` (the text exposition format).
+  const std::regex sample(
+      R"(^[a-zA-Z_:][a-zA-Z0-9_:]*(\{([a-zA-Z_][a-zA-Z0-9_]*="[^"]*",?)*\})? (-?[0-9.eE+-]+|\+Inf)$)");
+  const std::regex comment(R"(^# (HELP|TYPE) [a-zA-Z_:][a-zA-Z0-9_:]* .+$)");
+  std::map<std::string, double> values;
+  std::istringstream lines(body);
+  std::string line;
+  int samples = 0;
+  while (std::getline(lines, line)) {
+    if (line.rfind("#", 0) == 0) {
+      EXPECT_TRUE(std::regex_match(line, comment)) << line;
+      continue;
+    }
+    ASSERT_TRUE(std::regex_match(line, sample)) << line;
+    const size_t sp = line.rfind(' ');
+    values[line.substr(0, sp)] = std::stod(line.substr(sp + 1));
+    ++samples;
+  }
+  EXPECT_GT(samples, 15);
+  EXPECT_EQ(values["rad_tasks_leased_total"], 3);
+  EXPECT_EQ(values["rad_tasks_completed_total"], 2);
+  EXPECT_EQ(values["rad_tasks_failed_total"], 1);
+  EXPECT_EQ(values["rad_tasks_retried_total"], 1);  // the failed task went back to the queue
+  EXPECT_EQ(values["rad_tasks_handed_back_total"], 0);
+  EXPECT_EQ(values["rad_workers{kind=\"baker\"}"], 1);
+  EXPECT_EQ(values["rad_workers{kind=\"tracer\"}"], 0);
+  EXPECT_TRUE(values.count("rad_tasks{kind=\"gather\",state=\"queued\"}"));
+  EXPECT_EQ(HttpGet(addr, "/nothing").rfind("HTTP/1.1 404", 0), 0u);
+  EXPECT_EQ(HttpGet(addr, "/healthz").rfind("HTTP/1.1 200", 0), 0u);
+  http->reset();
+  s->Shutdown();
+}
+
+// What grpcurl does first: ServerReflectionInfo with list_services.
+TEST(RpcServer, ServesReflectionListingTheServices) {
+  ServiceOptions o;
+  o.data_dir = DataDir("reflection");
+  auto s = *RenderService::Create(o);
+  std::string addr;
+  auto rpc = RpcServer::Start(s.get(), {"127.0.0.1:0", "", ""},
+                              std::make_unique<Authorizer>("", ""), &addr);
+  ASSERT_TRUE(rpc.ok()) << rpc.status();
+  grpc::GenericStub stub(grpc::CreateChannel(addr, grpc::InsecureChannelCredentials()));
+  grpc::CompletionQueue cq;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  auto call =
+      stub.PrepareCall(&ctx, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+  void* tag = nullptr;
+  bool ok = false;
+  auto step = [&](int want) {
+    EXPECT_TRUE(cq.Next(&tag, &ok));
+    EXPECT_EQ(tag, reinterpret_cast<void*>(want));
+    return ok;
+  };
+  call->StartCall(reinterpret_cast<void*>(1));
+  ASSERT_TRUE(step(1));
+  // ServerReflectionRequest{list_services: ""}: field 7, length 0.
+  grpc::Slice req(std::string("\x3a\x00", 2));
+  grpc::ByteBuffer request(&req, 1), response;
+  call->Write(request, reinterpret_cast<void*>(2));
+  ASSERT_TRUE(step(2));
+  call->Read(&response, reinterpret_cast<void*>(3));
+  ASSERT_TRUE(step(3));
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(response.Dump(&slices).ok());
+  std::string bytes;
+  for (const grpc::Slice& sl : slices)
+    bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  for (const char* name : {"radiosity.v1.JobService", "radiosity.v1.BlobService",
+                           "radiosity.v1.WorkerService", "grpc.health.v1.Health"})
+    EXPECT_NE(bytes.find(name), std::string::npos) << name;
+  call->WritesDone(reinterpret_cast<void*>(4));
+  step(4);
+  grpc::Status status;
+  call->Finish(&status, reinterpret_cast<void*>(5));
+  step(5);
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  (*rpc)->Shutdown(1);
+  cq.Shutdown();
+  while (cq.Next(&tag, &ok)) {
+  }
+}
+
+}  // namespace
+}  // namespace rad

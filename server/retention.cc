@@ -1,0 +1,48 @@
+#include "server/retention.h"
+
+#include <filesystem>
+#include <set>
+
+#include <spdlog/spdlog.h>
+
+#include "radiosity/v1/job.pb.h"
+#include "server/planner/planner_state.h"
+
+namespace rad {
+namespace fs = std::filesystem;
+
+RetentionResult RunRetention(JobStore* store, BlobStore* blobs, const std::string& jobs_dir,
+                             double retention_seconds, double now_unix) {
+  RetentionResult out;
+  const double cutoff = now_unix - retention_seconds;
+  auto jobs = store->ListJobs();
+  if (!jobs.ok()) return out;
+  std::set<std::string> referenced;
+  for (const JobRecord& j : *jobs) {
+    if (IsTerminal(j.state) && j.finished_unix > 0 && j.finished_unix < cutoff) {
+      std::error_code ec;
+      fs::remove_all(fs::path(jobs_dir) / j.id, ec);
+      if (store->DeleteJob(j.id).ok()) out.jobs_removed.push_back(j.id);
+      continue;
+    }
+    radiosity::v1::SubmitJobRequest req;
+    if (req.ParseFromString(j.spec))
+      for (const radiosity::v1::SceneFile& f : req.files()) referenced.insert(f.digest().sha256());
+    if (auto state = ParsePlannerState(j.meta); state.ok()) {
+      for (const radiosity::v1::OutputFile& f : state->bake().files())
+        referenced.insert(f.digest().sha256());
+      for (const radiosity::v1::OutputFile& f : state->outputs())
+        referenced.insert(f.digest().sha256());
+    }
+  }
+  for (const BlobStore::Entry& e : blobs->List())
+    if (!referenced.count(e.digest.sha256) && e.mtime_unix < cutoff) {
+      if (blobs->Remove(e.digest).ok()) ++out.blobs_removed;
+    }
+  if (!out.jobs_removed.empty() || out.blobs_removed > 0)
+    spdlog::info("event=retention jobs_removed={} blobs_removed={}", out.jobs_removed.size(),
+                 out.blobs_removed);
+  return out;
+}
+
+}  // namespace rad

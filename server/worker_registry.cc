@@ -1,0 +1,256 @@
+#include "server/worker_registry.h"
+
+#include <chrono>
+#include <random>
+
+#include <spdlog/spdlog.h>
+
+#include "absl/strings/str_cat.h"
+#include "server/task_kinds.h"
+
+namespace rad {
+namespace pb = radiosity::v1;
+
+namespace {
+
+double Now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+absl::Status NotConnected(const std::string& worker_id) {
+  return absl::NotFoundError(absl::StrCat("worker ", worker_id, " is not connected"));
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> WorkerRegistry::Connect(const pb::ConnectRequest& req) {
+  if (req.kind() != pb::WORKER_KIND_BAKER && req.kind() != pb::WORKER_KIND_TRACER)
+    return absl::InvalidArgumentError("kind: must be WORKER_KIND_BAKER or WORKER_KIND_TRACER");
+  if (req.kind() == pb::WORKER_KIND_BAKER && req.gl_renderer().empty())
+    return absl::InvalidArgumentError("gl_renderer: a baker must name its GL renderer");
+  if (req.threads() < 1) return absl::InvalidArgumentError("threads: must be >= 1");
+  static thread_local std::mt19937_64 rng{std::random_device{}()};
+  std::string id;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    id = absl::StrCat(req.kind() == pb::WORKER_KIND_BAKER ? "baker-" : "tracer-", ++next_worker_,
+                      "-", absl::Hex(rng() & 0xffffff, absl::kZeroPad6));
+    Entry& w = workers_[id];
+    w.caps = req;
+    w.connected_at = Now();
+  }
+  spdlog::info("event=worker_connected worker={} host={} renderer=\"{}\" threads={}", id,
+               req.hostname(), req.gl_renderer(), req.threads());
+  board_->Notify();
+  return id;
+}
+
+void WorkerRegistry::Disconnect(const std::string& worker_id) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    workers_.erase(worker_id);
+  }
+  auto n = store_->ReleaseWorker(worker_id);
+  if (n.ok()) counters_->released += *n;
+  spdlog::info("event=worker_disconnected worker={} released={}", worker_id, n.ok() ? *n : -1);
+  board_->Notify();
+  if (n.ok() && *n > 0) NotifyWork();
+}
+
+absl::StatusOr<std::string> WorkerRegistry::PinFor(const std::string& job_id,
+                                                   const std::string& renderer) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = pinned_.find(job_id);
+    if (it != pinned_.end()) return it->second;
+  }
+  auto p = store_->PinRenderer(job_id, renderer);
+  if (!p.ok()) return p.status();
+  std::lock_guard<std::mutex> lock(mu_);
+  pinned_[job_id] = *p;
+  if (*p == renderer) spdlog::info("event=pin job={} gl_renderer=\"{}\"", job_id, *p);
+  return *p;
+}
+
+absl::StatusOr<std::vector<pb::Task>> WorkerRegistry::Lease(const std::string& worker_id,
+                                                            int max_tasks) {
+  if (max_tasks < 1 || max_tasks > 256)
+    return absl::InvalidArgumentError("max_tasks: must be in [1, 256]");
+  std::lock_guard<std::mutex> lease_lock(lease_mu_);
+  pb::ConnectRequest caps;
+  std::vector<std::string> skip;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = workers_.find(worker_id);
+    if (it == workers_.end()) return NotConnected(worker_id);
+    caps = it->second.caps;
+    for (const auto& [job, n] : it->second.failures)
+      if (n >= options_.worker_job_failures) skip.push_back(job);
+    if (caps.kind() == pb::WORKER_KIND_BAKER)
+      for (const auto& [job, renderer] : pinned_)
+        if (renderer != caps.gl_renderer()) skip.push_back(job);
+  }
+  const bool baker = caps.kind() == pb::WORKER_KIND_BAKER;
+  const std::vector<std::string> kinds = {baker ? kGatherTask : kTraceTileTask, kNoopTask};
+  auto leased = store_->Lease(worker_id, max_tasks, Now(), options_.lease_seconds, skip, kinds);
+  if (!leased.ok()) return leased.status();
+  counters_->leased += static_cast<int64_t>(leased->size());
+  std::vector<pb::Task> out;
+  for (TaskRecord& t : *leased) {
+    if (t.kind == kGatherTask) {
+      auto pinned = PinFor(t.job_id, caps.gl_renderer());
+      if (!pinned.ok()) return pinned.status();
+      if (*pinned != caps.gl_renderer()) {  // pinned by an earlier server run
+        (void)store_->Fail(t.job_id, t.task_id, worker_id, "other GL renderer", false);
+        continue;
+      }
+    }
+    pb::Task task;
+    task.set_job_id(t.job_id);
+    task.set_task_id(t.task_id);
+    task.set_attempt(t.attempt);
+    bool parsed = true;
+    if (t.kind == kGatherTask) {
+      parsed = task.mutable_gather()->ParseFromString(t.payload);
+    } else if (t.kind == kTraceTileTask) {
+      parsed = task.mutable_trace_tile()->ParseFromString(t.payload);
+    } else {
+      task.set_noop(t.payload);
+    }
+    if (!parsed) return absl::InternalError("a stored task payload does not parse");
+    out.push_back(std::move(task));
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = workers_.find(worker_id);
+  if (it != workers_.end()) it->second.leased += static_cast<int>(out.size());
+  for (const pb::Task& t : out) job_workers_[t.job_id()][worker_id] = Now();
+  return out;
+}
+
+absl::StatusOr<int> WorkerRegistry::Heartbeat(const std::string& worker_id) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!workers_.count(worker_id)) return NotConnected(worker_id);
+  }
+  auto n = store_->Renew(worker_id, Now(), options_.lease_seconds);
+  if (!n.ok()) return n.status();
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = workers_.find(worker_id);
+  if (it != workers_.end()) it->second.leased = *n;
+  return *n;
+}
+
+absl::StatusOr<std::vector<bool>> WorkerRegistry::Complete(
+    const std::string& worker_id, const std::vector<JobStore::Completion>& done) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    if (!workers_.count(worker_id)) return NotConnected(worker_id);
+  }
+  auto accepted = store_->CompleteBatch(done);
+  if (!accepted.ok()) return accepted.status();
+  int n = 0;
+  for (bool a : *accepted) n += a;
+  counters_->completed += n;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = workers_.find(worker_id);
+    if (it != workers_.end()) {
+      it->second.completed += n;
+      it->second.leased = std::max(0, it->second.leased - static_cast<int>(done.size()));
+    }
+  }
+  board_->Notify();
+  return accepted;
+}
+
+absl::Status WorkerRegistry::Fail(const std::string& worker_id, const std::string& job_id,
+                                  int64_t task_id, const std::string& reason, bool handed_back) {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    auto it = workers_.find(worker_id);
+    if (it == workers_.end()) return NotConnected(worker_id);
+    if (!handed_back) ++it->second.failures[job_id];
+    it->second.leased = std::max(0, it->second.leased - 1);
+  }
+  auto st =
+      store_->Fail(job_id, task_id, worker_id, absl::StrCat(worker_id, ": ", reason), !handed_back);
+  if (!st.ok()) return st.status();
+  if (handed_back) {
+    ++counters_->handed_back;
+  } else {
+    ++counters_->failed;
+    if (*st == TaskState::kQueued) ++counters_->retried;  // another attempt is coming
+  }
+  spdlog::info("event=task_failed job={} task={} worker={} handed_back={} reason=\"{}\" now={}",
+               job_id, task_id, worker_id, handed_back, reason, TaskStateName(*st));
+  board_->Notify();
+  if (*st == TaskState::kQueued) NotifyWork();
+  return absl::OkStatus();
+}
+
+std::vector<pb::WorkerInfo> WorkerRegistry::Workers() const {
+  std::vector<pb::WorkerInfo> out;
+  std::lock_guard<std::mutex> lock(mu_);
+  const double now = Now();
+  for (const auto& [id, w] : workers_) {
+    pb::WorkerInfo i;
+    i.set_id(id);
+    i.set_kind(w.caps.kind());
+    i.set_gl_renderer(w.caps.gl_renderer());
+    i.set_cpu(w.caps.cpu());
+    i.set_threads(w.caps.threads());
+    i.set_hostname(w.caps.hostname());
+    i.set_version(w.caps.version());
+    i.set_completed_tasks(w.completed);
+    i.set_connected_seconds(now - w.connected_at);
+    i.set_leased_tasks(w.leased);
+    out.push_back(i);
+  }
+  return out;
+}
+
+int WorkerRegistry::Count(pb::WorkerKind kind) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  int n = 0;
+  for (const auto& [id, w] : workers_) n += w.caps.kind() == kind;
+  return n;
+}
+
+int WorkerRegistry::ActiveOn(const std::string& job_id) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = job_workers_.find(job_id);
+  if (it == job_workers_.end()) return 0;
+  int n = 0;
+  const double now = Now();
+  for (const auto& [w, at] : it->second) n += now - at < 10.0;
+  return n;
+}
+
+void WorkerRegistry::RestorePin(const std::string& job_id, const std::string& gl_renderer) {
+  std::lock_guard<std::mutex> lock(mu_);
+  pinned_[job_id] = gl_renderer;
+}
+
+void WorkerRegistry::ForgetJob(const std::string& job_id) {
+  std::lock_guard<std::mutex> lock(mu_);
+  pinned_.erase(job_id);
+  job_workers_.erase(job_id);
+}
+
+int WorkerRegistry::AddWorkListener(std::function<void()> f) {
+  std::lock_guard<std::mutex> lock(listeners_mu_);
+  listeners_[++next_listener_] = std::move(f);
+  return next_listener_;
+}
+
+void WorkerRegistry::RemoveWorkListener(int id) {
+  std::lock_guard<std::mutex> lock(listeners_mu_);
+  listeners_.erase(id);
+}
+
+void WorkerRegistry::NotifyWork() {
+  std::lock_guard<std::mutex> lock(listeners_mu_);
+  for (auto& [id, f] : listeners_) f();
+}
+
+}  // namespace rad

@@ -1,0 +1,90 @@
+// The workers connected to rad-server: their sessions (Connect .. Disconnect), the leases they
+// take and renew, results and failures they report, the GL renderer each job's bake is pinned
+// to, and the listeners nudged when tasks become available. Durable lease state lives in the
+// JobStore; this holds what lasts only as long as a session. Thread-safe.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "radiosity/v1/worker.pb.h"
+#include "server/job_progress.h"
+#include "server/job_store.h"
+#include "server/metrics.h"
+
+namespace rad {
+
+class WorkerRegistry {
+ public:
+  struct Options {
+    double lease_seconds = 30;    // a lease without Heartbeat lasts this long
+    int worker_job_failures = 2;  // a worker failing this many tasks of a job stops getting them
+  };
+  WorkerRegistry(JobStore* store, JobProgressBoard* board, ServiceCounters* counters,
+                 Options options)
+      : store_(store), board_(board), counters_(counters), options_(options) {}
+
+  // Sessions (WorkerService.Connect): a new id, or INVALID_ARGUMENT naming the field.
+  absl::StatusOr<std::string> Connect(const radiosity::v1::ConnectRequest& req);
+  // The session ended: its leases go back to the queue at once.
+  void Disconnect(const std::string& worker_id);
+
+  // NOT_FOUND for a worker that is not connected (every call below).
+  absl::StatusOr<std::vector<radiosity::v1::Task>> Lease(const std::string& worker_id,
+                                                         int max_tasks);
+  absl::StatusOr<int> Heartbeat(const std::string& worker_id);
+  absl::StatusOr<std::vector<bool>> Complete(const std::string& worker_id,
+                                             const std::vector<JobStore::Completion>& done);
+  absl::Status Fail(const std::string& worker_id, const std::string& job_id, int64_t task_id,
+                    const std::string& reason, bool handed_back);
+
+  std::vector<radiosity::v1::WorkerInfo> Workers() const;
+  int Count(radiosity::v1::WorkerKind kind) const;
+  // Workers that leased a task of the job in the last 10 seconds.
+  int ActiveOn(const std::string& job_id) const;
+
+  // A job's bake pinned to a GL renderer by an earlier server run (resume).
+  void RestorePin(const std::string& job_id, const std::string& gl_renderer);
+  // The job ended: drop its pin and its worker list.
+  void ForgetJob(const std::string& job_id);
+
+  // Work listeners: called (from any thread, without the caller's locks held) whenever tasks
+  // become available (added, returned to the queue), so idle workers can be nudged.
+  int AddWorkListener(std::function<void()> f);
+  void RemoveWorkListener(int id);
+  void NotifyWork();
+
+ private:
+  struct Entry {
+    radiosity::v1::ConnectRequest caps;
+    double connected_at = 0;
+    int64_t completed = 0;
+    int leased = 0;                       // tasks held (as of the last lease / heartbeat)
+    std::map<std::string, int> failures;  // per job
+  };
+  // The renderer the job's bake is pinned to, pinning it to `renderer` if it has none yet.
+  absl::StatusOr<std::string> PinFor(const std::string& job_id, const std::string& renderer);
+
+  JobStore* store_;
+  JobProgressBoard* board_;
+  ServiceCounters* counters_;
+  Options options_;
+
+  mutable std::mutex mu_;  // guards the maps below
+  std::map<std::string, Entry> workers_;
+  std::map<std::string, std::string> pinned_;                         // job -> GL renderer
+  std::map<std::string, std::map<std::string, double>> job_workers_;  // job -> worker -> last lease
+  uint64_t next_worker_ = 0;
+  std::mutex lease_mu_;  // serialises Lease with the pinning of a job's GL renderer
+
+  std::mutex listeners_mu_;
+  std::map<int, std::function<void()>> listeners_;
+  int next_listener_ = 0;
+};
+
+}  // namespace rad

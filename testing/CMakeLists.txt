@@ -1,0 +1,5 @@
+# testing/: test-only helpers (scenes made in code, procedural meshes, the Embree oracle, the
+# GL fixture). Linked by tests and benchmarks, never by a shipped binary.
+rad_library(rad_testing SOURCES procedural.cc DEPS rad_scene)
+# Noop jobs for the service's scheduling tests and the dispatch benchmark.
+rad_library(rad_testing_service SOURCES noop_jobs.cc DEPS rad_server)

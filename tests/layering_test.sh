@@ -1,0 +1,103 @@
+#!/usr/bin/env bash
+# The layering rule of docs/architecture.md, checked on the source tree and the client's link:
+#   core/util < core/scene < core/bake, core/trace   (no GL, no gRPC anywhere in core/)
+#   cas/ < rpc/ < server/ | worker/ ; client/ uses rpc/ and core/{util,scene} only
+#   server/ never includes worker/ (nor worker/ server/); no file knows both GL and gRPC;
+#   testing/ is included only by tests (*_test.cc, tests/, bench/, testing/).
+#   The rad client links no GL library, no tracer and no solver.
+# Usage: layering_test.sh SRC_DIR [BUILD_DIR]. Also plants violations in a copy of the tree and
+# checks that each one is caught (a check that cannot fail would prove nothing).
+set -uo pipefail
+src=${1:?usage: layering_test.sh SRC_DIR [BUILD_DIR]}
+build=${2:-}
+
+# allowed project include prefixes for files under each directory (first match wins)
+allowed_for() {
+  case "$1" in
+    core/util/*) echo "core/util/" ;;
+    core/scene/*) echo "core/util/ core/scene/ radiosity/v1/job_spec.pb.h" ;;
+    core/bake/*) echo "core/util/ core/scene/ core/bake/ radiosity/v1/job_spec.pb.h" ;;
+    core/trace/*) echo "core/util/ core/scene/ core/trace/ radiosity/v1/job_spec.pb.h" ;;
+    cas/*) echo "core/util/ cas/" ;;
+    rpc/*) echo "core/ cas/ rpc/ radiosity/" ;;
+    server/*) echo "core/ cas/ rpc/ server/ radiosity/" ;;
+    worker/*) echo "core/ cas/ rpc/ worker/ radiosity/" ;;
+    client/*) echo "core/util/ core/scene/ cas/ rpc/ client/ radiosity/" ;;
+    *) echo "ANY" ;;
+  esac
+}
+
+# check_tree DIR: prints one line per violation; returns the count
+check_tree() {
+  local root=$1 bad=0 f rel allowed inc ok p
+  while IFS= read -r f; do
+    rel=${f#"$root"/}
+    allowed=$(allowed_for "$rel")
+    case "$rel" in *_test.cc) allowed="$allowed testing/" ;; esac
+    if [ "$allowed" != ANY ]; then
+      while IFS= read -r inc; do
+        case "$inc" in core/*|cas/*|rpc/*|server/*|worker/*|client/*|testing/*|tests/*|bench/*|radiosity/*) ;;
+          *) continue ;;  # third-party headers (absl/, ...)
+        esac
+        ok=0
+        for p in $allowed; do [[ "$inc" == "$p"* ]] && ok=1 && break; done
+        if [ $ok = 0 ]; then echo "layering: $rel includes \"$inc\" (allowed: $allowed)"; bad=$((bad+1)); fi
+      done < <(sed -n 's/^[[:space:]]*#[[:space:]]*include[[:space:]]*"\([^"]*\)".*/\1/p' "$f")
+    fi
+    local gl=0 grpc=0
+    grep -qE '^[[:space:]]*#[[:space:]]*include[[:space:]]*[<"](EGL|GL|epoxy)/' "$f" && gl=1
+    grep -qE '^[[:space:]]*#[[:space:]]*include[[:space:]]*[<"](grpcpp/|grpc/|[^">]*\.grpc\.pb\.h)' "$f" && grpc=1
+    case "$rel" in
+      core/*|cas/*) if [ $gl = 1 ] || [ $grpc = 1 ]; then echo "layering: $rel includes GL or gRPC"; bad=$((bad+1)); fi ;;
+      rpc/*|server/*|client/*) if [ $gl = 1 ]; then echo "layering: $rel includes GL"; bad=$((bad+1)); fi ;;
+    esac
+    if [ $gl = 1 ] && [ $grpc = 1 ]; then echo "layering: $rel knows both GL and gRPC"; bad=$((bad+1)); fi
+  done < <(find "$root/core" "$root/cas" "$root/rpc" "$root/server" "$root/worker" "$root/client" \
+                "$root/testing" -type f \( -name '*.h' -o -name '*.cc' -o -name '*.inc' \) 2>/dev/null | sort)
+  return $bad
+}
+
+check_tree "$src"
+violations=$?
+
+# The client's link line: no GL, no tracer, no solver, no GL worker code.
+if [ -n "$build" ]; then
+  link=$(ninja -C "$build" -t commands bin/rad 2>/dev/null | tail -1)
+  if [[ "$link" != *" -o bin/rad "* ]]; then
+    echo "layering: no link command for bin/rad in $build (ninja -t commands)"; violations=$((violations+1))
+  else
+    for lib in librad_bake librad_tracer librad_trace_core librad_bake_core librad_bake_task \
+               librad_trace_task librad_server libEGL libOpenGL libGL.so embree; do
+      if [[ "$link" == *"$lib"* ]]; then
+        echo "layering: rad links $lib: $link"; violations=$((violations+1))
+      fi
+    done
+  fi
+fi
+
+# Self-test: every planted violation must be caught.
+tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
+plant() {  # plant FILE LINE: copy the tree, add LINE to FILE, expect a violation naming FILE
+  rm -rf "$tmp/t"; mkdir -p "$tmp/t"
+  (cd "$src" && find core cas rpc server worker client testing -type f \( -name '*.h' -o -name '*.cc' -o -name '*.inc' \) \
+     -exec cp --parents -t "$tmp/t" {} +)
+  echo "$2" >> "$tmp/t/$1"
+  local out; out=$(check_tree "$tmp/t")
+  if ! grep -q "$1" <<<"$out"; then
+    echo "layering: self-test: '$2' in $1 was not caught"; violations=$((violations+1))
+  fi
+}
+plant core/bake/atlas.cc '#include "worker/bake/gl_gatherer.h"'
+plant core/scene/scene.cc '#include "core/bake/atlas.h"'
+plant core/trace/octree.cc '#include <grpcpp/grpcpp.h>'
+plant server/render_service.cc '#include "worker/trace/tracer.h"'
+plant worker/serve/worker_loop.cc '#include "server/job_store.h"'
+plant client/client.cc '#include "core/trace/tiles.h"'
+plant rpc/convert.cc '#include <EGL/egl.h>'
+plant worker/bake/gl_gatherer.cc '#include <grpcpp/grpcpp.h>'
+plant server/metrics.cc '#include "testing/noop_jobs.h"'
+
+if [ $violations -gt 0 ]; then echo "layering: $violations violation(s)"; exit 1; fi
+echo "layering: ok (includes point down; every planted violation caught)"
+[ -n "$build" ] && echo "layering: rad links $(grep -oE '[a-z_]+/librad_[a-z_]+\.a' <<<"$link" | sort -u | tr '\n' ' ')"
+exit 0
