@@ -420,7 +420,7 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick,
             if (r->pass == 1) r->error_closed_form = CornellDirectError(*cornell, a, lm);
           },
           &sweep);
-  // Analytic: inside a sphere, the area-mean H has a closed form (REFERENCES.md).
+  // Analytic: inside a sphere, the area-mean H has a closed form (docs/references.md).
   const Scene sphere = testing::SphereInterior(16, 32, 1.0f, 30.0f, 0.5f, 1.0f);
   double area = 0, cap = 0;
   for (size_t t = 0; t < sphere.TriangleCount(); ++t) {

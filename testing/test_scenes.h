@@ -1,4 +1,4 @@
-// Programmatic test scenes with closed-form answers (REFERENCES.md). Header-only.
+// Programmatic test scenes with closed-form answers (docs/references.md). Header-only.
 #pragma once
 
 #include <cmath>

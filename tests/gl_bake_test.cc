@@ -1,4 +1,4 @@
-// Whole bakes on llvmpipe against closed forms (REFERENCES.md): the white furnace, the inside
+// Whole bakes on llvmpipe against closed forms (docs/references.md): the white furnace, the inside
 // of a sphere, parallel plates, the Cornell box's direct light; stability at extreme scales,
 // emissions and albedos; slivers; sharding; adaptive sampling.
 #include <cmath>
@@ -201,7 +201,7 @@ Scene Cornell(float scale = 1, float light_scale = 1) {
 
 struct CornellCheck {
   dvec3 position, normal;
-  double form_factor;  // REFERENCES.md
+  double form_factor;  // docs/references.md
   vec3 albedo;
 };
 const CornellCheck kCornellDirect[] = {

@@ -1,4 +1,4 @@
-// Single hemicubes against closed-form configuration factors (Howell B-3; REFERENCES.md).
+// Single hemicubes against closed-form configuration factors (Howell B-3; docs/references.md).
 #include <cmath>
 
 #include <gtest/gtest.h>

@@ -2,7 +2,7 @@
 # GL), bake/ (EGL + GL hemicubes), trace/ (the octree ray tracer on CPU threads). Task
 # handlers live in libraries so tests can run them without a server.
 
-rad_library(rad_worker_serve SOURCES serve/worker_loop.cc serve/serve_cli.cc
+rad_library(rad_worker_serve SOURCES serve/worker_loop.cc serve/worker_session.cc serve/drain.cc serve/serve_cli.cc
   DEPS rad_rpc rad_scene spdlog::spdlog CLI11::CLI11)
 
 # The image stage: tracer (camera, shading, tiles), the local render pipeline, the tile task.

@@ -1,6 +1,6 @@
 // The exact unoccluded direct term of a scene's emitters at a point: sum over emitting
 // triangles of Ke x the point-to-polygon form factor (Baum et al. 1989) of the triangle
-// clipped to the receiver's hemisphere, in double (REFERENCES.md). Used by the GL gatherer
+// clipped to the receiver's hemisphere, in double (docs/references.md). Used by the GL gatherer
 // (to replace the hemicube's aliased view of small emitters) and by the radiosity solve's
 // adaptive sampling (core/radiosity_solver.h), on the server as in a local bake, so both
 // compute the same values. CPU only; thread-safe after construction.

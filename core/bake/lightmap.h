@@ -1,4 +1,4 @@
-// Lightmap pages: per-texel H (cosine-weighted mean incident radiance, DESIGN.md) laid out on
+// Lightmap pages: per-texel H (cosine-weighted mean incident radiance, docs/design.md) laid out on
 // the atlas pages, with invalid texels filled from valid neighbours of the same chart and the
 // padding around every chart dilated, so bilinear lookups never read unlit texels.
 #pragma once

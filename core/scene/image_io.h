@@ -20,7 +20,7 @@ struct RgbImage {
 absl::Status WriteExr(const std::string& path, const RgbImage& image);
 absl::Status WritePng(const std::string& path, const RgbImage& image, float exposure_stops = 0);
 absl::StatusOr<RgbImage> ReadImage(const std::string& path);
-// Image error metrics against a reference of the same size (REFERENCES.md): the relative
+// Image error metrics against a reference of the same size (docs/references.md): the relative
 // L1 of block means (block x block pixels; blocks whose reference luminance is under
 // min_ref are skipped, so black background does not divide by ~0) and of single pixels
 // (eps added to the reference luminance). Luminance = mean of RGB.

@@ -1,6 +1,6 @@
 // Microfacet specular (Cook-Torrance with the GGX / Trowbridge-Reitz distribution,
 // height-correlated Smith masking-shadowing, Schlick's Fresnel) and its layering over the
-// lightmapped diffuse term. Formulas and checks: docs/tracer.md, REFERENCES.md.
+// lightmapped diffuse term. Formulas and checks: docs/tracer.md, docs/references.md.
 //
 // Frames: directions in the local shading frame have z along the normal; `cos` arguments
 // are z components. alpha = perceptual roughness^2 (glTF). Below kDeltaAlpha the lobe is

@@ -1,4 +1,4 @@
-// GGX checks against REFERENCES.md (closed forms and tabulated values computed outside this
+// GGX checks against docs/references.md (closed forms and tabulated values computed outside this
 // code) and against numerical integration that does not use the sampling routine under test.
 #include "core/trace/brdf.h"
 
@@ -59,7 +59,7 @@ TEST(Ggx, DistributionIsNormalised) {
 }
 
 TEST(Ggx, MaskingIsConsistentWithDistribution) {
-  // int G1(o) D(h) max(0, o.h) dw_h = n.o (REFERENCES.md).
+  // int G1(o) D(h) max(0, o.h) dw_h = n.o (docs/references.md).
   for (double alpha : {0.1, 0.5, 1.0})
     for (double c : {0.2, 0.6, 0.95}) {
       const vec3 wo(static_cast<float>(std::sqrt(1 - c * c)), 0.0f, static_cast<float>(c));
@@ -80,7 +80,7 @@ TEST(Ggx, MaskingIsConsistentWithDistribution) {
 }
 
 TEST(Ggx, DirectionalAlbedoMatchesReferenceValues) {
-  // REFERENCES.md: F = 1, normal incidence.
+  // docs/references.md: F = 1, normal incidence.
   EXPECT_NEAR(AlbedoByQuadrature(1.0, 1.0), 0.306853, 1e-3);
   EXPECT_NEAR(AlbedoByQuadrature(1.0, 0.5), 0.6879, 1e-3);
   EXPECT_NEAR(AlbedoByQuadrature(1.0, 0.1), 0.9883, 1e-3);

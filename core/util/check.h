@@ -19,14 +19,18 @@ std::string CheckMessage(const char* expr, const A& a, const B& b) {
   s << expr << " (" << a << " vs. " << b << ")";
   return s.str();
 }
+// Evaluates each operand once (they may have side effects or be costly).
+template <typename A, typename B, typename Op>
+inline void CheckOp(const A& a, const B& b, Op op, const char* expr, const char* file, int line) {
+  if (!op(a, b)) CheckFailed(file, line, CheckMessage(expr, a, b));
+}
 }  // namespace rad::internal
 
 #define RAD_CHECK(cond) ((cond) ? (void)0 : ::rad::internal::CheckFailed(__FILE__, __LINE__, #cond))
-#define RAD_CHECK_OP(a, op, b)                            \
-  (((a)op(b))                                             \
-       ? (void)0                                          \
-       : ::rad::internal::CheckFailed(__FILE__, __LINE__, \
-                                      ::rad::internal::CheckMessage(#a " " #op " " #b, (a), (b))))
+#define RAD_CHECK_OP(a, op, b)                                                                 \
+  ::rad::internal::CheckOp(                                                                    \
+      (a), (b), [](const auto& rad_x, const auto& rad_y) { return rad_x op rad_y; }, \
+      #a " " #op " " #b, __FILE__, __LINE__)
 #define RAD_CHECK_EQ(a, b) RAD_CHECK_OP(a, ==, b)
 #define RAD_CHECK_NE(a, b) RAD_CHECK_OP(a, !=, b)
 #define RAD_CHECK_LT(a, b) RAD_CHECK_OP(a, <, b)

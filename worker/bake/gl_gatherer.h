@@ -11,7 +11,8 @@
 // offset of the eye along the normal are fixed fractions of the scene's diagonal, so the
 // 0.1 mm light gap of the Cornell box is resolved at any scale.
 // Culling: triangles are sorted in Morton order into chunks of 128 with bounding boxes; a face
-// draws only the chunks that touch its frustum.
+// draws only the chunks that touch its frustum. The hemicube's geometry (faces, projections,
+// culling test, weight map, chunks) is GL-free math in core/bake/hemicube.h.
 // Thread-safety: one thread (the one whose EGL context is current).
 #pragma once
 
@@ -22,9 +23,11 @@
 #include "absl/status/statusor.h"
 #include "core/bake/atlas.h"
 #include "core/bake/direct_light.h"
+#include "core/bake/hemicube.h"
 #include "core/bake/radiosity_solver.h"
 #include "core/scene/job_spec.h"
 #include "core/scene/scene.h"
+#include "worker/bake/gl_objects.h"
 
 namespace rad {
 
@@ -62,7 +65,7 @@ class GlGatherer final : public Gatherer {
   // Needs a current GL 4.5 context (EglContext).
   static absl::StatusOr<std::unique_ptr<GlGatherer>> Create(const Scene& scene, const Atlas& atlas,
                                                             const GlGathererOptions& options);
-  ~GlGatherer() override;
+  ~GlGatherer() override = default;
 
   absl::Status SetLightmap(const Lightmap& h) override;
   absl::Status Gather(const std::vector<GatherPoint>& points,
@@ -73,23 +76,29 @@ class GlGatherer final : public Gatherer {
 
  private:
   GlGatherer() = default;
-  struct Chunk {
-    Aabb box;
-    int first = 0, count = 0;  // vertices
-  };
+  // Set-up steps of Create, in order.
+  void UploadGeometry(const Scene& scene, const Atlas& atlas);
+  void UploadMaterials(const Scene& scene);
+  void UploadWeights();
+  void CreateTargets();
+  absl::Status CompilePrograms();
+  // The vertex ranges of the chunks of `face` that survive culling (merged where adjacent).
+  void VisibleRanges(const vec3& eye, const HemicubeFace& face, std::vector<GLint>* firsts,
+                     std::vector<GLsizei>* counts);
+
   GlGathererOptions opt_;
   std::string renderer_;
   float offset_ = 0, near_ = 0;
-  std::vector<Chunk> chunks_;
-  std::vector<Chunk> groups_;  // 32 chunks each: first/count index chunks_
+  TriangleChunks chunks_;  // Morton-ordered triangles in culling chunks (core/bake/hemicube.h)
   std::unique_ptr<AnalyticDirectLight> direct_;
   int emitter_first_ = 0, emitter_count_ = 0;  // vertex range of the emitter-only pass
   double weight_sum_ = 1.0;                    // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
-  unsigned vao_ = 0, vbo_ = 0, material_ssbo_ = 0, result_ssbo_ = 0;
-  unsigned albedo_tex_ = 0, h_tex_ = 0, weight_tex_ = 0, color_tex_ = 0, emit_tex_ = 0,
-           depth_tex_ = 0, fbo_ = 0;
-  unsigned draw_prog_ = 0, reduce_prog_ = 0;
+  gl::VertexArray vao_;
+  gl::Buffer vbo_, material_ssbo_, result_ssbo_;
+  gl::Texture albedo_tex_, h_tex_, weight_tex_, color_tex_, emit_tex_, depth_tex_;
+  gl::Framebuffer fbo_;
+  gl::Program draw_prog_, reduce_prog_;
   int loc_mat_ = -1, loc_eye_ = -1, loc_emitters_only_ = -1;
   GlGathererStats stats_;
 };

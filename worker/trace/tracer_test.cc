@@ -89,7 +89,7 @@ TEST(Tracer, AnalyticMirror) {
 
 // A rough white metal floor (F0 = 1) inside a closed emitting box (Le = 1, every face
 // facing in): each reflected ray hits an emitter, so the pixel is the directional albedo
-// of the GGX lobe with F = 1 (REFERENCES.md: alpha 0.5 -> 0.6879 at normal incidence).
+// of the GGX lobe with F = 1 (docs/references.md: alpha 0.5 -> 0.6879 at normal incidence).
 // Area-sampled highlights and glossy rays together must count the light exactly once (MIS).
 Scene GlossyFurnace(float roughness, float metallic) {
   Scene s;

@@ -1,0 +1,138 @@
+#include "core/bake/hemicube.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include "core/util/check.h"
+
+namespace rad {
+namespace {
+
+uint32_t Part1By2(uint32_t x) {
+  x &= 0x3ff;
+  x = (x | (x << 16)) & 0x030000ff;
+  x = (x | (x << 8)) & 0x0300f00f;
+  x = (x | (x << 4)) & 0x030c30c3;
+  x = (x | (x << 2)) & 0x09249249;
+  return x;
+}
+
+}  // namespace
+
+uint32_t MortonCode(uint32_t x, uint32_t y, uint32_t z) {
+  return Part1By2(x) | (Part1By2(y) << 1) | (Part1By2(z) << 2);
+}
+
+std::array<HemicubeFace, 5> HemicubeFaces(const vec3& n) {
+  vec3 t, b;
+  OrthonormalBasis(n, &t, &b);
+  return {HemicubeFace{b, t, n, false}, HemicubeFace{-b, n, t, true},
+          HemicubeFace{b, n, -t, true}, HemicubeFace{t, n, b, true},
+          HemicubeFace{-t, n, -b, true}};
+}
+
+bool FaceSeesBox(const Aabb& box, const vec3& eye, const HemicubeFace& f, float near) {
+  // Any corner inside each plane's positive side keeps the box.
+  bool in[5] = {false, false, false, false, false};
+  for (int c = 0; c < 8; ++c) {
+    const vec3 p((c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y,
+                 (c & 4) ? box.hi.z : box.lo.z);
+    const vec3 v = p - eye;
+    const float x = glm::dot(v, f.right), y = glm::dot(v, f.up), d = glm::dot(v, f.forward);
+    // Small slack so boxes touching a plane are kept.
+    const float slack = 1e-4f * (std::fabs(x) + std::fabs(y) + std::fabs(d)) + near;
+    in[0] |= x <= d + slack;
+    in[1] |= -x <= d + slack;
+    in[2] |= y <= d + slack;
+    in[3] |= f.half ? y >= -slack : -y <= d + slack;
+    in[4] |= d >= near - slack;
+  }
+  return in[0] && in[1] && in[2] && in[3] && in[4];
+}
+
+glm::mat4 FaceProjection(const HemicubeFace& f, float n) {
+  glm::mat4 rot(1.0f);  // rows: right, up, -forward
+  for (int k = 0; k < 3; ++k) {
+    rot[k][0] = f.right[k];
+    rot[k][1] = f.up[k];
+    rot[k][2] = -f.forward[k];
+  }
+  const float l = -n, r = n, b = f.half ? 0.0f : -n, t = n;
+  glm::mat4 p(0.0f);
+  p[0][0] = 2 * n / (r - l);
+  p[2][0] = (r + l) / (r - l);
+  p[1][1] = 2 * n / (t - b);
+  p[2][1] = (t + b) / (t - b);
+  p[3][2] = n;
+  p[2][3] = -1.0f;
+  return p * rot;
+}
+
+HemicubeWeights MakeHemicubeWeights(int n) {
+  RAD_CHECK_GT(n, 0);
+  RAD_CHECK_EQ(n % 2, 0);
+  HemicubeWeights out;
+  out.width = 3 * n;
+  out.height = n;
+  const int w = out.width;
+  std::vector<double> wd(static_cast<size_t>(w) * n, 0.0);
+  const double da = (2.0 / n) * (2.0 / n);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      const double x = (i + 0.5) * 2.0 / n - 1.0, y = (j + 0.5) * 2.0 / n - 1.0;
+      wd[static_cast<size_t>(j) * w + i] = da / (kPi * std::pow(x * x + y * y + 1.0, 2));
+    }
+  for (int k = 0; k < 4; ++k) {
+    const int x0 = n + (k / 2) * n, y0 = (k % 2) * (n / 2);
+    for (int j = 0; j < n / 2; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double u = (i + 0.5) * 2.0 / n - 1.0, v = (j + 0.5) * 2.0 / n;
+        wd[static_cast<size_t>(y0 + j) * w + x0 + i] =
+            v * da / (kPi * std::pow(u * u + v * v + 1.0, 2));
+      }
+  }
+  for (double v : wd) out.raw_sum += v;
+  out.weights.resize(wd.size());
+  for (size_t i = 0; i < wd.size(); ++i) {
+    out.weights[i] = static_cast<float>(wd[i] / out.raw_sum);
+    out.float_sum += out.weights[i];
+  }
+  return out;
+}
+
+TriangleChunks BuildTriangleChunks(const Scene& scene, int chunk_triangles, int group_chunks) {
+  RAD_CHECK_GT(chunk_triangles, 0);
+  RAD_CHECK_GT(group_chunks, 0);
+  TriangleChunks out;
+  const size_t ntri = scene.TriangleCount();
+  std::vector<std::pair<uint32_t, uint32_t>> keyed(ntri);
+  const vec3 lo = scene.bounds.lo, ext = glm::max(scene.bounds.hi - scene.bounds.lo, vec3(1e-30f));
+  for (size_t t = 0; t < ntri; ++t) {
+    const vec3 c =
+        (scene.positions[3 * t] + scene.positions[3 * t + 1] + scene.positions[3 * t + 2]) / 3.0f;
+    const vec3 q = glm::clamp((c - lo) / ext, 0.0f, 1.0f) * 1023.0f;
+    keyed[t] = {MortonCode(static_cast<uint32_t>(q.x), static_cast<uint32_t>(q.y),
+                           static_cast<uint32_t>(q.z)),
+                static_cast<uint32_t>(t)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  out.order.resize(ntri);
+  for (size_t i = 0; i < ntri; ++i) {
+    const uint32_t t = keyed[i].second;
+    out.order[i] = t;
+    if (i % chunk_triangles == 0) out.chunks.push_back({Aabb(), static_cast<int>(i), 0});
+    TriangleChunks::Range& ch = out.chunks.back();
+    for (int k = 0; k < 3; ++k) ch.box.Extend(scene.positions[3 * t + k]);
+    ++ch.count;
+  }
+  for (size_t c = 0; c < out.chunks.size(); c += group_chunks) {
+    TriangleChunks::Range grp{Aabb(), static_cast<int>(c),
+                              static_cast<int>(std::min<size_t>(group_chunks, out.chunks.size() - c))};
+    for (int k = 0; k < grp.count; ++k) grp.box.Extend(out.chunks[c + k].box);
+    out.groups.push_back(grp);
+  }
+  return out;
+}
+
+}  // namespace rad

@@ -1,0 +1,67 @@
+// The geometry of a hemicube, as pure math (no GL): the five faces' view bases, their
+// projection matrices, the conservative frustum test used to cull triangle chunks, the
+// normalised delta-form-factor weight map, and the Morton-ordered chunks of triangles the
+// gatherer draws. The GL gatherer (worker/bake/gl_gatherer.cc) renders with these; the unit
+// tests check them against the closed forms of docs/references.md ("Hemicube facts").
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+#include "core/scene/scene.h"
+#include "core/util/math.h"
+
+namespace rad {
+
+// A hemicube face: view basis and whether it is a half face (side faces keep y >= 0, the
+// half towards the normal).
+struct HemicubeFace {
+  vec3 right, up, forward;
+  bool half;
+};
+
+// The front face (looking along n) and the four side half-faces. Each basis is right-handed
+// with right x up = -forward (GL view space), so winding and gl_FrontFacing are preserved.
+std::array<HemicubeFace, 5> HemicubeFaces(const vec3& n);
+
+// Conservative frustum test of a box against a face seen from `eye` with near plane `near`:
+// false only when the box lies entirely outside the face's frustum.
+bool FaceSeesBox(const Aabb& box, const vec3& eye, const HemicubeFace& f, float near);
+
+// Projection * rotation of a face for an eye at the origin: reversed Z with an infinite far
+// plane, depth in [0, 1] (glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)); a half face maps its
+// y in [0, 1] to the full viewport.
+glm::mat4 FaceProjection(const HemicubeFace& f, float near);
+
+// The weight map of an N x N hemicube laid out as 3N x N (front face at x in [0, N), the four
+// side half-faces as N x N/2 blocks beside it): delta form factors (top face
+// dA/(pi (x^2+y^2+1)^2), side faces z dA/(pi (x^2+z^2+1)^2)) normalised in double so they sum
+// to 1, stored as float; `float_sum` is the double sum of the stored floats, which the
+// gatherer divides out after its reduction. `raw_sum` is the sum before normalisation
+// (1 + 0.542/N^2 by the references).
+struct HemicubeWeights {
+  int width = 0, height = 0;  // 3N x N
+  std::vector<float> weights;
+  double float_sum = 0;
+  double raw_sum = 0;
+};
+HemicubeWeights MakeHemicubeWeights(int n);
+
+// Triangles sorted by the Morton code of their centroids (10 bits per axis over the scene's
+// bounds), cut into chunks of `chunk_triangles` with bounding boxes, and the chunks into
+// groups of `group_chunks`, so a face can cull a group, then its chunks.
+struct TriangleChunks {
+  struct Range {
+    Aabb box;
+    int first = 0, count = 0;  // triangles (chunks) / chunks (groups)
+  };
+  std::vector<uint32_t> order;  // scene triangle index, in draw order
+  std::vector<Range> chunks, groups;
+};
+TriangleChunks BuildTriangleChunks(const Scene& scene, int chunk_triangles, int group_chunks);
+
+// Interleaves the low 10 bits of x, y, z (x lowest): a 30-bit Morton code.
+uint32_t MortonCode(uint32_t x, uint32_t y, uint32_t z);
+
+}  // namespace rad
