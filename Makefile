@@ -12,7 +12,7 @@ DEPS := cmake ninja-build g++ pkg-config git \
   libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
   libtinyobjloader-dev libtinygltf-dev libcli11-dev \
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
-  libgtest-dev libembree-dev libtbb-dev libgmock-dev libbenchmark-dev
+  libgtest-dev libgmock-dev libembree-dev libtbb-dev
 
 # rad-bench's plot labels use DejaVu Sans.
 BENCH_DEPS := fonts-dejavu-core
@@ -39,8 +39,8 @@ $(BUILD)/build.ninja:
 build: deps $(BUILD)/build.ninja
 	cmake --build $(BUILD) -j $(JOBS)
 
-# Core, tracer and service unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (no GL, so no
-# Mesa leak suppressions are needed there; GL tests use tests/lsan.supp).
+# Core, tracer and service unit tests again under AddressSanitizer + UndefinedBehaviorSanitizer (no GL,
+# so no Mesa leak suppressions are needed; the GL tests are not built with sanitizers).
 asan: deps
 	@[ -f $(ASAN_BUILD)/build.ninja ] || cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Debug -DRAD_SANITIZE=ON
 	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests trace_tests service_tests

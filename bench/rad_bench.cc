@@ -1,4 +1,5 @@
 // rad-bench: benchmarks that measure run time against error (make bench; not in CI).
+// Subcommands (docs/benchmarks.md):
 //   rad-bench bake [--out DIR] [--reference EXR] [--quick]
 //     Sweeps hemicube resolution x interpolation threshold x passes on the Cornell box
 //     (error against a Cycles reference rendered with bench/cycles/render_cornell.py, and
@@ -6,13 +7,19 @@
 //     closed-form mean), then measures the adaptive-sampling speed-up and the peak memory of a
 //     2048 x 2048 lightmap. Writes DIR/bake.csv, DIR/bake_pareto.png, DIR/bake_summary.json.
 //   rad-bench bake-memory   one pass on a 2048 x 2048 lightmap, prints peak_memory_bytes=N
+//   rad-bench trace [--out DIR] [--quick]     glossy Cornell box: image time vs error against
+//     Cycles (bench/trace_sweep.cc)
+//   rad-bench trace-vs-embree [--out DIR] [--quick] [--octree-*]   the octree against Embree
+//     on the same rays (bench/trace_vs_embree.cc)
+//   rad-bench dispatch [--out DIR] [--workers N] [--tasks N] [--batch N] [--threads N]   task
+//     dispatch over gRPC with simulated workers (bench/dispatch_bench.cc)
 // Protobuf (via baker.h) before OpenImageIO: OIIO's byte-swap helpers hide <byteswap.h>'s.
 #include "bench/dispatch_bench.h"
+#include "bench/trace_sweep.h"
 #include "bench/trace_vs_embree.h"
 #include "core/scene/image_io.h"
 #include "core/util/sysinfo.h"
 #include "worker/bake/baker.h"
-#include "worker/trace/render.h"
 
 #include <atomic>
 #include <chrono>
@@ -174,18 +181,6 @@ struct Sweep {
 // One bake with max_passes and no early stop; a row per pass.
 void RunCase(const std::string& name, const Scene& s, double texel, int n, double thr, int passes,
              const std::function<void(Row*, const Atlas&, const Lightmap&)>& measure, Sweep* out) {
-  AtlasOptions ao;
-  ao.texel_size = texel;
-  auto atlas = BuildAtlas(s, ao);
-  if (!atlas.ok()) return;
-  GlGathererOptions go;
-  go.hemicube_resolution = n;
-  auto g = GlGatherer::Create(s, *atlas, go);
-  if (!g.ok()) {
-    std::fprintf(stderr, "rad-bench: %s\n", std::string(g.status().message()).c_str());
-    return;
-  }
-  out->renderer = (*g)->Renderer();
   BakeSettings b;
   b.texel_size = texel;
   b.hemicube_resolution = n;
@@ -193,6 +188,14 @@ void RunCase(const std::string& name, const Scene& s, double texel, int n, doubl
   b.tolerance = 0;
   b.interpolation_threshold = thr;
   b.adaptive_step = thr > 0 ? 8 : 1;
+  auto bake = PrepareBakeOf(s, b);
+  if (!bake.ok()) return;
+  auto g = GlGatherer::Create(bake->scene, bake->atlas, GlGathererOptions::ForBake(b));
+  if (!g.ok()) {
+    std::fprintf(stderr, "rad-bench: %s\n", std::string(g.status().message()).c_str());
+    return;
+  }
+  out->renderer = (*g)->Renderer();
   SolveOptions so;
   double seconds = 0;
   int64_t hemicubes = 0;
@@ -200,7 +203,7 @@ void RunCase(const std::string& name, const Scene& s, double texel, int n, doubl
     seconds += p.seconds;
     hemicubes += p.gathered;
     Row r{name, n, thr, p.pass, seconds, hemicubes};
-    measure(&r, *atlas, lm);
+    measure(&r, bake->atlas, lm);
     std::printf(
         "%s N=%d threshold=%g pass=%d seconds=%.2f hemicubes=%lld error=%.4g "
         "closed_form_error=%.4g\n",
@@ -209,7 +212,7 @@ void RunCase(const std::string& name, const Scene& s, double texel, int n, doubl
     std::fflush(stdout);
     out->rows.push_back(r);
   };
-  auto res = SolveRadiosity(s, *atlas, b, g->get(), so);
+  auto res = SolveRadiosity(bake->scene, bake->atlas, b, g->get(), so);
   if (!res.ok())
     std::fprintf(stderr, "rad-bench: %s\n", std::string(res.status().message()).c_str());
 }
@@ -314,23 +317,20 @@ int BakeMemory() {
   testing::Finish(&s);
   auto ctx = EglContext::Create({});
   if (!ctx.ok()) return 3;
-  AtlasOptions ao;
-  ao.texel_size = 1;
-  ao.max_page_size = 2048;
-  auto atlas = BuildAtlas(s, ao);
-  if (!atlas.ok()) return 1;
-  GlGathererOptions go;
-  go.hemicube_resolution = 16;
-  auto g = GlGatherer::Create(s, *atlas, go);
-  if (!g.ok()) return 3;
   BakeSettings b;
   b.texel_size = 1;
+  b.max_page_size = 2048;
   b.hemicube_resolution = 16;
   b.max_passes = 1;
   b.interpolation_threshold = 0.02;
   b.adaptive_step = 8;
+  auto bake = PrepareBakeOf(std::move(s), b);
+  if (!bake.ok()) return 1;
+  const Atlas* atlas = &bake->atlas;
+  auto g = GlGatherer::Create(bake->scene, *atlas, GlGathererOptions::ForBake(b));
+  if (!g.ok()) return 3;
   const auto t0 = std::chrono::steady_clock::now();
-  auto res = SolveRadiosity(s, *atlas, b, g->get(), {});
+  auto res = SolveRadiosity(bake->scene, *atlas, b, g->get(), {});
   if (!res.ok()) return 3;
   std::printf("lightmap=%dx%dx%d texels=%zu gathered=%lld interpolated=%lld seconds=%.1f\n",
               atlas->page_width, atlas->page_height, atlas->page_count, atlas->texels.size(),
@@ -480,73 +480,6 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick,
     summary["lightmap_2048_peak_memory_bytes"] = std::stoll(mem_out.substr(at + 18));
   std::ofstream(std::filesystem::path(out_dir) / "bake_summary.json") << summary.dump(2) << "\n";
   std::printf("wrote %s/bake.csv, bake_pareto.png, bake_summary.json\n", out_dir.c_str());
-  return 0;
-}
-
-// rad-bench trace: image time against error for the glossy Cornell box (bake once, then
-// trace.glossy_rays x image.samples_per_pixel), against the Cycles glossy reference.
-int TraceSweep(const std::string& out_dir, bool quick) {
-  std::filesystem::create_directories(out_dir);
-  auto ctx = EglContext::Create({});
-  if (!ctx.ok()) {
-    std::fprintf(stderr, "rad-bench: %s\n", std::string(ctx.status().message()).c_str());
-    return 3;
-  }
-  auto ref = ReadImage(std::string(RAD_SOURCE_DIR) + "/bench/cycles/cornell_glossy_reference.exr");
-  if (!ref.ok()) return 1;
-  BakeJob job;
-  job.scene_path = std::string(RAD_SOURCE_DIR) + "/scenes/cornell_glossy/cornell_glossy.obj";
-  auto spec = ParseJobSpecJson(R"({
-    "camera": {"position": [278, 273, -800], "look_at": [278, 273, 0], "up": [0, 1, 0],
-               "vertical_fov_deg": 39.3077},
-    "image": {"width": 128, "height": 128},
-    "bake": {"texel_size": 7.5, "hemicube_resolution": 64}})",
-                               "trace bench");
-  if (!spec.ok()) return 1;
-  job.spec = *spec;
-  job.out_dir = out_dir + "/glossy_bake";
-  auto run = RunBake(job, ctx->get());
-  if (!run.ok()) {
-    std::fprintf(stderr, "rad-bench: %s\n", run.status().ToString().c_str());
-    return 1;
-  }
-  const std::string device = CpuModel();
-  std::printf("device: CPU=%s (%u threads); bake GL_RENDERER=%s\n", device.c_str(),
-              std::thread::hardware_concurrency(), (*ctx)->renderer().c_str());
-  std::ofstream csv(std::filesystem::path(out_dir) / "trace.csv");
-  csv << "glossy_rays,samples_per_pixel,seconds,rays_per_second,block_l1,pixel_l1,"
-         "estimated_relative_stderr\n";
-  const std::vector<int> rays = quick ? std::vector<int>{1, 16} : std::vector<int>{1, 4, 16};
-  const std::vector<int> spps = quick ? std::vector<int>{4} : std::vector<int>{1, 4, 16, 64};
-  for (int g : rays)
-    for (int spp : spps) {
-      const std::string spec_path = out_dir + "/trace_spec.json";
-      std::ofstream(spec_path) << absl::StrCat(R"({"image": {"samples_per_pixel": )", spp,
-                                               R"(}, "trace": {"glossy_rays": )", g, "}}");
-      auto loaded = LoadBake(job.out_dir, spec_path, 0);
-      if (!loaded.ok()) return 1;
-      const Tracer& t = *loaded->tracer;
-      const auto start = std::chrono::steady_clock::now();
-      RenderedImage r = RenderTiles(t, t.Tiles(), 0);
-      const double seconds =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-      const RgbImage img{r.rect.width, r.rect.height, r.rgb};
-      const std::vector<float>& var = r.variance;
-      const TraceStats& stats = r.stats;
-      const double traced = static_cast<double>(stats.samples - stats.untraced_samples +
-                                                stats.reflection_rays + stats.shadow_rays);
-      const double block = BlockRelativeL1(img, *ref, 8, 0.02);
-      const double pixel = PixelRelativeL1(img, *ref, 0.01);
-      const ImageError e = EstimateImageError(img.pixels, var);
-      std::printf(
-          "glossy_rays=%d spp=%d seconds=%.3f rays/s=%.3g block_l1=%.4f pixel_l1=%.4f "
-          "estimated_rel_stderr=%.4f\n",
-          g, spp, seconds, traced / seconds, block, pixel, e.mean_relative_stderr);
-      std::fflush(stdout);
-      csv << g << "," << spp << "," << seconds << "," << traced / seconds << "," << block << ","
-          << pixel << "," << e.mean_relative_stderr << "\n";
-    }
-  std::printf("wrote %s/trace.csv\n", out_dir.c_str());
   return 0;
 }
 

@@ -19,7 +19,7 @@ class RadClient {
  public:
   explicit RadClient(std::shared_ptr<grpc::Channel> channel);
 
-  // Uploads what the server lacks of the scene's files (core/scene_files.h), then submits.
+  // Uploads what the server lacks of the scene's files (core/scene/scene_files.h), then submits.
   absl::StatusOr<radiosity::v1::Job> Submit(const std::string& scene_path,
                                             const radiosity::v1::JobSpec& spec, int priority);
   absl::StatusOr<radiosity::v1::Job> Get(const std::string& job_id);

@@ -5,7 +5,7 @@
 //   rad fetch JOB --out DIR
 //   rad list | rad cancel JOB | rad workers
 // --server ADDR (or RAD_SERVER) for all but render; --json for scripts.
-// Exit codes otherwise (core/exit_codes.h): 0 success; 1 bad input or a failed job; 2 usage
+// Exit codes otherwise (core/util/exit_codes.h): 0 success; 1 bad input or a failed job; 2 usage
 // or connection error; 3 internal error.
 #include <fcntl.h>
 #include <signal.h>

@@ -47,7 +47,7 @@ struct JobRecord {
 struct TaskRecord {
   std::string job_id;
   int64_t task_id = 0;
-  std::string kind;     // e.g. "bake_pass", "trace_tile"
+  std::string kind;     // "gather", "trace_tile" or the test-only "noop" (server/task_kinds.h)
   std::string payload;  // opaque: what the worker needs
   TaskState state = TaskState::kQueued;
   int attempt = 0;  // leases handed out so far

@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/bake/bake_pipeline.h"
+#include "core/util/clock.h"
 #include "rpc/convert.h"
 #include "server/planner/analyse.h"
 #include "server/planner/planner_state.h"
@@ -19,14 +20,6 @@ namespace fs = std::filesystem;
 namespace pb = radiosity::v1;
 
 namespace {
-
-double Now() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
-
-double Since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 pb::JobState ToProto(JobState s) {
   switch (s) {
@@ -232,15 +225,15 @@ void RenderService::BackgroundLoop() {
   while (!stopping_) {
     const uint64_t seen = board_.Version();
     if (planner_->TakeReschedule()) planner_->Schedule();
-    if (Since(last_expiry) >= 1.0) {
+    if (SecondsSince(last_expiry) >= 1.0) {
       last_expiry = std::chrono::steady_clock::now();
-      if (auto n = store_->ExpireLeases(Now()); n.ok() && *n > 0) {
+      if (auto n = store_->ExpireLeases(UnixNow()); n.ok() && *n > 0) {
         counters_.expired += *n;
         spdlog::info("event=leases_expired count={}", *n);
         board_.Notify();
       }
     }
-    if (Since(last_retention) > 60) {
+    if (SecondsSince(last_retention) > 60) {
       last_retention = std::chrono::steady_clock::now();
       RunRetention();
     }
@@ -251,7 +244,7 @@ void RenderService::BackgroundLoop() {
 int RenderService::RunRetention() {
   const RetentionResult r =
       rad::RunRetention(store_.get(), blobs_.get(), (fs::path(options_.data_dir) / "jobs").string(),
-                        options_.retention_seconds, Now());
+                        options_.retention_seconds, UnixNow());
   for (const std::string& id : r.jobs_removed) board_.Erase(id);
   if (!r.jobs_removed.empty()) board_.Notify();
   return static_cast<int>(r.jobs_removed.size());

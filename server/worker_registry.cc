@@ -6,16 +6,13 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/util/clock.h"
 #include "server/task_kinds.h"
 
 namespace rad {
 namespace pb = radiosity::v1;
 
 namespace {
-
-double Now() {
-  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
-}
 
 absl::Status NotConnected(const std::string& worker_id) {
   return absl::NotFoundError(absl::StrCat("worker ", worker_id, " is not connected"));
@@ -37,7 +34,7 @@ absl::StatusOr<std::string> WorkerRegistry::Connect(const pb::ConnectRequest& re
                       "-", absl::Hex(rng() & 0xffffff, absl::kZeroPad6));
     Entry& w = workers_[id];
     w.caps = req;
-    w.connected_at = Now();
+    w.connected_at = UnixNow();
   }
   spdlog::info("event=worker_connected worker={} host={} renderer=\"{}\" threads={}", id,
                req.hostname(), req.gl_renderer(), req.threads());
@@ -92,7 +89,7 @@ absl::StatusOr<std::vector<pb::Task>> WorkerRegistry::Lease(const std::string& w
   }
   const bool baker = caps.kind() == pb::WORKER_KIND_BAKER;
   const std::vector<std::string> kinds = {baker ? kGatherTask : kTraceTileTask, kNoopTask};
-  auto leased = store_->Lease(worker_id, max_tasks, Now(), options_.lease_seconds, skip, kinds);
+  auto leased = store_->Lease(worker_id, max_tasks, UnixNow(), options_.lease_seconds, skip, kinds);
   if (!leased.ok()) return leased.status();
   counters_->leased += static_cast<int64_t>(leased->size());
   std::vector<pb::Task> out;
@@ -123,7 +120,7 @@ absl::StatusOr<std::vector<pb::Task>> WorkerRegistry::Lease(const std::string& w
   std::lock_guard<std::mutex> lock(mu_);
   auto it = workers_.find(worker_id);
   if (it != workers_.end()) it->second.leased += static_cast<int>(out.size());
-  for (const pb::Task& t : out) job_workers_[t.job_id()][worker_id] = Now();
+  for (const pb::Task& t : out) job_workers_[t.job_id()][worker_id] = UnixNow();
   return out;
 }
 
@@ -132,7 +129,7 @@ absl::StatusOr<int> WorkerRegistry::Heartbeat(const std::string& worker_id) {
     std::lock_guard<std::mutex> lock(mu_);
     if (!workers_.count(worker_id)) return NotConnected(worker_id);
   }
-  auto n = store_->Renew(worker_id, Now(), options_.lease_seconds);
+  auto n = store_->Renew(worker_id, UnixNow(), options_.lease_seconds);
   if (!n.ok()) return n.status();
   std::lock_guard<std::mutex> lock(mu_);
   auto it = workers_.find(worker_id);
@@ -191,7 +188,7 @@ absl::Status WorkerRegistry::Fail(const std::string& worker_id, const std::strin
 std::vector<pb::WorkerInfo> WorkerRegistry::Workers() const {
   std::vector<pb::WorkerInfo> out;
   std::lock_guard<std::mutex> lock(mu_);
-  const double now = Now();
+  const double now = UnixNow();
   for (const auto& [id, w] : workers_) {
     pb::WorkerInfo i;
     i.set_id(id);
@@ -221,7 +218,7 @@ int WorkerRegistry::ActiveOn(const std::string& job_id) const {
   auto it = job_workers_.find(job_id);
   if (it == job_workers_.end()) return 0;
   int n = 0;
-  const double now = Now();
+  const double now = UnixNow();
   for (const auto& [w, at] : it->second) n += now - at < 10.0;
   return n;
 }

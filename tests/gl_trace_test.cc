@@ -11,7 +11,7 @@
 #include "core/scene/image_io.h"
 #include "testing/gl_fixture.h"
 #include "worker/bake/baker.h"
-#include "worker/trace/render.h"
+#include "worker/trace/local_trace.h"
 
 namespace rad {
 namespace {

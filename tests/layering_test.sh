@@ -5,6 +5,7 @@
 #   server/ never includes worker/ (nor worker/ server/); no file knows both GL and gRPC;
 #   testing/ is included only by tests (*_test.cc, tests/, bench/, testing/).
 #   The rad client links no GL library, no tracer and no solver.
+# A file "knows" GL or gRPC when it includes their headers directly or through project headers.
 # Usage: layering_test.sh SRC_DIR [BUILD_DIR]. Also plants violations in a copy of the tree and
 # checks that each one is caught (a check that cannot fail would prove nothing).
 set -uo pipefail
@@ -29,31 +30,55 @@ allowed_for() {
 
 # check_tree DIR: prints one line per violation; returns the count
 check_tree() {
-  local root=$1 bad=0 f rel allowed inc ok p
-  while IFS= read -r f; do
-    rel=${f#"$root"/}
+  local root=$1 bad=0 f rel allowed inc ok p changed
+  local -A gl grpc incs
+  local files=()
+  while IFS= read -r f; do files+=("${f#"$root"/}"); done < <(
+    find "$root/core" "$root/cas" "$root/rpc" "$root/server" "$root/worker" "$root/client" \
+         "$root/testing" -type f \( -name '*.h' -o -name '*.cc' -o -name '*.inc' \) 2>/dev/null | sort)
+  for rel in "${files[@]}"; do
+    f="$root/$rel"
     allowed=$(allowed_for "$rel")
     case "$rel" in *_test.cc) allowed="$allowed testing/" ;; esac
-    if [ "$allowed" != ANY ]; then
-      while IFS= read -r inc; do
-        case "$inc" in core/*|cas/*|rpc/*|server/*|worker/*|client/*|testing/*|tests/*|bench/*|radiosity/*) ;;
-          *) continue ;;  # third-party headers (absl/, ...)
-        esac
-        ok=0
-        for p in $allowed; do [[ "$inc" == "$p"* ]] && ok=1 && break; done
-        if [ $ok = 0 ]; then echo "layering: $rel includes \"$inc\" (allowed: $allowed)"; bad=$((bad+1)); fi
-      done < <(sed -n 's/^[[:space:]]*#[[:space:]]*include[[:space:]]*"\([^"]*\)".*/\1/p' "$f")
-    fi
-    local gl=0 grpc=0
-    grep -qE '^[[:space:]]*#[[:space:]]*include[[:space:]]*[<"](EGL|GL|epoxy)/' "$f" && gl=1
-    grep -qE '^[[:space:]]*#[[:space:]]*include[[:space:]]*[<"](grpcpp/|grpc/|[^">]*\.grpc\.pb\.h)' "$f" && grpc=1
+    incs[$rel]=""
+    while IFS= read -r inc; do
+      case "$inc" in core/*|cas/*|rpc/*|server/*|worker/*|client/*|testing/*|tests/*|bench/*|radiosity/*) ;;
+        *) continue ;;  # third-party headers (absl/, ...)
+      esac
+      incs[$rel]+="$inc "
+      [ "$allowed" = ANY ] && continue
+      ok=0
+      for p in $allowed; do [[ "$inc" == "$p"* ]] && ok=1 && break; done
+      if [ $ok = 0 ]; then echo "layering: $rel includes \"$inc\" (allowed: $allowed)"; bad=$((bad+1)); fi
+    done < <(sed -n 's/^[[:space:]]*#[[:space:]]*include[[:space:]]*"\([^"]*\)".*/\1/p' "$f")
+    gl[$rel]=0
+    grpc[$rel]=0
+    grep -qE '^[[:space:]]*#[[:space:]]*include[[:space:]]*[<"](EGL|GL|epoxy)/' "$f" && gl[$rel]=1
+    grep -qE '^[[:space:]]*#[[:space:]]*include[[:space:]]*[<"](grpcpp/|grpc/|[^">]*\.grpc\.pb\.h)' "$f" && grpc[$rel]=1
+  done
+  # What a file knows includes what the project headers it includes know.
+  changed=1
+  while [ $changed = 1 ]; do
+    changed=0
+    for rel in "${files[@]}"; do
+      for inc in ${incs[$rel]}; do
+        if [ "${gl[$inc]:-0}" = 1 ] && [ "${gl[$rel]}" = 0 ]; then gl[$rel]=1; changed=1; fi
+        if [ "${grpc[$inc]:-0}" = 1 ] && [ "${grpc[$rel]}" = 0 ]; then grpc[$rel]=1; changed=1; fi
+      done
+    done
+  done
+  for rel in "${files[@]}"; do
     case "$rel" in
-      core/*|cas/*) if [ $gl = 1 ] || [ $grpc = 1 ]; then echo "layering: $rel includes GL or gRPC"; bad=$((bad+1)); fi ;;
-      rpc/*|server/*|client/*) if [ $gl = 1 ]; then echo "layering: $rel includes GL"; bad=$((bad+1)); fi ;;
+      core/*|cas/*)
+        if [ "${gl[$rel]}" = 1 ] || [ "${grpc[$rel]}" = 1 ]; then echo "layering: $rel knows GL or gRPC"; bad=$((bad+1)); fi ;;
+      rpc/*|server/*|client/*)
+        if [ "${gl[$rel]}" = 1 ]; then echo "layering: $rel knows GL"; bad=$((bad+1)); fi ;;
     esac
-    if [ $gl = 1 ] && [ $grpc = 1 ]; then echo "layering: $rel knows both GL and gRPC"; bad=$((bad+1)); fi
-  done < <(find "$root/core" "$root/cas" "$root/rpc" "$root/server" "$root/worker" "$root/client" \
-                "$root/testing" -type f \( -name '*.h' -o -name '*.cc' -o -name '*.inc' \) 2>/dev/null | sort)
+    if [ "${gl[$rel]}" = 1 ] && [ "${grpc[$rel]}" = 1 ]; then
+      echo "layering: $rel knows both GL and gRPC (directly or through the headers it includes)"
+      bad=$((bad+1))
+    fi
+  done
   return $bad
 }
 
@@ -95,6 +120,8 @@ plant worker/serve/worker_loop.cc '#include "server/job_store.h"'
 plant client/client.cc '#include "core/trace/tiles.h"'
 plant rpc/convert.cc '#include <EGL/egl.h>'
 plant worker/bake/gl_gatherer.cc '#include <grpcpp/grpcpp.h>'
+plant worker/bake/bake_task.cc '#include "rpc/auth.h"'
+plant worker/serve/worker_loop.cc '#include "worker/bake/gl_gatherer.h"'
 plant server/metrics.cc '#include "testing/noop_jobs.h"'
 
 if [ $violations -gt 0 ]; then echo "layering: $violations violation(s)"; exit 1; fi

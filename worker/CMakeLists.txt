@@ -6,7 +6,7 @@ rad_library(rad_worker_serve SOURCES serve/worker_loop.cc serve/worker_session.c
   DEPS rad_rpc rad_scene spdlog::spdlog CLI11::CLI11)
 
 # The image stage: tracer (camera, shading, tiles), the local render pipeline, the tile task.
-rad_library(rad_tracer SOURCES trace/tracer.cc trace/render.cc
+rad_library(rad_tracer SOURCES trace/tracer.cc trace/local_trace.cc
   DEPS rad_trace_core rad_bake_core spdlog::spdlog Threads::Threads)
 rad_library(rad_trace_task SOURCES trace/trace_task.cc DEPS rad_tracer rad_worker_serve rad_rpc_tasks)
 rad_executable(rad-tracer SOURCES trace/main.cc DEPS rad_trace_task CLI11::CLI11)

@@ -5,16 +5,9 @@
 #include <spdlog/spdlog.h>
 
 #include "core/bake/bake_report.h"
+#include "core/util/clock.h"
 
 namespace rad {
-namespace {
-
-double Since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
-
 absl::StatusOr<PreparedBake> LoadBakeInputs(const std::string& scene_path,
                                             const radiosity::v1::JobSpec& spec,
                                             const SceneLimits& limits) {
@@ -23,7 +16,7 @@ absl::StatusOr<PreparedBake> LoadBakeInputs(const std::string& scene_path,
   auto scene = LoadScene(scene_path, limits);
   if (!scene.ok()) return scene.status();
   out.scene = *std::move(scene);
-  out.load_seconds = Since(t0);
+  out.load_seconds = SecondsSince(t0);
   auto settings = ResolveJobSpec(spec, out.scene.bounds);
   if (!settings.ok()) return settings.status();
   out.settings = *std::move(settings);
@@ -38,7 +31,7 @@ absl::Status BuildBakeAtlas(PreparedBake* bake) {
   auto atlas = BuildAtlas(bake->scene, ao);
   if (!atlas.ok()) return atlas.status();
   bake->atlas = *std::move(atlas);
-  bake->atlas_seconds = Since(t0);
+  bake->atlas_seconds = SecondsSince(t0);
   return absl::OkStatus();
 }
 

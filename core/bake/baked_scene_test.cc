@@ -2,34 +2,21 @@
 #include "core/bake/baked_scene.h"
 
 #include <filesystem>
-#include <fstream>
 
 #include <gtest/gtest.h>
 
 #include "core/bake/atlas.h"
 #include "core/scene/scene_loader.h"
+#include "testing/temp_files.h"
 
 namespace rad {
 namespace {
 
-namespace fs = std::filesystem;
-
-std::string Dir() {
-  const fs::path d = fs::path(::testing::TempDir()) / "rad_baked_scene_test";
-  fs::create_directories(d);
-  return d.string();
-}
+std::string Dir() { return testing::TestDir("rad_baked_scene_test"); }
 
 std::string Write(const std::string& name, const std::string& text) {
-  const std::string path = (fs::path(Dir()) / name).string();
-  std::ofstream(path) << text;
-  return path;
+  return testing::WriteTestFile(Dir(), name, text);
 }
-
-}  // namespace
-}  // namespace rad
-namespace rad {
-namespace {
 
 // Materials: classic MTL (Ks/Ns), the PBR extension (Pr/Pm, also Pr 0), and the round trip
 // through the baked glTF (KHR_materials_specular, lightmap pages).

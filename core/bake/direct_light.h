@@ -2,7 +2,7 @@
 // triangles of Ke x the point-to-polygon form factor (Baum et al. 1989) of the triangle
 // clipped to the receiver's hemisphere, in double (docs/references.md). Used by the GL gatherer
 // (to replace the hemicube's aliased view of small emitters) and by the radiosity solve's
-// adaptive sampling (core/radiosity_solver.h), on the server as in a local bake, so both
+// adaptive sampling (core/bake/radiosity_solver.h), on the server as in a local bake, so both
 // compute the same values. CPU only; thread-safe after construction.
 #pragma once
 

@@ -27,9 +27,8 @@ uint32_t MortonCode(uint32_t x, uint32_t y, uint32_t z) {
 std::array<HemicubeFace, 5> HemicubeFaces(const vec3& n) {
   vec3 t, b;
   OrthonormalBasis(n, &t, &b);
-  return {HemicubeFace{b, t, n, false}, HemicubeFace{-b, n, t, true},
-          HemicubeFace{b, n, -t, true}, HemicubeFace{t, n, b, true},
-          HemicubeFace{-t, n, -b, true}};
+  return {HemicubeFace{b, t, n, false}, HemicubeFace{-b, n, t, true}, HemicubeFace{b, n, -t, true},
+          HemicubeFace{t, n, b, true}, HemicubeFace{-t, n, -b, true}};
 }
 
 bool FaceSeesBox(const Aabb& box, const vec3& eye, const HemicubeFace& f, float near) {
@@ -127,8 +126,9 @@ TriangleChunks BuildTriangleChunks(const Scene& scene, int chunk_triangles, int 
     ++ch.count;
   }
   for (size_t c = 0; c < out.chunks.size(); c += group_chunks) {
-    TriangleChunks::Range grp{Aabb(), static_cast<int>(c),
-                              static_cast<int>(std::min<size_t>(group_chunks, out.chunks.size() - c))};
+    TriangleChunks::Range grp{
+        Aabb(), static_cast<int>(c),
+        static_cast<int>(std::min<size_t>(group_chunks, out.chunks.size() - c))};
     for (int k = 0; k < grp.count; ++k) grp.box.Extend(out.chunks[c + k].box);
     out.groups.push_back(grp);
   }

@@ -95,8 +95,9 @@ TEST(Hemicube, CullingKeepsWhatAFaceSeesAndDropsWhatIsBehind) {
     EXPECT_FALSE(FaceSeesBox(behind, eye, f, near));  // below the surface
     EXPECT_TRUE(FaceSeesBox(straddling, eye, f, near));
   }
-  for (int k = 1; k < 5; ++k) EXPECT_FALSE(FaceSeesBox(ahead, eye, faces[k], near) &&
-                                           FaceSeesBox(behind, eye, faces[k], near));
+  for (int k = 1; k < 5; ++k)
+    EXPECT_FALSE(FaceSeesBox(ahead, eye, faces[k], near) &&
+                 FaceSeesBox(behind, eye, faces[k], near));
 }
 
 TEST(Hemicube, ChunksCoverEveryTriangleOnceInMortonOrder) {

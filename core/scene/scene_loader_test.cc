@@ -8,21 +8,17 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include "testing/temp_files.h"
+
 namespace rad {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Dir() {
-  const fs::path d = fs::path(::testing::TempDir()) / "rad_scene_loader_test";
-  fs::create_directories(d);
-  return d.string();
-}
+std::string Dir() { return testing::TestDir("rad_scene_loader_test"); }
 
 std::string Write(const std::string& name, const std::string& text) {
-  const std::string path = (fs::path(Dir()) / name).string();
-  std::ofstream(path) << text;
-  return path;
+  return testing::WriteTestFile(Dir(), name, text);
 }
 
 // A size x size 8-bit RGB PNG whose every value is 128 (sRGB 128/255 = 0.2158605 linear).

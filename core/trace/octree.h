@@ -13,7 +13,7 @@
 // Traversal: front to back (children sorted by entry distance), the 8 child boxes of a node
 // tested together (SIMD), boxes robust to zero direction components (no 0 x Inf) and made
 // conservative by the rounding bound of Ize 2013, triangles by the watertight test in
-// core/ray.h. Closest hit and any-hit (shadow) queries.
+// core/trace/ray.h. Closest hit and any-hit (shadow) queries.
 // Thread-safety: immutable after Build; queries from any number of threads.
 #pragma once
 

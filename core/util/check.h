@@ -27,10 +27,10 @@ inline void CheckOp(const A& a, const B& b, Op op, const char* expr, const char*
 }  // namespace rad::internal
 
 #define RAD_CHECK(cond) ((cond) ? (void)0 : ::rad::internal::CheckFailed(__FILE__, __LINE__, #cond))
-#define RAD_CHECK_OP(a, op, b)                                                                 \
-  ::rad::internal::CheckOp(                                                                    \
-      (a), (b), [](const auto& rad_x, const auto& rad_y) { return rad_x op rad_y; }, \
-      #a " " #op " " #b, __FILE__, __LINE__)
+#define RAD_CHECK_OP(a, op, b)                                                                  \
+  ::rad::internal::CheckOp((a), (b),                                                            \
+                           [](const auto& rad_x, const auto& rad_y) { return rad_x op rad_y; }, \
+                           #a " " #op " " #b, __FILE__, __LINE__)
 #define RAD_CHECK_EQ(a, b) RAD_CHECK_OP(a, ==, b)
 #define RAD_CHECK_NE(a, b) RAD_CHECK_OP(a, !=, b)
 #define RAD_CHECK_LT(a, b) RAD_CHECK_OP(a, <, b)

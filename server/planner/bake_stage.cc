@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/bake/direct_light.h"
+#include "core/util/clock.h"
 #include "rpc/convert.h"
 #include "rpc/task_codec.h"
 #include "server/planner/planner_state.h"
@@ -19,10 +20,6 @@ namespace fs = std::filesystem;
 namespace pb = radiosity::v1;
 
 namespace {
-
-double Since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 // Points per gather task: at least two tasks per baker that was connected when the bake
 // started, otherwise tasks of about 256 points (fewer, larger GL batches), never under 32
@@ -192,7 +189,7 @@ absl::Status Bake(const StageEnv& env, JobPlan* plan) {
   const auto t_bake = std::chrono::steady_clock::now();
   auto solve = SolveRadiosity(bake.scene, bake.atlas, bs, &gatherer, so);
   if (!solve.ok()) return solve.status();
-  const double bake_seconds = Since(t_bake);
+  const double bake_seconds = SecondsSince(t_bake);
   env.Progress(plan->job_id, [](pb::Progress* p) { p->set_stage("write"); });
 
   const fs::path bake_dir = fs::path(plan->dir) / "bake";

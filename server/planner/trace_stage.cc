@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/scene/image_io.h"
+#include "core/util/clock.h"
 #include "rpc/convert.h"
 #include "rpc/task_codec.h"
 #include "server/planner/stage.h"
@@ -12,14 +13,6 @@
 namespace rad {
 namespace fs = std::filesystem;
 namespace pb = radiosity::v1;
-
-namespace {
-
-double Since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
 
 absl::Status RunTraceStage(const StageEnv& env, JobPlan* plan, const std::string& out_dir,
                            nlohmann::json* report, std::vector<pb::OutputFile>* outputs) {
@@ -62,7 +55,7 @@ absl::Status RunTraceStage(const StageEnv& env, JobPlan* plan, const std::string
         env.Progress(plan->job_id, [&](pb::Progress* p) { p->set_tiles_done(done); });
       });
   if (!results.ok()) return results.status();
-  const double trace_seconds = Since(t_trace);
+  const double trace_seconds = SecondsSince(t_trace);
   env.Progress(plan->job_id, [](pb::Progress* p) { p->set_stage("write"); });
 
   RenderedImage image = BlankImageFor(tiles);

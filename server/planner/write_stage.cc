@@ -6,20 +6,13 @@
 #include <spdlog/spdlog.h>
 
 #include "core/bake/bake_report.h"
+#include "core/util/clock.h"
 #include "rpc/convert.h"
 #include "server/planner/stage.h"
 
 namespace rad {
 namespace fs = std::filesystem;
 namespace pb = radiosity::v1;
-
-namespace {
-
-double Since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
 
 absl::Status StartJobReport(const StageEnv& env, const JobPlan& plan, nlohmann::json* report,
                             std::vector<pb::OutputFile>* outputs) {
@@ -46,7 +39,7 @@ absl::Status FinishJob(const StageEnv& env, JobPlan* plan, const std::string& ou
                        {"bake_cached_from", plan->state.bake_cached_from()},
                        {"gl_renderer", rec.ok() ? rec->gl_renderer : ""},
                        {"tasks", rec.ok() ? rec->tasks_total : 0},
-                       {"plan_seconds_this_run", Since(plan->started)},
+                       {"plan_seconds_this_run", SecondsSince(plan->started)},
                        {"skipped", plan->skipped}};
   nlohmann::json names = nlohmann::json::array();
   for (const pb::OutputFile& o : outputs) names.push_back(o.name());
@@ -70,8 +63,8 @@ absl::Status FinishJob(const StageEnv& env, JobPlan* plan, const std::string& ou
     p->set_stage("done");
     p->set_eta_seconds(0);
   });
-  spdlog::info("event=job_succeeded job={} seconds={:.2f} outputs={}", job_id, Since(plan->started),
-               outputs.size());
+  spdlog::info("event=job_succeeded job={} seconds={:.2f} outputs={}", job_id,
+               SecondsSince(plan->started), outputs.size());
   return absl::OkStatus();
 }
 

@@ -4,17 +4,10 @@
 
 #include <spdlog/spdlog.h>
 
+#include "core/util/clock.h"
 #include "core/util/sysinfo.h"
 
 namespace rad {
-namespace {
-
-double Since(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
-
 absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
   const auto t_start = std::chrono::steady_clock::now();
   BakeRun run;
@@ -39,7 +32,7 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
   auto solved = SolveRadiosity(b.scene, b.atlas, b.settings.bake, gatherer->get(), so);
   if (!solved.ok()) return solved.status();
   run.solve = *std::move(solved);
-  const double t_bake = Since(t_bake0);
+  const double t_bake = SecondsSince(t_bake0);
   run.gl = (*gatherer)->stats();
 
   BakeFinishInputs in;
@@ -52,7 +45,7 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
     (*report)["timing"] = {{"load_seconds", b.load_seconds},
                            {"atlas_seconds", b.atlas_seconds},
                            {"bake_seconds", t_bake},
-                           {"total_seconds", Since(t_start)}};
+                           {"total_seconds", SecondsSince(t_start)}};
     (*report)["peak_memory_bytes"] = PeakMemoryBytes();
   };
   auto finished = FinishBake(b, run.solve, in);

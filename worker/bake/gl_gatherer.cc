@@ -345,8 +345,8 @@ absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points,
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 1, result_ssbo_.get());
     glDispatchCompute(count, 1, 1);
     glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
-    glGetNamedBufferSubData(result_ssbo_.get(), 0, static_cast<GLsizeiptr>(count) * 12 * sizeof(double),
-                            results.data());
+    glGetNamedBufferSubData(result_ssbo_.get(), 0,
+                            static_cast<GLsizeiptr>(count) * 12 * sizeof(double), results.data());
     for (int i = 0; i < count; ++i) {
       GatherValue& v = (*out)[base + i];
       const double* r = &results[12 * i];

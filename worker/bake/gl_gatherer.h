@@ -1,4 +1,4 @@
-// Hemicube gathering on OpenGL 4.5 (the Gatherer of core/radiosity_solver.h).
+// Hemicube gathering on OpenGL 4.5 (the Gatherer of core/bake/radiosity_solver.h).
 //
 // Per sample point: the scene is drawn five times (front face N x N, four side half-faces
 // N x N/2) into one layer of an RGBA32F array texture (3N x N per hemicube), each surface

@@ -2,7 +2,7 @@
 //   rad-baker bake SCENE [--spec SPEC.json] --out DIR [--gpu N] [--shards N]
 //   rad-baker serve --server ADDR [--gpu N] [connection options]   (worker for rad-server)
 //   rad-baker run-task --server ADDR --task FILE [--gpu N]          (one saved task alone)
-// Exit codes (core/exit_codes.h): 0 success; 1 bad input (scene, spec, limits, files; the
+// Exit codes (core/util/exit_codes.h): 0 success; 1 bad input (scene, spec, limits, files; the
 // message names file/line or field); 2 usage error; 3 no usable GL (EGL/driver failure) or
 // an internal error.
 #include <string>

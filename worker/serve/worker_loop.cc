@@ -17,10 +17,10 @@
 #include "core/util/file_util.h"
 #include "radiosity/v1/blob.grpc.pb.h"
 #include "radiosity/v1/worker.grpc.pb.h"
-#include "worker/serve/drain.h"
-#include "worker/serve/worker_session.h"
 #include "rpc/blob_client.h"
 #include "rpc/convert.h"
+#include "worker/serve/drain.h"
+#include "worker/serve/worker_session.h"
 
 namespace rad {
 namespace fs = std::filesystem;
@@ -167,8 +167,7 @@ void ServeSession(const WorkerLoopOptions& o, WorkerSession* session, TaskHandle
     pb::LeaseTasksResponse leased;
     const grpc::Status st = session->workers()->LeaseTasks(&ctx, lreq, &leased);
     if (!st.ok()) {
-      spdlog::warn("event=lease_failed worker={} error=\"{}\"", session->id(),
-                   st.error_message());
+      spdlog::warn("event=lease_failed worker={} error=\"{}\"", session->id(), st.error_message());
       return;  // reconnect
     }
     if (leased.tasks_size() == 0) {

@@ -35,8 +35,7 @@ class WorkerSession {
   // failure *error holds the server's answer (UNAUTHENTICATED / INVALID_ARGUMENT: a
   // configuration error; anything else: retry later).
   static std::unique_ptr<WorkerSession> Connect(const WorkerLoopOptions& o,
-                                                const std::atomic<bool>* stop,
-                                                grpc::Status* error);
+                                                const std::atomic<bool>* stop, grpc::Status* error);
   ~WorkerSession();
   WorkerSession(const WorkerSession&) = delete;
   WorkerSession& operator=(const WorkerSession&) = delete;

@@ -4,7 +4,7 @@
 //   rad-tracer octree-view --baked BAKE_DIR [--spec SPEC.json] --out DIR
 //   rad-tracer serve --server ADDR [--parallel N] [connection options]  (worker for rad-server)
 //   rad-tracer run-task --server ADDR --task FILE                        (one saved task alone)
-// Exit codes (core/exit_codes.h): 0 success; 1 bad input (bake directory, spec, files; the
+// Exit codes (core/util/exit_codes.h): 0 success; 1 bad input (bake directory, spec, files; the
 // message names the file or field); 2 usage error; 3 internal error.
 #include <algorithm>
 #include <string>
@@ -21,7 +21,7 @@
 #include "core/util/logging.h"
 #include "core/util/sysinfo.h"
 #include "worker/serve/serve_cli.h"
-#include "worker/trace/render.h"
+#include "worker/trace/local_trace.h"
 #include "worker/trace/trace_task.h"
 
 int main(int argc, char** argv) {
@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
 
   CLI::App app{"rad-tracer: renders images of baked scenes (lightmaps + octree ray tracing)"};
   app.require_subcommand(1);
-  rad::RenderJob job;
+  rad::LocalTraceJob job;
   job.command_line = absl::StrJoin(args, " ");
   std::string tile;
   auto common = [&](CLI::App* c) {
@@ -88,7 +88,7 @@ int main(int argc, char** argv) {
     job.tile = t;
   }
   job.octree_view = view->parsed();
-  const absl::Status st = rad::RunRender(job);
+  const absl::Status st = rad::RunLocalTrace(job);
   if (!st.ok()) spdlog::error("{}", st.ToString());
   return rad::ExitCodeFor(st);
 }

@@ -10,7 +10,7 @@
 #include <string>
 
 #include "worker/serve/worker_loop.h"
-#include "worker/trace/render.h"
+#include "worker/trace/local_trace.h"
 
 namespace rad {
 

@@ -1,4 +1,4 @@
-#include "worker/trace/render.h"
+#include "worker/trace/local_trace.h"
 
 #include <algorithm>
 #include <chrono>
@@ -11,16 +11,13 @@
 #include "absl/strings/str_cat.h"
 #include "core/scene/image_io.h"
 #include "core/scene/scene_loader.h"
+#include "core/util/clock.h"
 #include "core/util/sysinfo.h"
 
 namespace rad {
 namespace fs = std::filesystem;
 
 namespace {
-
-double Seconds(std::chrono::steady_clock::time_point since) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
-}
 
 nlohmann::json OctreeJson(const OctreeStats& s) {
   return {{"triangles", s.triangles},
@@ -81,11 +78,11 @@ absl::StatusOr<LoadedBake> LoadBake(const std::string& baked_dir, const std::str
   auto tracer = Tracer::Create(*std::move(scene), *std::move(lightmap), *settings, oo, threads);
   if (!tracer.ok()) return tracer.status();
   out.tracer = *std::move(tracer);
-  out.load_seconds = Seconds(start);
+  out.load_seconds = SecondsSince(start);
   return out;
 }
 
-absl::Status RunRender(const RenderJob& job) {
+absl::Status RunLocalTrace(const LocalTraceJob& job) {
   auto loaded = LoadBake(job.baked_dir, job.spec_path, job.threads);
   if (!loaded.ok()) return loaded.status();
   const Tracer& tracer = *loaded->tracer;
@@ -131,16 +128,16 @@ absl::Status RunRender(const RenderJob& job) {
     const auto start = std::chrono::steady_clock::now();
     auto last_log = start;
     RenderedImage r = RenderTiles(tracer, tiles, job.threads, [&](size_t done, size_t total) {
-      if (Seconds(last_log) > 2.0 || done == total) {
+      if (SecondsSince(last_log) > 2.0 || done == total) {
         last_log = std::chrono::steady_clock::now();
         spdlog::info("tiles {}/{} ({:.0f}%) {:.1f} s", done, total, 100.0 * done / total,
-                     Seconds(start));
+                     SecondsSince(start));
       }
     });
     const RgbImage img{r.rect.width, r.rect.height, std::move(r.rgb)};
     const std::vector<float>& variance = r.variance;
     const TraceStats& stats = r.stats;
-    const double render_s = Seconds(start);
+    const double render_s = SecondsSince(start);
     const std::string exr = job.tile ? absl::StrCat("tile_", tiles[0].x0, "_", tiles[0].y0, ".exr")
                                      : std::string("image.exr");
     if (auto st = WriteExr((out / exr).string(), img); !st.ok()) return st;

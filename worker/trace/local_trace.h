@@ -12,7 +12,7 @@
 
 namespace rad {
 
-struct RenderJob {
+struct LocalTraceJob {
   std::string baked_dir;
   std::string spec_path;  // optional
   std::string out_dir;
@@ -23,7 +23,7 @@ struct RenderJob {
   std::string command_line;      // for the report
 };
 
-absl::Status RunRender(const RenderJob& job);
+absl::Status RunLocalTrace(const LocalTraceJob& job);
 
 // Everything the tracer needs from a bake directory, with the spec laid over it.
 struct LoadedBake {
