@@ -13,7 +13,7 @@ rad_library(rad_scene
        tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF)
 
 rad_library(rad_bake_core
-  SOURCES bake/atlas.cc bake/hemicube.cc bake/lightmap.cc bake/radiosity_solver.cc bake/direct_light.cc
+  SOURCES bake/atlas.cc bake/hemicube.cc bake/transport.cc bake/lightmap.cc bake/radiosity_solver.cc bake/direct_light.cc
           bake/probes.cc bake/bake_report.cc bake/baked_scene.cc bake/bake_pipeline.cc
   DEPS rad_scene)
 
@@ -30,7 +30,7 @@ set_source_files_properties(trace/octree_avx2.cc PROPERTIES COMPILE_OPTIONS "-O3
 rad_gtest(core_tests LABELS core
   SOURCES util/check_test.cc util/sysinfo_test.cc
           scene/job_spec_test.cc scene/scene_loader_test.cc
-          bake/atlas_test.cc bake/baked_scene_test.cc bake/hemicube_test.cc bake/lightmap_test.cc
+          bake/atlas_test.cc bake/baked_scene_test.cc bake/hemicube_test.cc bake/lightmap_test.cc bake/transport_test.cc
           bake/radiosity_solver_test.cc
           trace/brdf_test.cc trace/octree_test.cc
   DEPS rad_bake_core rad_trace_core rad_testing)

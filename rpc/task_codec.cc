@@ -30,23 +30,25 @@ absl::StatusOr<std::vector<float>> Floats(const std::string& bytes, size_t per_i
 
 std::string PackPoints(const std::vector<GatherPoint>& points, size_t first, size_t count) {
   std::string out;
-  out.reserve(count * 6 * sizeof(float));
+  out.reserve(count * 7 * sizeof(float));
   for (size_t i = first; i < first + count; ++i) {
-    const float v[6] = {points[i].position.x, points[i].position.y, points[i].position.z,
-                        points[i].normal.x,   points[i].normal.y,   points[i].normal.z};
-    AppendFloats(&out, v, 6);
+    float v[7] = {points[i].position.x, points[i].position.y, points[i].position.z,
+                  points[i].normal.x,   points[i].normal.y,   points[i].normal.z};
+    std::memcpy(&v[6], &points[i].texel, sizeof(float));  // the texel id's bits
+    AppendFloats(&out, v, 7);
   }
   return out;
 }
 
 absl::StatusOr<std::vector<GatherPoint>> UnpackPoints(const std::string& bytes) {
-  auto f = Floats(bytes, 6, "gather.points");
+  auto f = Floats(bytes, 7, "gather.points");
   if (!f.ok()) return f.status();
-  std::vector<GatherPoint> out(f->size() / 6);
+  std::vector<GatherPoint> out(f->size() / 7);
   for (size_t i = 0; i < out.size(); ++i) {
-    const float* v = f->data() + 6 * i;
+    const float* v = f->data() + 7 * i;
     out[i].position = vec3(v[0], v[1], v[2]);
     out[i].normal = vec3(v[3], v[4], v[5]);
+    std::memcpy(&out[i].texel, &v[6], sizeof(uint32_t));
     if (!IsFinite(out[i].position) || !IsFinite(out[i].normal))
       return absl::InvalidArgumentError(absl::StrCat("gather.points[", i, "] is not finite"));
   }

@@ -14,7 +14,8 @@
 
 namespace rad {
 
-// Gather points: 6 little-endian float32 per point.
+// Gather points: 7 little-endian 32-bit words per point (position xyz, normal xyz as float32,
+// the atlas texel id as uint32).
 std::string PackPoints(const std::vector<GatherPoint>& points, size_t first, size_t count);
 absl::StatusOr<std::vector<GatherPoint>> UnpackPoints(const std::string& bytes);
 // Gather values: 4 float32 per point (h rgb, backface).

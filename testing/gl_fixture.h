@@ -38,6 +38,7 @@ struct Baked {
   Atlas atlas;
   SolveResult result;
   std::string renderer;
+  GlGathererStats stats;
 };
 
 inline Baked Bake(const Scene& scene, const BakeSettings& bs, GlGathererOptions go = {},
@@ -48,6 +49,9 @@ inline Baked Bake(const Scene& scene, const BakeSettings& bs, GlGathererOptions 
   b.atlas = prepared->atlas;
   go.hemicube_resolution = bs.hemicube_resolution;
   if (bs.batch_size > 0) go.batch_size = bs.batch_size;
+  // Transport as the bake settings ask (on by default, as in rad-baker bake).
+  go.transport = GlGathererOptions::ForBake(bs).transport;
+  go.transport_memory_bytes = GlGathererOptions::ForBake(bs).transport_memory_bytes;
   auto g = GlGatherer::Create(prepared->scene, b.atlas, go);
   EXPECT_TRUE(g.ok()) << g.status();
   b.renderer = (*g)->Renderer();
@@ -56,6 +60,7 @@ inline Baked Bake(const Scene& scene, const BakeSettings& bs, GlGathererOptions 
   auto r = SolveRadiosity(prepared->scene, b.atlas, bs, g->get(), so);
   EXPECT_TRUE(r.ok()) << r.status();
   b.result = *std::move(r);
+  b.stats = (*g)->stats();
   return b;
 }
 

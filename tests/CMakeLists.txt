@@ -9,6 +9,7 @@ if(RAD_BUILD_GL)
 # GL accuracy tests (Mesa llvmpipe through EGL; no GPU needed) and whole-process tests.
 rad_gtest(gl_form_factor_test SOURCES gl_form_factor_test.cc DEPS rad_bake rad_testing LABELS gl TIMEOUT 900)
 rad_gtest(gl_bake_test SOURCES gl_bake_test.cc DEPS rad_bake rad_testing LABELS gl TIMEOUT 900)
+rad_gtest(gl_transport_test SOURCES gl_transport_test.cc DEPS rad_bake rad_testing LABELS gl TIMEOUT 900)
 # Bake + trace end to end against the Cycles glossy reference.
 rad_gtest(gl_trace_test SOURCES gl_trace_test.cc DEPS rad_bake rad_tracer rad_testing LABELS gl TIMEOUT 900)
 

@@ -72,6 +72,12 @@ absl::StatusOr<FinishedBake> FinishBake(const PreparedBake& bake, const SolveRes
   r.gl_platform = in.renderer.gl_platform;
   r.chunks_drawn = in.renderer.chunks_drawn;
   r.chunks_culled = in.renderer.chunks_culled;
+  r.transport_counted = in.renderer.transport_counted;
+  r.transport_rows_kept = in.renderer.transport_rows_kept;
+  r.transport_rows_not_kept = in.renderer.transport_rows_not_kept;
+  r.transport_rows_applied = in.renderer.transport_rows_applied;
+  r.transport_bytes = in.renderer.transport_bytes;
+  r.transport_entries = in.renderer.transport_entries;
   r.bake_seconds = in.bake_seconds;
   out.report = BakeReport(r);
   if (!in.out_dir.empty()) {

@@ -55,6 +55,10 @@ absl::StatusOr<PreparedBake> PrepareBakeOf(Scene scene, const BakeSettings& bake
 struct BakeRendererInfo {
   std::string gl_renderer, gl_version, gl_platform;
   int64_t chunks_drawn = 0, chunks_culled = 0;  // frustum culling of triangle chunks
+  // Transport rows (counted: the gatherer ran in this process and counted them).
+  bool transport_counted = false;
+  int64_t transport_rows_kept = 0, transport_rows_not_kept = 0, transport_rows_applied = 0;
+  int64_t transport_bytes = 0, transport_entries = 0;
 };
 
 struct BakeFinishInputs {

@@ -36,6 +36,17 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
       {"texels", atlas.texels.size()},    {"overlapping_texels", atlas.overlapping_texels}};
   report["gl"] = {
       {"renderer", in.gl_renderer}, {"version", in.gl_version}, {"platform", in.gl_platform}};
+  report["transport"] = {
+      {"memory_budget_mb", in.settings->bake.transport_memory_mb},
+      {"enabled", in.settings->bake.transport_memory_mb > 0},
+      {"rows_kept", in.transport_rows_kept},
+      {"rows_not_kept", in.transport_rows_not_kept},
+      {"rows_applied", in.transport_rows_applied},
+      {"bytes", in.transport_bytes},
+      {"entries_per_row", in.transport_rows_kept > 0
+                              ? static_cast<double>(in.transport_entries) / in.transport_rows_kept
+                              : 0.0},
+      {"counted", in.transport_counted}};
   json passes = json::array();
   for (const PassStats& p : solve.passes)
     passes.push_back({{"pass", p.pass},
@@ -44,7 +55,8 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
                       {"decay_ratio", V3(p.ratio)},
                       {"decay_ratio_measured", p.ratio_measured},
                       {"extrapolated", p.extrapolated},
-                      {"hemicubes_rendered", p.gathered},
+                      {"hemicubes_rendered", p.rendered >= 0 ? p.rendered : p.gathered},
+                      {"texels_gathered", p.gathered},
                       {"texels_interpolated", p.interpolated},
                       {"texels_skipped_converged", p.skipped_converged},
                       {"texels_skipped_inside_geometry", p.skipped_invalid},
@@ -53,13 +65,14 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
   report["stop_reason"] = solve.stop_reason;
   report["estimated_remaining_error"] =
       solve.passes.empty() ? 0.0 : solve.passes.back().estimated_error;
-  report["hemicubes"] = {
-      {"rendered", solve.total_gathered},
-      {"interpolated", solve.total_interpolated},
-      {"skipped", solve.total_skipped},
-      {"per_second", in.bake_seconds > 0 ? solve.total_gathered / in.bake_seconds : 0.0},
-      {"octree_chunks_drawn", in.chunks_drawn},
-      {"octree_chunks_culled", in.chunks_culled}};
+  const int64_t rendered = solve.total_rendered >= 0 ? solve.total_rendered : solve.total_gathered;
+  report["hemicubes"] = {{"rendered", rendered},
+                         {"texels_gathered", solve.total_gathered},
+                         {"interpolated", solve.total_interpolated},
+                         {"skipped", solve.total_skipped},
+                         {"per_second", in.bake_seconds > 0 ? rendered / in.bake_seconds : 0.0},
+                         {"octree_chunks_drawn", in.chunks_drawn},
+                         {"octree_chunks_culled", in.chunks_culled}};
   json skipped = json::array();
   if (solve.stop_reason == "no_emitters")
     skipped.push_back({{"what", "gather"},

@@ -26,7 +26,12 @@ struct BakeReportInputs {
   std::string scene_label;  // the scene's path (local) or submitted name (service)
   std::string gl_renderer, gl_version, gl_platform;
   int64_t chunks_drawn = 0, chunks_culled = 0;  // frustum culling of triangle chunks
-  double bake_seconds = 0;                      // the solve's wall time
+  // Transport rows of the gatherer (counted: false where the gatherers are remote workers
+  // that keep their own rows, as in the service).
+  bool transport_counted = false;
+  int64_t transport_rows_kept = 0, transport_rows_not_kept = 0, transport_rows_applied = 0;
+  int64_t transport_bytes = 0, transport_entries = 0;
+  double bake_seconds = 0;  // the solve's wall time
 };
 
 // Everything but "outputs", "timing" and "peak_memory_bytes" (the caller's).

@@ -1,5 +1,6 @@
 #include "core/bake/radiosity_solver.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -32,6 +33,14 @@ absl::Status GatherSharded(Gatherer* g, const std::vector<GatherPoint>& pts, int
   return absl::OkStatus();
 }
 
+// The hemicubes the gatherer rendered during this pass, when it counts them.
+void NoteRendered(const Gatherer* g, int64_t before, PassStats* ps, SolveResult* res) {
+  const int64_t now = g->hemicubes_rendered();
+  if (before < 0 || now < 0) return;
+  ps->rendered = now - before;
+  res->total_rendered = std::max<int64_t>(res->total_rendered, 0) + ps->rendered;
+}
+
 }  // namespace
 
 absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atlas,
@@ -49,7 +58,8 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
   }
   const vec3 rho_max = glm::min(scene.MaxAlbedo(), vec3(0.9999f));
   std::vector<GatherPoint> points(n);
-  for (size_t i = 0; i < n; ++i) points[i] = {atlas.texels[i].position, atlas.texels[i].normal};
+  for (size_t i = 0; i < n; ++i)
+    points[i] = {atlas.texels[i].position, atlas.texels[i].normal, static_cast<uint32_t>(i)};
   // The smooth-to-interpolate part of H is H - unoccluded direct (zero if unknown).
   std::vector<vec3> direct;
   if (settings.interpolation_threshold <= 0 || !gatherer->UnoccludedDirect(points, &direct) ||
@@ -83,6 +93,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     const auto t0 = std::chrono::steady_clock::now();
     PassStats ps;
     ps.pass = pass;
+    const int64_t rendered_before = gatherer->hemicubes_rendered();
     // res.lightmap always holds the previous pass's H, filled and dilated.
     if (auto st = gatherer->SetLightmap(res.lightmap); !st.ok()) return st;
     // Which texels keep their value this pass.
@@ -215,6 +226,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
       res.total_gathered += ps.gathered;
       res.total_interpolated += ps.interpolated;
       ps.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      NoteRendered(gatherer, rendered_before, &ps, &res);
       res.passes.push_back(ps);
       if (options.on_pass) options.on_pass(ps);
       break;
@@ -263,6 +275,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
     res.total_gathered += ps.gathered;
     res.total_interpolated += ps.interpolated;
     res.total_skipped += ps.skipped_converged + ps.skipped_invalid;
+    NoteRendered(gatherer, rendered_before, &ps, &res);
     res.passes.push_back(ps);
     if (options.on_pass) options.on_pass(ps);
     if (options.on_pass_lightmap) options.on_pass_lightmap(ps, res.lightmap);

@@ -38,6 +38,10 @@ namespace rad {
 struct GatherPoint {
   vec3 position{0.0f};  // on the surface (the gatherer applies its own offset along the normal)
   vec3 normal{0.0f};    // unit
+  // The atlas texel the point samples (the key a gatherer keeps its transport rows by);
+  // kNoTexel for points that are not atlas texels (probes, tests).
+  uint32_t texel = kNoTexel;
+  static constexpr uint32_t kNoTexel = 0xffffffffu;
 };
 
 struct GatherValue {
@@ -62,6 +66,9 @@ class Gatherer {
                                 std::vector<vec3>* /*out*/) {
     return false;
   }
+  // Hemicubes rendered so far (a gatherer with transport rows renders fewer than it
+  // gathers); -1 when it does not count.
+  virtual int64_t hemicubes_rendered() const { return -1; }
 };
 
 struct PassStats {
@@ -72,6 +79,7 @@ struct PassStats {
   bool ratio_measured = false;  // false: the albedo bound was used
   bool extrapolated = false;
   int64_t gathered = 0, interpolated = 0, skipped_converged = 0, skipped_invalid = 0;
+  int64_t rendered = -1;  // hemicubes rendered for the gathers (-1: the gatherer does not say)
   double seconds = 0;
 };
 
@@ -94,6 +102,7 @@ struct SolveResult {
   std::string stop_reason;
   int64_t invalid_texels = 0;
   int64_t total_gathered = 0, total_interpolated = 0, total_skipped = 0;
+  int64_t total_rendered = -1;  // as PassStats::rendered
 };
 
 absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atlas,

@@ -111,6 +111,12 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
     bk.batch_size = static_cast<int>(b.batch_size());
   }
   if (bk.batch_size == 0) bk.batch_size = DefaultBatchSize(bk.hemicube_resolution);
+  if (b.has_transport_memory_mb()) {
+    if (auto st = IntRange("bake.transport_memory_mb", b.transport_memory_mb(), 0, 1 << 20);
+        !st.ok())
+      return st;
+    bk.transport_memory_mb = static_cast<int>(b.transport_memory_mb());
+  }
   if (b.has_extrapolate()) bk.extrapolate = b.extrapolate();
 
   // Camera: default looks at the box centre from -z far enough to see it all.
@@ -274,7 +280,8 @@ nlohmann::json SettingsToJson(const JobSettings& s) {
         {"adaptive_step", s.bake.adaptive_step},
         {"max_page_size", s.bake.max_page_size},
         {"batch_size", s.bake.batch_size},
-        {"extrapolate", s.bake.extrapolate}}},
+        {"extrapolate", s.bake.extrapolate},
+        {"transport_memory_mb", s.bake.transport_memory_mb}}},
       {"trace",
        {{"max_depth", s.trace.max_depth},
         {"glossy_rays", s.trace.glossy_rays},

@@ -24,6 +24,9 @@ struct BakeSettings {
   int adaptive_step = 8;     // power of two; 1 = no adaptive grid
   int max_page_size = 2048;  // texels
   int batch_size = 0;        // hemicubes per batch; 0 = DefaultBatchSize
+  // Memory for transport rows (core/bake/transport.h), MiB per gatherer; 0 = no transport
+  // (every pass renders every gathered hemicube).
+  int transport_memory_mb = 4096;
   bool extrapolate = true;
 };
 

@@ -91,6 +91,7 @@ class TaskGatherer final : public Gatherer {
       out->insert(out->end(), v->begin(), v->end());
       chunks_drawn_ += r.chunks_drawn();
       chunks_culled_ += r.chunks_culled();
+      rendered_ += r.hemicubes_rendered();
     }
     return absl::OkStatus();
   }
@@ -99,6 +100,7 @@ class TaskGatherer final : public Gatherer {
   bool UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) override {
     return direct_.Evaluate(points, out);
   }
+  int64_t hemicubes_rendered() const override { return rendered_; }
   int64_t chunks_drawn() const { return chunks_drawn_; }
   int64_t chunks_culled() const { return chunks_culled_; }
 
@@ -109,7 +111,7 @@ class TaskGatherer final : public Gatherer {
   AnalyticDirectLight direct_;
   int bakers_;
   int64_t* cursor_;
-  int64_t chunks_drawn_ = 0, chunks_culled_ = 0;
+  int64_t chunks_drawn_ = 0, chunks_culled_ = 0, rendered_ = 0;
 };
 
 // A finished bake with the same key whose files are all still stored.

@@ -71,6 +71,7 @@ absl::StatusOr<std::string> BakeTaskHandler::Run(const pb::Task& task, const Blo
   r.set_values(PackValues(values));
   r.set_chunks_drawn(after.chunks_drawn - before.chunks_drawn);
   r.set_chunks_culled(after.chunks_culled - before.chunks_culled);
+  r.set_hemicubes_rendered(after.hemicubes - before.hemicubes);
   return r.SerializeAsString();
 }
 

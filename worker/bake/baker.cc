@@ -39,6 +39,12 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
   in.scene_label = job.scene_path;
   in.renderer = {gl->renderer(), gl->version(), gl->platform(), run.gl.chunks_drawn,
                  run.gl.chunks_culled};
+  in.renderer.transport_counted = true;
+  in.renderer.transport_rows_kept = run.gl.rows_kept;
+  in.renderer.transport_rows_not_kept = run.gl.rows_not_kept;
+  in.renderer.transport_rows_applied = run.gl.rows_applied;
+  in.renderer.transport_bytes = run.gl.transport_bytes;
+  in.renderer.transport_entries = run.gl.transport_entries;
   in.bake_seconds = t_bake;
   in.out_dir = job.out_dir;
   in.complete_report = [&](nlohmann::json* report) {

@@ -13,9 +13,14 @@
 // Culling: triangles are sorted in Morton order into chunks of 128 with bounding boxes; a face
 // draws only the chunks that touch its frustum. The hemicube's geometry (faces, projections,
 // culling test, weight map, chunks) is GL-free math in core/bake/hemicube.h.
+// Transport (options.transport, the bake default): a texel's first gather renders a capture
+// hemicube (what each pixel sees) and reduces it on the CPU to a row; every gather of it
+// applies its row to the lightmap (core/bake/transport.h, docs/baker.md), the GL calls on this
+// thread and the rows on all cores.
 // Thread-safety: one thread (the one whose EGL context is current).
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -25,6 +30,7 @@
 #include "core/bake/direct_light.h"
 #include "core/bake/hemicube.h"
 #include "core/bake/radiosity_solver.h"
+#include "core/bake/transport.h"
 #include "core/scene/job_spec.h"
 #include "core/scene/scene.h"
 #include "worker/bake/gl_objects.h"
@@ -48,13 +54,25 @@ struct GlGathererOptions {
   // is the same, only slower).
   bool cull = true;
   int max_analytic_emitters = 4096;
-  // The options a bake's resolved settings ask for (hemicube_resolution, batch_size); the
+  // Transport rows (core/bake/transport.h): the first time a point (an atlas texel) is
+  // gathered its hemicube records what each pixel sees, and later gathers of it apply that
+  // row to the lightmap without rendering. Rows are kept up to transport_memory_bytes; points
+  // whose rows do not fit are captured again at every gather (same values). Off: every gather
+  // renders the scene shaded with the lightmap (the values agree to float rounding).
+  bool transport = false;
+  int64_t transport_memory_bytes = 0;
+  // The options a bake's resolved settings ask for (hemicube_resolution, batch_size,
+  // transport_memory_mb); the
   // rest at their defaults. Every bake front end builds its gatherer from this.
   static GlGathererOptions ForBake(const BakeSettings& bake);
 };
 
 struct GlGathererStats {
-  int64_t hemicubes = 0;
+  int64_t hemicubes = 0;      // rendered
+  int64_t rows_applied = 0;   // gathers answered from a kept row (nothing rendered)
+  int64_t rows_kept = 0;      // rows captured and kept
+  int64_t rows_not_kept = 0;  // rows captured, over the memory budget (captured again later)
+  int64_t transport_bytes = 0, transport_entries = 0;
   int64_t chunks_drawn = 0, chunks_culled = 0;
   int64_t batches = 0;
   bool analytic_direct = false;  // whether the analytic direct term was in use
@@ -73,6 +91,7 @@ class GlGatherer final : public Gatherer {
   std::string Renderer() const override { return renderer_; }
   bool UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) override;
   const GlGathererStats& stats() const { return stats_; }
+  int64_t hemicubes_rendered() const override { return stats_.hemicubes; }
 
  private:
   GlGatherer() = default;
@@ -82,6 +101,20 @@ class GlGatherer final : public Gatherer {
   void UploadWeights();
   void CreateTargets();
   absl::Status CompilePrograms();
+  // Renders hemicubes at points[which[base .. base + count)] into the batch's layers and
+  // reduces them: results holds 12 doubles per hemicube (reduce shader). capture: the scene
+  // half records what each pixel sees (item_buf_, albedo_buf_) instead of Kd * H.
+  void RenderBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                   size_t base, int count, bool capture, std::vector<double>* results);
+  // The direct term of a hemicube from its reduction (exact form factors x visibility).
+  vec3 DirectTerm(const GatherPoint& p, const double* r) const;
+  absl::Status GatherTransport(const std::vector<GatherPoint>& points,
+                               std::vector<GatherValue>* out);
+  // The row of hemicube k of the last captured batch (from item_buf_ / albedo_buf_).
+  void BuildRow(int k, TransportRowBuilder* builder) const;
+  // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i).
+  void ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const;
+  void ParallelFor(size_t n, const std::function<void(size_t)>& f) const;
   // The vertex ranges of the chunks of `face` that survive culling (merged where adjacent).
   void VisibleRanges(const vec3& eye, const HemicubeFace& face, std::vector<GLint>* firsts,
                      std::vector<GLsizei>* counts);
@@ -99,7 +132,19 @@ class GlGatherer final : public Gatherer {
   gl::Texture albedo_tex_, h_tex_, weight_tex_, color_tex_, emit_tex_, depth_tex_;
   gl::Framebuffer fbo_;
   gl::Program draw_prog_, reduce_prog_;
-  int loc_mat_ = -1, loc_eye_ = -1, loc_emitters_only_ = -1;
+  int loc_mat_ = -1, loc_eye_ = -1, loc_emitters_only_ = -1, loc_capture_ = -1;
+  // Transport (opt_.transport).
+  bool transport_ = false;
+  size_t atlas_texels_ = 0;
+  std::unique_ptr<TransportStore> store_;
+  std::vector<std::unique_ptr<TransportRowBuilder>> builders_;  // one per thread
+  Lightmap lightmap_;                                           // the previous pass, on the CPU
+  gl::Texture albedo_out_tex_;                // capture: the albedo each pixel sees
+  std::vector<float> item_buf_, albedo_buf_;  // capture readbacks, one batch
+  std::vector<float> weights_;                // the normalised weight map (3N x N)
+  bool textured_ = false;                     // some material has an albedo texture
+  std::vector<vec3> mat_kd_;
+  std::vector<uint8_t> mat_textured_;
   GlGathererStats stats_;
 };
 

@@ -31,23 +31,35 @@ layout(std430, binding = 0) readonly buffer Materials { vec4 materials[]; };  //
 layout(binding = 0) uniform sampler2DArray u_albedo;
 layout(binding = 1) uniform sampler2DArray u_h;
 uniform bool u_emitters_only;
+// Capture (transport rows): location 0 holds what the pixel sees instead of Kd * H:
+// (lightmap u, v, 1 + page + 256 * material, 0); location 2 the albedo the pixel sees.
+uniform bool u_capture;
 layout(location = 0) out vec4 o_reflected;  // Kd * H; alpha = 1 on back faces
 layout(location = 1) out vec4 o_emitted;    // Ke
+layout(location = 2) out vec4 o_albedo;     // capture only
 void main() {
   if (!gl_FrontFacing) {           // the inside of geometry: no light, counted
     o_reflected = vec4(0.0, 0.0, 0.0, 1.0);
     o_emitted = vec4(0.0);
+    o_albedo = vec4(0.0);
     return;
   }
   o_emitted = vec4(materials[2 * v_material + 1].rgb, 0.0);
   if (u_emitters_only) {
     o_reflected = vec4(0.0);
+    o_albedo = vec4(0.0);
     return;
   }
   vec4 kd = materials[2 * v_material];
   vec3 albedo = kd.rgb;
   if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv0, kd.w)).rgb;
+  if (u_capture) {
+    o_reflected = vec4(v_lm.xy, 1.0 + v_lm.z + 256.0 * float(v_material), 0.0);
+    o_albedo = vec4(albedo, 0.0);
+    return;
+  }
   o_reflected = vec4(albedo * texture(u_h, v_lm).rgb, 0.0);
+  o_albedo = vec4(0.0);
 }
 )";
 

@@ -1,0 +1,123 @@
+// Transport rows (core/bake/transport.h) on llvmpipe against the hemicube that shades every
+// pass: the same values to float rounding, untextured and textured; later passes render no
+// hemicube; the memory budget changes time, never values.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include <gtest/gtest.h>
+
+#include "core/scene/scene_loader.h"
+#include "testing/gl_fixture.h"
+#include "testing/test_scenes.h"
+
+namespace rad::testing {
+namespace {
+
+Scene Cornell() {
+  auto s = LoadScene(std::string(RAD_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.obj");
+  EXPECT_TRUE(s.ok()) << s.status();
+  return *std::move(s);
+}
+
+// The Cornell box with a 4 x 4 checker of two albedos on the floor (uv0 from x and z).
+Scene TexturedCornell() {
+  Scene s = Cornell();
+  Texture t;
+  t.path = "checker";
+  t.width = t.height = 4;
+  for (int y = 0; y < 4; ++y)
+    for (int x = 0; x < 4; ++x)
+      t.texels.push_back((x + y) % 2 ? vec3(1.0f) : vec3(0.2f, 0.5f, 0.9f));
+  s.textures.push_back(t);
+  Material floor = s.materials[s.material[0]];
+  floor.name = "checker floor";
+  floor.kd_texture = 0;
+  s.materials.push_back(floor);
+  for (size_t tri = 0; tri < s.TriangleCount(); ++tri) {
+    bool on_floor = true;
+    for (int k = 0; k < 3; ++k) on_floor &= std::fabs(s.positions[3 * tri + k].y) < 1e-3f;
+    if (!on_floor) continue;
+    s.material[tri] = static_cast<uint32_t>(s.materials.size() - 1);
+    for (int k = 0; k < 3; ++k)
+      s.uv0[3 * tri + k] = vec2(s.positions[3 * tri + k].x, s.positions[3 * tri + k].z) / 555.0f;
+  }
+  return s;
+}
+
+BakeSettings Settings(int transport_mb) {
+  BakeSettings b;
+  b.texel_size = 20;
+  b.hemicube_resolution = 32;
+  b.max_passes = 4;
+  b.tolerance = 0;
+  b.interpolation_threshold = 0;  // every texel every pass
+  b.adaptive_step = 1;
+  b.transport_memory_mb = transport_mb;
+  return b;
+}
+
+// Largest difference between two bakes' texels, relative to the larger of the two values
+// (floored at 1e-3 of the brightest texel, so near-black texels do not dominate).
+double MaxRelativeDifference(const SolveResult& a, const SolveResult& b) {
+  float top = 0;
+  for (const vec3& v : a.h) top = std::max({top, v.r, v.g, v.b});
+  double worst = 0;
+  for (size_t i = 0; i < a.h.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const double d = std::fabs(a.h[i][c] - b.h[i][c]);
+      worst =
+          std::max(worst, d / std::max({std::fabs(a.h[i][c]), std::fabs(b.h[i][c]), 1e-3f * top}));
+    }
+  return worst;
+}
+
+TEST(Transport, AgreesWithShadingEveryPassAndRendersOnlyInPassOne) {
+  RAD_REQUIRE_GL();
+  const Scene s = Cornell();
+  const Baked shaded = Bake(s, Settings(0));
+  const Baked rows = Bake(s, Settings(4096));
+  ASSERT_EQ(shaded.result.h.size(), rows.result.h.size());
+  const double diff = MaxRelativeDifference(shaded.result, rows.result);
+  std::printf("transport vs shading: max relative difference %.3g over %zu texels, %d passes\n",
+              diff, rows.result.h.size(), static_cast<int>(rows.result.passes.size()));
+  EXPECT_LT(diff, 2e-5);  // float rounding (sums in another order), not a different estimate
+  ASSERT_EQ(rows.result.passes.size(), 4u);
+  EXPECT_EQ(rows.result.passes[0].rendered, rows.result.passes[0].gathered);
+  for (size_t p = 1; p < rows.result.passes.size(); ++p)
+    EXPECT_EQ(rows.result.passes[p].rendered, 0) << "pass " << p + 1;
+  EXPECT_EQ(rows.stats.rows_not_kept, 0);
+  EXPECT_GT(rows.stats.rows_kept, 0);
+  // Shading renders every gather.
+  for (const PassStats& p : shaded.result.passes) EXPECT_EQ(p.rendered, p.gathered);
+}
+
+TEST(Transport, TexturedAlbedoAgreesWithShading) {
+  RAD_REQUIRE_GL();
+  const Scene s = TexturedCornell();
+  const Baked shaded = Bake(s, Settings(0));
+  const Baked rows = Bake(s, Settings(4096));
+  const double diff = MaxRelativeDifference(shaded.result, rows.result);
+  std::printf("textured: max relative difference %.3g\n", diff);
+  EXPECT_LT(diff, 2e-5);
+  // The checker shows: the floor's texels differ (the texture is really sampled).
+  const Baked plain = Bake(Cornell(), Settings(4096));
+  EXPECT_GT(MaxRelativeDifference(plain.result, rows.result), 0.05);
+}
+
+TEST(Transport, MemoryBudgetChangesTimeNotValues) {
+  RAD_REQUIRE_GL();
+  const Scene s = Cornell();
+  const Baked all = Bake(s, Settings(4096));
+  const Baked some = Bake(s, Settings(1));  // 1 MiB: most rows are captured again each pass
+  EXPECT_GT(some.stats.rows_not_kept, 0);
+  EXPECT_GT(some.stats.hemicubes, all.stats.hemicubes);
+  EXPECT_LE(some.stats.transport_bytes, 1 << 20);
+  ASSERT_EQ(all.result.lightmap.texels.size(), some.result.lightmap.texels.size());
+  EXPECT_EQ(std::memcmp(all.result.lightmap.texels.data(), some.result.lightmap.texels.data(),
+                        all.result.lightmap.texels.size() * sizeof(vec3)),
+            0);
+}
+
+}  // namespace
+}  // namespace rad::testing
