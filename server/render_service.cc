@@ -96,7 +96,7 @@ void RenderService::Shutdown() {
   if (stopping_.exchange(true)) return;
   board_.Stop();
   if (background_.joinable()) background_.join();
-  planner_->Stop();
+  if (planner_) planner_->Stop();  // null when Create failed half-way
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -9,9 +9,12 @@
 
 namespace rad::testing {
 
-// TempDir()/name, created.
+// TempDir()/name/<the running test's suite.name>, created: each test case its own directory,
+// since ctest runs the cases of one binary as parallel processes.
 inline std::string TestDir(const std::string& name) {
-  const std::filesystem::path d = std::filesystem::path(::testing::TempDir()) / name;
+  const ::testing::TestInfo* t = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::string test = t ? std::string(t->test_suite_name()) + "." + t->name() : "global";
+  const std::filesystem::path d = std::filesystem::path(::testing::TempDir()) / name / test;
   std::filesystem::create_directories(d);
   return d.string();
 }

@@ -10,32 +10,25 @@ TransportRowBuilder::TransportRowBuilder(int w, int h, int pages)
     : width_(w), height_(h), pages_(pages), slot_(static_cast<size_t>(w) * h * pages, -1) {}
 
 void TransportRowBuilder::Clear() {
-  for (uint32_t t : texels_) slot_[t] = -1;
-  texels_.clear();
+  for (const Key& k : keys_) slot_[k.texel] = -1;
+  keys_.clear();
   acc_.clear();
-  entries_.clear();
 }
 
-void TransportRowBuilder::Add(uint32_t texel, const dvec3& w) {
-  int32_t& s = slot_[texel];
-  if (s < 0) {
-    s = static_cast<int32_t>(texels_.size());
-    texels_.push_back(texel);
+void TransportRowBuilder::Add(uint32_t texel, int group, const dvec3& w) {
+  int32_t k = slot_[texel];
+  while (k >= 0 && keys_[k].group != group) k = keys_[k].next;
+  if (k < 0) {
+    k = static_cast<int32_t>(keys_.size());
+    keys_.push_back({texel, group, slot_[texel]});
+    slot_[texel] = k;
     acc_.push_back(dvec3(0.0));
   }
-  acc_[s] += w;
+  acc_[k] += w;
 }
 
-const std::vector<TransportEntry>& TransportRowBuilder::Finish() {
-  entries_.resize(texels_.size());
-  for (size_t k = 0; k < texels_.size(); ++k) {
-    entries_[k].texel = texels_[k];
-    for (int c = 0; c < 3; ++c) entries_[k].weight[c] = static_cast<float>(acc_[k][c]);
-  }
-  return entries_;
-}
-
-void TransportRowBuilder::AddSample(int page, vec2 uv, const dvec3& w) {
+template <typename F>
+void TransportRowBuilder::Bilinear(int page, vec2 uv, F add) const {
   RAD_CHECK(page >= 0 && page < pages_);
   // As Lightmap::Sample (and GL_LINEAR with GL_CLAMP_TO_EDGE): texel centres at (i + 0.5) / W.
   const float x = std::clamp(uv.x * width_ - 0.5f, 0.0f, static_cast<float>(width_ - 1));
@@ -45,65 +38,172 @@ void TransportRowBuilder::AddSample(int page, vec2 uv, const dvec3& w) {
   const double tx = x - x0, ty = y - y0;
   const uint32_t base = static_cast<uint32_t>(page) * height_;
   auto index = [&](int xx, int yy) { return (base + yy) * width_ + xx; };
-  Add(index(x0, y0), w * ((1 - ty) * (1 - tx)));
-  Add(index(x1, y0), w * ((1 - ty) * tx));
-  Add(index(x0, y1), w * (ty * (1 - tx)));
-  Add(index(x1, y1), w * (ty * tx));
+  add(index(x0, y0), (1 - ty) * (1 - tx));
+  add(index(x1, y0), (1 - ty) * tx);
+  add(index(x0, y1), ty * (1 - tx));
+  add(index(x1, y1), ty * tx);
 }
 
-TransportStore::TransportStore(size_t texels, int64_t budget_bytes)
-    : rows_(texels), budget_(budget_bytes) {
-  bytes_ = static_cast<int64_t>(texels * sizeof(Row));
+void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group, const vec3& kd) {
+  RAD_CHECK_GE(group, 0);
+  if (static_cast<size_t>(group) >= group_kd_.size()) group_kd_.resize(group + 1, vec3(-1.0f));
+  group_kd_[group] = kd;
+  Bilinear(page, uv, [&](uint32_t t, double b) { Add(t, group, dvec3(w * b)); });
 }
 
-int64_t TransportStore::RowBytes(size_t n) {
-  return static_cast<int64_t>(n * sizeof(TransportEntry));
+void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
+  Bilinear(page, uv, [&](uint32_t t, double b) { Add(t, -1, w * b); });
 }
 
-bool TransportStore::Add(uint32_t id, const vec3& constant, float backface,
-                         const std::vector<TransportEntry>& entries) {
-  RAD_CHECK_LT(id, rows_.size());
-  RAD_CHECK(!rows_[id].present);
-  const int64_t cost = RowBytes(entries.size());
-  if (bytes_ + cost > budget_) return false;
-  if (blocks_.empty() || block_used_ + entries.size() > block_size_) {
-    block_size_ = std::max(kBlockEntries, entries.size());
-    blocks_.push_back(std::make_unique<TransportEntry[]>(block_size_));
-    block_used_ = 0;
+TransportRowView TransportRowBuilder::Finish() {
+  // Segments by group (rgb = -1 first), entries of a group in first-touched order.
+  int max_group = -1;
+  for (const Key& k : keys_) max_group = std::max(max_group, k.group);
+  std::vector<uint32_t> count(max_group + 2, 0);
+  for (const Key& k : keys_) ++count[k.group + 1];
+  segments_.clear();
+  entries_.clear();
+  rgb_entries_.clear();
+  std::vector<uint32_t> start(count.size(), 0);
+  uint32_t scalar_total = 0;
+  for (size_t g = 0; g < count.size(); ++g) {
+    if (count[g] == 0) continue;
+    TransportSegment s;
+    s.count = count[g];
+    s.rgb = g == 0;
+    if (!s.rgb) {
+      for (int c = 0; c < 3; ++c) s.albedo[c] = group_kd_[g - 1][c];
+      start[g] = scalar_total;
+      scalar_total += count[g];
+    }
+    segments_.push_back(s);
   }
-  TransportEntry* dst = blocks_.back().get() + block_used_;
-  std::copy(entries.begin(), entries.end(), dst);
-  block_used_ += entries.size();
-  Row& r = rows_[id];
-  r.entries = dst;
-  r.count = static_cast<uint32_t>(entries.size());
-  r.present = true;
-  r.constant = constant;
-  r.backface = backface;
-  bytes_ += cost;
-  entry_count_ += static_cast<int64_t>(entries.size());
-  ++row_count_;
-  return true;
+  entries_.resize(scalar_total);
+  rgb_entries_.resize(count[0]);
+  uint32_t rgb_next = 0;
+  for (size_t i = 0; i < keys_.size(); ++i) {
+    const Key& k = keys_[i];
+    if (k.group < 0) {
+      TransportRgbEntry& e = rgb_entries_[rgb_next++];
+      e.texel = k.texel;
+      for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(acc_[i][c]);
+    } else {
+      TransportEntry& e = entries_[start[k.group + 1]++];
+      e.texel = k.texel;
+      e.weight = static_cast<float>(acc_[i].x);
+    }
+  }
+  TransportRowView v;
+  v.segments = segments_.data();
+  v.segment_count = static_cast<uint32_t>(segments_.size());
+  v.entries = entries_.data();
+  v.rgb_entries = rgb_entries_.data();
+  return v;
 }
 
-GatherValue ApplyTransport(const vec3& constant, float backface, const TransportEntry* e, size_t n,
+TransportRow TransportRow::CopyOf(const TransportRowView& v) {
+  TransportRow r;
+  r.segments.assign(v.segments, v.segments + v.segment_count);
+  size_t scalar = 0, rgb = 0;
+  for (const TransportSegment& s : r.segments) (s.rgb ? rgb : scalar) += s.count;
+  if (scalar) r.entries.assign(v.entries, v.entries + scalar);
+  if (rgb) r.rgb_entries.assign(v.rgb_entries, v.rgb_entries + rgb);
+  return r;
+}
+
+TransportRowView TransportRow::view() const {
+  return {segments.data(), static_cast<uint32_t>(segments.size()), entries.data(),
+          rgb_entries.data()};
+}
+
+GatherValue ApplyTransport(const vec3& constant, float backface, const TransportRowView& row,
                            const Lightmap& lm) {
   // Double accumulation in the row's fixed order: the same bits wherever it runs.
-  double acc[3] = {0, 0, 0};
-  for (size_t k = 0; k < n; ++k) {
-    const vec3& h = lm.texels[e[k].texel];
-    for (int c = 0; c < 3; ++c) acc[c] += static_cast<double>(e[k].weight[c]) * h[c];
+  double h[3] = {0, 0, 0};
+  const TransportEntry* e = row.entries;
+  const TransportRgbEntry* r = row.rgb_entries;
+  for (uint32_t s = 0; s < row.segment_count; ++s) {
+    const TransportSegment& seg = row.segments[s];
+    if (seg.rgb) {
+      for (uint32_t k = 0; k < seg.count; ++k, ++r) {
+        const vec3& t = lm.texels[r->texel];
+        for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(r->weight[c]) * t[c];
+      }
+      continue;
+    }
+    double acc[3] = {0, 0, 0};
+    for (uint32_t k = 0; k < seg.count; ++k, ++e) {
+      const vec3& t = lm.texels[e->texel];
+      const double w = e->weight;
+      acc[0] += w * t.r;
+      acc[1] += w * t.g;
+      acc[2] += w * t.b;
+    }
+    for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(seg.albedo[c]) * acc[c];
   }
   GatherValue v;
-  for (int c = 0; c < 3; ++c) v.h[c] = static_cast<float>(acc[c] + constant[c]);
+  for (int c = 0; c < 3; ++c) v.h[c] = static_cast<float>(h[c] + constant[c]);
   v.backface = backface;
   return v;
 }
 
+template <typename T>
+T* TransportStore::Arena<T>::Copy(const T* src, size_t n) {
+  constexpr size_t kBlock = (size_t{16} << 20) / sizeof(T);  // 16 MiB blocks
+  if (n == 0) return nullptr;
+  if (blocks.empty() || used + n > size) {
+    size = std::max(kBlock, n);
+    blocks.push_back(std::make_unique<T[]>(size));
+    used = 0;
+  }
+  T* dst = blocks.back().get() + used;
+  std::copy(src, src + n, dst);
+  used += n;
+  return dst;
+}
+
+TransportStore::TransportStore(size_t texels, int64_t budget_bytes)
+    : index_(texels, -1), budget_(budget_bytes) {
+  bytes_ = static_cast<int64_t>(texels * sizeof(int32_t));
+}
+
+TransportStore::~TransportStore() = default;
+
+int64_t TransportStore::RowBytes(const TransportRowView& row) {
+  size_t scalar = 0, rgb = 0;
+  for (uint32_t s = 0; s < row.segment_count; ++s)
+    (row.segments[s].rgb ? rgb : scalar) += row.segments[s].count;
+  return static_cast<int64_t>(row.segment_count * sizeof(TransportSegment) +
+                              scalar * sizeof(TransportEntry) + rgb * sizeof(TransportRgbEntry));
+}
+
+bool TransportStore::Add(uint32_t id, const vec3& constant, float backface,
+                         const TransportRowView& row) {
+  RAD_CHECK_LT(id, index_.size());
+  RAD_CHECK(!Has(id));
+  const int64_t cost = RowBytes(row) + static_cast<int64_t>(sizeof(Row));
+  if (bytes_ + cost > budget_) return false;
+  size_t scalar = 0, rgb = 0;
+  for (uint32_t s = 0; s < row.segment_count; ++s)
+    (row.segments[s].rgb ? rgb : scalar) += row.segments[s].count;
+  index_[id] = static_cast<int32_t>(rows_.size());
+  Row& r = rows_.emplace_back();
+  r.view.segments = segments_.Copy(row.segments, row.segment_count);
+  r.view.segment_count = row.segment_count;
+  r.view.entries = entries_.Copy(row.entries, scalar);
+  r.view.rgb_entries = rgb_entries_.Copy(row.rgb_entries, rgb);
+  r.constant = constant;
+  r.backface = backface;
+  bytes_ += cost;
+  entry_count_ += static_cast<int64_t>(scalar + rgb);
+  ++row_count_;
+  return true;
+}
+
 GatherValue TransportStore::Apply(uint32_t id, const Lightmap& lm) const {
   RAD_CHECK(Has(id));
-  const Row& r = rows_[id];
-  return ApplyTransport(r.constant, r.backface, r.entries, r.count, lm);
+  const Row& r = rows_[index_[id]];
+  return ApplyTransport(r.constant, r.backface, r.view, lm);
 }
 
 }  // namespace rad

@@ -1,15 +1,17 @@
-// Transport rows (docs/baker.md, "Transport"): what a texel's hemicube sees, reduced to
+// Transport rows (docs/baker.md, "Transport rows"): what a texel's hemicube sees, reduced to
 // weights on lightmap texels, so later passes compute the texel's gather without rendering:
 //
-//   H_new = constant + sum_e  w_e (RGB) * H_prev[texel_e]      (per channel)
+//   H_new = constant + sum_segments albedo_s * sum_e w_e * H_prev[texel_e]     (per channel)
 //
 // where H_prev is the previous pass's lightmap (filled and dilated, as the hemicube samples
 // it), w_e sums, over the hemicube pixels that see lightmap texel e through the bilinear
-// lookup, (normalised delta form factor) x (bilinear weight) x (the albedo the pixel sees:
-// Kd times its texture, as the hemicube shader samples it), and `constant` is the direct term
-// (exact emitter form factors x the emitters' visibility), fixed once the hemicube is seen.
-// A row depends only on the scene, the atlas and the hemicube settings, never on the pass:
-// applying it gives the same bits on any worker, any thread, any sharding.
+// lookup, (normalised delta form factor) x (bilinear weight), and the entries are grouped in
+// segments by the albedo the pixels see (an untextured material's Kd). Pixels on textured
+// materials see a different albedo each: their entries carry RGB weights with the albedo
+// folded in (segment albedo 1). `constant` is the direct term (exact emitter form factors x
+// the emitters' visibility), fixed once the hemicube is seen. A row depends only on the scene,
+// the atlas and the hemicube settings, never on the pass: applying it gives the same bits on
+// any worker, any thread, any sharding.
 // No GL: the GL gatherer (worker/bake/gl_gatherer.cc) fills the builder from its item buffer.
 #pragma once
 
@@ -23,32 +25,78 @@
 
 namespace rad {
 
-struct TransportEntry {
+struct TransportEntry {  // 8 bytes
   uint32_t texel = 0;    // lightmap texel: (page * height + y) * width + x
-  float weight[3] = {};  // RGB
+  float weight = 0;
+};
+struct TransportRgbEntry {  // 16 bytes, for textured albedo
+  uint32_t texel = 0;
+  float weight[3] = {};
+};
+struct TransportSegment {
+  float albedo[3] = {1, 1, 1};  // scalar segments: the material's Kd
+  uint32_t count = 0;           // entries
+  bool rgb = false;             // the entries are TransportRgbEntry (albedo folded in)
 };
 
-// Accumulates one hemicube's samples into entries (one per lightmap texel touched, in the
-// order first touched). Reusable: Clear() between hemicubes. Not thread-safe.
+// A row as built (and as kept, in TransportStore's arenas).
+struct TransportRowView {
+  const TransportSegment* segments = nullptr;
+  uint32_t segment_count = 0;
+  const TransportEntry* entries = nullptr;         // the scalar segments' entries, in order
+  const TransportRgbEntry* rgb_entries = nullptr;  // the rgb segments' entries, in order
+};
+
+// A row that owns its arrays (rows in flight between building and keeping).
+struct TransportRow {
+  std::vector<TransportSegment> segments;
+  std::vector<TransportEntry> entries;
+  std::vector<TransportRgbEntry> rgb_entries;
+  static TransportRow CopyOf(const TransportRowView& v);
+  TransportRowView view() const;
+};
+
+// Accumulates one hemicube's samples (in double) into segments of entries, one entry per
+// (lightmap texel, albedo group) touched. Reusable: Clear() between hemicubes. Not
+// thread-safe.
 class TransportRowBuilder {
  public:
   TransportRowBuilder(int lightmap_width, int lightmap_height, int lightmap_pages);
   void Clear();
-  // A hemicube pixel that sees the lightmap at (page, uv) (atlas uv1 convention) with RGB
-  // weight `w`: spread over the 4 texels of the bilinear lookup, clamped to the page edge,
-  // with the weights Lightmap::Sample uses.
-  void AddSample(int page, vec2 uv, const dvec3& w);
-  // The row: the accumulated (double) weights rounded to float, in first-touched order.
-  const std::vector<TransportEntry>& Finish();
+  // A hemicube pixel that sees the lightmap at (page, uv) (atlas uv1 convention), spread over
+  // the 4 texels of the bilinear lookup (clamped to the page edge, Lightmap::Sample's weights).
+  // Untextured material `group` (>= 0) with albedo `kd`: scalar weight `w`.
+  void AddSample(int page, vec2 uv, double w, int group, const vec3& kd);
+  // A textured pixel: RGB weight (albedo folded in).
+  void AddRgbSample(int page, vec2 uv, const dvec3& w);
+  // The row, rounded to float: rgb segment first, then scalar segments by group, entries in
+  // first-touched order. Valid until the next call on the builder.
+  TransportRowView Finish();
+  size_t entry_count() const { return entries_.size(); }
+  size_t rgb_entry_count() const { return rgb_entries_.size(); }
 
  private:
-  void Add(uint32_t texel, const dvec3& w);
+  struct Key {
+    uint32_t texel;
+    int32_t group;  // -1: rgb
+    int32_t next;   // the next key of the same texel, or -1
+  };
+  void Add(uint32_t texel, int group, const dvec3& w);
+  template <typename F>
+  void Bilinear(int page, vec2 uv, F add) const;
   int width_, height_, pages_;
-  std::vector<int32_t> slot_;  // per lightmap texel: index in texels_, or -1
-  std::vector<uint32_t> texels_;
+  std::vector<int32_t> slot_;  // per lightmap texel: its first key, or -1
+  std::vector<Key> keys_;
   std::vector<dvec3> acc_;
+  std::vector<vec3> group_kd_;  // by group, as first given
+  std::vector<TransportSegment> segments_;
   std::vector<TransportEntry> entries_;
+  std::vector<TransportRgbEntry> rgb_entries_;
 };
+
+// H of a row on `lightmap`: constant + the segments (double sums in the row's fixed order).
+GatherValue ApplyTransport(const vec3& constant, float backface, const TransportRowView& row,
+                           const Lightmap& lightmap);
 
 // The kept rows of a gatherer, by atlas texel id, within a memory budget. Not thread-safe
 // for Add; Apply is const and may run on any number of threads.
@@ -57,41 +105,39 @@ class TransportStore {
   // `texels`: the atlas's texel count (ids are below it); `budget_bytes`: rows beyond it are
   // not kept (Add returns false).
   TransportStore(size_t texels, int64_t budget_bytes);
+  ~TransportStore();
 
-  bool Has(uint32_t id) const { return id < rows_.size() && rows_[id].present; }
-  // Keeps the row of texel `id` unless it would exceed the budget. `constant`: the direct
-  // term; `backface`: the hemicube's back-face fraction.
-  bool Add(uint32_t id, const vec3& constant, float backface,
-           const std::vector<TransportEntry>& entries);
-  // The gather value of a kept row on `lightmap` (the previous pass).
+  bool Has(uint32_t id) const { return id < index_.size() && index_[id] >= 0; }
+  // Keeps the row of texel `id` unless it would exceed the budget.
+  bool Add(uint32_t id, const vec3& constant, float backface, const TransportRowView& row);
   GatherValue Apply(uint32_t id, const Lightmap& lightmap) const;
 
   int64_t bytes() const { return bytes_; }
   int64_t rows() const { return row_count_; }
   int64_t entries() const { return entry_count_; }
   int64_t budget_bytes() const { return budget_; }
-  // Bytes a row of `n` entries costs.
-  static int64_t RowBytes(size_t n);
+  // Bytes a row costs.
+  static int64_t RowBytes(const TransportRowView& row);
 
  private:
   struct Row {
-    const TransportEntry* entries = nullptr;  // in one of blocks_
-    uint32_t count = 0;
-    bool present = false;
+    TransportRowView view;
     vec3 constant{0.0f};
     float backface = 0;
   };
-  // Entries live in blocks that never move (no reallocation copies as rows arrive).
-  static constexpr size_t kBlockEntries = size_t{1} << 20;
-  std::vector<Row> rows_;
-  std::vector<std::unique_ptr<TransportEntry[]>> blocks_;
-  size_t block_used_ = 0, block_size_ = 0;  // of the last block
+  // Blocks that never move (no reallocation copies as rows arrive).
+  template <typename T>
+  struct Arena {
+    std::vector<std::unique_ptr<T[]>> blocks;
+    size_t used = 0, size = 0;
+    T* Copy(const T* src, size_t n);
+  };
+  std::vector<int32_t> index_;  // per atlas texel: its row in rows_, or -1
+  std::vector<Row> rows_;       // kept rows, in the order kept
+  Arena<TransportSegment> segments_;
+  Arena<TransportEntry> entries_;
+  Arena<TransportRgbEntry> rgb_entries_;
   int64_t budget_, bytes_ = 0, row_count_ = 0, entry_count_ = 0;
 };
-
-// The same formula on an unkept row (a texel re-gathered every pass applies the row it just
-// captured, so its value does not depend on whether a row was kept).
-GatherValue ApplyTransport(const vec3& constant, float backface, const TransportEntry* entries,
-                           size_t n, const Lightmap& lightmap);
 
 }  // namespace rad

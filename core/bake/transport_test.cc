@@ -1,6 +1,6 @@
 // Transport rows against direct evaluation: a row built from samples and applied to a
-// lightmap equals the sum of the samples' bilinear lookups (Lightmap::Sample), the budget is
-// enforced, and applying is independent of threads (it is a pure function of row and map).
+// lightmap equals the sum of the samples' bilinear lookups times their albedo
+// (Lightmap::Sample), the budget is enforced, and a kept row applies exactly as a fresh one.
 #include "core/bake/transport.h"
 
 #include <random>
@@ -27,45 +27,64 @@ TEST(Transport, RowEqualsTheSumOfBilinearLookups) {
   TransportRowBuilder b(lm.width, lm.height, lm.pages);
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> u01(-0.1, 1.1);  // also past the edges (clamped)
+  const vec3 kd[3] = {vec3(0.7f, 0.2f, 0.1f), vec3(0.5f), vec3(0.1f, 0.9f, 0.3f)};
   dvec3 expect(0.0);
-  for (int s = 0; s < 5000; ++s) {
+  for (int s = 0; s < 6000; ++s) {
     const int page = s % 3;
     const vec2 uv(static_cast<float>(u01(rng)), static_cast<float>(u01(rng)));
-    const dvec3 w(1e-4 * (1 + s % 7), 2e-4, 3e-4 * (s % 2));
-    b.AddSample(page, uv, w);
-    expect += w * dvec3(lm.Sample(page, uv));
+    const double w = 1e-4 * (1 + s % 7);
+    const dvec3 sample(lm.Sample(page, uv));
+    if (s % 4 == 3) {  // a textured pixel: its own albedo, RGB weight
+      const dvec3 albedo(0.3, 0.6, 0.9 * (s % 2));
+      b.AddRgbSample(page, uv, albedo * w);
+      expect += albedo * w * sample;
+    } else {
+      const int group = s % 3;
+      b.AddSample(page, uv, w, group, kd[group]);
+      expect += dvec3(kd[group]) * w * sample;
+    }
   }
-  const std::vector<TransportEntry>& row = b.Finish();
-  EXPECT_LE(row.size(), static_cast<size_t>(lm.width * lm.height * lm.pages));
+  const TransportRowView row = b.Finish();
+  EXPECT_EQ(row.segment_count, 4u);  // rgb + three materials
+  EXPECT_TRUE(row.segments[0].rgb);
   const vec3 constant(0.25f, 0.5f, 0.125f);
-  const GatherValue v = ApplyTransport(constant, 0.0f, row.data(), row.size(), lm);
+  const GatherValue v = ApplyTransport(constant, 0.0f, row, lm);
   for (int c = 0; c < 3; ++c)
     EXPECT_NEAR(v.h[c], expect[c] + constant[c], 1e-5 * (expect[c] + constant[c])) << c;
-  // Texels appear once each.
-  std::vector<int> seen(lm.texels.size(), 0);
-  for (const TransportEntry& e : row) EXPECT_EQ(++seen[e.texel], 1);
-  // Clear() resets: the same samples again give the same row.
+  // Within a segment each texel appears once.
+  const TransportEntry* e = row.entries;
+  for (uint32_t s = 0; s < row.segment_count; ++s) {
+    if (row.segments[s].rgb) continue;
+    std::vector<int> seen(lm.texels.size(), 0);
+    for (uint32_t k = 0; k < row.segments[s].count; ++k, ++e) EXPECT_EQ(++seen[e->texel], 1);
+  }
+  // Clear() resets.
   b.Clear();
-  EXPECT_TRUE(b.Finish().empty());
+  EXPECT_EQ(b.Finish().segment_count, 0u);
 }
 
 TEST(Transport, StoreKeepsRowsWithinTheBudgetAndAppliesThemExactly) {
   const Lightmap lm = RandomLightmap(16, 16, 1, 3);
   TransportRowBuilder b(16, 16, 1);
-  b.AddSample(0, vec2(0.3f, 0.6f), dvec3(0.5, 0.25, 0.125));
-  b.AddSample(0, vec2(0.9f, 0.1f), dvec3(0.1, 0.2, 0.3));
-  const std::vector<TransportEntry> row = b.Finish();        // 8 entries
+  b.AddSample(0, vec2(0.3f, 0.6f), 0.5, 2, vec3(0.5f, 0.25f, 0.125f));
+  b.AddRgbSample(0, vec2(0.9f, 0.1f), dvec3(0.1, 0.2, 0.3));
+  const TransportRow row = TransportRow::CopyOf(b.Finish());
+  EXPECT_EQ(row.entries.size(), 4u);
+  EXPECT_EQ(row.rgb_entries.size(), 4u);
+  EXPECT_EQ(TransportStore::RowBytes(row.view()),
+            static_cast<int64_t>(2 * sizeof(TransportSegment) + 4 * 8 + 4 * 16));
   const int64_t base = TransportStore(10, 1 << 20).bytes();  // the per-texel index
-  TransportStore store(10, base + 2 * TransportStore::RowBytes(row.size()));
+  // Room for two rows (their entries, segments and 48-byte index records).
+  TransportStore store(10, base + 2 * (TransportStore::RowBytes(row.view()) + 48));
   EXPECT_FALSE(store.Has(3));
-  ASSERT_TRUE(store.Add(3, vec3(1.0f), 0.25f, row));
-  ASSERT_TRUE(store.Add(7, vec3(0.0f), 0.0f, row));
-  EXPECT_FALSE(store.Add(8, vec3(0.0f), 0.0f, row)) << "over the budget";
+  ASSERT_TRUE(store.Add(3, vec3(1.0f), 0.25f, row.view()));
+  ASSERT_TRUE(store.Add(7, vec3(0.0f), 0.0f, row.view()));
+  EXPECT_FALSE(store.Add(8, vec3(0.0f), 0.0f, row.view())) << "over the budget";
   EXPECT_FALSE(store.Has(8));
   EXPECT_EQ(store.rows(), 2);
-  EXPECT_EQ(store.entries(), static_cast<int64_t>(2 * row.size()));
+  EXPECT_EQ(store.entries(), 16);
   const GatherValue kept = store.Apply(3, lm);
-  const GatherValue fresh = ApplyTransport(vec3(1.0f), 0.25f, row.data(), row.size(), lm);
+  const GatherValue fresh = ApplyTransport(vec3(1.0f), 0.25f, row.view(), lm);
   EXPECT_EQ(kept.h, fresh.h);  // bit for bit: a kept row and a re-captured one agree
   EXPECT_EQ(kept.backface, 0.25f);
 }

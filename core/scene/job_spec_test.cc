@@ -63,6 +63,8 @@ TEST(JobSpec, ExplicitZeroIsHonouredAndRangesNameTheField) {
       {R"({"bake": {"hemicube_resolution": 4}})", "bake.hemicube_resolution=4"},
       {R"({"bake": {"tolerance": 2}})", "bake.tolerance=2"},
       {R"({"bake": {"adaptive_step": 3}})", "bake.adaptive_step=3"},
+      {R"({"bake": {"transport_memory_mb": 1048577}})", "bake.transport_memory_mb=1048577"},
+      {R"({"bake": {"transport_memory_mb": -1}})", "transport_memory_mb"},
       {R"({"image": {"width": 0}})", "image.width=0"},
       {R"({"trace": {"glossy_rays": 0}})", "trace.glossy_rays=0"},
       {R"({"camera": {"vertical_fov_deg": 0}})", "camera.vertical_fov_deg=0"},
@@ -83,6 +85,10 @@ TEST(JobSpec, ExplicitZeroIsHonouredAndRangesNameTheField) {
   EXPECT_EQ(zero->bake.interpolation_threshold, 0.0);
   EXPECT_EQ(zero->bake.tolerance, 0.0);
   EXPECT_EQ(zero->bake.adaptive_step, 1);
+  auto off = Resolve(R"({"bake": {"transport_memory_mb": 0}})");
+  ASSERT_TRUE(off.ok());
+  EXPECT_EQ(off->bake.transport_memory_mb, 0);
+  EXPECT_EQ(Resolve("{}")->bake.transport_memory_mb, 4096);
 }
 
 TEST(JobSpec, SettingsRoundTripThroughTheReport) {

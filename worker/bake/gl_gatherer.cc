@@ -461,11 +461,13 @@ void GlGatherer::BuildRow(int k, TransportRowBuilder* builder) const {
     const uint32_t code = static_cast<uint32_t>(q[2]) - 1;
     const uint32_t page = code % 256, mat = code / 256;
     const double wp = static_cast<double>(weights_[p]) / weight_sum_;
-    const dvec3 albedo = alb && mat_textured_[mat]
-                             ? dvec3(alb[4 * p], alb[4 * p + 1], alb[4 * p + 2])
-                             : dvec3(mat_kd_[mat]);
-    if (albedo == dvec3(0.0)) continue;
-    builder->AddSample(static_cast<int>(page), vec2(q[0], q[1]), albedo * wp);
+    const vec2 uv(q[0], q[1]);
+    if (alb && mat_textured_[mat]) {
+      const dvec3 albedo(alb[4 * p], alb[4 * p + 1], alb[4 * p + 2]);
+      if (albedo != dvec3(0.0)) builder->AddRgbSample(static_cast<int>(page), uv, albedo * wp);
+    } else if (mat_kd_[mat] != vec3(0.0f)) {
+      builder->AddSample(static_cast<int>(page), uv, wp, static_cast<int>(mat), mat_kd_[mat]);
+    }
   }
 }
 
@@ -483,7 +485,7 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
               [&](size_t k) { (*out)[kept[k]] = store_->Apply(points[kept[k]].texel, lightmap_); });
   stats_.rows_applied += static_cast<int64_t>(kept.size());
   std::vector<double> results;
-  std::vector<std::vector<TransportEntry>> rows;
+  std::vector<TransportRow> rows;
   for (size_t base = 0; base < capture.size(); base += opt_.batch_size) {
     const int count = static_cast<int>(std::min<size_t>(opt_.batch_size, capture.size() - base));
     RenderBatch(points, capture, base, count, /*capture=*/true, &results);
@@ -497,14 +499,14 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
     }
     ParallelFor(static_cast<size_t>(count), [&](size_t k, int thread) {
       BuildRow(static_cast<int>(k), builders_[thread].get());
-      rows[k] = builders_[thread]->Finish();
+      rows[k] = TransportRow::CopyOf(builders_[thread]->Finish());
       (*out)[capture[base + k]] =
-          ApplyTransport(constant[k], backface[k], rows[k].data(), rows[k].size(), lightmap_);
+          ApplyTransport(constant[k], backface[k], rows[k].view(), lightmap_);
     });
     for (int k = 0; k < count; ++k) {
       const uint32_t id = points[capture[base + k]].texel;
       if (id != GatherPoint::kNoTexel && id < atlas_texels_ &&
-          store_->Add(id, constant[k], backface[k], rows[k]))
+          store_->Add(id, constant[k], backface[k], rows[k].view()))
         ++stats_.rows_kept;
       else
         ++stats_.rows_not_kept;

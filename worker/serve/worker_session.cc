@@ -9,18 +9,6 @@
 namespace rad {
 namespace pb = radiosity::v1;
 
-namespace {
-
-// Sleeps up to `seconds`, waking early when *stop turns true.
-void SleepUnlessStopped(double seconds, const std::atomic<bool>* stop) {
-  const auto until = std::chrono::steady_clock::now() +
-                     std::chrono::milliseconds(static_cast<int64_t>(seconds * 1000));
-  while (!*stop && std::chrono::steady_clock::now() < until)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-}
-
-}  // namespace
-
 ServerStubs ServerStubs::Open(const WorkerLoopOptions& o) {
   ServerStubs s;
   s.channel = MakeChannel(o.server, o.token, o.ca_file, o.tls_name);
@@ -71,7 +59,11 @@ void WorkerSession::ReadNudges() {
 
 void WorkerSession::Heartbeats() {
   while (alive_ && !*stop_) {
-    SleepUnlessStopped(lease_seconds_ / 3, stop_);
+    // Every lease_seconds / 3, waking early when the session ends (so it is joined at once).
+    const auto until = std::chrono::steady_clock::now() +
+                       std::chrono::milliseconds(static_cast<int64_t>(lease_seconds_ * 1000 / 3));
+    while (alive_ && !*stop_ && std::chrono::steady_clock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!alive_ || *stop_) break;
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
