@@ -73,6 +73,7 @@ absl::StatusOr<FinishedBake> FinishBake(const PreparedBake& bake, const SolveRes
   r.chunks_drawn = in.renderer.chunks_drawn;
   r.chunks_culled = in.renderer.chunks_culled;
   r.transport_counted = in.renderer.transport_counted;
+  r.transport_used = in.renderer.transport_used;
   r.transport_rows_kept = in.renderer.transport_rows_kept;
   r.transport_rows_not_kept = in.renderer.transport_rows_not_kept;
   r.transport_rows_applied = in.renderer.transport_rows_applied;

@@ -57,6 +57,7 @@ struct BakeRendererInfo {
   int64_t chunks_drawn = 0, chunks_culled = 0;  // frustum culling of triangle chunks
   // Transport rows (counted: the gatherer ran in this process and counted them).
   bool transport_counted = false;
+  bool transport_used = false;  // counted: the gatherer used rows (not: >= 256 atlas pages)
   int64_t transport_rows_kept = 0, transport_rows_not_kept = 0, transport_rows_applied = 0;
   int64_t transport_bytes = 0, transport_entries = 0;
 };

@@ -38,7 +38,8 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
       {"renderer", in.gl_renderer}, {"version", in.gl_version}, {"platform", in.gl_platform}};
   report["transport"] = {
       {"memory_budget_mb", in.settings->bake.transport_memory_mb},
-      {"enabled", in.settings->bake.transport_memory_mb > 0},
+      {"enabled",
+       in.settings->bake.transport_memory_mb > 0 && (!in.transport_counted || in.transport_used)},
       {"rows_kept", in.transport_rows_kept},
       {"rows_not_kept", in.transport_rows_not_kept},
       {"rows_applied", in.transport_rows_applied},

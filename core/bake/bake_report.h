@@ -29,6 +29,7 @@ struct BakeReportInputs {
   // Transport rows of the gatherer (counted: false where the gatherers are remote workers
   // that keep their own rows, as in the service).
   bool transport_counted = false;
+  bool transport_used = false;  // counted: the gatherer used rows (not: >= 256 atlas pages)
   int64_t transport_rows_kept = 0, transport_rows_not_kept = 0, transport_rows_applied = 0;
   int64_t transport_bytes = 0, transport_entries = 0;
   double bake_seconds = 0;  // the solve's wall time

@@ -40,6 +40,7 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
   in.renderer = {gl->renderer(), gl->version(), gl->platform(), run.gl.chunks_drawn,
                  run.gl.chunks_culled};
   in.renderer.transport_counted = true;
+  in.renderer.transport_used = run.gl.transport;
   in.renderer.transport_rows_kept = run.gl.rows_kept;
   in.renderer.transport_rows_not_kept = run.gl.rows_not_kept;
   in.renderer.transport_rows_applied = run.gl.rows_applied;

@@ -102,6 +102,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   g->UploadWeights();
   // The capture encodes page and material in one float (exact below 2^24).
   g->transport_ = options.transport && atlas.page_count < 256 && scene.materials.size() < 65536;
+  g->stats_.transport = g->transport_;
   if (g->transport_) {
     g->atlas_texels_ = atlas.texels.size();
     g->store_ =

@@ -76,6 +76,7 @@ struct GlGathererStats {
   int64_t chunks_drawn = 0, chunks_culled = 0;
   int64_t batches = 0;
   bool analytic_direct = false;  // whether the analytic direct term was in use
+  bool transport = false;        // whether transport rows were in use (off for >= 256 pages)
 };
 
 class GlGatherer final : public Gatherer {
