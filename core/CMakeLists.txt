@@ -32,5 +32,5 @@ rad_gtest(core_tests LABELS core
           scene/job_spec_test.cc scene/scene_loader_test.cc
           bake/atlas_test.cc bake/baked_scene_test.cc bake/hemicube_test.cc bake/lightmap_test.cc bake/transport_test.cc
           bake/radiosity_solver_test.cc
-          trace/brdf_test.cc trace/octree_test.cc
-  DEPS rad_bake_core rad_trace_core rad_testing)
+          trace/brdf_test.cc
+  DEPS rad_bake_core rad_trace_core)

@@ -1,5 +1,12 @@
 # Cross-process, accuracy and CLI tests (unit tests sit beside their code).
 
+# The tracer's CPU tests (no GL; also under ASan/UBSan): the octree against brute force and
+# Embree on procedural meshes (testing/), shading and tiles. Beside their code they would make
+# core/ include testing/.
+rad_gtest(trace_tests LABELS trace TIMEOUT 900
+  SOURCES octree_test.cc octree_embree_test.cc ${PROJECT_SOURCE_DIR}/worker/trace/tracer_test.cc
+  DEPS rad_tracer rad_testing embree)
+
 # The layering rule (docs/architecture.md): includes point down, the client links no GL and
 # no tracer.
 add_test(NAME layering COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})

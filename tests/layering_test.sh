@@ -3,7 +3,7 @@
 #   core/util < core/scene < core/bake, core/trace   (no GL, no gRPC anywhere in core/)
 #   cas/ < rpc/ < server/ | worker/ ; client/ uses rpc/ and core/{util,scene} only
 #   server/ never includes worker/ (nor worker/ server/); no file knows both GL and gRPC;
-#   testing/ is included only by tests (*_test.cc, tests/, bench/, testing/).
+#   testing/ is included only by tests (*_test.cc outside core/, tests/, bench/, testing/).
 #   The rad client links no GL library, no tracer and no solver.
 # A file "knows" GL or gRPC when it includes their headers directly or through project headers.
 # Usage: layering_test.sh SRC_DIR [BUILD_DIR]. Also plants violations in a copy of the tree and
@@ -39,7 +39,7 @@ check_tree() {
   for rel in "${files[@]}"; do
     f="$root/$rel"
     allowed=$(allowed_for "$rel")
-    case "$rel" in *_test.cc) allowed="$allowed testing/" ;; esac
+    case "$rel" in core/*) ;; *_test.cc) allowed="$allowed testing/" ;; esac
     incs[$rel]=""
     while IFS= read -r inc; do
       case "$inc" in core/*|cas/*|rpc/*|server/*|worker/*|client/*|testing/*|tests/*|bench/*|radiosity/*) ;;
@@ -123,6 +123,7 @@ plant worker/bake/gl_gatherer.cc '#include <grpcpp/grpcpp.h>'
 plant worker/bake/bake_task.cc '#include "rpc/auth.h"'
 plant worker/serve/worker_loop.cc '#include "worker/bake/gl_gatherer.h"'
 plant server/metrics.cc '#include "testing/noop_jobs.h"'
+plant core/bake/atlas_test.cc '#include "testing/test_scenes.h"'
 
 if [ $violations -gt 0 ]; then echo "layering: $violations violation(s)"; exit 1; fi
 echo "layering: ok (includes point down; every planted violation caught)"

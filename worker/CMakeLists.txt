@@ -11,11 +11,6 @@ rad_library(rad_tracer SOURCES trace/tracer.cc trace/local_trace.cc
 rad_library(rad_trace_task SOURCES trace/trace_task.cc DEPS rad_tracer rad_worker_serve rad_rpc_tasks)
 rad_executable(rad-tracer SOURCES trace/main.cc DEPS rad_trace_task CLI11::CLI11)
 
-# The tracer's CPU tests (octree against Embree as an oracle, shading, tiles); also under
-# ASan/UBSan.
-rad_gtest(trace_tests LABELS trace TIMEOUT 900
-  SOURCES ${PROJECT_SOURCE_DIR}/core/trace/octree_embree_test.cc trace/tracer_test.cc
-  DEPS rad_tracer rad_testing embree)
 
 if(RAD_BUILD_GL)
   # The GL side: EGL context, hemicube gatherer, the local bake, the gather task, rad-baker.

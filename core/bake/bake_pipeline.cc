@@ -67,18 +67,7 @@ absl::StatusOr<FinishedBake> FinishBake(const PreparedBake& bake, const SolveRes
   r.solve = &solve;
   r.probes = &out.probes;
   r.scene_label = in.scene_label;
-  r.gl_renderer = in.renderer.gl_renderer;
-  r.gl_version = in.renderer.gl_version;
-  r.gl_platform = in.renderer.gl_platform;
-  r.chunks_drawn = in.renderer.chunks_drawn;
-  r.chunks_culled = in.renderer.chunks_culled;
-  r.transport_counted = in.renderer.transport_counted;
-  r.transport_used = in.renderer.transport_used;
-  r.transport_rows_kept = in.renderer.transport_rows_kept;
-  r.transport_rows_not_kept = in.renderer.transport_rows_not_kept;
-  r.transport_rows_applied = in.renderer.transport_rows_applied;
-  r.transport_bytes = in.renderer.transport_bytes;
-  r.transport_entries = in.renderer.transport_entries;
+  r.renderer = in.renderer;
   r.bake_seconds = in.bake_seconds;
   out.report = BakeReport(r);
   if (!in.out_dir.empty()) {

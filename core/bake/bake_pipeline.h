@@ -20,6 +20,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/bake/atlas.h"
+#include "core/bake/bake_report.h"
 #include "core/bake/probes.h"
 #include "core/bake/radiosity_solver.h"
 #include "core/scene/job_spec.h"
@@ -50,17 +51,6 @@ absl::StatusOr<PreparedBake> PrepareBake(const std::string& scene_path,
 // An in-memory scene with explicit bake settings (every other setting at its default), its
 // atlas built: the pipeline's entry for tests and benchmarks that make scenes in code.
 absl::StatusOr<PreparedBake> PrepareBakeOf(Scene scene, const BakeSettings& bake);
-
-// What the report says about the gatherer that solved the bake.
-struct BakeRendererInfo {
-  std::string gl_renderer, gl_version, gl_platform;
-  int64_t chunks_drawn = 0, chunks_culled = 0;  // frustum culling of triangle chunks
-  // Transport rows (counted: the gatherer ran in this process and counted them).
-  bool transport_counted = false;
-  bool transport_used = false;  // counted: the gatherer used rows (not: >= 256 atlas pages)
-  int64_t transport_rows_kept = 0, transport_rows_not_kept = 0, transport_rows_applied = 0;
-  int64_t transport_bytes = 0, transport_entries = 0;
-};
 
 struct BakeFinishInputs {
   std::string scene_label;  // the scene's path (local) or submitted name (service)

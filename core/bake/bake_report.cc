@@ -1,5 +1,7 @@
 #include "core/bake/bake_report.h"
 
+#include "core/util/file_util.h"
+
 #include <filesystem>
 #include <fstream>
 
@@ -34,20 +36,22 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
       {"pages", atlas.page_count},        {"page_width", atlas.page_width},
       {"page_height", atlas.page_height}, {"charts", atlas.charts.size()},
       {"texels", atlas.texels.size()},    {"overlapping_texels", atlas.overlapping_texels}};
-  report["gl"] = {
-      {"renderer", in.gl_renderer}, {"version", in.gl_version}, {"platform", in.gl_platform}};
+  report["gl"] = {{"renderer", in.renderer.gl_renderer},
+                  {"version", in.renderer.gl_version},
+                  {"platform", in.renderer.gl_platform}};
   report["transport"] = {
       {"memory_budget_mb", in.settings->bake.transport_memory_mb},
-      {"enabled",
-       in.settings->bake.transport_memory_mb > 0 && (!in.transport_counted || in.transport_used)},
-      {"rows_kept", in.transport_rows_kept},
-      {"rows_not_kept", in.transport_rows_not_kept},
-      {"rows_applied", in.transport_rows_applied},
-      {"bytes", in.transport_bytes},
-      {"entries_per_row", in.transport_rows_kept > 0
-                              ? static_cast<double>(in.transport_entries) / in.transport_rows_kept
-                              : 0.0},
-      {"counted", in.transport_counted}};
+      {"enabled", in.settings->bake.transport_memory_mb > 0 &&
+                      (!in.renderer.transport_counted || in.renderer.transport_used)},
+      {"rows_kept", in.renderer.transport_rows_kept},
+      {"rows_not_kept", in.renderer.transport_rows_not_kept},
+      {"rows_applied", in.renderer.transport_rows_applied},
+      {"bytes", in.renderer.transport_bytes},
+      {"entries_per_row",
+       in.renderer.transport_rows_kept > 0
+           ? static_cast<double>(in.renderer.transport_entries) / in.renderer.transport_rows_kept
+           : 0.0},
+      {"counted", in.renderer.transport_counted}};
   json passes = json::array();
   for (const PassStats& p : solve.passes)
     passes.push_back({{"pass", p.pass},
@@ -72,8 +76,8 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
                          {"interpolated", solve.total_interpolated},
                          {"skipped", solve.total_skipped},
                          {"per_second", in.bake_seconds > 0 ? rendered / in.bake_seconds : 0.0},
-                         {"octree_chunks_drawn", in.chunks_drawn},
-                         {"octree_chunks_culled", in.chunks_culled}};
+                         {"octree_chunks_drawn", in.renderer.chunks_drawn},
+                         {"octree_chunks_culled", in.renderer.chunks_culled}};
   json skipped = json::array();
   if (solve.stop_reason == "no_emitters")
     skipped.push_back({{"what", "gather"},
@@ -100,7 +104,7 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
                      {"count", solve.total_interpolated}});
   skipped.push_back({{"what", "octree chunks"},
                      {"reason", "outside a hemicube face's frustum"},
-                     {"count", in.chunks_culled}});
+                     {"count", in.renderer.chunks_culled}});
   report["skipped"] = skipped;
   report["invalid_texels"] = solve.invalid_texels;
   json probes = json::array();
@@ -150,11 +154,8 @@ absl::StatusOr<nlohmann::json> WriteBakeFiles(const Scene& scene, const Atlas& a
 }
 
 absl::Status WriteReportJson(const nlohmann::json& report, const std::string& dir) {
-  std::ofstream f(std::filesystem::path(dir) / "report.json");
-  f << report.dump(2) << "\n";
-  f.close();
-  if (!f) return absl::InternalError(absl::StrCat(dir, "/report.json: cannot write"));
-  return absl::OkStatus();
+  return WriteFileBytes((std::filesystem::path(dir) / "report.json").string(),
+                        report.dump(2) + "\n");
 }
 
 }  // namespace rad

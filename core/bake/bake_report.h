@@ -17,6 +17,17 @@
 
 namespace rad {
 
+// What the report says about the gatherer that solved the bake.
+struct BakeRendererInfo {
+  std::string gl_renderer, gl_version, gl_platform;
+  int64_t chunks_drawn = 0, chunks_culled = 0;  // frustum culling of triangle chunks
+  // Transport rows (counted: the gatherer ran in this process and counted them).
+  bool transport_counted = false;
+  bool transport_used = false;  // counted: the gatherer used rows (not: >= 256 atlas pages)
+  int64_t transport_rows_kept = 0, transport_rows_not_kept = 0, transport_rows_applied = 0;
+  int64_t transport_bytes = 0, transport_entries = 0;
+};
+
 struct BakeReportInputs {
   const Scene* scene = nullptr;
   const JobSettings* settings = nullptr;
@@ -24,14 +35,7 @@ struct BakeReportInputs {
   const SolveResult* solve = nullptr;
   const std::vector<ProbeResult>* probes = nullptr;
   std::string scene_label;  // the scene's path (local) or submitted name (service)
-  std::string gl_renderer, gl_version, gl_platform;
-  int64_t chunks_drawn = 0, chunks_culled = 0;  // frustum culling of triangle chunks
-  // Transport rows of the gatherer (counted: false where the gatherers are remote workers
-  // that keep their own rows, as in the service).
-  bool transport_counted = false;
-  bool transport_used = false;  // counted: the gatherer used rows (not: >= 256 atlas pages)
-  int64_t transport_rows_kept = 0, transport_rows_not_kept = 0, transport_rows_applied = 0;
-  int64_t transport_bytes = 0, transport_entries = 0;
+  BakeRendererInfo renderer;
   double bake_seconds = 0;  // the solve's wall time
 };
 

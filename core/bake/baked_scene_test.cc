@@ -7,15 +7,23 @@
 
 #include "core/bake/atlas.h"
 #include "core/scene/scene_loader.h"
-#include "testing/temp_files.h"
+#include "core/util/file_util.h"
 
 namespace rad {
 namespace {
 
-std::string Dir() { return testing::TestDir("rad_baked_scene_test"); }
+namespace fs = std::filesystem;
+
+std::string Dir() {
+  const fs::path d = fs::path(::testing::TempDir()) / "rad_baked_scene_test";
+  fs::create_directories(d);
+  return d.string();
+}
 
 std::string Write(const std::string& name, const std::string& text) {
-  return testing::WriteTestFile(Dir(), name, text);
+  const std::string path = (fs::path(Dir()) / name).string();
+  EXPECT_TRUE(WriteFileBytes(path, text).ok()) << path;
+  return path;
 }
 
 // Materials: classic MTL (Ks/Ns), the PBR extension (Pr/Pm, also Pr 0), and the round trip

@@ -3,7 +3,7 @@
 
 #include <gtest/gtest.h>
 
-#include "testing/test_scenes.h"
+#include "core/scene/scene_loader.h"
 
 namespace rad {
 namespace {
@@ -101,7 +101,9 @@ TEST(Hemicube, CullingKeepsWhatAFaceSeesAndDropsWhatIsBehind) {
 }
 
 TEST(Hemicube, ChunksCoverEveryTriangleOnceInMortonOrder) {
-  const Scene s = testing::FurnaceCube(1.0f, 0.5f, 1.0f);  // 12 triangles
+  auto loaded = LoadScene(std::string(RAD_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.obj");
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const Scene& s = *loaded;  // 32 triangles
   const TriangleChunks c = BuildTriangleChunks(s, 4, 3);
   ASSERT_EQ(c.order.size(), s.TriangleCount());
   std::vector<int> seen(s.TriangleCount(), 0);

@@ -8,17 +8,25 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
-#include "testing/temp_files.h"
+#include "core/util/file_util.h"
 
 namespace rad {
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string Dir() { return testing::TestDir("rad_scene_loader_test"); }
+// Each test case its own directory: ctest runs the cases as parallel processes.
+std::string Dir() {
+  const ::testing::TestInfo* t = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path d = fs::path(::testing::TempDir()) / "rad_scene_loader_test" / t->name();
+  fs::create_directories(d);
+  return d.string();
+}
 
 std::string Write(const std::string& name, const std::string& text) {
-  return testing::WriteTestFile(Dir(), name, text);
+  const std::string path = (fs::path(Dir()) / name).string();
+  EXPECT_TRUE(WriteFileBytes(path, text).ok()) << path;
+  return path;
 }
 
 // A size x size 8-bit RGB PNG whose every value is 128 (sRGB 128/255 = 0.2158605 linear).

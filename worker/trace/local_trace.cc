@@ -9,6 +9,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/bake/bake_report.h"
 #include "core/scene/image_io.h"
 #include "core/scene/scene_loader.h"
 #include "core/util/clock.h"
@@ -168,10 +169,7 @@ absl::Status RunLocalTrace(const LocalTraceJob& job) {
     if (stats.non_finite_samples > 0)
       spdlog::warn("{} non-finite samples were dropped", stats.non_finite_samples);
   }
-  std::ofstream f(out / "report.json");
-  f << report.dump(2) << "\n";
-  if (!f) return absl::InternalError(absl::StrCat(job.out_dir, "/report.json: cannot write"));
-  return absl::OkStatus();
+  return WriteReportJson(report, job.out_dir);
 }
 
 }  // namespace rad

@@ -35,7 +35,7 @@ absl::StatusOr<std::shared_ptr<const LoadedBake>> TraceTaskHandler::Load(const p
   if (!google::protobuf::util::MessageToJsonString(tc.spec(), &json, jo).ok())
     return absl::InternalError("cannot write the spec as JSON");
   const std::string spec_path = (fs::path(dir) / "spec.json").string();
-  std::ofstream(spec_path) << json;
+  if (auto st = WriteFileBytes(spec_path, json); !st.ok()) return st;
   auto loaded = LoadBake(dir, spec_path, build_threads_);
   if (!loaded.ok()) return loaded.status();
   spdlog::info("event=trace_context context={} triangles={} load_seconds={:.2f}",
