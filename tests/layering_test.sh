@@ -12,19 +12,20 @@ set -uo pipefail
 src=${1:?usage: layering_test.sh SRC_DIR [BUILD_DIR]}
 build=${2:-}
 
-# allowed project include prefixes for files under each directory (first match wins)
+# allowed project include prefixes for files under each directory (first match wins), into
+# $allowed (no subshell: the test runs it for every file of 13 trees)
 allowed_for() {
   case "$1" in
-    core/util/*) echo "core/util/" ;;
-    core/scene/*) echo "core/util/ core/scene/ radiosity/v1/job_spec.pb.h" ;;
-    core/bake/*) echo "core/util/ core/scene/ core/bake/ radiosity/v1/job_spec.pb.h" ;;
-    core/trace/*) echo "core/util/ core/scene/ core/trace/ radiosity/v1/job_spec.pb.h" ;;
-    cas/*) echo "core/util/ cas/" ;;
-    rpc/*) echo "core/ cas/ rpc/ radiosity/" ;;
-    server/*) echo "core/ cas/ rpc/ server/ radiosity/" ;;
-    worker/*) echo "core/ cas/ rpc/ worker/ radiosity/" ;;
-    client/*) echo "core/util/ core/scene/ cas/ rpc/ client/ radiosity/" ;;
-    *) echo "ANY" ;;
+    core/util/*) allowed="core/util/" ;;
+    core/scene/*) allowed="core/util/ core/scene/ radiosity/v1/job_spec.pb.h" ;;
+    core/bake/*) allowed="core/util/ core/scene/ core/bake/ radiosity/v1/job_spec.pb.h" ;;
+    core/trace/*) allowed="core/util/ core/scene/ core/trace/ radiosity/v1/job_spec.pb.h" ;;
+    cas/*) allowed="core/util/ cas/" ;;
+    rpc/*) allowed="core/ cas/ rpc/ radiosity/" ;;
+    server/*) allowed="core/ cas/ rpc/ server/ radiosity/" ;;
+    worker/*) allowed="core/ cas/ rpc/ worker/ radiosity/" ;;
+    client/*) allowed="core/util/ core/scene/ cas/ rpc/ client/ radiosity/" ;;
+    *) allowed="ANY" ;;
   esac
 }
 
@@ -36,26 +37,31 @@ check_tree() {
   while IFS= read -r f; do files+=("${f#"$root"/}"); done < <(
     find "$root/core" "$root/cas" "$root/rpc" "$root/server" "$root/worker" "$root/client" \
          "$root/testing" -type f \( -name '*.h' -o -name '*.cc' -o -name '*.inc' \) 2>/dev/null | sort)
-  for rel in "${files[@]}"; do
-    f="$root/$rel"
-    allowed=$(allowed_for "$rel")
+  for rel in "${files[@]}"; do incs[$rel]=""; gl[$rel]=0; grpc[$rel]=0; done
+  # One pass over every file: "I file include" for project includes, "G file" where it includes
+  # GL/EGL headers, "R file" where it includes gRPC headers.
+  local kind what
+  while read -r kind rel what; do
+    case "$kind" in
+      G) gl[$rel]=1; continue ;;
+      R) grpc[$rel]=1; continue ;;
+    esac
+    inc=$what
+    case "$inc" in core/*|cas/*|rpc/*|server/*|worker/*|client/*|testing/*|tests/*|bench/*|radiosity/*) ;;
+      *) continue ;;  # third-party headers (absl/, ...)
+    esac
+    incs[$rel]+="$inc "
+    allowed_for "$rel"
     case "$rel" in core/*) ;; *_test.cc) allowed="$allowed testing/" ;; esac
-    incs[$rel]=""
-    while IFS= read -r inc; do
-      case "$inc" in core/*|cas/*|rpc/*|server/*|worker/*|client/*|testing/*|tests/*|bench/*|radiosity/*) ;;
-        *) continue ;;  # third-party headers (absl/, ...)
-      esac
-      incs[$rel]+="$inc "
-      [ "$allowed" = ANY ] && continue
-      ok=0
-      for p in $allowed; do [[ "$inc" == "$p"* ]] && ok=1 && break; done
-      if [ $ok = 0 ]; then echo "layering: $rel includes \"$inc\" (allowed: $allowed)"; bad=$((bad+1)); fi
-    done < <(sed -n 's/^[[:space:]]*#[[:space:]]*include[[:space:]]*"\([^"]*\)".*/\1/p' "$f")
-    gl[$rel]=0
-    grpc[$rel]=0
-    grep -qE '^[[:space:]]*#[[:space:]]*include[[:space:]]*[<"](EGL|GL|epoxy)/' "$f" && gl[$rel]=1
-    grep -qE '^[[:space:]]*#[[:space:]]*include[[:space:]]*[<"](grpcpp/|grpc/|[^">]*\.grpc\.pb\.h)' "$f" && grpc[$rel]=1
-  done
+    [ "$allowed" = ANY ] && continue
+    ok=0
+    for p in $allowed; do [[ "$inc" == "$p"* ]] && ok=1 && break; done
+    if [ $ok = 0 ]; then echo "layering: $rel includes \"$inc\" (allowed: $allowed)"; bad=$((bad+1)); fi
+  done < <(cd "$root" && awk '
+    /^[ \t]*#[ \t]*include[ \t]*"/ { s = $0; sub(/^[^"]*"/, "", s); sub(/".*/, "", s); print "I", FILENAME, s }
+    /^[ \t]*#[ \t]*include[ \t]*[<"](EGL|GL|epoxy)\// { print "G", FILENAME }
+    /^[ \t]*#[ \t]*include[ \t]*[<"](grpcpp\/|grpc\/|[^">]*\.grpc\.pb\.h)/ { print "R", FILENAME }
+  ' "${files[@]}")
   # What a file knows includes what the project headers it includes know.
   changed=1
   while [ $changed = 1 ]; do

@@ -51,6 +51,9 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
        in.renderer.transport_rows_kept > 0
            ? static_cast<double>(in.renderer.transport_entries) / in.renderer.transport_rows_kept
            : 0.0},
+      {"capture_seconds", in.renderer.capture_seconds},
+      {"capture_gl_seconds", in.renderer.capture_gl_seconds},
+      {"capture_row_seconds", in.renderer.capture_row_seconds},
       {"counted", in.renderer.transport_counted}};
   json passes = json::array();
   for (const PassStats& p : solve.passes)

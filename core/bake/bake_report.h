@@ -26,6 +26,9 @@ struct BakeRendererInfo {
   bool transport_used = false;  // counted: the gatherer used rows (not: >= 256 atlas pages)
   int64_t transport_rows_kept = 0, transport_rows_not_kept = 0, transport_rows_applied = 0;
   int64_t transport_bytes = 0, transport_entries = 0;
+  // Wall time of the captures in all, of their GL part and of their row building (the two
+  // overlap).
+  double capture_seconds = 0, capture_gl_seconds = 0, capture_row_seconds = 0;
 };
 
 struct BakeReportInputs {

@@ -1,6 +1,8 @@
 #include "core/bake/transport.h"
 
 #include <algorithm>
+#include <cstring>
+#include <type_traits>
 
 #include "core/util/check.h"
 
@@ -13,18 +15,24 @@ void TransportRowBuilder::Clear() {
   for (const Key& k : keys_) slot_[k.texel] = -1;
   keys_.clear();
   acc_.clear();
+  rgb_acc_.clear();
 }
 
-void TransportRowBuilder::Add(uint32_t texel, int group, const dvec3& w) {
+TransportRowBuilder::Key& TransportRowBuilder::Touch(uint32_t texel, int group) {
   int32_t k = slot_[texel];
   while (k >= 0 && keys_[k].group != group) k = keys_[k].next;
-  if (k < 0) {
-    k = static_cast<int32_t>(keys_.size());
-    keys_.push_back({texel, group, slot_[texel]});
-    slot_[texel] = k;
-    acc_.push_back(dvec3(0.0));
+  if (k >= 0) return keys_[k];
+  uint32_t acc;
+  if (group < 0) {
+    acc = static_cast<uint32_t>(rgb_acc_.size());
+    rgb_acc_.push_back(dvec3(0.0));
+  } else {
+    acc = static_cast<uint32_t>(acc_.size());
+    acc_.push_back(0.0);
   }
-  acc_[k] += w;
+  keys_.push_back({texel, group, slot_[texel], acc});
+  slot_[texel] = static_cast<int32_t>(keys_.size() - 1);
+  return keys_.back();
 }
 
 template <typename F>
@@ -48,11 +56,11 @@ void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group, cons
   RAD_CHECK_GE(group, 0);
   if (static_cast<size_t>(group) >= group_kd_.size()) group_kd_.resize(group + 1, vec3(-1.0f));
   group_kd_[group] = kd;
-  Bilinear(page, uv, [&](uint32_t t, double b) { Add(t, group, dvec3(w * b)); });
+  Bilinear(page, uv, [&](uint32_t t, double b) { acc_[Touch(t, group).acc] += w * b; });
 }
 
 void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
-  Bilinear(page, uv, [&](uint32_t t, double b) { Add(t, -1, w * b); });
+  Bilinear(page, uv, [&](uint32_t t, double b) { rgb_acc_[Touch(t, -1).acc] += w * b; });
 }
 
 TransportRowView TransportRowBuilder::Finish() {
@@ -86,11 +94,11 @@ TransportRowView TransportRowBuilder::Finish() {
     if (k.group < 0) {
       TransportRgbEntry& e = rgb_entries_[rgb_next++];
       e.texel = k.texel;
-      for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(acc_[i][c]);
+      for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(rgb_acc_[k.acc][c]);
     } else {
       TransportEntry& e = entries_[start[k.group + 1]++];
       e.texel = k.texel;
-      e.weight = static_cast<float>(acc_[i].x);
+      e.weight = static_cast<float>(acc_[k.acc]);
     }
   }
   TransportRowView v;
@@ -103,12 +111,16 @@ TransportRowView TransportRowBuilder::Finish() {
 
 TransportRow TransportRow::CopyOf(const TransportRowView& v) {
   TransportRow r;
-  r.segments.assign(v.segments, v.segments + v.segment_count);
-  size_t scalar = 0, rgb = 0;
-  for (const TransportSegment& s : r.segments) (s.rgb ? rgb : scalar) += s.count;
-  if (scalar) r.entries.assign(v.entries, v.entries + scalar);
-  if (rgb) r.rgb_entries.assign(v.rgb_entries, v.rgb_entries + rgb);
+  r.Assign(v);
   return r;
+}
+
+void TransportRow::Assign(const TransportRowView& v) {
+  segments.assign(v.segments, v.segments + v.segment_count);
+  size_t scalar = 0, rgb = 0;
+  for (const TransportSegment& s : segments) (s.rgb ? rgb : scalar) += s.count;
+  entries.assign(v.entries, v.entries + scalar);
+  rgb_entries.assign(v.rgb_entries, v.rgb_entries + rgb);
 }
 
 TransportRowView TransportRow::view() const {
@@ -148,16 +160,16 @@ GatherValue ApplyTransport(const vec3& constant, float backface, const Transport
 }
 
 template <typename T>
-T* TransportStore::Arena<T>::Copy(const T* src, size_t n) {
+T* TransportStore::Arena<T>::Reserve(size_t n) {
   constexpr size_t kBlock = (size_t{16} << 20) / sizeof(T);  // 16 MiB blocks
+  static_assert(std::is_trivially_copyable_v<T>);
   if (n == 0) return nullptr;
   if (blocks.empty() || used + n > size) {
     size = std::max(kBlock, n);
-    blocks.push_back(std::make_unique<T[]>(size));
+    blocks.push_back(AllocateLarge(size * sizeof(T)));
     used = 0;
   }
-  T* dst = blocks.back().get() + used;
-  std::copy(src, src + n, dst);
+  T* dst = reinterpret_cast<T*>(blocks.back().get()) + used;
   used += n;
   return dst;
 }
@@ -179,6 +191,13 @@ int64_t TransportStore::RowBytes(const TransportRowView& row) {
 
 bool TransportStore::Add(uint32_t id, const vec3& constant, float backface,
                          const TransportRowView& row) {
+  if (!Reserve(id, constant, backface, row)) return false;
+  Fill(id, row);
+  return true;
+}
+
+bool TransportStore::Reserve(uint32_t id, const vec3& constant, float backface,
+                             const TransportRowView& row) {
   RAD_CHECK_LT(id, index_.size());
   RAD_CHECK(!Has(id));
   const int64_t cost = RowBytes(row) + static_cast<int64_t>(sizeof(Row));
@@ -188,10 +207,10 @@ bool TransportStore::Add(uint32_t id, const vec3& constant, float backface,
     (row.segments[s].rgb ? rgb : scalar) += row.segments[s].count;
   index_[id] = static_cast<int32_t>(rows_.size());
   Row& r = rows_.emplace_back();
-  r.view.segments = segments_.Copy(row.segments, row.segment_count);
-  r.view.segment_count = row.segment_count;
-  r.view.entries = entries_.Copy(row.entries, scalar);
-  r.view.rgb_entries = rgb_entries_.Copy(row.rgb_entries, rgb);
+  r.segments = segments_.Reserve(row.segment_count);
+  r.segment_count = row.segment_count;
+  r.entries = entries_.Reserve(scalar);
+  r.rgb_entries = rgb_entries_.Reserve(rgb);
   r.constant = constant;
   r.backface = backface;
   bytes_ += cost;
@@ -200,10 +219,25 @@ bool TransportStore::Add(uint32_t id, const vec3& constant, float backface,
   return true;
 }
 
+void TransportStore::Fill(uint32_t id, const TransportRowView& row) {
+  RAD_CHECK(Has(id));
+  const Row& r = rows_[index_[id]];
+  RAD_CHECK_EQ(r.segment_count, row.segment_count);
+  size_t scalar = 0, rgb = 0;
+  for (uint32_t s = 0; s < row.segment_count; ++s)
+    (row.segments[s].rgb ? rgb : scalar) += row.segments[s].count;
+  auto copy = [](auto* dst, const auto* src, size_t n) {
+    if (n) std::memcpy(dst, src, n * sizeof(*src));
+  };
+  copy(r.segments, row.segments, row.segment_count);
+  copy(r.entries, row.entries, scalar);
+  copy(r.rgb_entries, row.rgb_entries, rgb);
+}
+
 GatherValue TransportStore::Apply(uint32_t id, const Lightmap& lm) const {
   RAD_CHECK(Has(id));
   const Row& r = rows_[index_[id]];
-  return ApplyTransport(r.constant, r.backface, r.view, lm);
+  return ApplyTransport(r.constant, r.backface, r.view(), lm);
 }
 
 }  // namespace rad

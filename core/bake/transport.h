@@ -22,6 +22,7 @@
 #include "core/bake/lightmap.h"
 #include "core/bake/radiosity_solver.h"
 #include "core/util/math.h"
+#include "core/util/sysinfo.h"
 
 namespace rad {
 
@@ -53,6 +54,8 @@ struct TransportRow {
   std::vector<TransportEntry> entries;
   std::vector<TransportRgbEntry> rgb_entries;
   static TransportRow CopyOf(const TransportRowView& v);
+  // Becomes a copy of v, reusing this row's capacity.
+  void Assign(const TransportRowView& v);
   TransportRowView view() const;
 };
 
@@ -80,14 +83,17 @@ class TransportRowBuilder {
     uint32_t texel;
     int32_t group;  // -1: rgb
     int32_t next;   // the next key of the same texel, or -1
+    uint32_t acc;   // index in acc_ (scalar) or rgb_acc_ (rgb)
   };
-  void Add(uint32_t texel, int group, const dvec3& w);
+  // The key of (texel, group), made on first touch.
+  Key& Touch(uint32_t texel, int group);
   template <typename F>
   void Bilinear(int page, vec2 uv, F add) const;
   int width_, height_, pages_;
   std::vector<int32_t> slot_;  // per lightmap texel: its first key, or -1
   std::vector<Key> keys_;
-  std::vector<dvec3> acc_;
+  std::vector<double> acc_;     // scalar keys' sums
+  std::vector<dvec3> rgb_acc_;  // rgb keys' sums
   std::vector<vec3> group_kd_;  // by group, as first given
   std::vector<TransportSegment> segments_;
   std::vector<TransportEntry> entries_;
@@ -110,6 +116,12 @@ class TransportStore {
   bool Has(uint32_t id) const { return id < index_.size() && index_[id] >= 0; }
   // Keeps the row of texel `id` unless it would exceed the budget.
   bool Add(uint32_t id, const vec3& constant, float backface, const TransportRowView& row);
+  // Add in two steps, so that many rows can be copied in on all cores: Reserve (one thread,
+  // in the order that decides which rows fit) gives a kept row its place and returns false
+  // where Add would; Fill (any thread, once per reserved id, the same row) copies it in.
+  // Apply needs the row filled.
+  bool Reserve(uint32_t id, const vec3& constant, float backface, const TransportRowView& row);
+  void Fill(uint32_t id, const TransportRowView& row);
   GatherValue Apply(uint32_t id, const Lightmap& lightmap) const;
 
   int64_t bytes() const { return bytes_; }
@@ -121,16 +133,21 @@ class TransportStore {
 
  private:
   struct Row {
-    TransportRowView view;
+    TransportSegment* segments = nullptr;  // in the arenas
+    uint32_t segment_count = 0;
+    TransportEntry* entries = nullptr;
+    TransportRgbEntry* rgb_entries = nullptr;
     vec3 constant{0.0f};
     float backface = 0;
+    TransportRowView view() const { return {segments, segment_count, entries, rgb_entries}; }
   };
-  // Blocks that never move (no reallocation copies as rows arrive).
+  // Blocks that never move (no reallocation copies as rows arrive), uninitialised until
+  // copied into, on huge pages where the kernel gives them.
   template <typename T>
   struct Arena {
-    std::vector<std::unique_ptr<T[]>> blocks;
-    size_t used = 0, size = 0;
-    T* Copy(const T* src, size_t n);
+    std::vector<std::unique_ptr<std::byte[], FreeDeleter>> blocks;
+    size_t used = 0, size = 0;  // in T, of the last block
+    T* Reserve(size_t n);  // uninitialised room for n (nullptr for 0)
   };
   std::vector<int32_t> index_;  // per atlas texel: its row in rows_, or -1
   std::vector<Row> rows_;       // kept rows, in the order kept

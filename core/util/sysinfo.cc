@@ -1,11 +1,13 @@
 #include "core/util/sysinfo.h"
 
 #include <sched.h>
+#include <sys/mman.h>
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <new>
 #include <thread>
 
 namespace rad {
@@ -49,6 +51,17 @@ int UsableCores() {
   if (sched_getaffinity(0, sizeof(set), &set) == 0) n = CPU_COUNT(&set);
   if (auto limit = CgroupCpuLimit(); limit) n = std::min(n, *limit);
   return std::max(1, n);
+}
+
+std::unique_ptr<std::byte[], FreeDeleter> AllocateLarge(size_t bytes) {
+  constexpr size_t kHuge = size_t{2} << 20;
+  const size_t size = (std::max<size_t>(bytes, 1) + kHuge - 1) / kHuge * kHuge;
+  void* p = std::aligned_alloc(kHuge, size);
+  if (!p) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+  madvise(p, size, MADV_HUGEPAGE);  // advice only: no error if the kernel declines
+#endif
+  return std::unique_ptr<std::byte[], FreeDeleter>(static_cast<std::byte*>(p));
 }
 
 int64_t PeakMemoryBytes() {

@@ -2,7 +2,10 @@
 // many cores this process may use.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -20,6 +23,14 @@ int UsableCores();
 // or "max PERIOD"), else v1 `cpu/cpu.cfs_quota_us` / `cpu/cpu.cfs_period_us` (-1: none).
 // nullopt when there is no limit or no such file.
 std::optional<int> CgroupCpuLimit(const std::string& cgroup_root = "/sys/fs/cgroup");
+
+// Uninitialised memory for large, long-lived arrays (transport rows): 2 MiB aligned and, on
+// Linux, marked for transparent huge pages, so filling it costs few page faults. Freed with
+// std::free (FreeDeleter).
+struct FreeDeleter {
+  void operator()(void* p) const { std::free(p); }
+};
+std::unique_ptr<std::byte[], FreeDeleter> AllocateLarge(size_t bytes);
 
 // Peak resident memory of this process so far, bytes (getrusage).
 int64_t PeakMemoryBytes();

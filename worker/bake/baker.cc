@@ -46,6 +46,9 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
   in.renderer.transport_rows_applied = run.gl.rows_applied;
   in.renderer.transport_bytes = run.gl.transport_bytes;
   in.renderer.transport_entries = run.gl.transport_entries;
+  in.renderer.capture_seconds = run.gl.capture_seconds;
+  in.renderer.capture_gl_seconds = run.gl.capture_gl_seconds;
+  in.renderer.capture_row_seconds = run.gl.capture_row_seconds;
   in.bake_seconds = t_bake;
   in.out_dir = job.out_dir;
   in.complete_report = [&](nlohmann::json* report) {

@@ -1,22 +1,30 @@
 // Hemicube gathering on OpenGL 4.5 (the Gatherer of core/bake/radiosity_solver.h).
 //
-// Per sample point: the scene is drawn five times (front face N x N, four side half-faces
-// N x N/2) into one layer of an RGBA32F array texture (3N x N per hemicube), each surface
-// drawn with Ke + Kd * H of the previous pass; back faces write alpha = 1 and no radiance.
-// A compute shader multiplies by the Lambert-and-perspective weight map (normalised in double
-// so the float weights sum to 1 within 1e-7; the residual is divided out in double) and sums
-// each hemicube in double; one readback per batch. Every hemicube renders at the same
-// viewport origin in its own layer, so its result is bit-identical whatever batch it is in.
+// A batch of hemicubes renders in one multi-draw: every hemicube has its own layer of a layered
+// framebuffer (3N x 2N: the front face N x N and four side half-faces N x N/2 in the lower
+// half, the emitters alone in the upper half), every (hemicube, face) is a slot the vertex
+// shader reads (projection, eye, layer, viewport), and the draw list names, per slot, the
+// triangle chunks that survive culling. Every hemicube renders at the same viewport origins in
+// its own layer, so its pixels are bit-identical whatever batch it is in (sharding gives the
+// same lightmaps). One readback per batch.
+// Two modes:
+// - Transport (options.transport, the bake default): a texel's first gather captures what
+//   each pixel sees (R32UI code: material, page, back face; RG32F lightmap uv; RGBA32F albedo
+//   for textured scenes) and the CPU reduces it, on all cores, to the direct term and a row
+//   (core/bake/transport.h); every gather of a kept row applies it to the lightmap without
+//   rendering (docs/baker.md).
+// - Shade (transport off): every surface is drawn with Ke + Kd * H of the previous pass into
+//   RGBA32F targets; a compute shader multiplies by the Lambert-and-perspective weight map
+//   (normalised in double so the float weights sum to 1 within 1e-7; the residual is divided
+//   out in double) and sums each hemicube in double.
+// Back faces are counted (the inside of geometry) and bring no light.
 // Depth: reversed Z with an infinite far plane and a float depth buffer; the near plane and the
 // offset of the eye along the normal are fixed fractions of the scene's diagonal, so the
 // 0.1 mm light gap of the Cornell box is resolved at any scale.
 // Culling: triangles are sorted in Morton order into chunks of 128 with bounding boxes; a face
 // draws only the chunks that touch its frustum. The hemicube's geometry (faces, projections,
 // culling test, weight map, chunks) is GL-free math in core/bake/hemicube.h.
-// Transport (options.transport, the bake default): a texel's first gather renders a capture
-// hemicube (what each pixel sees) and reduces it on the CPU to a row; every gather of it
-// applies its row to the lightmap (core/bake/transport.h, docs/baker.md), the GL calls on this
-// thread and the rows on all cores.
+// Direct light: exact emitter form factors x the hemicube's visibility of the emitters.
 // Thread-safety: one thread (the one whose EGL context is current).
 #pragma once
 
@@ -75,6 +83,10 @@ struct GlGathererStats {
   int64_t transport_bytes = 0, transport_entries = 0;
   int64_t chunks_drawn = 0, chunks_culled = 0;
   int64_t batches = 0;
+  // Captures: wall time in all (GL and CPU overlap: the GL thread draws a batch while the
+  // cores build the rows of the previous one), of the GL thread's draws and readbacks, and
+  // of the row building (reductions, rows, keeping).
+  double capture_seconds = 0, capture_gl_seconds = 0, capture_row_seconds = 0;
   bool analytic_direct = false;  // whether the analytic direct term was in use
   bool transport = false;        // whether transport rows were in use (off for >= 256 pages)
 };
@@ -96,23 +108,42 @@ class GlGatherer final : public Gatherer {
 
  private:
   GlGatherer() = default;
-  // Set-up steps of Create, in order.
+  // Set-up steps of Create, in order (gl_gatherer_setup.cc).
   void UploadGeometry(const Scene& scene, const Atlas& atlas);
   void UploadMaterials(const Scene& scene);
   void UploadWeights();
   void CreateTargets();
   absl::Status CompilePrograms();
-  // Renders hemicubes at points[which[base .. base + count)] into the batch's layers and
-  // reduces them: results holds 12 doubles per hemicube (reduce shader). capture: the scene
-  // half records what each pixel sees (item_buf_, albedo_buf_) instead of Kd * H.
-  void RenderBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
-                   size_t base, int count, bool capture, std::vector<double>* results);
+  // Draws hemicubes at points[which[base .. base + count)] into layers 0..count-1 of the
+  // capture or the shade framebuffer (cleared first) in one multi-draw.
+  void DrawBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                 size_t base, int count, bool capture);
+  // Shade mode: reduces the drawn batch; results: 12 doubles per hemicube (reduce shader).
+  void ReduceBatch(int count, std::vector<double>* results);
+  // A captured batch as read back: codes of both halves (the scene half's rows, then the
+  // emitters'), the uv and albedo of the scene half; layer by layer.
+  struct CaptureBuffers {
+    std::vector<uint32_t> code;
+    std::vector<float> uv, albedo;
+  };
+  // Capture mode: reads the drawn batch back.
+  void ReadCapture(int count, CaptureBuffers* buffers);
+  // Capture mode, on the CPU (no GL; all cores): the rows, direct terms and values of the
+  // captured hemicubes points[which[base .. base + count)], and keeps the rows that fit.
+  void CompleteCapture(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                       size_t base, int count, const CaptureBuffers& buffers,
+                       std::vector<GatherValue>* out);
   // The direct term of a hemicube from its reduction (exact form factors x visibility).
   vec3 DirectTerm(const GatherPoint& p, const double* r) const;
+  absl::Status GatherShaded(const std::vector<GatherPoint>& points,
+                            std::vector<GatherValue>* out);
   absl::Status GatherTransport(const std::vector<GatherPoint>& points,
                                std::vector<GatherValue>* out);
-  // The row of hemicube k of the last captured batch (from item_buf_ / albedo_buf_).
-  void BuildRow(int k, TransportRowBuilder* builder) const;
+  // Hemicube k of a capture: its row, and in r the 12 doubles of the shade mode's
+  // reduction (r[3] back faces, r[4..6] visible Ke, r[8..10] Ke of the emitters alone; sums of
+  // float weight x value in pixel order).
+  void BuildRow(const CaptureBuffers& buffers, int k, TransportRowBuilder* builder,
+                double* r) const;
   // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i).
   void ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const;
   void ParallelFor(size_t n, const std::function<void(size_t)>& f) const;
@@ -129,22 +160,26 @@ class GlGatherer final : public Gatherer {
   double weight_sum_ = 1.0;                    // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   gl::VertexArray vao_;
-  gl::Buffer vbo_, material_ssbo_, result_ssbo_;
-  gl::Texture albedo_tex_, h_tex_, weight_tex_, color_tex_, emit_tex_, depth_tex_;
-  gl::Framebuffer fbo_;
-  gl::Program draw_prog_, reduce_prog_;
-  int loc_mat_ = -1, loc_eye_ = -1, loc_emitters_only_ = -1, loc_capture_ = -1;
+  gl::Buffer vbo_, slot_ids_, material_ssbo_, result_ssbo_, slot_ssbo_, indirect_;
+  size_t slot_capacity_ = 0, command_capacity_ = 0;  // of slot_ssbo_, indirect_
+  gl::Texture albedo_tex_, h_tex_, weight_tex_, depth_tex_;
+  gl::Texture color_tex_, emit_tex_;               // shade targets
+  gl::Texture uv_tex_, code_tex_, albedo_out_tex_;  // capture targets
+  gl::Framebuffer shade_fbo_, capture_fbo_;
+  gl::Program shade_prog_, capture_prog_, reduce_prog_;
   // Transport (opt_.transport).
   bool transport_ = false;
   size_t atlas_texels_ = 0;
   std::unique_ptr<TransportStore> store_;
   std::vector<std::unique_ptr<TransportRowBuilder>> builders_;  // one per thread
   Lightmap lightmap_;                                           // the previous pass, on the CPU
-  gl::Texture albedo_out_tex_;                // capture: the albedo each pixel sees
-  std::vector<float> item_buf_, albedo_buf_;  // capture readbacks, one batch
-  std::vector<float> weights_;                // the normalised weight map (3N x N)
-  bool textured_ = false;                     // some material has an albedo texture
-  std::vector<vec3> mat_kd_;
+  // Two batches in flight: the GL thread draws and reads one while the cores build the rows
+  // of the other.
+  CaptureBuffers capture_buffers_[2];
+  std::vector<TransportRow> capture_rows_;  // CompleteCapture's rows, capacity reused
+  std::vector<float> weights_;               // the weight map (3N x N), float
+  bool textured_ = false;                    // some material has an albedo texture
+  std::vector<vec3> mat_kd_, mat_ke_;
   std::vector<uint8_t> mat_textured_;
   GlGathererStats stats_;
 };

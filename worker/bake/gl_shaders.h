@@ -1,65 +1,106 @@
-// The GLSL of the hemicube gatherer (worker/bake/gl_gatherer.cc): the draw shaders (every
-// surface with Ke + Kd * H of the previous pass; back faces flagged) and the compute shader
-// that reduces each hemicube with the weight map. Included by gl_gatherer.cc only.
+// The GLSL of the hemicube gatherer (worker/bake/gl_gatherer.cc): one vertex shader that places
+// every (hemicube, face) slot of a batch in its layer and viewport, two fragment shaders (shade:
+// Ke and Kd * H of the previous pass, back faces flagged; capture: what each pixel sees, for
+// transport rows) and the compute shader that reduces shaded hemicubes with the weight map.
+// Included by gl_gatherer.cc only.
 #pragma once
 
 namespace rad::gl_shaders {
 
+// A slot is one face of one hemicube of the batch: the face's projection * rotation, the eye,
+// and (layer = the hemicube in the batch, viewport = the face, 0..4 scene, 5..9 the same faces
+// of the emitter-only half, emitters_only). a_slot is a per-instance attribute: each draw of
+// the multi-draw names its slot as base instance.
 inline const char* kVertexShader = R"(#version 450 core
+#extension GL_ARB_shader_viewport_layer_array : require
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec2 a_uv0;
 layout(location = 2) in vec3 a_lm;       // lightmap uv, page
 layout(location = 3) in float a_material;
-uniform mat4 u_mat;                      // projection * rotation (eye at the origin)
-uniform vec3 u_eye;
+layout(location = 4) in uint a_slot;
+struct Slot {
+  mat4 m;       // projection * rotation (eye at the origin)
+  vec4 eye;
+  ivec4 info;   // layer, viewport, emitters_only, 0
+};
+layout(std430, binding = 2) readonly buffer Slots { Slot slots[]; };
 out vec2 v_uv0;
 out vec3 v_lm;
 flat out int v_material;
+flat out int v_emitters_only;
 void main() {
+  Slot s = slots[a_slot];
   v_uv0 = a_uv0;
   v_lm = a_lm;
   v_material = int(a_material);
-  gl_Position = u_mat * vec4(a_pos - u_eye, 1.0);
+  v_emitters_only = s.info.z;
+  gl_Position = s.m * vec4(a_pos - s.eye.xyz, 1.0);
+  gl_Layer = s.info.x;
+  gl_ViewportIndex = s.info.y;
 }
 )";
 
-inline const char* kFragmentShader = R"(#version 450 core
+// Shade: location 0 = Kd * H (alpha = 1 on back faces), location 1 = Ke.
+inline const char* kShadeFragmentShader = R"(#version 450 core
 in vec2 v_uv0;
 in vec3 v_lm;
 flat in int v_material;
+flat in int v_emitters_only;
 layout(std430, binding = 0) readonly buffer Materials { vec4 materials[]; };  // kd+layer, ke
 layout(binding = 0) uniform sampler2DArray u_albedo;
 layout(binding = 1) uniform sampler2DArray u_h;
-uniform bool u_emitters_only;
-// Capture (transport rows): location 0 holds what the pixel sees instead of Kd * H:
-// (lightmap u, v, 1 + page + 256 * material, 0); location 2 the albedo the pixel sees.
-uniform bool u_capture;
-layout(location = 0) out vec4 o_reflected;  // Kd * H; alpha = 1 on back faces
-layout(location = 1) out vec4 o_emitted;    // Ke
-layout(location = 2) out vec4 o_albedo;     // capture only
+layout(location = 0) out vec4 o_reflected;
+layout(location = 1) out vec4 o_emitted;
 void main() {
   if (!gl_FrontFacing) {           // the inside of geometry: no light, counted
     o_reflected = vec4(0.0, 0.0, 0.0, 1.0);
     o_emitted = vec4(0.0);
-    o_albedo = vec4(0.0);
     return;
   }
   o_emitted = vec4(materials[2 * v_material + 1].rgb, 0.0);
-  if (u_emitters_only) {
+  if (v_emitters_only != 0) {
     o_reflected = vec4(0.0);
-    o_albedo = vec4(0.0);
     return;
   }
   vec4 kd = materials[2 * v_material];
   vec3 albedo = kd.rgb;
   if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv0, kd.w)).rgb;
-  if (u_capture) {
-    o_reflected = vec4(v_lm.xy, 1.0 + v_lm.z + 256.0 * float(v_material), 0.0);
-    o_albedo = vec4(albedo, 0.0);
+  o_reflected = vec4(albedo * texture(u_h, v_lm).rgb, 0.0);
+}
+)";
+
+// Capture: location 0 = the lightmap uv the pixel sees (RG32F), location 1 = what it is
+// (R32UI: 0 nothing, 0xffffffff a back face, else 1 + page + 256 * material; the emitter-only
+// half writes 1 + 256 * material), location 2 = the albedo it sees (textured scenes only).
+inline const char* kCaptureFragmentShader = R"(#version 450 core
+in vec2 v_uv0;
+in vec3 v_lm;
+flat in int v_material;
+flat in int v_emitters_only;
+layout(std430, binding = 0) readonly buffer Materials { vec4 materials[]; };  // kd+layer, ke
+layout(binding = 0) uniform sampler2DArray u_albedo;
+uniform bool u_textured;
+layout(location = 0) out vec2 o_uv;
+layout(location = 1) out uint o_code;
+layout(location = 2) out vec4 o_albedo;
+void main() {
+  o_uv = v_lm.xy;
+  o_albedo = vec4(0.0);
+  if (!gl_FrontFacing) {
+    o_code = v_emitters_only != 0 ? 0u : 0xffffffffu;
     return;
   }
-  o_reflected = vec4(albedo * texture(u_h, v_lm).rgb, 0.0);
-  o_albedo = vec4(0.0);
+  if (v_emitters_only != 0) {
+    o_code = 1u + 256u * uint(v_material);
+    return;
+  }
+  o_code = 1u + uint(v_lm.z) + 256u * uint(v_material);
+  if (u_textured) {
+    vec4 kd = materials[2 * v_material];
+    vec3 albedo = kd.rgb;
+    if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv0, kd.w)).rgb;
+    o_albedo = vec4(albedo, 0.0);
+  }
 }
 )";
 

@@ -1,0 +1,296 @@
+// The set-up of the hemicube gatherer (worker/bake/gl_gatherer.h): geometry, materials, the
+// weight map, the render targets of the mode in use and the programs.
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "absl/strings/str_cat.h"
+#include "core/scene/job_spec.h"
+#include "core/util/check.h"
+#include "core/util/sysinfo.h"
+#include "worker/bake/gl_gatherer.h"
+#include "worker/bake/gl_shaders.h"
+
+namespace rad {
+namespace {
+
+using gl_shaders::kCaptureFragmentShader;
+using gl_shaders::kReduceShader;
+using gl_shaders::kShadeFragmentShader;
+using gl_shaders::kVertexShader;
+
+constexpr int kChunkTriangles = 128;
+constexpr int kGroupChunks = 32;
+// Slots per hemicube: five scene faces, five emitter-only faces.
+constexpr int kSlotsPerHemicube = 10;
+
+struct Vertex {
+  float pos[3];
+  float uv0[2];
+  float lm[3];
+  float material;
+};
+
+absl::StatusOr<gl::Shader> Compile(GLenum type, const char* src) {
+  gl::Shader s(glCreateShader(type));
+  glShaderSource(s.get(), 1, &src, nullptr);
+  glCompileShader(s.get());
+  GLint ok = 0;
+  glGetShaderiv(s.get(), GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[4096];
+    glGetShaderInfoLog(s.get(), sizeof(log), nullptr, log);
+    return absl::InternalError(absl::StrCat("GL shader compile failed: ", log));
+  }
+  return s;
+}
+
+absl::StatusOr<gl::Program> Link(std::initializer_list<std::pair<GLenum, const char*>> stages) {
+  gl::Program p(glCreateProgram());
+  std::vector<gl::Shader> shaders;
+  for (auto [type, src] : stages) {
+    auto s = Compile(type, src);
+    if (!s.ok()) return s.status();
+    glAttachShader(p.get(), s->get());
+    shaders.push_back(*std::move(s));
+  }
+  glLinkProgram(p.get());
+  GLint ok = 0;
+  glGetProgramiv(p.get(), GL_LINK_STATUS, &ok);
+  if (!ok) {
+    char log[4096];
+    glGetProgramInfoLog(p.get(), sizeof(log), nullptr, log);
+    return absl::InternalError(absl::StrCat("GL program link failed: ", log));
+  }
+  return p;
+}
+
+}  // namespace
+
+GlGathererOptions GlGathererOptions::ForBake(const BakeSettings& bake) {
+  GlGathererOptions o;
+  o.hemicube_resolution = bake.hemicube_resolution;
+  o.batch_size = bake.batch_size;
+  o.transport = bake.transport_memory_mb > 0;
+  o.transport_memory_bytes = static_cast<int64_t>(bake.transport_memory_mb) << 20;
+  return o;
+}
+
+absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scene,
+                                                               const Atlas& atlas,
+                                                               const GlGathererOptions& options) {
+  RAD_CHECK_EQ(options.hemicube_resolution % 2, 0);
+  std::unique_ptr<GlGatherer> g(new GlGatherer());
+  g->opt_ = options;
+  g->renderer_ = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
+  const float diag = std::max(scene.bounds.Diagonal(), 1e-30f);
+  g->offset_ = static_cast<float>(options.offset_fraction * diag);
+  g->near_ = static_cast<float>(options.near_fraction * diag);
+  const int n = options.hemicube_resolution;
+  GLint max_layers = 0, max_size = 0;
+  glGetIntegerv(GL_MAX_ARRAY_TEXTURE_LAYERS, &max_layers);
+  glGetIntegerv(GL_MAX_TEXTURE_SIZE, &max_size);
+  if (3 * n > max_size)
+    return absl::InvalidArgumentError(
+        absl::StrCat("bake.hemicube_resolution=", n, ": over this GL's texture size"));
+  g->opt_.batch_size =
+      std::clamp(options.batch_size > 0 ? options.batch_size : DefaultBatchSize(n), 1, max_layers);
+  g->direct_ = std::make_unique<AnalyticDirectLight>(scene, options.max_analytic_emitters);
+  g->stats_.analytic_direct = options.analytic_direct && g->direct_->enabled();
+  g->UploadGeometry(scene, atlas);
+  g->UploadMaterials(scene);
+  g->UploadWeights();
+  // The capture's code packs page and material in 32 bits (1 + page + 256 * material).
+  g->transport_ = options.transport && atlas.page_count < 256 && scene.materials.size() < (1 << 23);
+  g->stats_.transport = g->transport_;
+  if (g->transport_) {
+    g->atlas_texels_ = atlas.texels.size();
+    g->store_ =
+        std::make_unique<TransportStore>(atlas.texels.size(), options.transport_memory_bytes);
+    // One row builder per thread (the GL calls stay on this thread; rows build on all cores).
+    for (int t = 0; t < UsableCores(); ++t)
+      g->builders_.push_back(std::make_unique<TransportRowBuilder>(std::max(1, atlas.page_width),
+                                                                   std::max(1, atlas.page_height),
+                                                                   std::max(1, atlas.page_count)));
+    for (const Material& m : scene.materials) {
+      g->mat_kd_.push_back(m.kd);
+      g->mat_ke_.push_back(m.ke);
+      g->mat_textured_.push_back(m.kd_texture >= 0);
+      g->textured_ |= m.kd_texture >= 0;
+    }
+  }
+  g->CreateTargets();
+  if (auto st = g->CompilePrograms(); !st.ok()) return st;
+  // A zero lightmap until the first SetLightmap.
+  Lightmap zero;
+  zero.width = std::max(1, atlas.page_width);
+  zero.height = std::max(1, atlas.page_height);
+  zero.pages = std::max(1, atlas.page_count);
+  zero.texels.assign(static_cast<size_t>(zero.width) * zero.height * zero.pages, vec3(0.0f));
+  if (auto st = g->SetLightmap(zero); !st.ok()) return st;
+  if (GLenum e = glGetError(); e != GL_NO_ERROR)
+    return absl::InternalError(absl::StrCat("GL error 0x", absl::Hex(e), " during set-up"));
+  return g;
+}
+
+// Triangles in Morton order in culling chunks, then the emitters again as one range for the
+// emitter-only pass.
+void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
+  chunks_ = BuildTriangleChunks(scene, kChunkTriangles, kGroupChunks);
+  const size_t ntri = scene.TriangleCount();
+  std::vector<Vertex> verts(3 * ntri);
+  for (size_t i = 0; i < ntri; ++i) {
+    const uint32_t t = chunks_.order[i];
+    for (int k = 0; k < 3; ++k) {
+      Vertex& v = verts[3 * i + k];
+      const vec3& p = scene.positions[3 * t + k];
+      std::memcpy(v.pos, &p, sizeof(v.pos));
+      v.uv0[0] = scene.uv0[3 * t + k].x;
+      v.uv0[1] = scene.uv0[3 * t + k].y;
+      v.lm[0] = atlas.uv1[3 * t + k].x;
+      v.lm[1] = atlas.uv1[3 * t + k].y;
+      v.lm[2] = static_cast<float>(atlas.triangle_page[t]);
+      v.material = static_cast<float>(scene.material[t]);
+    }
+  }
+  emitter_first_ = static_cast<int>(verts.size());
+  for (size_t t = 0; t < ntri; ++t) {
+    const Material& m = scene.materials[scene.material[t]];
+    if (!m.Emissive()) continue;
+    for (int k = 0; k < 3; ++k) {
+      Vertex v{};
+      std::memcpy(v.pos, &scene.positions[3 * t + k], sizeof(v.pos));
+      v.material = static_cast<float>(scene.material[t]);
+      verts.push_back(v);
+    }
+  }
+  emitter_count_ = static_cast<int>(verts.size()) - emitter_first_;
+  vbo_ = gl::CreateBuffer();
+  glNamedBufferStorage(vbo_.get(), static_cast<GLsizeiptr>(verts.size() * sizeof(Vertex)),
+                       verts.data(), 0);
+  vao_ = gl::CreateVertexArray();
+  glVertexArrayVertexBuffer(vao_.get(), 0, vbo_.get(), 0, sizeof(Vertex));
+  const GLuint sizes[4] = {3, 2, 3, 1};
+  const GLuint offsets[4] = {offsetof(Vertex, pos), offsetof(Vertex, uv0), offsetof(Vertex, lm),
+                             offsetof(Vertex, material)};
+  for (GLuint a = 0; a < 4; ++a) {
+    glEnableVertexArrayAttrib(vao_.get(), a);
+    glVertexArrayAttribFormat(vao_.get(), a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
+    glVertexArrayAttribBinding(vao_.get(), a, 0);
+  }
+  // a_slot: per instance, 0, 1, 2, ...; each draw of a batch selects its slot as base instance.
+  std::vector<uint32_t> ids(static_cast<size_t>(opt_.batch_size) * kSlotsPerHemicube);
+  for (size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<uint32_t>(i);
+  slot_ids_ = gl::CreateBuffer();
+  glNamedBufferStorage(slot_ids_.get(), static_cast<GLsizeiptr>(ids.size() * sizeof(uint32_t)),
+                       ids.data(), 0);
+  glVertexArrayVertexBuffer(vao_.get(), 1, slot_ids_.get(), 0, sizeof(uint32_t));
+  glVertexArrayBindingDivisor(vao_.get(), 1, 1);
+  glEnableVertexArrayAttrib(vao_.get(), 4);
+  glVertexArrayAttribIFormat(vao_.get(), 4, 1, GL_UNSIGNED_INT, 0);
+  glVertexArrayAttribBinding(vao_.get(), 4, 1);
+}
+
+// Materials (kd + texture layer, ke) and the albedo textures resampled to one array.
+void GlGatherer::UploadMaterials(const Scene& scene) {
+  std::vector<vec4> mats;
+  for (const Material& m : scene.materials) {
+    mats.emplace_back(m.kd, m.kd_texture >= 0 ? static_cast<float>(m.kd_texture) : -1.0f);
+    mats.emplace_back(m.ke, 0.0f);
+  }
+  material_ssbo_ = gl::CreateBuffer();
+  glNamedBufferStorage(material_ssbo_.get(), static_cast<GLsizeiptr>(mats.size() * sizeof(vec4)),
+                       mats.data(), 0);
+  const int ts = opt_.albedo_texture_size;
+  const int layers = std::max<int>(1, static_cast<int>(scene.textures.size()));
+  const int levels = 1 + static_cast<int>(std::floor(std::log2(ts)));
+  albedo_tex_ = gl::CreateTexture(GL_TEXTURE_2D_ARRAY);
+  const GLuint tex = albedo_tex_.get();
+  glTextureStorage3D(tex, levels, GL_RGBA16F, ts, ts, layers);
+  std::vector<vec4> px(static_cast<size_t>(ts) * ts, vec4(1.0f));
+  for (int l = 0; l < static_cast<int>(scene.textures.size()); ++l) {
+    for (int y = 0; y < ts; ++y)
+      for (int x = 0; x < ts; ++x)
+        px[static_cast<size_t>(y) * ts + x] =
+            vec4(scene.textures[l].Sample(vec2((x + 0.5f) / ts, (y + 0.5f) / ts)), 1.0f);
+    glTextureSubImage3D(tex, 0, 0, 0, l, ts, ts, 1, GL_RGBA, GL_FLOAT, px.data());
+  }
+  if (scene.textures.empty())
+    glTextureSubImage3D(tex, 0, 0, 0, 0, ts, ts, 1, GL_RGBA, GL_FLOAT, px.data());
+  glGenerateTextureMipmap(tex);
+  glTextureParameteri(tex, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+  glTextureParameteri(tex, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+  glTextureParameteri(tex, GL_TEXTURE_WRAP_S, GL_REPEAT);
+  glTextureParameteri(tex, GL_TEXTURE_WRAP_T, GL_REPEAT);
+}
+
+// The weight map (core/bake/hemicube.h): its float sum is divided out after the reduction.
+void GlGatherer::UploadWeights() {
+  const HemicubeWeights w = MakeHemicubeWeights(opt_.hemicube_resolution);
+  weight_sum_ = w.float_sum;
+  weights_ = w.weights;
+  weight_tex_ = gl::CreateTexture(GL_TEXTURE_2D);
+  glTextureStorage2D(weight_tex_.get(), 1, GL_R32F, w.width, w.height);
+  glTextureSubImage2D(weight_tex_.get(), 0, 0, 0, w.width, w.height, GL_RED, GL_FLOAT,
+                      w.weights.data());
+}
+
+// Layered render targets, one layer per hemicube of the batch (3N x 2N: the scene in the
+// lower half, the emitters alone in the upper half), for the mode in use: capture (transport)
+// or shade; and the shade mode's result buffer.
+void GlGatherer::CreateTargets() {
+  const int n = opt_.hemicube_resolution, w = 3 * n, layers = opt_.batch_size;
+  auto layered = [&](GLenum format) {
+    gl::Texture t = gl::CreateTexture(GL_TEXTURE_2D_ARRAY);
+    glTextureStorage3D(t.get(), 1, format, w, 2 * n, layers);
+    return t;
+  };
+  depth_tex_ = layered(GL_DEPTH_COMPONENT32F);
+  const GLenum draw_buffers[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+  if (transport_) {
+    uv_tex_ = layered(GL_RG32F);
+    code_tex_ = layered(GL_R32UI);
+    capture_fbo_ = gl::CreateFramebuffer();
+    glNamedFramebufferTexture(capture_fbo_.get(), GL_COLOR_ATTACHMENT0, uv_tex_.get(), 0);
+    glNamedFramebufferTexture(capture_fbo_.get(), GL_COLOR_ATTACHMENT1, code_tex_.get(), 0);
+    if (textured_) {
+      albedo_out_tex_ = layered(GL_RGBA32F);
+      glNamedFramebufferTexture(capture_fbo_.get(), GL_COLOR_ATTACHMENT2, albedo_out_tex_.get(),
+                                0);
+    }
+    glNamedFramebufferTexture(capture_fbo_.get(), GL_DEPTH_ATTACHMENT, depth_tex_.get(), 0);
+    glNamedFramebufferDrawBuffers(capture_fbo_.get(), textured_ ? 3 : 2, draw_buffers);
+    return;
+  }
+  color_tex_ = layered(GL_RGBA32F);
+  emit_tex_ = layered(GL_RGBA32F);
+  shade_fbo_ = gl::CreateFramebuffer();
+  glNamedFramebufferTexture(shade_fbo_.get(), GL_COLOR_ATTACHMENT0, color_tex_.get(), 0);
+  glNamedFramebufferTexture(shade_fbo_.get(), GL_COLOR_ATTACHMENT1, emit_tex_.get(), 0);
+  glNamedFramebufferTexture(shade_fbo_.get(), GL_DEPTH_ATTACHMENT, depth_tex_.get(), 0);
+  glNamedFramebufferDrawBuffers(shade_fbo_.get(), 2, draw_buffers);
+  result_ssbo_ = gl::CreateBuffer();
+  glNamedBufferStorage(result_ssbo_.get(),
+                       static_cast<GLsizeiptr>(opt_.batch_size) * 12 * sizeof(double), nullptr,
+                       GL_DYNAMIC_STORAGE_BIT | GL_MAP_READ_BIT);
+}
+
+absl::Status GlGatherer::CompilePrograms() {
+  auto shade = Link({{GL_VERTEX_SHADER, kVertexShader}, {GL_FRAGMENT_SHADER, kShadeFragmentShader}});
+  if (!shade.ok()) return shade.status();
+  shade_prog_ = *std::move(shade);
+  auto capture =
+      Link({{GL_VERTEX_SHADER, kVertexShader}, {GL_FRAGMENT_SHADER, kCaptureFragmentShader}});
+  if (!capture.ok()) return capture.status();
+  capture_prog_ = *std::move(capture);
+  glProgramUniform1i(capture_prog_.get(), glGetUniformLocation(capture_prog_.get(), "u_textured"),
+                     textured_ ? 1 : 0);
+  auto reduce = Link({{GL_COMPUTE_SHADER, kReduceShader}});
+  if (!reduce.ok()) return reduce.status();
+  reduce_prog_ = *std::move(reduce);
+  glProgramUniform1i(reduce_prog_.get(), glGetUniformLocation(reduce_prog_.get(), "u_n"),
+                     opt_.hemicube_resolution);
+  return absl::OkStatus();
+}
+
+}  // namespace rad
