@@ -6,6 +6,9 @@
 //     against the closed-form direct light) and on an analytic case (the inside of a sphere,
 //     closed-form mean), then measures the adaptive-sampling speed-up and the peak memory of a
 //     2048 x 2048 lightmap. Writes DIR/bake.csv, DIR/bake_pareto.png, DIR/bake_summary.json.
+//     It also runs bake-transport (bake_transport.csv/.png, summary "transport").
+//   rad-bench bake-transport [--out DIR] [--reference EXR] [--quick] [--gpu N]   re-gathering every pass
+//     vs transport rows at N = 32/64/128 and two texel sizes (bench/transport_bench.h)
 //   rad-bench bake-memory   one pass on a 2048 x 2048 lightmap, prints peak_memory_bytes=N
 //   rad-bench trace [--out DIR] [--quick]     glossy Cornell box: image time vs error against
 //     Cycles (bench/trace_sweep.cc)
@@ -14,9 +17,11 @@
 //   rad-bench dispatch [--out DIR] [--workers N] [--tasks N] [--batch N] [--threads N]   task
 //     dispatch over gRPC with simulated workers (bench/dispatch_bench.cc)
 // Protobuf (via baker.h) before OpenImageIO: OIIO's byte-swap helpers hide <byteswap.h>'s.
+#include "bench/cornell_reference.h"
 #include "bench/dispatch_bench.h"
 #include "bench/trace_sweep.h"
 #include "bench/trace_vs_embree.h"
+#include "bench/transport_bench.h"
 #include "core/scene/image_io.h"
 #include "core/util/sysinfo.h"
 #include "worker/bake/baker.h"
@@ -56,103 +61,8 @@ struct Row {
   int64_t hemicubes = 0;
   double error_reference = NAN;  // Cornell: relative L1 against Cycles; sphere: mean vs closed form
   double error_closed_form = NAN;  // Cornell pass 1: direct light probes vs form factors
+  bool filled = false;  // the plot's filled marker (sweep: adaptive; transport: rows)
 };
-
-// Pixel blocks of the reference that see one planar surface, with the hit points of their
-// pixel centres (same pinhole camera as the Cycles script).
-struct Block {
-  std::vector<ProbeSpec> points;
-  vec3 reference{0.0f};
-};
-
-bool RayHit(const Scene& s, const dvec3& o, const dvec3& d, size_t* tri, dvec3* p) {
-  double best = 1e300;
-  bool hit = false;
-  for (size_t t = 0; t < s.TriangleCount(); ++t) {
-    const dvec3 a(s.positions[3 * t]), b(s.positions[3 * t + 1]), c(s.positions[3 * t + 2]);
-    const dvec3 e1 = b - a, e2 = c - a, pv = glm::cross(d, e2);
-    const double det = glm::dot(e1, pv);
-    if (std::fabs(det) < 1e-300) continue;
-    const dvec3 tv = o - a;
-    const double u = glm::dot(tv, pv) / det;
-    if (u < 0 || u > 1) continue;
-    const dvec3 q = glm::cross(tv, e1);
-    const double v = glm::dot(d, q) / det;
-    if (v < 0 || u + v > 1) continue;
-    const double dist = glm::dot(e2, q) / det;
-    if (dist > 1e-6 && dist < best) {
-      best = dist;
-      *tri = t;
-      hit = true;
-    }
-  }
-  *p = o + best * d;
-  return hit;
-}
-
-std::vector<Block> ReferenceBlocks(const Scene& s, const std::string& exr, int block) {
-  OIIO::ImageBuf img(exr);
-  std::vector<Block> out;
-  if (!img.read(0, 0, true, OIIO::TypeDesc::FLOAT)) {
-    std::fprintf(stderr, "rad-bench: cannot read the Cycles reference %s: %s\n", exr.c_str(),
-                 img.geterror().c_str());
-    return out;
-  }
-  const int w = img.spec().width, h = img.spec().height;
-  const dvec3 eye(278, 273, -800), fwd(0, 0, 1), up(0, 1, 0), right = glm::cross(fwd, up);
-  const double t = std::tan(0.5 * 39.3077 * kPi / 180.0), aspect = double(w) / h;
-  for (int by = 0; by + block <= h; by += block)
-    for (int bx = 0; bx + block <= w; bx += block) {
-      Block b;
-      dvec3 plane_n(0.0);
-      bool same = true;
-      double plane_d = 0;
-      for (int y = by; y < by + block && same; ++y)
-        for (int x = bx; x < bx + block && same; ++x) {
-          const double px = (2 * (x + 0.5) / w - 1) * t * aspect, py = (1 - 2 * (y + 0.5) / h) * t;
-          const dvec3 dir = glm::normalize(fwd + px * right + py * up);
-          size_t tri;
-          dvec3 p;
-          if (!RayHit(s, eye, dir, &tri, &p)) {
-            same = false;
-            break;
-          }
-          const dvec3 n(s.GeometricNormal(tri));
-          if (b.points.empty()) {
-            plane_n = n;
-            plane_d = glm::dot(n, p);
-          } else if (glm::dot(n, plane_n) < 0.9999 ||
-                     std::fabs(glm::dot(plane_n, p) - plane_d) > 1.0) {
-            same = false;
-          }
-          b.points.push_back({p, n});
-          float rgb[3];
-          img.getpixel(x, y, rgb, 3);
-          b.reference += vec3(rgb[0], rgb[1], rgb[2]);
-        }
-      if (!same) continue;
-      b.reference /= static_cast<float>(b.points.size());
-      if (b.reference.r + b.reference.g + b.reference.b <= 0) continue;
-      out.push_back(std::move(b));
-    }
-  return out;
-}
-
-double BlockError(const Scene& s, const Atlas& a, const Lightmap& lm,
-                  const std::vector<Block>& blocks) {
-  double err = 0;
-  int count = 0;
-  for (const Block& b : blocks) {
-    vec3 ours(0.0f);
-    for (const ProbeSpec& p : b.points) ours += EvaluateProbe(s, a, lm, p, 1.0).radiance;
-    ours /= static_cast<float>(b.points.size());
-    for (int c = 0; c < 3; ++c) {
-      err += std::fabs(ours[c] - b.reference[c]) / b.reference[c];
-      ++count;
-    }
-  }
-  return count ? err / count : NAN;
-}
 
 double CornellDirectError(const Scene& s, const Atlas& a, const Lightmap& lm) {
   struct C {
@@ -203,6 +113,7 @@ void RunCase(const std::string& name, const Scene& s, double texel, int n, doubl
     seconds += p.seconds;
     hemicubes += p.gathered;
     Row r{name, n, thr, p.pass, seconds, hemicubes};
+    r.filled = thr > 0;
     measure(&r, bake->atlas, lm);
     std::printf(
         "%s N=%d threshold=%g pass=%d seconds=%.2f hemicubes=%lld error=%.4g "
@@ -231,7 +142,8 @@ std::vector<Row> Pareto(std::vector<Row> rows) {
   return front;
 }
 
-void Plot(const std::vector<Row>& rows, const std::string& title, const std::string& path) {
+void Plot(const std::vector<Row>& rows, const std::string& title, const std::string& legend,
+          const std::string& path) {
   const int W = 900, H = 640, L = 90, R = 30, T = 60, B = 70;
   OIIO::ImageBuf img(OIIO::ImageSpec(W, H, 3, OIIO::TypeDesc::FLOAT));
   const float white[3] = {1, 1, 1}, black[3] = {0, 0, 0}, grey[3] = {0.8f, 0.8f, 0.8f};
@@ -281,13 +193,8 @@ void Plot(const std::vector<Row>& rows, const std::string& title, const std::str
     auto it = colours.find(r.n);
     const float* c = it != colours.end() ? it->second.data() : black;
     const int x = px(r.seconds), y = py(r.error_reference);
-    if (r.threshold > 0) {
-      OIIO::ImageBufAlgo::render_box(img, x - 4, y - 4, x + 4, y + 4, OIIO::cspan<float>(c, 3),
-                                     true);
-    } else {
-      OIIO::ImageBufAlgo::render_box(img, x - 4, y - 4, x + 4, y + 4, OIIO::cspan<float>(c, 3),
-                                     false);
-    }
+    OIIO::ImageBufAlgo::render_box(img, x - 4, y - 4, x + 4, y + 4, OIIO::cspan<float>(c, 3),
+                                   r.filled);
   }
   const std::vector<Row> front = Pareto(rows);
   for (size_t i = 1; i < front.size(); ++i)
@@ -298,7 +205,7 @@ void Plot(const std::vector<Row>& rows, const std::string& title, const std::str
     OIIO::ImageBufAlgo::render_text(
         img, L, 46,
         "x: bake time  y: relative L1 vs Cycles  colour: N (16 orange, 32 blue, 64 green, 128 red)"
-        "  filled: adaptive  line: Pareto front",
+        "  " + legend + "  line: Pareto front",
         12, font, black);
   }
   img.write(path);
@@ -390,6 +297,52 @@ json AdaptiveSpeedup(const std::string& scene_path) {
   return out;
 }
 
+// Re-gathering vs transport rows (bench/transport_bench.h): bake_transport.csv and .png.
+json Transport(const Scene& cornell, const std::vector<Block>& blocks, bool quick,
+               const std::string& out_dir, const std::string& device) {
+  const TransportBenchResult t = TransportBench(cornell, blocks, quick);
+  std::ofstream csv(std::filesystem::path(out_dir) / "bake_transport.csv");
+  csv << "device,mode,hemicube_resolution,texel_size,pass,seconds,hemicubes_rendered,"
+         "error_vs_cycles\n";
+  std::vector<Row> plot;
+  for (const TransportBenchRow& r : t.rows) {
+    csv << '"' << device << "\"," << r.mode << ',' << r.n << ',' << r.texel_size << ',' << r.pass
+        << ',' << r.seconds << ',' << r.hemicubes << ',' << r.error << '\n';
+    Row p{"cornell", r.n, 0, r.pass, r.seconds, r.hemicubes, r.error};
+    p.filled = r.mode == "transport";
+    plot.push_back(p);
+  }
+  Plot(plot, "rad-bench bake: re-gather vs transport, Cornell box -- " + device,
+       "filled: transport rows, hollow: re-gather",
+       (std::filesystem::path(out_dir) / "bake_transport.png").string());
+  for (const json& c : t.summary) std::printf("transport_case %s\n", c.dump().c_str());
+  return t.summary;
+}
+
+// rad-bench bake-transport: only the comparison.
+int BakeTransport(const std::string& out_dir, const std::string& reference, bool quick, int gpu) {
+  std::filesystem::create_directories(out_dir);
+  auto cornell = LoadScene(std::string(RAD_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.obj");
+  if (!cornell.ok()) return 1;
+  EglOptions egl;
+  egl.gpu = gpu;
+  auto ctx = EglContext::Create(egl);
+  if (!ctx.ok()) {
+    std::fprintf(stderr, "rad-bench: %s\n", std::string(ctx.status().message()).c_str());
+    return 3;
+  }
+  const std::string device = absl::StrCat((*ctx)->renderer(), " on ", CpuModel());
+  std::printf("device: GL_RENDERER=%s CPU=%s\n", (*ctx)->renderer().c_str(), CpuModel().c_str());
+  json summary;
+  summary["device"] = {{"gl_renderer", (*ctx)->renderer()}, {"cpu", CpuModel()}};
+  summary["transport"] =
+      Transport(*cornell, ReferenceBlocks(*cornell, reference, 8), quick, out_dir, device);
+  std::ofstream(std::filesystem::path(out_dir) / "bake_transport.json") << summary.dump(2) << "\n";
+  std::printf("wrote %s/bake_transport.csv, bake_transport.png, bake_transport.json\n",
+              out_dir.c_str());
+  return 0;
+}
+
 int Bake(const std::string& out_dir, const std::string& reference, bool quick,
          const std::string& self) {
   std::filesystem::create_directories(out_dir);
@@ -455,7 +408,7 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick,
   for (const Row& r : sweep.rows)
     if (r.scene == "cornell") cornell_rows.push_back(r);
   Plot(cornell_rows, "rad-bench bake: Cornell box, time vs error against Cycles -- " + device,
-       (std::filesystem::path(out_dir) / "bake_pareto.png").string());
+       "filled: adaptive", (std::filesystem::path(out_dir) / "bake_pareto.png").string());
   json summary;
   summary["device"] = {{"gl_renderer", (*ctx)->renderer()}, {"cpu", CpuModel()}};
   json front = json::array();
@@ -466,6 +419,7 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick,
                      {"seconds", r.seconds},
                      {"error_vs_cycles", r.error_reference}});
   summary["cornell_pareto_front"] = front;
+  summary["transport"] = Transport(*cornell, blocks, quick, out_dir, device);
   ctx->reset();
   summary["adaptive"] = AdaptiveSpeedup(cornell_path);
   // Peak memory of one pass on a 2048 x 2048 lightmap, in a fresh process.
@@ -496,6 +450,14 @@ int main(int argc, char** argv) {
   bake->add_option("--out", out, "output directory");
   bake->add_option("--reference", reference, "Cycles reference EXR of the Cornell box (128 x 128)");
   bake->add_flag("--quick", quick, "a small sweep (smoke test)");
+  auto* bake_transport = app.add_subcommand(
+      "bake-transport", "re-gathering every pass vs transport rows (also part of bake)");
+  bake_transport->add_option("--out", out, "output directory");
+  bake_transport->add_option("--reference", reference, "Cycles reference EXR of the Cornell box");
+  bake_transport->add_flag("--quick", quick, "N = 32, 64 at the default texel size only");
+  int gpu = -1;
+  bake_transport->add_option("--gpu", gpu, "EGL device index (NVIDIA: the GPU); default: Mesa")
+      ->check(CLI::NonNegativeNumber);
   app.add_subcommand("bake-memory", "one pass on a 2048 x 2048 lightmap; prints peak_memory_bytes");
   auto* trace =
       app.add_subcommand("trace", "glossy Cornell box: image time vs error against Cycles");
@@ -539,6 +501,7 @@ int main(int argc, char** argv) {
     return rad::DispatchBench(dopt);
   }
   if (app.got_subcommand("bake-memory")) return rad::BakeMemory();
+  if (bake_transport->parsed()) return rad::BakeTransport(out, reference, quick, gpu);
   if (trace->parsed()) return rad::TraceSweep(out, quick);
   if (clip) octree.straddle = rad::OctreeOptions::Straddle::kClip;
   if (tve->parsed()) {

@@ -4,6 +4,7 @@
 #include "core/bake/transport.h"
 
 #include <random>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -87,6 +88,42 @@ TEST(Transport, StoreKeepsRowsWithinTheBudgetAndAppliesThemExactly) {
   const GatherValue fresh = ApplyTransport(vec3(1.0f), 0.25f, row.view(), lm);
   EXPECT_EQ(kept.h, fresh.h);  // bit for bit: a kept row and a re-captured one agree
   EXPECT_EQ(kept.backface, 0.25f);
+}
+
+TEST(Transport, ReservedRowsFilledOutOfOrderOnThreadsApplyAsAddedOnes) {
+  const Lightmap lm = RandomLightmap(16, 16, 1, 5);
+  std::vector<TransportRow> rows;
+  TransportRowBuilder b(16, 16, 1);
+  for (int r = 0; r < 6; ++r) {
+    b.Clear();
+    for (int k = 0; k <= r; ++k)
+      b.AddSample(0, vec2(0.05f + 0.15f * k, 0.9f - 0.1f * r), 0.1 * (k + 1), k % 2,
+                  vec3(0.5f, 0.25f, 0.125f * (k + 1)));
+    rows.push_back(TransportRow::CopyOf(b.Finish()));
+  }
+  // Room for rows 0..3 only: Reserve decides in order, whatever order the fills come in.
+  int64_t need = TransportStore(6, 1 << 20).bytes();
+  for (int r = 0; r < 4; ++r) need += TransportStore::RowBytes(rows[r].view()) + 48;
+  TransportStore added(6, need), reserved(6, need);
+  for (int r = 0; r < 6; ++r) {
+    const bool a = added.Add(r, vec3(0.1f * r), 0.01f * r, rows[r].view());
+    const bool v = reserved.Reserve(r, vec3(0.1f * r), 0.01f * r, rows[r].view());
+    EXPECT_EQ(a, v) << "row " << r;
+    EXPECT_EQ(v, r < 4) << "row " << r;
+  }
+  std::vector<std::thread> fills;
+  for (int r = 3; r >= 0; --r)
+    fills.emplace_back([&, r] { reserved.Fill(r, rows[r].view()); });
+  for (std::thread& t : fills) t.join();
+  EXPECT_EQ(reserved.rows(), 4);
+  EXPECT_EQ(reserved.bytes(), added.bytes());
+  EXPECT_EQ(reserved.entries(), added.entries());
+  for (uint32_t r = 0; r < 4; ++r) {
+    const GatherValue x = reserved.Apply(r, lm), y = added.Apply(r, lm);
+    EXPECT_EQ(x.h, y.h) << "row " << r;
+    EXPECT_EQ(x.backface, y.backface);
+    EXPECT_NE(x.h, vec3(0.1f * r)) << "the row's entries were applied, not only its constant";
+  }
 }
 
 }  // namespace

@@ -22,11 +22,12 @@ namespace pb = radiosity::v1;
 namespace {
 
 // Points per gather task: at least two tasks per baker that was connected when the bake
-// started, otherwise tasks of about 256 points (fewer, larger GL batches), never under 32
+// started, otherwise tasks of about 1024 points (fewer, larger GL batches; a task that
+// applies kept rows costs less than its round trip), never under 32
 // points nor over 256 tasks per list. Depends only on the list's length and that recorded
 // worker count (persisted with the job), so a replay after a restart makes the same tasks.
 size_t GatherChunk(size_t n, int bakers) {
-  const size_t by_size = (n + 255) / 256;
+  const size_t by_size = (n + 1023) / 1024;
   const size_t most = std::max<size_t>(1, std::min<size_t>(256, (n + 31) / 32));
   const size_t tasks =
       std::clamp<size_t>(std::max<size_t>(by_size, 2 * std::max(0, bakers)), 1, most);
