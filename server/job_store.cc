@@ -59,6 +59,8 @@ CREATE TABLE IF NOT EXISTS tasks(
   state INTEGER NOT NULL DEFAULT 0, attempt INTEGER NOT NULL DEFAULT 0,
   lease_owner TEXT NOT NULL DEFAULT '', lease_deadline REAL NOT NULL DEFAULT 0,
   result BLOB NOT NULL DEFAULT '', priority INTEGER NOT NULL, job_seq INTEGER NOT NULL,
+  done_by TEXT NOT NULL DEFAULT '', prefer TEXT NOT NULL DEFAULT '',
+  prefer_until REAL NOT NULL DEFAULT 0,
   PRIMARY KEY(job_id, task_id));
 CREATE INDEX IF NOT EXISTS tasks_queue ON tasks(state, priority DESC, job_seq, task_id);
 CREATE INDEX IF NOT EXISTS tasks_owner ON tasks(lease_owner, state);
@@ -92,8 +94,15 @@ double WallClock() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-// Schema version in PRAGMA user_version: a data directory of another version is refused.
-constexpr int kSchemaVersion = 2;
+// Schema version in PRAGMA user_version: a data directory of another version is refused,
+// except version 2, which is upgraded in place (3 added the tasks' done_by, prefer and
+// prefer_until columns).
+constexpr int kSchemaVersion = 3;
+constexpr const char* kUpgradeFrom2 = R"sql(
+ALTER TABLE tasks ADD COLUMN done_by TEXT NOT NULL DEFAULT '';
+ALTER TABLE tasks ADD COLUMN prefer TEXT NOT NULL DEFAULT '';
+ALTER TABLE tasks ADD COLUMN prefer_until REAL NOT NULL DEFAULT 0;
+)sql";
 
 }  // namespace
 
@@ -116,6 +125,11 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path
     if (v.Step()) version = v.Int(0);
     Stmt t(db, "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'jobs'");
     if (t.Step()) tables = t.Int(0);
+  }
+  if (tables > 0 && version == 2) {
+    if (auto st = store->Exec(kUpgradeFrom2); !st.ok())
+      return absl::Status(st.code(), absl::StrCat(path, ": upgrading the schema: ", st.message()));
+    version = kSchemaVersion;
   }
   if (tables > 0 && version != kSchemaVersion)
     return absl::FailedPreconditionError(absl::StrCat(path, ": job database schema version ",
@@ -167,7 +181,8 @@ absl::StatusOr<JobRecord> JobStore::CreateJob(int priority, const std::string& s
 }
 
 absl::Status JobStore::AddTasks(const std::string& job_id,
-                                const std::vector<std::pair<std::string, std::string>>& tasks) {
+                                const std::vector<std::pair<std::string, std::string>>& tasks,
+                                const std::vector<std::string>& prefer, double prefer_until) {
   std::lock_guard<std::mutex> lock(mu_);
   Transaction tx(db_);
   if (auto st = tx.Begun(); !st.ok()) return st;
@@ -185,16 +200,19 @@ absl::Status JobStore::AddTasks(const std::string& job_id,
   Stmt last(db_, "SELECT COALESCE(MAX(task_id), -1) FROM tasks WHERE job_id = ?");
   last.BindText(1, job_id);
   int64_t next = last.Step() ? last.Int(0) + 1 : 0;
-  for (const auto& [kind, payload] : tasks) {
+  for (size_t i = 0; i < tasks.size(); ++i) {
+    const auto& [kind, payload] = tasks[i];
     Stmt ins(db_,
-             "INSERT INTO tasks(job_id, task_id, kind, payload, priority, job_seq) "
-             "VALUES(?, ?, ?, ?, ?, ?)");
+             "INSERT INTO tasks(job_id, task_id, kind, payload, priority, job_seq, prefer, "
+             "prefer_until) VALUES(?, ?, ?, ?, ?, ?, ?, ?)");
     ins.BindText(1, job_id)
         .Bind(2, next++)
         .BindText(3, kind)
         .Bind(4, payload)
         .Bind(5, priority)
-        .Bind(6, seq);
+        .Bind(6, seq)
+        .BindText(7, i < prefer.size() ? prefer[i] : std::string())
+        .Bind(8, prefer_until);
     if (auto st = ins.Run(); !st.ok()) return st;
   }
   return tx.Commit();
@@ -207,7 +225,10 @@ absl::StatusOr<std::vector<TaskRecord>> JobStore::Lease(const std::string& worke
   std::lock_guard<std::mutex> lock(mu_);
   Transaction tx(db_);
   if (auto st = tx.Begun(); !st.ok()) return st;
-  std::string sql = "SELECT job_id, task_id, kind, payload, attempt FROM tasks WHERE state = 0";
+  // A task preferred for another worker waits for it until prefer_until.
+  std::string sql =
+      "SELECT job_id, task_id, kind, payload, attempt FROM tasks WHERE state = 0 AND "
+      "(prefer = '' OR prefer = ? OR prefer_until <= ?)";
   if (!skip.empty()) {
     sql += " AND job_id NOT IN (";
     for (size_t i = 0; i < skip.size(); ++i) sql += i ? ", ?" : "?";
@@ -218,11 +239,13 @@ absl::StatusOr<std::vector<TaskRecord>> JobStore::Lease(const std::string& worke
     for (size_t i = 0; i < kinds.size(); ++i) sql += i ? ", ?" : "?";
     sql += ")";
   }
-  sql += " ORDER BY priority DESC, job_seq, task_id LIMIT ?";
+  sql += " ORDER BY priority DESC, job_seq, prefer = ? DESC, task_id LIMIT ?";
   Stmt q(db_, sql);
-  int b = 1;
+  q.BindText(1, worker).Bind(2, now);
+  int b = 3;
   for (const std::string& j : skip) q.BindText(b++, j);
   for (const std::string& k : kinds) q.BindText(b++, k);
+  q.BindText(b++, worker);
   q.Bind(b, static_cast<int64_t>(max_tasks));
   std::vector<TaskRecord> out;
   while (q.Step()) {
@@ -265,8 +288,8 @@ absl::StatusOr<bool> JobStore::Complete(const std::string& job_id, int64_t task_
                                         const std::string& worker, const std::string& result) {
   std::lock_guard<std::mutex> lock(mu_);
   Stmt u(db_,
-         "UPDATE tasks SET state = 2, result = ?, lease_owner = '' "
-         "WHERE job_id = ? AND task_id = ? AND state = 1 AND lease_owner = ?");
+         "UPDATE tasks SET state = 2, result = ?, lease_owner = '', done_by = ?4 "
+         "WHERE job_id = ?2 AND task_id = ?3 AND state = 1 AND lease_owner = ?4");
   u.Bind(1, result).BindText(2, job_id).Bind(3, task_id).BindText(4, worker);
   if (auto st = u.Run(); !st.ok()) return st;
   return sqlite3_changes(db_) == 1;
@@ -280,8 +303,8 @@ absl::StatusOr<std::vector<bool>> JobStore::CompleteBatch(const std::vector<Comp
   out.reserve(batch.size());
   for (const Completion& c : batch) {
     Stmt u(db_,
-           "UPDATE tasks SET state = 2, result = ?, lease_owner = '' "
-           "WHERE job_id = ? AND task_id = ? AND state = 1 AND lease_owner = ?");
+           "UPDATE tasks SET state = 2, result = ?, lease_owner = '', done_by = ?4 "
+           "WHERE job_id = ?2 AND task_id = ?3 AND state = 1 AND lease_owner = ?4");
     u.Bind(1, c.result).BindText(2, c.job_id).Bind(3, c.task_id).BindText(4, c.worker);
     if (auto st = u.Run(); !st.ok()) return st;
     out.push_back(sqlite3_changes(db_) == 1);
@@ -381,6 +404,10 @@ absl::StatusOr<int> JobStore::ReleaseWorker(const std::string& worker) {
         !st.ok())
       return st;
   }
+  // What it held (transport rows) went with it: its preferred tasks are anyone's now.
+  Stmt drop(db_, "UPDATE tasks SET prefer = '' WHERE state = 0 AND prefer = ?");
+  drop.BindText(1, worker);
+  if (auto st = drop.Run(); !st.ok()) return st;
   if (auto st = tx.Commit(); !st.ok()) return st;
   return static_cast<int>(held.size());
 }
@@ -531,8 +558,9 @@ absl::StatusOr<std::vector<TaskRecord>> JobStore::TasksRange(const std::string& 
                                                              int64_t first_id, int64_t count) {
   std::lock_guard<std::mutex> lock(mu_);
   Stmt q(db_,
-         "SELECT task_id, kind, payload, state, attempt, lease_owner, lease_deadline, result "
-         "FROM tasks WHERE job_id = ? AND task_id >= ? AND task_id < ? ORDER BY task_id");
+         "SELECT task_id, kind, payload, state, attempt, lease_owner, lease_deadline, result, "
+         "done_by, prefer FROM tasks WHERE job_id = ? AND task_id >= ? AND task_id < ? "
+         "ORDER BY task_id");
   q.BindText(1, job_id).Bind(2, first_id).Bind(3, first_id + count);
   std::vector<TaskRecord> out;
   while (q.Step()) {
@@ -546,6 +574,8 @@ absl::StatusOr<std::vector<TaskRecord>> JobStore::TasksRange(const std::string& 
     t.lease_owner = q.Blob(5);
     t.lease_deadline = q.Real(6);
     t.result = q.Blob(7);
+    t.done_by = q.Blob(8);
+    t.prefer = q.Blob(9);
     out.push_back(std::move(t));
   }
   if (auto st = q.status(); !st.ok()) return st;

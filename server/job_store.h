@@ -54,6 +54,8 @@ struct TaskRecord {
   std::string lease_owner;
   double lease_deadline = 0;  // seconds, the caller's clock
   std::string result;
+  std::string done_by;  // the worker whose completion was recorded
+  std::string prefer;   // the worker this task waits for (affinity); empty: any
 };
 
 class JobStore {
@@ -71,11 +73,15 @@ class JobStore {
 
   absl::StatusOr<JobRecord> CreateJob(int priority, const std::string& spec,
                                       const std::string& bake_key = "");
-  // Appends tasks (ids continue after the job's last) in one transaction.
+  // Appends tasks (ids continue after the job's last) in one transaction. prefer[i] (where
+  // given and not empty): task i is offered only to that worker until prefer_until (the
+  // Lease clock) or until the worker goes away (ReleaseWorker); affinity, never correctness.
   absl::Status AddTasks(const std::string& job_id,
-                        const std::vector<std::pair<std::string, std::string>>& kind_payload);
+                        const std::vector<std::pair<std::string, std::string>>& kind_payload,
+                        const std::vector<std::string>& prefer = {}, double prefer_until = 0);
   // Up to max_tasks queued tasks of running or queued jobs, leased to `worker` until
-  // now + lease_seconds. Jobs in `skip_jobs` are not offered (a worker that keeps failing
+  // now + lease_seconds; within a job, the tasks preferred for `worker` first, and none
+  // preferred for another worker before its prefer_until. Jobs in `skip_jobs` are not offered (a worker that keeps failing
   // them).
   absl::StatusOr<std::vector<TaskRecord>> Lease(const std::string& worker, int max_tasks,
                                                 double now, double lease_seconds,

@@ -6,6 +6,7 @@
 #include <filesystem>
 
 #include <gtest/gtest.h>
+#include <sqlite3.h>
 
 namespace rad {
 namespace {
@@ -141,6 +142,63 @@ TEST(JobStore, AcknowledgedStateSurvivesReopen) {
   EXPECT_EQ(store->Lease("w2", 1000, 1.0, 10.0)->size(), 95u);
   // A second job created after the reopen continues the submission order.
   EXPECT_GT(store->CreateJob(0, "next")->seq, j.seq);
+}
+
+TEST(JobStore, PreferredTasksWaitForTheirWorkerUntilTheDeadlineOrItsLoss) {
+  auto store = *JobStore::Open(DbPath("affinity.db"));
+  auto job = *store->CreateJob(0, "spec");
+  // Tasks 0 and 2 wait for w1 until t = 100, task 1 for w2, task 3 for anyone.
+  ASSERT_TRUE(store->AddTasks(job.id, Tiles(4), {"w1", "w2", "w1", ""}, 100.0).ok());
+  auto w3 = *store->Lease("w3", 4, 10.0, 30.0);
+  ASSERT_EQ(w3.size(), 1u);
+  EXPECT_EQ(w3[0].task_id, 3) << "only the task no worker waits for";
+  auto w1 = *store->Lease("w1", 1, 10.0, 30.0);
+  ASSERT_EQ(w1.size(), 1u);
+  EXPECT_EQ(w1[0].task_id, 0) << "its own first";
+  ASSERT_TRUE(*store->Complete(job.id, 0, "w1", "r0"));
+  // w2 goes away: its task is anyone's at once; w1's task 2 still waits for w1.
+  ASSERT_TRUE(store->ReleaseWorker("w2").ok());
+  w3 = *store->Lease("w3", 4, 11.0, 30.0);
+  ASSERT_EQ(w3.size(), 1u);
+  EXPECT_EQ(w3[0].task_id, 1);
+  EXPECT_TRUE(store->Lease("w3", 4, 99.0, 30.0)->empty());
+  // Past the deadline w1's task is anyone's too.
+  w3 = *store->Lease("w3", 4, 100.0, 30.0);
+  ASSERT_EQ(w3.size(), 1u);
+  EXPECT_EQ(w3[0].task_id, 2);
+  ASSERT_TRUE(*store->Complete(job.id, 2, "w3", "r2"));
+  auto tasks = *store->TasksRange(job.id, 0, 4);
+  EXPECT_EQ(tasks[0].done_by, "w1");
+  EXPECT_EQ(tasks[2].done_by, "w3");
+  EXPECT_EQ(tasks[2].prefer, "w1");
+  EXPECT_EQ(tasks[1].prefer, "") << "dropped with w2";
+}
+
+TEST(JobStore, UpgradesAVersion2DatabaseInPlace) {
+  const std::string path = DbPath("v2.db");
+  {
+    auto store = *JobStore::Open(path);
+    auto job = *store->CreateJob(0, "spec");
+    ASSERT_TRUE(store->AddTasks(job.id, Tiles(2)).ok());
+  }
+  {
+    // Turn it back into what version 2 wrote: the tasks table without the affinity columns.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    for (const char* sql : {"ALTER TABLE tasks DROP COLUMN done_by",
+                            "ALTER TABLE tasks DROP COLUMN prefer",
+                            "ALTER TABLE tasks DROP COLUMN prefer_until", "PRAGMA user_version = 2"})
+      ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
+    sqlite3_close(db);
+  }
+  auto store = JobStore::Open(path);
+  ASSERT_TRUE(store.ok()) << store.status();
+  auto jobs = *(*store)->ListJobs();
+  ASSERT_EQ(jobs.size(), 1u);
+  auto got = *(*store)->Lease("w1", 2, 10.0, 30.0);
+  ASSERT_EQ(got.size(), 2u) << "the version-2 tasks are still there and leasable";
+  ASSERT_TRUE(*(*store)->Complete(jobs[0].id, 0, "w1", "r"));
+  EXPECT_EQ((*(*store)->TasksRange(jobs[0].id, 0, 1))[0].done_by, "w1");
 }
 
 }  // namespace

@@ -95,6 +95,11 @@ check "rad workers lists 6" test "$("$bin/rad" workers --server "$addr" | wc -l)
 run_job s2 j3 >/dev/null
 check "3 workers: same image as 1 worker" same_image "$tmp/j1/image.exr" "$tmp/j3/image.exr"
 check "3 workers: same lightmap" same_image "$tmp/j1/lightmaps/page_000.exr" "$tmp/j3/lightmaps/page_000.exr"
+rendered() { python3 -c "import json,sys; print(sum(p['hemicubes_rendered'] for p in json.load(open(sys.argv[1]))['passes']))" "$1"; }
+r1=$(rendered "$tmp/j1/report.json"); r3=$(rendered "$tmp/j3/report.json")
+echo "hemicubes rendered: 1 worker $r1, 3 workers $r3"
+# Affinity: later passes of a texel go to the baker holding its row (without it, 2.8x).
+check "3 workers: at most 1.5x the hemicubes of 1 worker (affinity)" test "$((2 * r3))" -le "$((3 * r1))"
 
 # --- A baker killed with SIGKILL mid-bake.
 id4=$("$bin/rad" submit "$scene" --spec "$tmp/s3.json" --server "$addr" 2>/dev/null | tail -1)

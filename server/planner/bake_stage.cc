@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <map>
 
 #include <spdlog/spdlog.h>
 
@@ -59,8 +60,10 @@ class TaskGatherer final : public Gatherer {
     const size_t chunk = GatherChunk(points.size(), bakers_);
     std::vector<std::string> payloads;
     std::vector<size_t> counts;
+    TaskAffinity affinity;
     for (size_t first = 0; first < points.size(); first += chunk) {
       const size_t n = std::min(chunk, points.size() - first);
+      affinity.prefer.push_back(Holder(points, first, n));
       pb::GatherTask t;
       *t.mutable_context() = ToProto(context_);
       *t.mutable_lightmap() = ToProto(lightmap_);
@@ -69,8 +72,9 @@ class TaskGatherer final : public Gatherer {
       counts.push_back(n);
     }
     const int64_t total = static_cast<int64_t>(points.size());
-    auto results =
-        RunTaskGroup(env_, job_, cursor_, kGatherTask, payloads, [&](int64_t done, int64_t) {
+    auto results = RunTaskGroup(
+        env_, job_, cursor_, kGatherTask, payloads,
+        [&](int64_t done, int64_t) {
           int64_t texels = 0;
           for (int64_t i = 0; i < done && i < static_cast<int64_t>(counts.size()); ++i)
             texels += static_cast<int64_t>(counts[i]);
@@ -78,8 +82,17 @@ class TaskGatherer final : public Gatherer {
             p->set_texels_done(texels);
             p->set_texels_total(total);
           });
-        });
+        },
+        &affinity);
     if (!results.ok()) return results.status();
+    // The worker that gathered a point keeps its row: later tasks of it wait for that worker.
+    for (size_t i = 0, first = 0; i < affinity.done_by.size(); first += counts[i], ++i)
+      for (size_t k = first; k < first + counts[i]; ++k) {
+        const uint32_t id = points[k].texel;
+        if (id == GatherPoint::kNoTexel) continue;
+        if (id >= holder_.size()) holder_.resize(id + 1);
+        holder_[id] = affinity.done_by[i];
+      }
     out->clear();
     out->reserve(points.size());
     for (size_t i = 0; i < results->size(); ++i) {
@@ -106,6 +119,23 @@ class TaskGatherer final : public Gatherer {
   int64_t chunks_culled() const { return chunks_culled_; }
 
  private:
+  // The worker holding the rows of most of points[first, first + n) ("" when none is known).
+  std::string Holder(const std::vector<GatherPoint>& points, size_t first, size_t n) const {
+    std::map<std::string, size_t> votes;
+    for (size_t k = first; k < first + n; ++k) {
+      const uint32_t id = points[k].texel;
+      if (id < holder_.size() && !holder_[id].empty()) ++votes[holder_[id]];
+    }
+    std::string best;
+    size_t most = 0;
+    for (const auto& [worker, count] : votes)
+      if (count > most) {
+        best = worker;
+        most = count;
+      }
+    return best;
+  }
+
   const StageEnv& env_;
   std::string job_;
   BlobDigest context_, lightmap_;
@@ -113,6 +143,9 @@ class TaskGatherer final : public Gatherer {
   int bakers_;
   int64_t* cursor_;
   int64_t chunks_drawn_ = 0, chunks_culled_ = 0, rendered_ = 0;
+  // Per atlas texel: the worker that last gathered it (soft state: lost on a restart, which
+  // costs captures, never values).
+  std::vector<std::string> holder_;
 };
 
 // A finished bake with the same key whose files are all still stored.

@@ -56,6 +56,15 @@ struct JobPlan {
   std::chrono::steady_clock::time_point started = std::chrono::steady_clock::now();
 };
 
+// Affinity of a task group (JobStore::AddTasks): which worker each task waits for, and which
+// worker completed it. Never part of a task's identity: a replay after a restart finds the
+// same tasks whatever their preferences.
+struct TaskAffinity {
+  std::vector<std::string> prefer;   // in: per task, the worker it waits for ("" any)
+  double wait_seconds = 3;           // in: how long a task waits for its preferred worker
+  std::vector<std::string> done_by;  // out: per task, the worker that completed it
+};
+
 // Adds the group of tasks that starts at *cursor (or finds it, replaying), waits until all
 // are done and returns their results in order. `on_progress(done, total)` on real progress.
 // CANCELLED when the job is cancelled, ABORTED when a task or the job failed or the server
@@ -63,7 +72,7 @@ struct JobPlan {
 absl::StatusOr<std::vector<std::string>> RunTaskGroup(
     const StageEnv& env, const std::string& job_id, int64_t* cursor, const std::string& kind,
     const std::vector<std::string>& payloads,
-    const std::function<void(int64_t, int64_t)>& on_progress);
+    const std::function<void(int64_t, int64_t)>& on_progress, TaskAffinity* affinity = nullptr);
 
 // The stages, in order (one file each; planner.cc runs them).
 absl::Status AnalyseJob(const StageEnv& env, JobPlan* plan);    // analyse.cc

@@ -3,6 +3,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "core/util/clock.h"
 #include "server/planner/planner_state.h"
 #include "server/planner/stage.h"
 
@@ -27,7 +28,8 @@ namespace {
 
 // Adds the tasks of the group, or checks that a replay finds the same ones.
 absl::Status AddOrFindTasks(const StageEnv& env, const std::string& job_id, int64_t first,
-                            const std::string& kind, const std::vector<std::string>& payloads) {
+                            const std::string& kind, const std::vector<std::string>& payloads,
+                            const TaskAffinity* affinity) {
   const int64_t n = static_cast<int64_t>(payloads.size());
   auto counts = env.store->TaskCounts(job_id, first, n);
   if (!counts.ok()) return counts.status();
@@ -37,7 +39,11 @@ absl::Status AddOrFindTasks(const StageEnv& env, const std::string& job_id, int6
     std::vector<std::pair<std::string, std::string>> tasks;
     tasks.reserve(payloads.size());
     for (const std::string& p : payloads) tasks.push_back({kind, p});
-    if (auto st = env.store->AddTasks(job_id, tasks); !st.ok()) return st;
+    absl::Status st =
+        affinity ? env.store->AddTasks(job_id, tasks, affinity->prefer,
+                                       UnixNow() + affinity->wait_seconds)
+                 : env.store->AddTasks(job_id, tasks);
+    if (!st.ok()) return st;
     env.board->Notify();
     env.workers->NotifyWork();
     return absl::OkStatus();
@@ -59,11 +65,11 @@ absl::Status AddOrFindTasks(const StageEnv& env, const std::string& job_id, int6
 absl::StatusOr<std::vector<std::string>> RunTaskGroup(
     const StageEnv& env, const std::string& job_id, int64_t* cursor, const std::string& kind,
     const std::vector<std::string>& payloads,
-    const std::function<void(int64_t, int64_t)>& on_progress) {
+    const std::function<void(int64_t, int64_t)>& on_progress, TaskAffinity* affinity) {
   const int64_t first = *cursor, n = static_cast<int64_t>(payloads.size());
   *cursor += n;
   if (n == 0) return std::vector<std::string>{};
-  if (auto st = AddOrFindTasks(env, job_id, first, kind, payloads); !st.ok()) return st;
+  if (auto st = AddOrFindTasks(env, job_id, first, kind, payloads, affinity); !st.ok()) return st;
   const auto start = std::chrono::steady_clock::now();
   int64_t last_done = -1;
   while (true) {
@@ -99,7 +105,11 @@ absl::StatusOr<std::vector<std::string>> RunTaskGroup(
   if (!tasks.ok()) return tasks.status();
   std::vector<std::string> out;
   out.reserve(tasks->size());
-  for (TaskRecord& t : *tasks) out.push_back(std::move(t.result));
+  if (affinity) affinity->done_by.clear();
+  for (TaskRecord& t : *tasks) {
+    out.push_back(std::move(t.result));
+    if (affinity) affinity->done_by.push_back(std::move(t.done_by));
+  }
   return out;
 }
 

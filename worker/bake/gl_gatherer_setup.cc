@@ -15,6 +15,7 @@ namespace rad {
 namespace {
 
 using gl_shaders::kCaptureFragmentShader;
+using gl_shaders::kFragmentPrelude;
 using gl_shaders::kReduceShader;
 using gl_shaders::kShadeFragmentShader;
 using gl_shaders::kVertexShader;
@@ -31,9 +32,16 @@ struct Vertex {
   float material;
 };
 
-absl::StatusOr<gl::Shader> Compile(GLenum type, const char* src) {
-  gl::Shader s(glCreateShader(type));
-  glShaderSource(s.get(), 1, &src, nullptr);
+// A shader stage from one or more source strings (concatenated, in order).
+struct Stage {
+  GLenum type;
+  std::vector<const char*> sources;
+};
+
+absl::StatusOr<gl::Shader> Compile(const Stage& stage) {
+  gl::Shader s(glCreateShader(stage.type));
+  glShaderSource(s.get(), static_cast<GLsizei>(stage.sources.size()), stage.sources.data(),
+                 nullptr);
   glCompileShader(s.get());
   GLint ok = 0;
   glGetShaderiv(s.get(), GL_COMPILE_STATUS, &ok);
@@ -45,11 +53,11 @@ absl::StatusOr<gl::Shader> Compile(GLenum type, const char* src) {
   return s;
 }
 
-absl::StatusOr<gl::Program> Link(std::initializer_list<std::pair<GLenum, const char*>> stages) {
+absl::StatusOr<gl::Program> Link(std::initializer_list<Stage> stages) {
   gl::Program p(glCreateProgram());
   std::vector<gl::Shader> shaders;
-  for (auto [type, src] : stages) {
-    auto s = Compile(type, src);
+  for (const Stage& stage : stages) {
+    auto s = Compile(stage);
     if (!s.ok()) return s.status();
     glAttachShader(p.get(), s->get());
     shaders.push_back(*std::move(s));
@@ -276,16 +284,17 @@ void GlGatherer::CreateTargets() {
 }
 
 absl::Status GlGatherer::CompilePrograms() {
-  auto shade = Link({{GL_VERTEX_SHADER, kVertexShader}, {GL_FRAGMENT_SHADER, kShadeFragmentShader}});
+  auto shade = Link({{GL_VERTEX_SHADER, {kVertexShader}},
+                     {GL_FRAGMENT_SHADER, {kFragmentPrelude, kShadeFragmentShader}}});
   if (!shade.ok()) return shade.status();
   shade_prog_ = *std::move(shade);
-  auto capture =
-      Link({{GL_VERTEX_SHADER, kVertexShader}, {GL_FRAGMENT_SHADER, kCaptureFragmentShader}});
+  auto capture = Link({{GL_VERTEX_SHADER, {kVertexShader}},
+                       {GL_FRAGMENT_SHADER, {kFragmentPrelude, kCaptureFragmentShader}}});
   if (!capture.ok()) return capture.status();
   capture_prog_ = *std::move(capture);
   glProgramUniform1i(capture_prog_.get(), glGetUniformLocation(capture_prog_.get(), "u_textured"),
                      textured_ ? 1 : 0);
-  auto reduce = Link({{GL_COMPUTE_SHADER, kReduceShader}});
+  auto reduce = Link({{GL_COMPUTE_SHADER, {kReduceShader}}});
   if (!reduce.ok()) return reduce.status();
   reduce_prog_ = *std::move(reduce);
   glProgramUniform1i(reduce_prog_.get(), glGetUniformLocation(reduce_prog_.get(), "u_n"),

@@ -40,14 +40,25 @@ void main() {
 }
 )";
 
-// Shade: location 0 = Kd * H (alpha = 1 on back faces), location 1 = Ke.
-inline const char* kShadeFragmentShader = R"(#version 450 core
+// What both fragment shaders see (compiled as the first of their two source strings).
+inline const char* kFragmentPrelude = R"(#version 450 core
 in vec2 v_uv0;
 in vec3 v_lm;
 flat in int v_material;
 flat in int v_emitters_only;
 layout(std430, binding = 0) readonly buffer Materials { vec4 materials[]; };  // kd+layer, ke
 layout(binding = 0) uniform sampler2DArray u_albedo;
+// Kd, times the albedo texture where the material has one.
+vec3 Albedo() {
+  vec4 kd = materials[2 * v_material];
+  vec3 albedo = kd.rgb;
+  if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv0, kd.w)).rgb;
+  return albedo;
+}
+)";
+
+// Shade: location 0 = Kd * H (alpha = 1 on back faces), location 1 = Ke.
+inline const char* kShadeFragmentShader = R"(
 layout(binding = 1) uniform sampler2DArray u_h;
 layout(location = 0) out vec4 o_reflected;
 layout(location = 1) out vec4 o_emitted;
@@ -62,23 +73,14 @@ void main() {
     o_reflected = vec4(0.0);
     return;
   }
-  vec4 kd = materials[2 * v_material];
-  vec3 albedo = kd.rgb;
-  if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv0, kd.w)).rgb;
-  o_reflected = vec4(albedo * texture(u_h, v_lm).rgb, 0.0);
+  o_reflected = vec4(Albedo() * texture(u_h, v_lm).rgb, 0.0);
 }
 )";
 
 // Capture: location 0 = the lightmap uv the pixel sees (RG32F), location 1 = what it is
 // (R32UI: 0 nothing, 0xffffffff a back face, else 1 + page + 256 * material; the emitter-only
 // half writes 1 + 256 * material), location 2 = the albedo it sees (textured scenes only).
-inline const char* kCaptureFragmentShader = R"(#version 450 core
-in vec2 v_uv0;
-in vec3 v_lm;
-flat in int v_material;
-flat in int v_emitters_only;
-layout(std430, binding = 0) readonly buffer Materials { vec4 materials[]; };  // kd+layer, ke
-layout(binding = 0) uniform sampler2DArray u_albedo;
+inline const char* kCaptureFragmentShader = R"(
 uniform bool u_textured;
 layout(location = 0) out vec2 o_uv;
 layout(location = 1) out uint o_code;
@@ -95,12 +97,7 @@ void main() {
     return;
   }
   o_code = 1u + uint(v_lm.z) + 256u * uint(v_material);
-  if (u_textured) {
-    vec4 kd = materials[2 * v_material];
-    vec3 albedo = kd.rgb;
-    if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv0, kd.w)).rgb;
-    o_albedo = vec4(albedo, 0.0);
-  }
+  if (u_textured) o_albedo = vec4(Albedo(), 0.0);
 }
 )";
 
