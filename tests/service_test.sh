@@ -80,6 +80,7 @@ check "1 worker: job succeeded with every output" test -s "$tmp/j1/image.exr" -a
 check "service image == local bake + render, bit for bit" same_image "$tmp/local/render/image.exr" "$tmp/j1/image.exr"
 check "service lightmap == local lightmap, bit for bit" same_image "$tmp/local/lightmaps/page_000.exr" "$tmp/j1/lightmaps/page_000.exr"
 check "report names the GL renderer" grep -q '"gl_renderer": "llvmpipe' "$tmp/j1/report.json"
+check "transport counted over the bakers: 1 worker keeps the rows the local bake keeps" python3 -c "import json,sys; a=json.load(open(sys.argv[1]))['transport']; b=json.load(open(sys.argv[2]))['transport']; k=('rows_kept','rows_not_kept','rows_applied','bytes'); sys.exit(0 if b['counted'] and b['rows_kept'] > 0 and b['rows_applied'] > 0 and all(a[x] == b[x] for x in k) else 1)" "$tmp/local/report.json" "$tmp/j1/report.json"
 check "probes in the service report == local probes" python3 -c "import json,sys; a=json.load(open(sys.argv[1]))['probes']; b=json.load(open(sys.argv[2]))['probes']; sys.exit(0 if a == b and 'radiance' in a[0] else 1)" "$tmp/local/report.json" "$tmp/j1/report.json"
 
 # --- Cache: the same scene and bake settings again.

@@ -8,6 +8,7 @@
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/bake/bake_report.h"
 #include "core/bake/direct_light.h"
 #include "core/util/clock.h"
 #include "rpc/convert.h"
@@ -106,6 +107,17 @@ class TaskGatherer final : public Gatherer {
       chunks_drawn_ += r.chunks_drawn();
       chunks_culled_ += r.chunks_culled();
       rendered_ += r.hemicubes_rendered();
+      // Transport over all bakers: the tasks' own counts summed (exact, also on replay).
+      counted_.transport_counted = true;
+      counted_.transport_used = counted_.transport_used || r.transport_used();
+      counted_.transport_rows_kept += r.rows_kept();
+      counted_.transport_rows_not_kept += r.rows_not_kept();
+      counted_.transport_rows_applied += r.rows_applied();
+      counted_.transport_bytes += r.transport_bytes();
+      counted_.transport_entries += r.transport_entries();
+      counted_.capture_seconds += r.capture_seconds();
+      counted_.capture_gl_seconds += r.capture_gl_seconds();
+      counted_.capture_row_seconds += r.capture_row_seconds();
     }
     return absl::OkStatus();
   }
@@ -115,8 +127,13 @@ class TaskGatherer final : public Gatherer {
     return direct_.Evaluate(points, out);
   }
   int64_t hemicubes_rendered() const override { return rendered_; }
-  int64_t chunks_drawn() const { return chunks_drawn_; }
-  int64_t chunks_culled() const { return chunks_culled_; }
+  // What the bakers counted (chunks, transport rows), summed over the tasks; GL names empty.
+  BakeRendererInfo counted() const {
+    BakeRendererInfo c = counted_;
+    c.chunks_drawn = chunks_drawn_;
+    c.chunks_culled = chunks_culled_;
+    return c;
+  }
 
  private:
   // The worker holding the rows of most of points[first, first + n) ("" when none is known).
@@ -143,6 +160,7 @@ class TaskGatherer final : public Gatherer {
   int bakers_;
   int64_t* cursor_;
   int64_t chunks_drawn_ = 0, chunks_culled_ = 0, rendered_ = 0;
+  BakeRendererInfo counted_;
   // Per atlas texel: the worker that last gathered it (soft state: lost on a restart, which
   // costs captures, never values).
   std::vector<std::string> holder_;
@@ -236,8 +254,10 @@ absl::Status Bake(const StageEnv& env, JobPlan* plan) {
   const GlRendererParts gl = SplitGlRendererId(rec.ok() ? rec->gl_renderer : "");
   BakeFinishInputs in;
   in.scene_label = plan->req.scene();
-  in.renderer = {gl.renderer, gl.version, "rad-baker serve workers", gatherer.chunks_drawn(),
-                 gatherer.chunks_culled()};
+  in.renderer = gatherer.counted();
+  in.renderer.gl_renderer = gl.renderer;
+  in.renderer.gl_version = gl.version;
+  in.renderer.gl_platform = "rad-baker serve workers";
   in.bake_seconds = bake_seconds;
   in.out_dir = bake_dir.string();
   in.complete_report = [&](nlohmann::json* report) {

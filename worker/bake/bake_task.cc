@@ -72,6 +72,15 @@ absl::StatusOr<std::string> BakeTaskHandler::Run(const pb::Task& task, const Blo
   r.set_chunks_drawn(after.chunks_drawn - before.chunks_drawn);
   r.set_chunks_culled(after.chunks_culled - before.chunks_culled);
   r.set_hemicubes_rendered(after.hemicubes - before.hemicubes);
+  r.set_transport_used(after.transport);
+  r.set_rows_kept(after.rows_kept - before.rows_kept);
+  r.set_rows_not_kept(after.rows_not_kept - before.rows_not_kept);
+  r.set_rows_applied(after.rows_applied - before.rows_applied);
+  r.set_transport_bytes(after.transport_bytes - before.transport_bytes);
+  r.set_transport_entries(after.transport_entries - before.transport_entries);
+  r.set_capture_seconds(after.capture_seconds - before.capture_seconds);
+  r.set_capture_gl_seconds(after.capture_gl_seconds - before.capture_gl_seconds);
+  r.set_capture_row_seconds(after.capture_row_seconds - before.capture_row_seconds);
   return r.SerializeAsString();
 }
 
