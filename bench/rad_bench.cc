@@ -7,7 +7,8 @@
 //     closed-form mean), then measures the adaptive-sampling speed-up and the peak memory of a
 //     2048 x 2048 lightmap. Writes DIR/bake.csv, DIR/bake_pareto.png, DIR/bake_summary.json.
 //     It also runs bake-transport (bake_transport.csv/.png, summary "transport").
-//   rad-bench bake-transport [--out DIR] [--reference EXR] [--quick] [--gpu N]   re-gathering every pass
+//   rad-bench bake-transport [--out DIR] [--reference EXR] [--quick] [--gpu N]   re-gathering every
+//   pass
 //     vs transport rows at N = 32/64/128 and two texel sizes (bench/transport_bench.h)
 //   rad-bench bake-memory   one pass on a 2048 x 2048 lightmap, prints peak_memory_bytes=N
 //   rad-bench trace [--out DIR] [--quick]     glossy Cornell box: image time vs error against
@@ -61,7 +62,7 @@ struct Row {
   int64_t hemicubes = 0;
   double error_reference = NAN;  // Cornell: relative L1 against Cycles; sphere: mean vs closed form
   double error_closed_form = NAN;  // Cornell pass 1: direct light probes vs form factors
-  bool filled = false;  // the plot's filled marker (sweep: adaptive; transport: rows)
+  bool filled = false;             // the plot's filled marker (sweep: adaptive; transport: rows)
 };
 
 double CornellDirectError(const Scene& s, const Atlas& a, const Lightmap& lm) {
@@ -205,7 +206,8 @@ void Plot(const std::vector<Row>& rows, const std::string& title, const std::str
     OIIO::ImageBufAlgo::render_text(
         img, L, 46,
         "x: bake time  y: relative L1 vs Cycles  colour: N (16 orange, 32 blue, 64 green, 128 red)"
-        "  " + legend + "  line: Pareto front",
+        "  " +
+            legend + "  line: Pareto front",
         12, font, black);
   }
   img.write(path);

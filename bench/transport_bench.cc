@@ -59,10 +59,10 @@ TransportBenchResult TransportBench(const Scene& cornell, const std::vector<Bloc
           hemicubes += p.rendered >= 0 ? p.rendered : p.gathered;
           rows.push_back({mode, n, ts, p.pass, seconds, hemicubes,
                           BlockError(bake->scene, bake->atlas, lm, blocks)});
-          std::printf("transport-vs-regather %s N=%d texel=%.3f pass=%d seconds=%.2f "
-                      "hemicubes=%lld error=%.4g\n",
-                      mode, n, ts, p.pass, seconds, static_cast<long long>(hemicubes),
-                      rows.back().error);
+          std::printf(
+              "transport-vs-regather %s N=%d texel=%.3f pass=%d seconds=%.2f "
+              "hemicubes=%lld error=%.4g\n",
+              mode, n, ts, p.pass, seconds, static_cast<long long>(hemicubes), rows.back().error);
           std::fflush(stdout);
         };
         auto solved = SolveRadiosity(bake->scene, bake->atlas, b, g->get(), so);

@@ -17,7 +17,7 @@ struct TransportBenchRow {
   int n = 0;
   double texel_size = 0;
   int pass = 0;
-  double seconds = 0;  // cumulative solve time up to this pass
+  double seconds = 0;     // cumulative solve time up to this pass
   int64_t hemicubes = 0;  // rendered, cumulative
   double error = 0;       // relative L1 against the Cycles blocks
 };

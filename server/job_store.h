@@ -81,8 +81,8 @@ class JobStore {
                         const std::vector<std::string>& prefer = {}, double prefer_until = 0);
   // Up to max_tasks queued tasks of running or queued jobs, leased to `worker` until
   // now + lease_seconds; within a job, the tasks preferred for `worker` first, and none
-  // preferred for another worker before its prefer_until. Jobs in `skip_jobs` are not offered (a worker that keeps failing
-  // them).
+  // preferred for another worker before its prefer_until. Jobs in `skip_jobs` are not offered (a
+  // worker that keeps failing them).
   absl::StatusOr<std::vector<TaskRecord>> Lease(const std::string& worker, int max_tasks,
                                                 double now, double lease_seconds,
                                                 const std::vector<std::string>& skip_jobs = {},

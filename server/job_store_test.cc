@@ -185,9 +185,9 @@ TEST(JobStore, UpgradesAVersion2DatabaseInPlace) {
     // Turn it back into what version 2 wrote: the tasks table without the affinity columns.
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-    for (const char* sql : {"ALTER TABLE tasks DROP COLUMN done_by",
-                            "ALTER TABLE tasks DROP COLUMN prefer",
-                            "ALTER TABLE tasks DROP COLUMN prefer_until", "PRAGMA user_version = 2"})
+    for (const char* sql :
+         {"ALTER TABLE tasks DROP COLUMN done_by", "ALTER TABLE tasks DROP COLUMN prefer",
+          "ALTER TABLE tasks DROP COLUMN prefer_until", "PRAGMA user_version = 2"})
       ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
     sqlite3_close(db);
   }

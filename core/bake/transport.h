@@ -147,7 +147,7 @@ class TransportStore {
   struct Arena {
     std::vector<std::unique_ptr<std::byte[], FreeDeleter>> blocks;
     size_t used = 0, size = 0;  // in T, of the last block
-    T* Reserve(size_t n);  // uninitialised room for n (nullptr for 0)
+    T* Reserve(size_t n);       // uninitialised room for n (nullptr for 0)
   };
   std::vector<int32_t> index_;  // per atlas texel: its row in rows_, or -1
   std::vector<Row> rows_;       // kept rows, in the order kept

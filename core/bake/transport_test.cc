@@ -112,8 +112,7 @@ TEST(Transport, ReservedRowsFilledOutOfOrderOnThreadsApplyAsAddedOnes) {
     EXPECT_EQ(v, r < 4) << "row " << r;
   }
   std::vector<std::thread> fills;
-  for (int r = 3; r >= 0; --r)
-    fills.emplace_back([&, r] { reserved.Fill(r, rows[r].view()); });
+  for (int r = 3; r >= 0; --r) fills.emplace_back([&, r] { reserved.Fill(r, rows[r].view()); });
   for (std::thread& t : fills) t.join();
   EXPECT_EQ(reserved.rows(), 4);
   EXPECT_EQ(reserved.bytes(), added.bytes());

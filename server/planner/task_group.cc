@@ -39,10 +39,9 @@ absl::Status AddOrFindTasks(const StageEnv& env, const std::string& job_id, int6
     std::vector<std::pair<std::string, std::string>> tasks;
     tasks.reserve(payloads.size());
     for (const std::string& p : payloads) tasks.push_back({kind, p});
-    absl::Status st =
-        affinity ? env.store->AddTasks(job_id, tasks, affinity->prefer,
-                                       UnixNow() + affinity->wait_seconds)
-                 : env.store->AddTasks(job_id, tasks);
+    absl::Status st = affinity ? env.store->AddTasks(job_id, tasks, affinity->prefer,
+                                                     UnixNow() + affinity->wait_seconds)
+                               : env.store->AddTasks(job_id, tasks);
     if (!st.ok()) return st;
     env.board->Notify();
     env.workers->NotifyWork();

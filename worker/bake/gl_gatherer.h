@@ -47,7 +47,7 @@ namespace rad {
 
 struct GlGathererOptions {
   int hemicube_resolution = 64;  // N, even
-  int batch_size = 0;            // hemicubes per readback; 0 = DefaultBatchSize (128 MiB)
+  int batch_size = 0;  // hemicubes per multi-draw and readback; 0 = DefaultBatchSize (128 MiB)
   // Eye offset along the normal and near plane, as fractions of the scene's diagonal.
   double offset_fraction = 2e-6;
   double near_fraction = 1e-6;
@@ -70,8 +70,8 @@ struct GlGathererOptions {
   bool transport = false;
   int64_t transport_memory_bytes = 0;
   // The options a bake's resolved settings ask for (hemicube_resolution, batch_size,
-  // transport_memory_mb); the
-  // rest at their defaults. Every bake front end builds its gatherer from this.
+  // transport_memory_mb); the rest at their defaults. Every bake front end builds its
+  // gatherer from this.
   static GlGathererOptions ForBake(const BakeSettings& bake);
 };
 
@@ -135,8 +135,7 @@ class GlGatherer final : public Gatherer {
                        std::vector<GatherValue>* out);
   // The direct term of a hemicube from its reduction (exact form factors x visibility).
   vec3 DirectTerm(const GatherPoint& p, const double* r) const;
-  absl::Status GatherShaded(const std::vector<GatherPoint>& points,
-                            std::vector<GatherValue>* out);
+  absl::Status GatherShaded(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out);
   absl::Status GatherTransport(const std::vector<GatherPoint>& points,
                                std::vector<GatherValue>* out);
   // Hemicube k of a capture: its row, and in r the 12 doubles of the shade mode's
@@ -163,7 +162,7 @@ class GlGatherer final : public Gatherer {
   gl::Buffer vbo_, slot_ids_, material_ssbo_, result_ssbo_, slot_ssbo_, indirect_;
   size_t slot_capacity_ = 0, command_capacity_ = 0;  // of slot_ssbo_, indirect_
   gl::Texture albedo_tex_, h_tex_, weight_tex_, depth_tex_;
-  gl::Texture color_tex_, emit_tex_;               // shade targets
+  gl::Texture color_tex_, emit_tex_;                // shade targets
   gl::Texture uv_tex_, code_tex_, albedo_out_tex_;  // capture targets
   gl::Framebuffer shade_fbo_, capture_fbo_;
   gl::Program shade_prog_, capture_prog_, reduce_prog_;
@@ -177,8 +176,8 @@ class GlGatherer final : public Gatherer {
   // of the other.
   CaptureBuffers capture_buffers_[2];
   std::vector<TransportRow> capture_rows_;  // CompleteCapture's rows, capacity reused
-  std::vector<float> weights_;               // the weight map (3N x N), float
-  bool textured_ = false;                    // some material has an albedo texture
+  std::vector<float> weights_;              // the weight map (3N x N), float
+  bool textured_ = false;                   // some material has an albedo texture
   std::vector<vec3> mat_kd_, mat_ke_;
   std::vector<uint8_t> mat_textured_;
   GlGathererStats stats_;

@@ -263,8 +263,7 @@ void GlGatherer::CreateTargets() {
     glNamedFramebufferTexture(capture_fbo_.get(), GL_COLOR_ATTACHMENT1, code_tex_.get(), 0);
     if (textured_) {
       albedo_out_tex_ = layered(GL_RGBA32F);
-      glNamedFramebufferTexture(capture_fbo_.get(), GL_COLOR_ATTACHMENT2, albedo_out_tex_.get(),
-                                0);
+      glNamedFramebufferTexture(capture_fbo_.get(), GL_COLOR_ATTACHMENT2, albedo_out_tex_.get(), 0);
     }
     glNamedFramebufferTexture(capture_fbo_.get(), GL_DEPTH_ATTACHMENT, depth_tex_.get(), 0);
     glNamedFramebufferDrawBuffers(capture_fbo_.get(), textured_ ? 3 : 2, draw_buffers);
