@@ -15,11 +15,10 @@ constexpr uint32_t kBackFace = 0xffffffffu;
 
 void GlGatherer::ReadCapture(int count, CaptureBuffers* b) {
   const int n = opt_.hemicube_resolution;
-  const bool emitters = emitter_count_ > 0 && stats_.analytic_direct;
   const size_t px = static_cast<size_t>(3 * n) * n * count;  // scene half, all layers
   // Codes of both halves when the emitter-only half was drawn (layer by layer: the scene
   // half's rows, then the emitters').
-  const int code_rows = emitters ? 2 * n : n;
+  const int code_rows = emitter_half_ ? 2 * n : n;
   b->code.resize(px * code_rows / n);
   glGetTextureSubImage(code_tex_.get(), 0, 0, 0, 0, 3 * n, code_rows, count, GL_RED_INTEGER,
                        GL_UNSIGNED_INT, static_cast<GLsizei>(b->code.size() * sizeof(uint32_t)),
@@ -37,11 +36,10 @@ void GlGatherer::ReadCapture(int count, CaptureBuffers* b) {
 void GlGatherer::BuildRow(const CaptureBuffers& b, int k, TransportRowBuilder* builder,
                           double* r) const {
   const int n = opt_.hemicube_resolution;
-  const bool emitters = emitter_count_ > 0 && stats_.analytic_direct;
   const size_t per = static_cast<size_t>(3 * n) * n;
   builder->Clear();
   std::fill(r, r + 12, 0.0);
-  const uint32_t* code = b.code.data() + static_cast<size_t>(k) * per * (emitters ? 2 : 1);
+  const uint32_t* code = b.code.data() + static_cast<size_t>(k) * per * (emitter_half_ ? 2 : 1);
   const float* uv = b.uv.data() + static_cast<size_t>(k) * per * 2;
   const float* alb = textured_ ? b.albedo.data() + static_cast<size_t>(k) * per * 4 : nullptr;
   for (size_t p = 0; p < per; ++p) {
@@ -65,7 +63,7 @@ void GlGatherer::BuildRow(const CaptureBuffers& b, int k, TransportRowBuilder* b
       builder->AddSample(static_cast<int>(page), at, wp, static_cast<int>(mat), mat_kd_[mat]);
     }
   }
-  if (!emitters) return;
+  if (!emitter_half_) return;
   // The emitters alone: the unoccluded emitter radiance of the direct term's visibility.
   for (size_t p = 0; p < per; ++p) {
     const uint32_t c = code[per + p];

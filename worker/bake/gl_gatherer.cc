@@ -94,7 +94,6 @@ void GlGatherer::VisibleRanges(const vec3& eye, const HemicubeFace& face,
 void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                            size_t base, int count, bool capture) {
   const int n = opt_.hemicube_resolution;
-  const bool emitters = emitter_count_ > 0 && stats_.analytic_direct;
   std::vector<Slot> slots;
   std::vector<DrawCommand> commands;
   std::vector<GLint> firsts;
@@ -113,7 +112,7 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
           commands.push_back(
               {static_cast<GLuint>(counts[r]), 1, static_cast<GLuint>(firsts[r]), slot});
       }
-      if (emitters) {
+      if (emitter_half_) {
         const auto slot = static_cast<GLuint>(slots.size());
         slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 5 + f, 1, 0}});
         commands.push_back(

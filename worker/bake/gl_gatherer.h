@@ -156,7 +156,10 @@ class GlGatherer final : public Gatherer {
   TriangleChunks chunks_;  // Morton-ordered triangles in culling chunks (core/bake/hemicube.h)
   std::unique_ptr<AnalyticDirectLight> direct_;
   int emitter_first_ = 0, emitter_count_ = 0;  // vertex range of the emitter-only pass
-  double weight_sum_ = 1.0;                    // double sum of the float weights
+  // The emitters alone are drawn (the upper half of each layer): there are emitters and the
+  // analytic direct term is in use. Decides the draw list and the capture's readback layout.
+  bool emitter_half_ = false;
+  double weight_sum_ = 1.0;  // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   gl::VertexArray vao_;
   gl::Buffer vbo_, slot_ids_, material_ssbo_, result_ssbo_, slot_ssbo_, indirect_;

@@ -106,6 +106,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   g->direct_ = std::make_unique<AnalyticDirectLight>(scene, options.max_analytic_emitters);
   g->stats_.analytic_direct = options.analytic_direct && g->direct_->enabled();
   g->UploadGeometry(scene, atlas);
+  g->emitter_half_ = g->emitter_count_ > 0 && g->stats_.analytic_direct;
   g->UploadMaterials(scene);
   g->UploadWeights();
   // The capture's code packs page and material in 32 bits (1 + page + 256 * material).
@@ -282,17 +283,21 @@ void GlGatherer::CreateTargets() {
                        GL_DYNAMIC_STORAGE_BIT | GL_MAP_READ_BIT);
 }
 
+// The programs of the mode in use: capture (transport), or shade and its reduction.
 absl::Status GlGatherer::CompilePrograms() {
+  if (transport_) {
+    auto capture = Link({{GL_VERTEX_SHADER, {kVertexShader}},
+                         {GL_FRAGMENT_SHADER, {kFragmentPrelude, kCaptureFragmentShader}}});
+    if (!capture.ok()) return capture.status();
+    capture_prog_ = *std::move(capture);
+    glProgramUniform1i(capture_prog_.get(), glGetUniformLocation(capture_prog_.get(), "u_textured"),
+                       textured_ ? 1 : 0);
+    return absl::OkStatus();
+  }
   auto shade = Link({{GL_VERTEX_SHADER, {kVertexShader}},
                      {GL_FRAGMENT_SHADER, {kFragmentPrelude, kShadeFragmentShader}}});
   if (!shade.ok()) return shade.status();
   shade_prog_ = *std::move(shade);
-  auto capture = Link({{GL_VERTEX_SHADER, {kVertexShader}},
-                       {GL_FRAGMENT_SHADER, {kFragmentPrelude, kCaptureFragmentShader}}});
-  if (!capture.ok()) return capture.status();
-  capture_prog_ = *std::move(capture);
-  glProgramUniform1i(capture_prog_.get(), glGetUniformLocation(capture_prog_.get(), "u_textured"),
-                     textured_ ? 1 : 0);
   auto reduce = Link({{GL_COMPUTE_SHADER, {kReduceShader}}});
   if (!reduce.ok()) return reduce.status();
   reduce_prog_ = *std::move(reduce);
