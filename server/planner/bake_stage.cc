@@ -104,11 +104,10 @@ class TaskGatherer final : public Gatherer {
       if (!v.ok()) return v.status();
       env_.counters->hemicubes += static_cast<int64_t>(counts[i]);
       out->insert(out->end(), v->begin(), v->end());
-      chunks_drawn_ += r.chunks_drawn();
-      chunks_culled_ += r.chunks_culled();
+      counted_.chunks_drawn += r.chunks_drawn();
+      counted_.chunks_culled += r.chunks_culled();
       rendered_ += r.hemicubes_rendered();
       // Transport over all bakers: the tasks' own counts summed (exact, also on replay).
-      counted_.transport_counted = true;
       counted_.transport_used = counted_.transport_used || r.transport_used();
       counted_.transport_rows_kept += r.rows_kept();
       counted_.transport_rows_not_kept += r.rows_not_kept();
@@ -128,12 +127,7 @@ class TaskGatherer final : public Gatherer {
   }
   int64_t hemicubes_rendered() const override { return rendered_; }
   // What the bakers counted (chunks, transport rows), summed over the tasks; GL names empty.
-  BakeRendererInfo counted() const {
-    BakeRendererInfo c = counted_;
-    c.chunks_drawn = chunks_drawn_;
-    c.chunks_culled = chunks_culled_;
-    return c;
-  }
+  const BakeRendererInfo& counted() const { return counted_; }
 
  private:
   // The worker holding the rows of most of points[first, first + n) ("" when none is known).
@@ -159,8 +153,8 @@ class TaskGatherer final : public Gatherer {
   AnalyticDirectLight direct_;
   int bakers_;
   int64_t* cursor_;
-  int64_t chunks_drawn_ = 0, chunks_culled_ = 0, rendered_ = 0;
-  BakeRendererInfo counted_;
+  int64_t rendered_ = 0;
+  BakeRendererInfo counted_{.transport_counted = true};
   // Per atlas texel: the worker that last gathered it (soft state: lost on a restart, which
   // costs captures, never values).
   std::vector<std::string> holder_;
