@@ -286,13 +286,9 @@ absl::StatusOr<int> JobStore::Renew(const std::string& worker, double now, doubl
 
 absl::StatusOr<bool> JobStore::Complete(const std::string& job_id, int64_t task_id,
                                         const std::string& worker, const std::string& result) {
-  std::lock_guard<std::mutex> lock(mu_);
-  Stmt u(db_,
-         "UPDATE tasks SET state = 2, result = ?, lease_owner = '', done_by = ?4 "
-         "WHERE job_id = ?2 AND task_id = ?3 AND state = 1 AND lease_owner = ?4");
-  u.Bind(1, result).BindText(2, job_id).Bind(3, task_id).BindText(4, worker);
-  if (auto st = u.Run(); !st.ok()) return st;
-  return sqlite3_changes(db_) == 1;
+  auto done = CompleteBatch({{job_id, task_id, worker, result}});
+  if (!done.ok()) return done.status();
+  return (*done)[0];
 }
 
 absl::StatusOr<std::vector<bool>> JobStore::CompleteBatch(const std::vector<Completion>& batch) {
