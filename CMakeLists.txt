@@ -31,7 +31,7 @@ endif()
 
 find_package(Protobuf REQUIRED)            # MODULE mode: Debian ships no config package
 find_package(gRPC CONFIG REQUIRED)
-find_package(OpenSSL REQUIRED)             # SHA-256 of blobs
+find_package(OpenSSL REQUIRED)             # SHA-256 (core/util/sha256.h)
 find_package(SQLite3 REQUIRED)             # the server's job store
 find_package(absl CONFIG REQUIRED)
 find_package(spdlog CONFIG REQUIRED)

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "core/util/sha256.h"
 
 namespace rad {
 
@@ -28,20 +29,6 @@ absl::Status ValidateDigest(const BlobDigest& d, const std::string& field);
 // The digest of a byte string / of a file's contents.
 BlobDigest DigestOf(const std::string& bytes);
 absl::StatusOr<BlobDigest> DigestOfFile(const std::string& path);
-
-// Incremental SHA-256 (OpenSSL EVP).
-class Sha256 {
- public:
-  Sha256();
-  ~Sha256();
-  Sha256(const Sha256&) = delete;
-  Sha256& operator=(const Sha256&) = delete;
-  void Update(const void* data, size_t n);
-  std::string HexDigest();  // finishes; call once
-
- private:
-  void* ctx_;
-};
 
 class BlobStore {
  public:

@@ -1,8 +1,8 @@
 # core/: no GL, no gRPC. Four libraries, each using only those before it:
 # util < scene < bake, trace (bake and trace do not know each other).
 rad_library(rad_util
-  SOURCES util/crash.cc util/file_util.cc util/logging.cc util/sysinfo.cc
-  DEPS absl::status absl::statusor absl::strings glm::glm spdlog::spdlog)
+  SOURCES util/crash.cc util/file_util.cc util/logging.cc util/sysinfo.cc util/sha256.cc
+  DEPS OpenSSL::Crypto absl::status absl::statusor absl::strings glm::glm spdlog::spdlog)
 target_compile_definitions(rad_util PUBLIC RAD_VERSION="${PROJECT_VERSION}" RAD_GIT_COMMIT="${RAD_GIT_COMMIT}")
 
 rad_library(rad_scene

@@ -11,7 +11,7 @@ AnalyticDirectLight::AnalyticDirectLight(const Scene& scene, int max_emitters) {
     if (!m.Emissive()) continue;
     emitters_.push_back({{dvec3(scene.positions[3 * t]), dvec3(scene.positions[3 * t + 1]),
                           dvec3(scene.positions[3 * t + 2])},
-                         m.ke});
+                         m.ke, scene.material[t]});
   }
   enabled_ = static_cast<int>(emitters_.size()) <= max_emitters;
 }
@@ -26,31 +26,39 @@ bool AnalyticDirectLight::Evaluate(const std::vector<GatherPoint>& points,
   return true;
 }
 
+double AnalyticDirectLight::FormFactor(const Emitter& e, const dvec3& p, const dvec3& n) {
+  const dvec3 en = glm::cross(e.v[1] - e.v[0], e.v[2] - e.v[0]);
+  if (glm::dot(en, p - e.v[0]) <= 0) return 0;  // behind the emitter: one-sided
+  dvec3 poly[4];
+  int m = 0;
+  for (int k = 0; k < 3; ++k) {
+    const dvec3 a = e.v[k] - p, b = e.v[(k + 1) % 3] - p;
+    const double da = glm::dot(a, n), db = glm::dot(b, n);
+    if (da >= 0) poly[m++] = a;
+    if ((da >= 0) != (db >= 0)) poly[m++] = a + (b - a) * (da / (da - db));
+  }
+  double f = 0;
+  for (int k = 0; k < m; ++k) {
+    const dvec3 a = poly[k], b = poly[(k + 1) % m];
+    const dvec3 c = glm::cross(a, b);
+    const double len = glm::length(c);
+    if (len <= 0) continue;
+    f += std::atan2(len, glm::dot(a, b)) * glm::dot(n, c) / len;
+  }
+  return std::fabs(f) / (2 * kPi);
+}
+
 vec3 AnalyticDirectLight::At(const GatherPoint& gp) const {
   const dvec3 p(gp.position), n(gp.normal);
   dvec3 sum(0.0);
-  for (const Emitter& e : emitters_) {
-    const dvec3 en = glm::cross(e.v[1] - e.v[0], e.v[2] - e.v[0]);
-    if (glm::dot(en, p - e.v[0]) <= 0) continue;  // behind the emitter: one-sided
-    dvec3 poly[4];
-    int m = 0;
-    for (int k = 0; k < 3; ++k) {
-      const dvec3 a = e.v[k] - p, b = e.v[(k + 1) % 3] - p;
-      const double da = glm::dot(a, n), db = glm::dot(b, n);
-      if (da >= 0) poly[m++] = a;
-      if ((da >= 0) != (db >= 0)) poly[m++] = a + (b - a) * (da / (da - db));
-    }
-    double f = 0;
-    for (int k = 0; k < m; ++k) {
-      const dvec3 a = poly[k], b = poly[(k + 1) % m];
-      const dvec3 c = glm::cross(a, b);
-      const double len = glm::length(c);
-      if (len <= 0) continue;
-      f += std::atan2(len, glm::dot(a, b)) * glm::dot(n, c) / len;
-    }
-    sum += dvec3(e.ke) * (std::fabs(f) / (2 * kPi));
-  }
+  for (const Emitter& e : emitters_) sum += dvec3(e.ke) * FormFactor(e, p, n);
   return vec3(sum);
+}
+
+void AnalyticDirectLight::FormFactors(const GatherPoint& gp, std::vector<double>* out) const {
+  const dvec3 p(gp.position), n(gp.normal);
+  out->resize(emitters_.size());
+  for (size_t i = 0; i < emitters_.size(); ++i) (*out)[i] = FormFactor(emitters_[i], p, n);
 }
 
 }  // namespace rad

@@ -22,6 +22,10 @@ class AnalyticDirectLight {
   bool enabled() const { return enabled_; }
   int emitter_count() const { return static_cast<int>(emitters_.size()); }
   vec3 At(const GatherPoint& p) const;
+  // The exact unoccluded form factor of every emitting triangle at p (0 where p is behind
+  // it), in emitter order; At(p) is the sum of Ke x these.
+  void FormFactors(const GatherPoint& p, std::vector<double>* out) const;
+  uint32_t emitter_material(int i) const { return emitters_[i].material; }
   // Gatherer::UnoccludedDirect: false (and nothing computed) when disabled, without emitters
   // or when points x emitters exceeds 2e9.
   bool Evaluate(const std::vector<GatherPoint>& points, std::vector<vec3>* out) const;
@@ -30,7 +34,9 @@ class AnalyticDirectLight {
   struct Emitter {
     dvec3 v[3];
     vec3 ke;
+    uint32_t material;
   };
+  static double FormFactor(const Emitter& e, const dvec3& p, const dvec3& n);
   std::vector<Emitter> emitters_;
   bool enabled_ = false;
 };

@@ -5,6 +5,7 @@
 #include <type_traits>
 
 #include "core/util/check.h"
+#include "core/util/sha256.h"
 
 namespace rad {
 
@@ -16,7 +17,28 @@ void TransportRowBuilder::Clear() {
   keys_.clear();
   acc_.clear();
   rgb_acc_.clear();
+  for (const EmitterSums& e : emitter_sums_) emitter_slot_[e.material] = -1;
+  emitter_sums_.clear();
+  backface_ = 0;
 }
+
+TransportRowBuilder::EmitterSums& TransportRowBuilder::Emitter(int material) {
+  RAD_CHECK_GE(material, 0);
+  if (static_cast<size_t>(material) >= emitter_slot_.size()) emitter_slot_.resize(material + 1, -1);
+  int32_t& slot = emitter_slot_[material];
+  if (slot < 0) {
+    slot = static_cast<int32_t>(emitter_sums_.size());
+    emitter_sums_.push_back({material, 0, 0, 0});
+  }
+  return emitter_sums_[slot];
+}
+
+void TransportRowBuilder::AddEmitterPixel(int material, double w, bool unoccluded) {
+  EmitterSums& e = Emitter(material);
+  (unoccluded ? e.unoccluded : e.visible) += w;
+}
+
+void TransportRowBuilder::AddFormFactor(int material, double f) { Emitter(material).form_factor += f; }
 
 TransportRowBuilder::Key& TransportRowBuilder::Touch(uint32_t texel, int group) {
   int32_t k = slot_[texel];
@@ -52,10 +74,8 @@ void TransportRowBuilder::Bilinear(int page, vec2 uv, F add) const {
   add(index(x1, y1), ty * tx);
 }
 
-void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group, const vec3& kd) {
+void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group) {
   RAD_CHECK_GE(group, 0);
-  if (static_cast<size_t>(group) >= group_kd_.size()) group_kd_.resize(group + 1, vec3(-1.0f));
-  group_kd_[group] = kd;
   Bilinear(page, uv, [&](uint32_t t, double b) { acc_[Touch(t, group).acc] += w * b; });
 }
 
@@ -64,7 +84,7 @@ void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
 }
 
 TransportRowView TransportRowBuilder::Finish() {
-  // Segments by group (rgb = -1 first), entries of a group in first-touched order.
+  // Segments by material (rgb = -1 first), entries of a material in first-touched order.
   int max_group = -1;
   for (const Key& k : keys_) max_group = std::max(max_group, k.group);
   std::vector<uint32_t> count(max_group + 2, 0);
@@ -78,9 +98,8 @@ TransportRowView TransportRowBuilder::Finish() {
     if (count[g] == 0) continue;
     TransportSegment s;
     s.count = count[g];
-    s.rgb = g == 0;
-    if (!s.rgb) {
-      for (int c = 0; c < 3; ++c) s.albedo[c] = group_kd_[g - 1][c];
+    s.material = g == 0 ? TransportSegment::kRgb : static_cast<uint32_t>(g - 1);
+    if (!s.rgb()) {
       start[g] = scalar_total;
       scalar_total += count[g];
     }
@@ -101,12 +120,45 @@ TransportRowView TransportRowBuilder::Finish() {
       e.weight = static_cast<float>(acc_[k.acc]);
     }
   }
+  // Emitters by material.
+  std::sort(emitter_sums_.begin(), emitter_sums_.end(),
+            [](const EmitterSums& a, const EmitterSums& b) { return a.material < b.material; });
+  emitters_.clear();
+  for (size_t i = 0; i < emitter_sums_.size(); ++i) {
+    const EmitterSums& e = emitter_sums_[i];
+    emitter_slot_[e.material] = static_cast<int32_t>(i);
+    emitters_.push_back({static_cast<uint32_t>(e.material), static_cast<float>(e.form_factor),
+                         static_cast<float>(e.visible), static_cast<float>(e.unoccluded)});
+  }
   TransportRowView v;
   v.segments = segments_.data();
   v.segment_count = static_cast<uint32_t>(segments_.size());
   v.entries = entries_.data();
   v.rgb_entries = rgb_entries_.data();
+  v.emitters = emitters_.data();
+  v.emitter_count = static_cast<uint32_t>(emitters_.size());
+  v.backface = static_cast<float>(backface_);
   return v;
+}
+
+namespace {
+
+// Entries of a row's scalar and rgb segments.
+void CountEntries(const TransportRowView& row, size_t* scalar, size_t* rgb) {
+  *scalar = *rgb = 0;
+  for (uint32_t s = 0; s < row.segment_count; ++s)
+    (row.segments[s].rgb() ? *rgb : *scalar) += row.segments[s].count;
+}
+
+}  // namespace
+
+TransportMaterials TransportMaterials::Of(const Scene& scene) {
+  TransportMaterials m;
+  for (const Material& mat : scene.materials) {
+    m.kd.push_back(mat.kd);
+    m.ke.push_back(mat.ke);
+  }
+  return m;
 }
 
 TransportRow TransportRow::CopyOf(const TransportRowView& v) {
@@ -118,25 +170,46 @@ TransportRow TransportRow::CopyOf(const TransportRowView& v) {
 void TransportRow::Assign(const TransportRowView& v) {
   segments.assign(v.segments, v.segments + v.segment_count);
   size_t scalar = 0, rgb = 0;
-  for (const TransportSegment& s : segments) (s.rgb ? rgb : scalar) += s.count;
+  CountEntries(v, &scalar, &rgb);
   entries.assign(v.entries, v.entries + scalar);
   rgb_entries.assign(v.rgb_entries, v.rgb_entries + rgb);
+  emitters.assign(v.emitters, v.emitters + v.emitter_count);
+  backface = v.backface;
 }
 
 TransportRowView TransportRow::view() const {
-  return {segments.data(), static_cast<uint32_t>(segments.size()), entries.data(),
-          rgb_entries.data()};
+  return {segments.data(), static_cast<uint32_t>(segments.size()),
+          entries.data(),  rgb_entries.data(),
+          emitters.data(), static_cast<uint32_t>(emitters.size()),
+          backface};
 }
 
-GatherValue ApplyTransport(const vec3& constant, float backface, const TransportRowView& row,
-                           const Lightmap& lm) {
+vec3 TransportDirect(const TransportRowView& row, const TransportMaterials& m) {
+  double a[3] = {0, 0, 0}, v[3] = {0, 0, 0}, u[3] = {0, 0, 0};
+  for (uint32_t i = 0; i < row.emitter_count; ++i) {
+    const TransportEmitter& e = row.emitters[i];
+    const vec3& ke = m.ke[e.material];
+    for (int c = 0; c < 3; ++c) {
+      const double k = ke[c];
+      a[c] += k * e.form_factor;
+      v[c] += k * e.visible;
+      u[c] += k * e.unoccluded;
+    }
+  }
+  vec3 out;
+  for (int c = 0; c < 3; ++c) out[c] = static_cast<float>(u[c] > 0 ? a[c] * (v[c] / u[c]) : v[c]);
+  return out;
+}
+
+GatherValue ApplyTransport(const TransportRowView& row, const Lightmap& lm,
+                           const TransportMaterials& m) {
   // Double accumulation in the row's fixed order: the same bits wherever it runs.
   double h[3] = {0, 0, 0};
   const TransportEntry* e = row.entries;
   const TransportRgbEntry* r = row.rgb_entries;
   for (uint32_t s = 0; s < row.segment_count; ++s) {
     const TransportSegment& seg = row.segments[s];
-    if (seg.rgb) {
+    if (seg.rgb()) {
       for (uint32_t k = 0; k < seg.count; ++k, ++r) {
         const vec3& t = lm.texels[r->texel];
         for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(r->weight[c]) * t[c];
@@ -151,11 +224,13 @@ GatherValue ApplyTransport(const vec3& constant, float backface, const Transport
       acc[1] += w * t.g;
       acc[2] += w * t.b;
     }
-    for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(seg.albedo[c]) * acc[c];
+    const vec3& kd = m.kd[seg.material];
+    for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(kd[c]) * acc[c];
   }
+  const vec3 direct = TransportDirect(row, m);
   GatherValue v;
-  for (int c = 0; c < 3; ++c) v.h[c] = static_cast<float>(h[c] + constant[c]);
-  v.backface = backface;
+  for (int c = 0; c < 3; ++c) v.h[c] = static_cast<float>(h[c] + direct[c]);
+  v.backface = row.backface;
   return v;
 }
 
@@ -174,45 +249,50 @@ T* TransportStore::Arena<T>::Reserve(size_t n) {
   return dst;
 }
 
-TransportStore::TransportStore(size_t texels, int64_t budget_bytes)
-    : index_(texels, -1), budget_(budget_bytes) {
+TransportStore::TransportStore(size_t texels, int64_t budget_bytes, TransportMaterials materials)
+    : index_(texels, -1), materials_(std::move(materials)), budget_(budget_bytes) {
+  RAD_CHECK_EQ(materials_.kd.size(), materials_.ke.size());
   bytes_ = static_cast<int64_t>(texels * sizeof(int32_t));
 }
 
 TransportStore::~TransportStore() = default;
 
-int64_t TransportStore::RowBytes(const TransportRowView& row) {
-  size_t scalar = 0, rgb = 0;
-  for (uint32_t s = 0; s < row.segment_count; ++s)
-    (row.segments[s].rgb ? rgb : scalar) += row.segments[s].count;
-  return static_cast<int64_t>(row.segment_count * sizeof(TransportSegment) +
-                              scalar * sizeof(TransportEntry) + rgb * sizeof(TransportRgbEntry));
+void TransportStore::SetMaterials(TransportMaterials materials) {
+  RAD_CHECK_EQ(materials.kd.size(), materials_.kd.size());
+  RAD_CHECK_EQ(materials.ke.size(), materials_.ke.size());
+  materials_ = std::move(materials);
 }
 
-bool TransportStore::Add(uint32_t id, const vec3& constant, float backface,
-                         const TransportRowView& row) {
-  if (!Reserve(id, constant, backface, row)) return false;
+int64_t TransportStore::RowBytes(const TransportRowView& row) {
+  size_t scalar = 0, rgb = 0;
+  CountEntries(row, &scalar, &rgb);
+  return static_cast<int64_t>(row.segment_count * sizeof(TransportSegment) +
+                              scalar * sizeof(TransportEntry) + rgb * sizeof(TransportRgbEntry) +
+                              row.emitter_count * sizeof(TransportEmitter));
+}
+
+bool TransportStore::Add(uint32_t id, const TransportRowView& row) {
+  if (!Reserve(id, row)) return false;
   Fill(id, row);
   return true;
 }
 
-bool TransportStore::Reserve(uint32_t id, const vec3& constant, float backface,
-                             const TransportRowView& row) {
+bool TransportStore::Reserve(uint32_t id, const TransportRowView& row) {
   RAD_CHECK_LT(id, index_.size());
   RAD_CHECK(!Has(id));
   const int64_t cost = RowBytes(row) + static_cast<int64_t>(sizeof(Row));
   if (bytes_ + cost > budget_) return false;
   size_t scalar = 0, rgb = 0;
-  for (uint32_t s = 0; s < row.segment_count; ++s)
-    (row.segments[s].rgb ? rgb : scalar) += row.segments[s].count;
+  CountEntries(row, &scalar, &rgb);
   index_[id] = static_cast<int32_t>(rows_.size());
   Row& r = rows_.emplace_back();
   r.segments = segments_.Reserve(row.segment_count);
   r.segment_count = row.segment_count;
   r.entries = entries_.Reserve(scalar);
   r.rgb_entries = rgb_entries_.Reserve(rgb);
-  r.constant = constant;
-  r.backface = backface;
+  r.emitters = emitters_.Reserve(row.emitter_count);
+  r.emitter_count = row.emitter_count;
+  r.backface = row.backface;
   bytes_ += cost;
   entry_count_ += static_cast<int64_t>(scalar + rgb);
   ++row_count_;
@@ -223,21 +303,59 @@ void TransportStore::Fill(uint32_t id, const TransportRowView& row) {
   RAD_CHECK(Has(id));
   const Row& r = rows_[index_[id]];
   RAD_CHECK_EQ(r.segment_count, row.segment_count);
+  RAD_CHECK_EQ(r.emitter_count, row.emitter_count);
   size_t scalar = 0, rgb = 0;
-  for (uint32_t s = 0; s < row.segment_count; ++s)
-    (row.segments[s].rgb ? rgb : scalar) += row.segments[s].count;
+  CountEntries(row, &scalar, &rgb);
   auto copy = [](auto* dst, const auto* src, size_t n) {
     if (n) std::memcpy(dst, src, n * sizeof(*src));
   };
   copy(r.segments, row.segments, row.segment_count);
   copy(r.entries, row.entries, scalar);
   copy(r.rgb_entries, row.rgb_entries, rgb);
+  copy(r.emitters, row.emitters, row.emitter_count);
 }
 
 GatherValue TransportStore::Apply(uint32_t id, const Lightmap& lm) const {
   RAD_CHECK(Has(id));
   const Row& r = rows_[index_[id]];
-  return ApplyTransport(r.constant, r.backface, r.view(), lm);
+  return ApplyTransport(r.view(), lm, materials_);
+}
+
+std::string TransportKey(const Scene& scene, const Atlas& atlas, const BakeSettings& bake) {
+  Sha256 h;
+  auto put = [&h](const void* data, size_t n) { h.Update(data, n); };
+  auto put_i64 = [&put](int64_t v) { put(&v, sizeof v); };
+  auto put_vector = [&](const auto& v) {
+    put_i64(static_cast<int64_t>(v.size()));
+    if (!v.empty()) put(v.data(), v.size() * sizeof(v[0]));
+  };
+  const std::string version = std::string("rad transport 1\n") + RAD_VERSION + "\n" + RAD_GIT_COMMIT;
+  put(version.data(), version.size());
+  put_i64(bake.hemicube_resolution);
+  put_vector(scene.positions);
+  put_vector(scene.normals);
+  put_vector(scene.uv0);
+  put_vector(scene.uv1);
+  put_vector(scene.material);
+  put_i64(atlas.page_width);
+  put_i64(atlas.page_height);
+  put_i64(atlas.page_count);
+  static_assert(sizeof(Texel) == 56, "Texel has no padding: hashed as bytes");
+  put_vector(atlas.texels);
+  put_vector(atlas.uv1);
+  put_vector(atlas.triangle_page);
+  put_i64(static_cast<int64_t>(scene.materials.size()));
+  for (const Material& m : scene.materials) {
+    const uint8_t flags[3] = {m.Emissive(), m.kd == vec3(0.0f), m.kd_texture >= 0};
+    put(flags, sizeof flags);
+    if (m.kd_texture < 0) continue;
+    const Texture& t = scene.textures[m.kd_texture];
+    put(&m.kd, sizeof m.kd);
+    put_i64(t.width);
+    put_i64(t.height);
+    put_vector(t.texels);
+  }
+  return h.HexDigest();
 }
 
 }  // namespace rad

@@ -1,26 +1,33 @@
 // Transport rows (docs/baker.md, "Transport rows"): what a texel's hemicube sees, reduced to
 // weights on lightmap texels, so later passes compute the texel's gather without rendering:
 //
-//   H_new = constant + sum_segments albedo_s * sum_e w_e * H_prev[texel_e]     (per channel)
+//   H_new = direct + sum_segments Kd_s * sum_e w_e * H_prev[texel_e]     (per channel)
 //
 // where H_prev is the previous pass's lightmap (filled and dilated, as the hemicube samples
 // it), w_e sums, over the hemicube pixels that see lightmap texel e through the bilinear
 // lookup, (normalised delta form factor) x (bilinear weight), and the entries are grouped in
-// segments by the albedo the pixels see (an untextured material's Kd). Pixels on textured
-// materials see a different albedo each: their entries carry RGB weights with the albedo
-// folded in (segment albedo 1). `constant` is the direct term (exact emitter form factors x
-// the emitters' visibility), fixed once the hemicube is seen. A row depends only on the scene,
-// the atlas and the hemicube settings, never on the pass: applying it gives the same bits on
-// any worker, any thread, any sharding.
-// No GL: the GL gatherer (worker/bake/gl_gatherer.cc) fills the builder from its item buffer.
+// segments by the untextured material the pixels see, whose Kd multiplies the segment. Pixels
+// on textured materials see a different albedo each: their entries carry RGB weights with the
+// albedo folded in. `direct` is the direct term (exact emitter form factors x the emitters'
+// visibility), recomputed from what the hemicube saw of each emitting material and that
+// material's Ke. A row depends only on the geometry, the atlas, the hemicube settings and
+// which materials emit, are black or are textured (TransportKey), never on the pass nor on
+// Kd and Ke: applying it gives the same bits on any worker, any thread, any sharding, and a
+// scene whose untextured Kd or whose Ke changed reuses it (relight).
+// No GL: the GL gatherer (worker/bake/gl_capture.cc) fills the builder from its item buffer.
 #pragma once
 
 #include <cstdint>
 #include <memory>
 #include <vector>
 
+#include <string>
+
+#include "core/bake/atlas.h"
 #include "core/bake/lightmap.h"
 #include "core/bake/radiosity_solver.h"
+#include "core/scene/job_spec.h"
+#include "core/scene/scene.h"
 #include "core/util/math.h"
 #include "core/util/sysinfo.h"
 
@@ -34,10 +41,26 @@ struct TransportRgbEntry {  // 16 bytes, for textured albedo
   uint32_t texel = 0;
   float weight[3] = {};
 };
-struct TransportSegment {
-  float albedo[3] = {1, 1, 1};  // scalar segments: the material's Kd
-  uint32_t count = 0;           // entries
-  bool rgb = false;             // the entries are TransportRgbEntry (albedo folded in)
+struct TransportSegment {  // 8 bytes
+  static constexpr uint32_t kRgb = 0xffffffffu;
+  // The untextured material whose Kd multiplies the segment's sums; kRgb: the entries are
+  // TransportRgbEntry (albedo folded in).
+  uint32_t material = kRgb;
+  uint32_t count = 0;  // entries
+  bool rgb() const { return material == kRgb; }
+};
+// What a hemicube saw of one emitting material: the direct term for any Ke of it.
+struct TransportEmitter {  // 16 bytes
+  uint32_t material = 0;
+  float form_factor = 0;  // exact unoccluded form factor of its triangles (0: analytic term off)
+  float visible = 0;      // normalised hemicube weight of its visible pixels
+  float unoccluded = 0;   // the same with the emitters drawn alone (0: not drawn)
+};
+
+// The materials a row is applied with: the Kd of each segment, the Ke of each emitter.
+struct TransportMaterials {
+  std::vector<vec3> kd, ke;  // by material index
+  static TransportMaterials Of(const Scene& scene);
 };
 
 // A row as built (and as kept, in TransportStore's arenas).
@@ -46,6 +69,9 @@ struct TransportRowView {
   uint32_t segment_count = 0;
   const TransportEntry* entries = nullptr;         // the scalar segments' entries, in order
   const TransportRgbEntry* rgb_entries = nullptr;  // the rgb segments' entries, in order
+  const TransportEmitter* emitters = nullptr;      // by material index
+  uint32_t emitter_count = 0;
+  float backface = 0;  // cosine-weighted fraction of the hemisphere showing back faces
 };
 
 // A row that owns its arrays (rows in flight between building and keeping).
@@ -53,6 +79,8 @@ struct TransportRow {
   std::vector<TransportSegment> segments;
   std::vector<TransportEntry> entries;
   std::vector<TransportRgbEntry> rgb_entries;
+  std::vector<TransportEmitter> emitters;
+  float backface = 0;
   static TransportRow CopyOf(const TransportRowView& v);
   // Becomes a copy of v, reusing this row's capacity.
   void Assign(const TransportRowView& v);
@@ -60,20 +88,28 @@ struct TransportRow {
 };
 
 // Accumulates one hemicube's samples (in double) into segments of entries, one entry per
-// (lightmap texel, albedo group) touched. Reusable: Clear() between hemicubes. Not
-// thread-safe.
+// (lightmap texel, material) touched, and its emitter and back-face sums. Weights are
+// normalised delta form factors (the hemicube's weights sum to 1). Reusable: Clear() between
+// hemicubes. Not thread-safe.
 class TransportRowBuilder {
  public:
   TransportRowBuilder(int lightmap_width, int lightmap_height, int lightmap_pages);
   void Clear();
   // A hemicube pixel that sees the lightmap at (page, uv) (atlas uv1 convention), spread over
   // the 4 texels of the bilinear lookup (clamped to the page edge, Lightmap::Sample's weights).
-  // Untextured material `group` (>= 0) with albedo `kd`: scalar weight `w`.
-  void AddSample(int page, vec2 uv, double w, int group, const vec3& kd);
+  // A pixel on untextured material `material` (>= 0): scalar weight `w`.
+  void AddSample(int page, vec2 uv, double w, int material);
   // A textured pixel: RGB weight (albedo folded in).
   void AddRgbSample(int page, vec2 uv, const dvec3& w);
-  // The row, rounded to float: rgb segment first, then scalar segments by group, entries in
-  // first-touched order. Valid until the next call on the builder.
+  // A pixel showing a back face.
+  void AddBackface(double w) { backface_ += w; }
+  // A pixel on emitting material `material`, with the scene drawn (visible) or the emitters
+  // alone (unoccluded).
+  void AddEmitterPixel(int material, double w, bool unoccluded);
+  // The exact unoccluded form factor of the material's emitting triangles.
+  void AddFormFactor(int material, double f);
+  // The row, rounded to float: rgb segment first, then scalar segments by material, entries
+  // in first-touched order, emitters by material. Valid until the next call on the builder.
   TransportRowView Finish();
   size_t entry_count() const { return entries_.size(); }
   size_t rgb_entry_count() const { return rgb_entries_.size(); }
@@ -94,33 +130,52 @@ class TransportRowBuilder {
   std::vector<Key> keys_;
   std::vector<double> acc_;     // scalar keys' sums
   std::vector<dvec3> rgb_acc_;  // rgb keys' sums
-  std::vector<vec3> group_kd_;  // by group, as first given
+  struct EmitterSums {
+    int material;
+    double visible, unoccluded, form_factor;
+  };
+  EmitterSums& Emitter(int material);
+  std::vector<int32_t> emitter_slot_;  // per material: its index in emitter_sums_, or -1
+  std::vector<EmitterSums> emitter_sums_;
+  double backface_ = 0;
+  std::vector<TransportEmitter> emitters_;
   std::vector<TransportSegment> segments_;
   std::vector<TransportEntry> entries_;
   std::vector<TransportRgbEntry> rgb_entries_;
 };
 
-// H of a row on `lightmap`: constant + the segments (double sums in the row's fixed order).
-GatherValue ApplyTransport(const vec3& constant, float backface, const TransportRowView& row,
-                           const Lightmap& lightmap);
+// The direct term of a row with the emitters' Ke of `m`: per channel, with A, V, U the sums
+// of Ke x form factor, x visible and x unoccluded weight over the row's emitters,
+// A * V / U where U > 0 (exact form factors x the emitters' visibility), else V (the plain
+// hemicube estimate). Sums in double, in the row's order.
+vec3 TransportDirect(const TransportRowView& row, const TransportMaterials& m);
+// H of a row on `lightmap`: the direct term + the segments (double sums in the row's fixed
+// order).
+GatherValue ApplyTransport(const TransportRowView& row, const Lightmap& lightmap,
+                           const TransportMaterials& m);
 
-// The kept rows of a gatherer, by atlas texel id, within a memory budget. Not thread-safe
-// for Add; Apply is const and may run on any number of threads.
+// The kept rows of a gatherer, by atlas texel id, within a memory budget, and the materials
+// they are applied with. Not thread-safe for Add and SetMaterials; Apply is const and may run
+// on any number of threads.
 class TransportStore {
  public:
   // `texels`: the atlas's texel count (ids are below it); `budget_bytes`: rows beyond it are
   // not kept (Add returns false).
-  TransportStore(size_t texels, int64_t budget_bytes);
+  TransportStore(size_t texels, int64_t budget_bytes, TransportMaterials materials);
   ~TransportStore();
+
+  // Relight: the kept rows apply with these Kd and Ke from now on (same material count).
+  void SetMaterials(TransportMaterials materials);
+  const TransportMaterials& materials() const { return materials_; }
 
   bool Has(uint32_t id) const { return id < index_.size() && index_[id] >= 0; }
   // Keeps the row of texel `id` unless it would exceed the budget.
-  bool Add(uint32_t id, const vec3& constant, float backface, const TransportRowView& row);
+  bool Add(uint32_t id, const TransportRowView& row);
   // Add in two steps, so that many rows can be copied in on all cores: Reserve (one thread,
   // in the order that decides which rows fit) gives a kept row its place and returns false
   // where Add would; Fill (any thread, once per reserved id, the same row) copies it in.
   // Apply needs the row filled.
-  bool Reserve(uint32_t id, const vec3& constant, float backface, const TransportRowView& row);
+  bool Reserve(uint32_t id, const TransportRowView& row);
   void Fill(uint32_t id, const TransportRowView& row);
   GatherValue Apply(uint32_t id, const Lightmap& lightmap) const;
 
@@ -134,12 +189,14 @@ class TransportStore {
  private:
   struct Row {
     TransportSegment* segments = nullptr;  // in the arenas
-    uint32_t segment_count = 0;
     TransportEntry* entries = nullptr;
     TransportRgbEntry* rgb_entries = nullptr;
-    vec3 constant{0.0f};
+    TransportEmitter* emitters = nullptr;
+    uint32_t segment_count = 0, emitter_count = 0;
     float backface = 0;
-    TransportRowView view() const { return {segments, segment_count, entries, rgb_entries}; }
+    TransportRowView view() const {
+      return {segments, segment_count, entries, rgb_entries, emitters, emitter_count, backface};
+    }
   };
   // Blocks that never move (no reallocation copies as rows arrive), uninitialised until
   // copied into, on huge pages where the kernel gives them.
@@ -154,7 +211,21 @@ class TransportStore {
   Arena<TransportSegment> segments_;
   Arena<TransportEntry> entries_;
   Arena<TransportRgbEntry> rgb_entries_;
+  Arena<TransportEmitter> emitters_;
+  TransportMaterials materials_;
   int64_t budget_, bytes_ = 0, row_count_ = 0, entry_count_ = 0;
 };
+
+// The transport key (hex SHA-256): equal for two bakes exactly when every row one of them
+// captures is valid for the other, so a bake may apply rows another bake captured and
+// re-solve without rendering (relight). It covers the geometry (positions, normals, texture
+// and lightmap coordinates, the material of every triangle), the atlas, the hemicube
+// resolution, the materials' count and, per material, whether it emits, whether its Kd is
+// black and whether it is textured (a textured material's Kd and texture are in it too: their
+// albedo is folded into the row's RGB weights), and the program's version. Not in it: the Kd
+// of untextured materials, every Ke, and the settings that change which texels are gathered
+// or how often but not what a hemicube sees (tolerance, passes, adaptive sampling, batch
+// size, transport memory).
+std::string TransportKey(const Scene& scene, const Atlas& atlas, const BakeSettings& bake);
 
 }  // namespace rad

@@ -1,12 +1,16 @@
 // Transport rows against direct evaluation: a row built from samples and applied to a
 // lightmap equals the sum of the samples' bilinear lookups times their albedo
-// (Lightmap::Sample), the budget is enforced, and a kept row applies exactly as a fresh one.
+// (Lightmap::Sample) plus the direct term computed by hand, the budget is enforced, a kept
+// row applies exactly as a fresh one, a relit store applies its rows with the new materials,
+// and the transport key separates what rows depend on from what they do not.
 #include "core/bake/transport.h"
 
 #include <random>
 #include <thread>
 
 #include <gtest/gtest.h>
+
+#include "core/scene/scene_loader.h"
 
 namespace rad {
 namespace {
@@ -28,7 +32,9 @@ TEST(Transport, RowEqualsTheSumOfBilinearLookups) {
   TransportRowBuilder b(lm.width, lm.height, lm.pages);
   std::mt19937 rng(2);
   std::uniform_real_distribution<double> u01(-0.1, 1.1);  // also past the edges (clamped)
-  const vec3 kd[3] = {vec3(0.7f, 0.2f, 0.1f), vec3(0.5f), vec3(0.1f, 0.9f, 0.3f)};
+  TransportMaterials m;
+  m.kd = {vec3(0.7f, 0.2f, 0.1f), vec3(0.5f), vec3(0.1f, 0.9f, 0.3f), vec3(0.0f)};
+  m.ke = {vec3(0.0f), vec3(0.0f), vec3(0.0f), vec3(4.0f, 2.0f, 1.0f)};
   dvec3 expect(0.0);
   for (int s = 0; s < 6000; ++s) {
     const int page = s % 3;
@@ -41,53 +47,135 @@ TEST(Transport, RowEqualsTheSumOfBilinearLookups) {
       expect += albedo * w * sample;
     } else {
       const int group = s % 3;
-      b.AddSample(page, uv, w, group, kd[group]);
-      expect += dvec3(kd[group]) * w * sample;
+      b.AddSample(page, uv, w, group);
+      expect += dvec3(m.kd[group]) * w * sample;
     }
   }
+  // The emitter (material 3): 30% of its unoccluded weight visible, exact form factor 0.02 in
+  // two triangles: direct = Ke x 0.02 x 0.3.
+  b.AddEmitterPixel(3, 0.01, false);
+  b.AddEmitterPixel(3, 0.02, true);
+  b.AddEmitterPixel(3, 0.0133333333333333, true);
+  b.AddFormFactor(3, 0.015);
+  b.AddFormFactor(3, 0.005);
+  b.AddBackface(0.125);
   const TransportRowView row = b.Finish();
   EXPECT_EQ(row.segment_count, 4u);  // rgb + three materials
-  EXPECT_TRUE(row.segments[0].rgb);
-  const vec3 constant(0.25f, 0.5f, 0.125f);
-  const GatherValue v = ApplyTransport(constant, 0.0f, row, lm);
-  for (int c = 0; c < 3; ++c)
-    EXPECT_NEAR(v.h[c], expect[c] + constant[c], 1e-5 * (expect[c] + constant[c])) << c;
+  EXPECT_TRUE(row.segments[0].rgb());
+  ASSERT_EQ(row.emitter_count, 1u);
+  EXPECT_EQ(row.emitters[0].material, 3u);
+  EXPECT_EQ(row.backface, 0.125f);
+  const GatherValue v = ApplyTransport(row, lm, m);
+  for (int c = 0; c < 3; ++c) {
+    const double direct = m.ke[3][c] * 0.02 * 0.3;
+    EXPECT_NEAR(v.h[c], expect[c] + direct, 1e-5 * (expect[c] + direct)) << c;
+  }
+  EXPECT_EQ(v.backface, 0.125f);
   // Within a segment each texel appears once.
   const TransportEntry* e = row.entries;
   for (uint32_t s = 0; s < row.segment_count; ++s) {
-    if (row.segments[s].rgb) continue;
+    if (row.segments[s].rgb()) continue;
     std::vector<int> seen(lm.texels.size(), 0);
     for (uint32_t k = 0; k < row.segments[s].count; ++k, ++e) EXPECT_EQ(++seen[e->texel], 1);
   }
   // Clear() resets.
   b.Clear();
-  EXPECT_EQ(b.Finish().segment_count, 0u);
+  const TransportRowView cleared = b.Finish();
+  EXPECT_EQ(cleared.segment_count, 0u);
+  EXPECT_EQ(cleared.emitter_count, 0u);
+  EXPECT_EQ(cleared.backface, 0.0f);
+}
+
+// Two emitting materials of other colours: per channel (sum Ke F)(sum Ke V)/(sum Ke U), the
+// exact form factors of all emitters times their Ke-weighted visibility; without the
+// emitters-alone weights (U = 0) the plain hemicube's sum Ke V.
+TEST(Transport, DirectTermWeighsEachEmitterByItsKe) {
+  TransportRowBuilder b(4, 4, 1);
+  b.AddEmitterPixel(0, 0.04, false);  // material 0: fully visible
+  b.AddEmitterPixel(0, 0.04, true);
+  b.AddFormFactor(0, 0.05);
+  b.AddEmitterPixel(2, 0.01, false);  // material 2: a quarter visible
+  b.AddEmitterPixel(2, 0.04, true);
+  b.AddFormFactor(2, 0.03);
+  const TransportRow row = TransportRow::CopyOf(b.Finish());
+  ASSERT_EQ(row.emitters.size(), 2u);
+  TransportMaterials m;
+  m.kd.assign(3, vec3(0.5f));
+  m.ke = {vec3(10.0f, 0.0f, 1.0f), vec3(0.0f), vec3(1.0f, 0.0f, 10.0f)};
+  const vec3 d = TransportDirect(row.view(), m);
+  const double a[3] = {10 * 0.05 + 1 * 0.03, 0, 1 * 0.05 + 10 * 0.03};
+  const double v[3] = {10 * 0.04 + 1 * 0.01, 0, 1 * 0.04 + 10 * 0.01};
+  const double u[3] = {10 * 0.04 + 1 * 0.04, 0, 1 * 0.04 + 10 * 0.04};
+  EXPECT_NEAR(d.r, a[0] * v[0] / u[0], 1e-7);
+  EXPECT_EQ(d.g, 0.0f);
+  EXPECT_NEAR(d.b, a[2] * v[2] / u[2], 1e-7);
+  TransportRowBuilder plain(4, 4, 1);
+  plain.AddEmitterPixel(0, 0.04, false);
+  plain.AddEmitterPixel(2, 0.01, false);
+  const vec3 p = TransportDirect(plain.Finish(), m);
+  EXPECT_NEAR(p.r, 10 * 0.04 + 1 * 0.01, 1e-7);
+  EXPECT_NEAR(p.b, 1 * 0.04 + 10 * 0.01, 1e-7);
+}
+
+// Materials 0..2 untextured, 1 emitting.
+TransportMaterials ThreeMaterials(vec3 kd2, vec3 ke1) {
+  TransportMaterials m;
+  m.kd = {vec3(0.5f), vec3(0.2f), kd2};
+  m.ke = {vec3(0.0f), ke1, vec3(0.0f)};
+  return m;
 }
 
 TEST(Transport, StoreKeepsRowsWithinTheBudgetAndAppliesThemExactly) {
   const Lightmap lm = RandomLightmap(16, 16, 1, 3);
   TransportRowBuilder b(16, 16, 1);
-  b.AddSample(0, vec2(0.3f, 0.6f), 0.5, 2, vec3(0.5f, 0.25f, 0.125f));
+  b.AddSample(0, vec2(0.3f, 0.6f), 0.5, 2);
   b.AddRgbSample(0, vec2(0.9f, 0.1f), dvec3(0.1, 0.2, 0.3));
+  b.AddEmitterPixel(1, 0.1, false);
+  b.AddBackface(0.25);
   const TransportRow row = TransportRow::CopyOf(b.Finish());
   EXPECT_EQ(row.entries.size(), 4u);
   EXPECT_EQ(row.rgb_entries.size(), 4u);
   EXPECT_EQ(TransportStore::RowBytes(row.view()),
-            static_cast<int64_t>(2 * sizeof(TransportSegment) + 4 * 8 + 4 * 16));
-  const int64_t base = TransportStore(10, 1 << 20).bytes();  // the per-texel index
-  // Room for two rows (their entries, segments and 48-byte index records).
-  TransportStore store(10, base + 2 * (TransportStore::RowBytes(row.view()) + 48));
+            static_cast<int64_t>(2 * sizeof(TransportSegment) + 4 * 8 + 4 * 16 + 16));
+  const TransportMaterials m = ThreeMaterials(vec3(0.5f, 0.25f, 0.125f), vec3(2.0f));
+  const int64_t base = TransportStore(10, 1 << 20, m).bytes();  // the per-texel index
+  // Room for two rows (their entries, segments, emitters and 48-byte index records).
+  TransportStore store(10, base + 2 * (TransportStore::RowBytes(row.view()) + 48), m);
   EXPECT_FALSE(store.Has(3));
-  ASSERT_TRUE(store.Add(3, vec3(1.0f), 0.25f, row.view()));
-  ASSERT_TRUE(store.Add(7, vec3(0.0f), 0.0f, row.view()));
-  EXPECT_FALSE(store.Add(8, vec3(0.0f), 0.0f, row.view())) << "over the budget";
+  ASSERT_TRUE(store.Add(3, row.view()));
+  ASSERT_TRUE(store.Add(7, row.view()));
+  EXPECT_FALSE(store.Add(8, row.view())) << "over the budget";
   EXPECT_FALSE(store.Has(8));
   EXPECT_EQ(store.rows(), 2);
   EXPECT_EQ(store.entries(), 16);
   const GatherValue kept = store.Apply(3, lm);
-  const GatherValue fresh = ApplyTransport(vec3(1.0f), 0.25f, row.view(), lm);
+  const GatherValue fresh = ApplyTransport(row.view(), lm, m);
   EXPECT_EQ(kept.h, fresh.h);  // bit for bit: a kept row and a re-captured one agree
   EXPECT_EQ(kept.backface, 0.25f);
+}
+
+// Relight: the same kept rows with another Kd and Ke give what the row gives with them,
+// which is the hand-computed value of the new materials (rows do not hold Kd or Ke).
+TEST(Transport, RelitStoreAppliesItsRowsWithTheNewMaterials) {
+  const Lightmap lm = RandomLightmap(16, 16, 1, 4);
+  TransportRowBuilder b(16, 16, 1);
+  const vec2 at(0.4f, 0.7f);
+  b.AddSample(0, at, 0.5, 2);
+  b.AddEmitterPixel(1, 0.1, false);
+  const TransportRow row = TransportRow::CopyOf(b.Finish());
+  const TransportMaterials before = ThreeMaterials(vec3(0.5f), vec3(1.0f));
+  const TransportMaterials after = ThreeMaterials(vec3(0.1f, 0.6f, 0.3f), vec3(3.0f, 2.0f, 0.0f));
+  TransportStore store(4, 1 << 20, before);
+  ASSERT_TRUE(store.Add(1, row.view()));
+  store.SetMaterials(after);
+  const GatherValue relit = store.Apply(1, lm);
+  EXPECT_EQ(relit.h, ApplyTransport(row.view(), lm, after).h);
+  const vec3 sample = lm.Sample(0, at);
+  for (int c = 0; c < 3; ++c) {
+    const double expect = after.kd[2][c] * 0.5 * sample[c] + after.ke[1][c] * 0.1;
+    EXPECT_NEAR(relit.h[c], expect, 1e-6 * (1 + expect)) << c;
+  }
+  EXPECT_NE(relit.h, ApplyTransport(row.view(), lm, before).h);
 }
 
 TEST(Transport, ReservedRowsFilledOutOfOrderOnThreadsApplyAsAddedOnes) {
@@ -97,17 +185,19 @@ TEST(Transport, ReservedRowsFilledOutOfOrderOnThreadsApplyAsAddedOnes) {
   for (int r = 0; r < 6; ++r) {
     b.Clear();
     for (int k = 0; k <= r; ++k)
-      b.AddSample(0, vec2(0.05f + 0.15f * k, 0.9f - 0.1f * r), 0.1 * (k + 1), k % 2,
-                  vec3(0.5f, 0.25f, 0.125f * (k + 1)));
+      b.AddSample(0, vec2(0.05f + 0.15f * k, 0.9f - 0.1f * r), 0.1 * (k + 1), k % 2 == 0 ? 0 : 2);
+    b.AddEmitterPixel(1, 0.1 * r, false);
+    b.AddBackface(0.01 * r);
     rows.push_back(TransportRow::CopyOf(b.Finish()));
   }
   // Room for rows 0..3 only: Reserve decides in order, whatever order the fills come in.
-  int64_t need = TransportStore(6, 1 << 20).bytes();
+  const TransportMaterials m = ThreeMaterials(vec3(0.5f, 0.25f, 0.125f), vec3(1.0f));
+  int64_t need = TransportStore(6, 1 << 20, m).bytes();
   for (int r = 0; r < 4; ++r) need += TransportStore::RowBytes(rows[r].view()) + 48;
-  TransportStore added(6, need), reserved(6, need);
+  TransportStore added(6, need, m), reserved(6, need, m);
   for (int r = 0; r < 6; ++r) {
-    const bool a = added.Add(r, vec3(0.1f * r), 0.01f * r, rows[r].view());
-    const bool v = reserved.Reserve(r, vec3(0.1f * r), 0.01f * r, rows[r].view());
+    const bool a = added.Add(r, rows[r].view());
+    const bool v = reserved.Reserve(r, rows[r].view());
     EXPECT_EQ(a, v) << "row " << r;
     EXPECT_EQ(v, r < 4) << "row " << r;
   }
@@ -121,7 +211,83 @@ TEST(Transport, ReservedRowsFilledOutOfOrderOnThreadsApplyAsAddedOnes) {
     const GatherValue x = reserved.Apply(r, lm), y = added.Apply(r, lm);
     EXPECT_EQ(x.h, y.h) << "row " << r;
     EXPECT_EQ(x.backface, y.backface);
-    EXPECT_NE(x.h, vec3(0.1f * r)) << "the row's entries were applied, not only its constant";
+    EXPECT_NE(x.h, vec3(0.1f * r)) << "the row's entries were applied, not only its direct term";
+  }
+}
+
+// What rows depend on changes the key; what they do not (untextured Kd, Ke, the solve's
+// settings) keeps it.
+TEST(Transport, KeyChangesWithWhatRowsDependOnOnly) {
+  auto loaded = LoadScene(std::string(RAD_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.obj");
+  ASSERT_TRUE(loaded.ok()) << loaded.status();
+  const Scene scene = *loaded;
+  AtlasOptions ao;
+  ao.texel_size = 40;
+  auto atlas = BuildAtlas(scene, ao);
+  ASSERT_TRUE(atlas.ok()) << atlas.status();
+  BakeSettings bs;
+  bs.texel_size = 40;
+  bs.hemicube_resolution = 32;
+  const std::string key = TransportKey(scene, *atlas, bs);
+  EXPECT_EQ(key.size(), 64u);
+  EXPECT_EQ(TransportKey(scene, *atlas, bs), key);
+  int light = -1, wall = -1;
+  for (size_t m = 0; m < scene.materials.size(); ++m)
+    (scene.materials[m].Emissive() ? light : wall) = static_cast<int>(m);
+  ASSERT_GE(light, 0);
+  ASSERT_GE(wall, 0);
+  {  // relight: colours and intensities
+    Scene s = scene;
+    s.materials[light].ke *= vec3(0.5f, 1.0f, 2.0f);
+    s.materials[wall].kd = vec3(0.1f, 0.7f, 0.2f);
+    BakeSettings other = bs;
+    other.tolerance = 1e-4;
+    other.max_passes = 3;
+    other.adaptive_step = 1;
+    other.transport_memory_mb = 1;
+    EXPECT_EQ(TransportKey(s, *atlas, other), key);
+  }
+  {
+    BakeSettings other = bs;
+    other.hemicube_resolution = 64;
+    EXPECT_NE(TransportKey(scene, *atlas, other), key) << "hemicube resolution";
+  }
+  {
+    Scene s = scene;
+    s.positions[0].x += 1e-3f;
+    EXPECT_NE(TransportKey(s, *atlas, bs), key) << "geometry";
+  }
+  {
+    Scene s = scene;
+    s.materials[wall].ke = vec3(1.0f);
+    EXPECT_NE(TransportKey(s, *atlas, bs), key) << "a new emitter";
+  }
+  {
+    Scene s = scene;
+    s.materials[wall].kd = vec3(0.0f);
+    EXPECT_NE(TransportKey(s, *atlas, bs), key) << "a black material (its pixels keep no entries)";
+  }
+  {
+    Scene s = scene;
+    Texture t;
+    t.width = t.height = 2;
+    t.texels.assign(4, vec3(0.5f));
+    s.textures.push_back(t);
+    s.materials[wall].kd_texture = 0;
+    const std::string textured = TransportKey(s, *atlas, bs);
+    EXPECT_NE(textured, key) << "a texture";
+    s.materials[wall].kd *= 0.5f;
+    EXPECT_NE(TransportKey(s, *atlas, bs), textured) << "a textured material's Kd is in its rows";
+    s.materials[wall].kd *= 2.0f;
+    s.textures[0].texels[3] = vec3(0.25f);
+    EXPECT_NE(TransportKey(s, *atlas, bs), textured) << "the texture's texels";
+  }
+  {
+    AtlasOptions finer = ao;
+    finer.texel_size = 30;
+    auto other = BuildAtlas(scene, finer);
+    ASSERT_TRUE(other.ok());
+    EXPECT_NE(TransportKey(scene, *other, bs), key) << "the atlas";
   }
 }
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <future>
 
+#include "absl/strings/str_cat.h"
 #include "core/util/clock.h"
 #include "worker/bake/gl_gatherer.h"
 
@@ -33,43 +34,44 @@ void GlGatherer::ReadCapture(int count, CaptureBuffers* b) {
   }
 }
 
-void GlGatherer::BuildRow(const CaptureBuffers& b, int k, TransportRowBuilder* builder,
-                          double* r) const {
+void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& point,
+                          TransportRowBuilder* builder) const {
   const int n = opt_.hemicube_resolution;
   const size_t per = static_cast<size_t>(3 * n) * n;
   builder->Clear();
-  std::fill(r, r + 12, 0.0);
   const uint32_t* code = b.code.data() + static_cast<size_t>(k) * per * (emitter_half_ ? 2 : 1);
   const float* uv = b.uv.data() + static_cast<size_t>(k) * per * 2;
   const float* alb = textured_ ? b.albedo.data() + static_cast<size_t>(k) * per * 4 : nullptr;
   for (size_t p = 0; p < per; ++p) {
     const uint32_t c = code[p];
     if (c == 0) continue;  // nothing
-    const double w = weights_[p];
+    const double w = weights_[p] / weight_sum_;
     if (c == kBackFace) {
-      r[3] += w;
+      builder->AddBackface(w);
       continue;
     }
     const uint32_t page = (c - 1) % 256, mat = (c - 1) / 256;
-    const vec3& ke = mat_ke_[mat];
-    if (ke != vec3(0.0f))
-      for (int ch = 0; ch < 3; ++ch) r[4 + ch] += w * ke[ch];
-    const double wp = w / weight_sum_;
+    if (mat_emissive_[mat]) builder->AddEmitterPixel(static_cast<int>(mat), w, false);
     const vec2 at(uv[2 * p], uv[2 * p + 1]);
     if (alb && mat_textured_[mat]) {
       const dvec3 albedo(alb[4 * p], alb[4 * p + 1], alb[4 * p + 2]);
-      if (albedo != dvec3(0.0)) builder->AddRgbSample(static_cast<int>(page), at, albedo * wp);
-    } else if (mat_kd_[mat] != vec3(0.0f)) {
-      builder->AddSample(static_cast<int>(page), at, wp, static_cast<int>(mat), mat_kd_[mat]);
+      if (albedo != dvec3(0.0)) builder->AddRgbSample(static_cast<int>(page), at, albedo * w);
+    } else if (!mat_black_[mat]) {
+      builder->AddSample(static_cast<int>(page), at, w, static_cast<int>(mat));
     }
   }
-  if (!emitter_half_) return;
-  // The emitters alone: the unoccluded emitter radiance of the direct term's visibility.
-  for (size_t p = 0; p < per; ++p) {
-    const uint32_t c = code[per + p];
-    if (c == 0) continue;
-    const vec3& ke = mat_ke_[(c - 1) / 256];
-    for (int ch = 0; ch < 3; ++ch) r[8 + ch] += static_cast<double>(weights_[p]) * ke[ch];
+  if (emitter_half_) {
+    // The emitters alone: the unoccluded emitter weight of the direct term's visibility.
+    for (size_t p = 0; p < per; ++p)
+      if (const uint32_t c = code[per + p]; c != 0)
+        builder->AddEmitterPixel(static_cast<int>((c - 1) / 256), weights_[p] / weight_sum_,
+                                 true);
+  }
+  if (stats_.analytic_direct) {
+    thread_local std::vector<double> ff;
+    direct_->FormFactors(point, &ff);
+    for (size_t i = 0; i < ff.size(); ++i)
+      if (ff[i] > 0) builder->AddFormFactor(static_cast<int>(direct_->emitter_material(i)), ff[i]);
   }
 }
 
@@ -79,22 +81,17 @@ void GlGatherer::CompleteCapture(const std::vector<GatherPoint>& points,
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<TransportRow>& rows = capture_rows_;
   rows.resize(count);  // capacity reused from batch to batch
-  std::vector<vec3> constant(count);
-  std::vector<float> backface(count);
   ParallelFor(static_cast<size_t>(count), [&](size_t k, int thread) {
-    double r[12];
-    BuildRow(buffers, static_cast<int>(k), builders_[thread].get(), r);
-    constant[k] = DirectTerm(points[which[base + k]], r);
-    backface[k] = static_cast<float>(r[3] / weight_sum_);
+    const size_t i = which[base + k];
+    BuildRow(buffers, static_cast<int>(k), points[i], builders_[thread].get());
     rows[k].Assign(builders_[thread]->Finish());
-    (*out)[which[base + k]] = ApplyTransport(constant[k], backface[k], rows[k].view(), lightmap_);
+    (*out)[i] = ApplyTransport(rows[k].view(), lightmap_, store_->materials());
   });
   // Which rows are kept is decided in point order; the copies run on all cores.
   std::vector<uint8_t> keep(count, 0);
   for (int k = 0; k < count; ++k) {
     const uint32_t id = points[which[base + k]].texel;
-    keep[k] = id != GatherPoint::kNoTexel && id < atlas_texels_ &&
-              store_->Reserve(id, constant[k], backface[k], rows[k].view());
+    keep[k] = id != GatherPoint::kNoTexel && id < atlas_texels_ && store_->Reserve(id, rows[k].view());
     ++(keep[k] ? stats_.rows_kept : stats_.rows_not_kept);
   }
   ParallelFor(static_cast<size_t>(count), [&](size_t k) {
@@ -135,6 +132,27 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
   if (!capture.empty()) stats_.capture_seconds += SecondsSince(t_capture);
   stats_.transport_bytes = store_->bytes();
   stats_.transport_entries = store_->entries();
+  return absl::OkStatus();
+}
+
+absl::Status GlGatherer::Relight(const Scene& scene) {
+  if (!transport_)
+    return absl::FailedPreconditionError("relight: this gatherer keeps no transport rows");
+  if (scene.materials.size() != mat_black_.size())
+    return absl::FailedPreconditionError(absl::StrCat("relight: the scene has ", scene.materials.size(),
+                                                      " materials, the rows ", mat_black_.size()));
+  for (size_t m = 0; m < scene.materials.size(); ++m) {
+    const Material& mat = scene.materials[m];
+    if (mat.Emissive() != static_cast<bool>(mat_emissive_[m]) ||
+        (mat.kd == vec3(0.0f)) != static_cast<bool>(mat_black_[m]) ||
+        (mat.kd_texture >= 0) != static_cast<bool>(mat_textured_[m]))
+      return absl::FailedPreconditionError(
+          absl::StrCat("relight: material ", m, " '", mat.name,
+                       "' changed whether it emits, is black or is textured"));
+  }
+  // Same emitting triangles (the geometry and the emissive set are unchanged), new Ke.
+  direct_ = std::make_unique<AnalyticDirectLight>(scene, opt_.max_analytic_emitters);
+  store_->SetMaterials(TransportMaterials::Of(scene));
   return absl::OkStatus();
 }
 

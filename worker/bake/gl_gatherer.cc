@@ -179,19 +179,6 @@ void GlGatherer::ReduceBatch(int count, std::vector<double>* results) {
                           static_cast<GLsizeiptr>(count) * 12 * sizeof(double), results->data());
 }
 
-vec3 GlGatherer::DirectTerm(const GatherPoint& p, const double* r) const {
-  const vec3 exact = stats_.analytic_direct ? direct_->At(p) : vec3(0.0f);
-  vec3 out;
-  for (int c = 0; c < 3; ++c) {
-    // Visible / unoccluded emitter radiance is the emitters' visibility; times the exact
-    // form factor it replaces the aliased hemicube estimate of the direct term.
-    const bool use_exact = stats_.analytic_direct && r[8 + c] > 0;
-    out[c] =
-        static_cast<float>(use_exact ? exact[c] * (r[4 + c] / r[8 + c]) : r[4 + c] / weight_sum_);
-  }
-  return out;
-}
-
 absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points,
                                 std::vector<GatherValue>* out) {
   out->assign(points.size(), GatherValue{});

@@ -105,6 +105,13 @@ class GlGatherer final : public Gatherer {
   bool UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) override;
   const GlGathererStats& stats() const { return stats_; }
   int64_t hemicubes_rendered() const override { return stats_.hemicubes; }
+  // Relight (transport mode): `scene` is the one the gatherer was made for with other
+  // materials, its TransportKey unchanged (untextured Kd and any Ke may differ). Kept rows
+  // apply with the new Kd and Ke from now on and captures use them; the direct term follows
+  // the new Ke. Nothing is rendered or uploaded (the capture draws codes, not colours; the
+  // albedo of textured materials is in the key). FAILED_PRECONDITION without transport or
+  // when a material changed whether it emits, is black or is textured.
+  absl::Status Relight(const Scene& scene);
 
  private:
   GlGatherer() = default;
@@ -133,16 +140,13 @@ class GlGatherer final : public Gatherer {
   void CompleteCapture(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                        size_t base, int count, const CaptureBuffers& buffers,
                        std::vector<GatherValue>* out);
-  // The direct term of a hemicube from its reduction (exact form factors x visibility).
-  vec3 DirectTerm(const GatherPoint& p, const double* r) const;
   absl::Status GatherShaded(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out);
   absl::Status GatherTransport(const std::vector<GatherPoint>& points,
                                std::vector<GatherValue>* out);
-  // Hemicube k of a capture: its row, and in r the 12 doubles of the shade mode's
-  // reduction (r[3] back faces, r[4..6] visible Ke, r[8..10] Ke of the emitters alone; sums of
-  // float weight x value in pixel order).
-  void BuildRow(const CaptureBuffers& buffers, int k, TransportRowBuilder* builder,
-                double* r) const;
+  // Hemicube k of a capture (at `point`) into `builder`: its entries, back faces, emitter
+  // weights (both halves) and exact emitter form factors, in pixel order.
+  void BuildRow(const CaptureBuffers& buffers, int k, const GatherPoint& point,
+                TransportRowBuilder* builder) const;
   // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i).
   void ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const;
   void ParallelFor(size_t n, const std::function<void(size_t)>& f) const;
@@ -181,8 +185,8 @@ class GlGatherer final : public Gatherer {
   std::vector<TransportRow> capture_rows_;  // CompleteCapture's rows, capacity reused
   std::vector<float> weights_;              // the weight map (3N x N), float
   bool textured_ = false;                   // some material has an albedo texture
-  std::vector<vec3> mat_kd_, mat_ke_;
-  std::vector<uint8_t> mat_textured_;
+  // Per material, what rows depend on (TransportKey): emits, Kd is black, is textured.
+  std::vector<uint8_t> mat_emissive_, mat_black_, mat_textured_;
   GlGathererStats stats_;
 };
 

@@ -114,16 +114,16 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   g->stats_.transport = g->transport_;
   if (g->transport_) {
     g->atlas_texels_ = atlas.texels.size();
-    g->store_ =
-        std::make_unique<TransportStore>(atlas.texels.size(), options.transport_memory_bytes);
+    g->store_ = std::make_unique<TransportStore>(atlas.texels.size(), options.transport_memory_bytes,
+                                                 TransportMaterials::Of(scene));
     // One row builder per thread (the GL calls stay on this thread; rows build on all cores).
     for (int t = 0; t < UsableCores(); ++t)
       g->builders_.push_back(std::make_unique<TransportRowBuilder>(std::max(1, atlas.page_width),
                                                                    std::max(1, atlas.page_height),
                                                                    std::max(1, atlas.page_count)));
     for (const Material& m : scene.materials) {
-      g->mat_kd_.push_back(m.kd);
-      g->mat_ke_.push_back(m.ke);
+      g->mat_emissive_.push_back(m.Emissive());
+      g->mat_black_.push_back(m.kd == vec3(0.0f));
       g->mat_textured_.push_back(m.kd_texture >= 0);
       g->textured_ |= m.kd_texture >= 0;
     }
