@@ -5,7 +5,7 @@ rad_library(rad_server
   SOURCES blob_service.cc job_store.cc job_progress.cc worker_registry.cc metrics.cc retention.cc
           render_service.cc grpc_services.cc metrics_http.cc
           planner/planner.cc planner/planner_state.cc planner/task_group.cc planner/analyse.cc
-          planner/bake_stage.cc planner/trace_stage.cc planner/write_stage.cc
+          planner/bake_stage.cc planner/transport_holders.cc planner/trace_stage.cc planner/write_stage.cc
   DEPS rad_rpc rad_rpc_tasks rad_bake_core rad_trace_core SQLite::SQLite3
        gRPC::grpc++_reflection spdlog::spdlog)
 

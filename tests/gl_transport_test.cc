@@ -1,6 +1,7 @@
 // Transport rows (core/bake/transport.h) on llvmpipe against the hemicube that shades every
 // pass: the same values to float rounding, untextured and textured; later passes render no
-// hemicube; the memory budget changes time, never values.
+// hemicube; the memory budget changes time, never values; a relight (other Ke and Kd, the
+// same rows) renders nothing and gives what a fresh bake of the edited scene gives.
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -117,6 +118,87 @@ TEST(Transport, MemoryBudgetChangesTimeNotValues) {
   EXPECT_EQ(std::memcmp(all.result.lightmap.texels.data(), some.result.lightmap.texels.data(),
                         all.result.lightmap.texels.size() * sizeof(vec3)),
             0);
+}
+
+// Mean relative L1 difference of two bakes (all channels), as the solve's error estimate.
+double RelativeL1(const SolveResult& a, const SolveResult& b) {
+  double d = 0, n = 0;
+  for (size_t i = 0; i < a.h.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      d += std::fabs(a.h[i][c] - b.h[i][c]);
+      n += std::fabs(b.h[i][c]);
+    }
+  return d / n;
+}
+
+// The Cornell box with its light's Ke scaled per channel and, with `walls`, the red and green
+// walls' albedo changed: what a user edits in the MTL between two bakes.
+Scene Edited(vec3 light, bool walls) {
+  Scene s = Cornell();
+  for (Material& m : s.materials) {
+    if (m.Emissive()) m.ke *= light;
+    if (walls && (m.kd.r > 2 * m.kd.g || m.kd.g > 2 * m.kd.r)) m.kd = vec3(m.kd.b, m.kd.r, m.kd.g);
+  }
+  return s;
+}
+
+// Relight on one gatherer: bake, then Relight to an edited scene and solve again. A texel's
+// value never depends on whether its row was kept, so the relit lightmap is bit-identical to a
+// fresh bake of the edited scene. A light dimmed by a power of two scales every value exactly,
+// so the adaptive grid and the stop rule decide alike and nothing is rendered; another colour
+// (the residual sums all channels) or other albedos may tip the grid's decision at a few
+// texels, which are captured.
+TEST(Transport, RelightRendersNothingAndMatchesAFreshBakeOfTheEditedScene) {
+  RAD_REQUIRE_GL();
+  BakeSettings bs = Settings(4096);
+  bs.tolerance = 1e-3;
+  bs.max_passes = 16;
+  bs.interpolation_threshold = 0.04;
+  bs.adaptive_step = 4;
+  auto prepared = PrepareBakeOf(Cornell(), bs);
+  ASSERT_TRUE(prepared.ok()) << prepared.status();
+  auto g = GlGatherer::Create(prepared->scene, prepared->atlas, GlGathererOptions::ForBake(bs));
+  ASSERT_TRUE(g.ok()) << g.status();
+  auto first = SolveRadiosity(prepared->scene, prepared->atlas, bs, g->get());
+  ASSERT_TRUE(first.ok()) << first.status();
+  const int64_t captured = (*g)->stats().hemicubes;
+  struct Edit {
+    const char* what;
+    vec3 light;
+    bool walls;
+  };
+  for (const Edit& e : {Edit{"light x 1/4", vec3(0.25f), false},
+                        Edit{"light x (1, 0.6, 0.3), walls", vec3(1.0f, 0.6f, 0.3f), true}}) {
+    auto edited = PrepareBakeOf(Edited(e.light, e.walls), bs);
+    ASSERT_TRUE(edited.ok());
+    ASSERT_EQ(TransportKey(edited->scene, edited->atlas, bs),
+              TransportKey(prepared->scene, prepared->atlas, bs));
+    ASSERT_TRUE((*g)->Relight(edited->scene).ok());
+    const int64_t before = (*g)->stats().hemicubes;
+    auto relit = SolveRadiosity(edited->scene, edited->atlas, bs, g->get());
+    ASSERT_TRUE(relit.ok()) << relit.status();
+    const int64_t rendered = (*g)->stats().hemicubes - before;
+    const Baked fresh = Bake(edited->scene, bs);
+    std::printf("relight (%s): %lld hemicubes rendered (first bake %lld), %zu passes\n", e.what,
+                static_cast<long long>(rendered), static_cast<long long>(captured),
+                relit->passes.size());
+    if (!e.walls) {
+      EXPECT_EQ(rendered, 0);
+      for (size_t i = 0; i < relit->h.size(); ++i)
+        ASSERT_EQ(relit->h[i], first->h[i] * e.light) << "texel " << i << ": linear in Ke";
+    }
+    EXPECT_LT(rendered, captured / 100);
+    ASSERT_EQ(relit->lightmap.texels.size(), fresh.result.lightmap.texels.size());
+    EXPECT_EQ(std::memcmp(relit->lightmap.texels.data(), fresh.result.lightmap.texels.data(),
+                          relit->lightmap.texels.size() * sizeof(vec3)),
+              0)
+        << "relit != fresh bake of the edited scene";
+    EXPECT_GT(RelativeL1(*first, fresh.result), 0.1) << "the edit shows";
+  }
+  // What rows depend on cannot be relit.
+  Scene emits = Cornell();
+  for (Material& m : emits.materials) m.ke = vec3(1.0f);
+  EXPECT_EQ((*g)->Relight(emits).code(), absl::StatusCode::kFailedPrecondition);
 }
 
 }  // namespace

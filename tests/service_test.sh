@@ -3,7 +3,9 @@
 # rad-tracer serve, rad): the service's image is bit-identical to a local bake + render and
 # with 1 or 3 workers; a worker killed with SIGKILL mid-bake and the server killed with
 # SIGKILL mid-job and restarted change nothing; cancel; two concurrent jobs; the bake cache;
-# bad input rejected at submit while the server keeps serving; tokens; TLS.
+# a relight (the same scene with another light colour reuses the bakers' transport rows and
+# equals a local bake of the edited scene); bad input rejected at submit while the server keeps
+# serving; tokens; TLS.
 # Usage: service_test.sh BUILD_BIN_DIR SOURCE_DIR
 set -u
 bin="$1"
@@ -57,9 +59,9 @@ start_workers() {  # start_workers N TAG: N bakers and N tracers
     pids+=($!)
   done
 }
-run_job() {  # run_job SPEC OUT: submit, watch, fetch; echoes the job id
+run_job() {  # run_job SPEC OUT [SCENE]: submit, watch, fetch; echoes the job id
   local id
-  id=$("$bin/rad" submit "$scene" --spec "$tmp/$1.json" --server "$addr" 2>"$tmp/submit.err" | tail -1)
+  id=$("$bin/rad" submit "${3:-$scene}" --spec "$tmp/$1.json" --server "$addr" 2>"$tmp/submit.err" | tail -1)
   "$bin/rad" watch "$id" --server "$addr" >/dev/null 2>"$tmp/watch.err" || { echo "watch failed: $(tail -2 "$tmp/watch.err")" >&2; }
   "$bin/rad" fetch "$id" --server "$addr" --out "$tmp/$2" 2>"$tmp/fetch.err"
   echo "$id"
@@ -139,6 +141,21 @@ check "two concurrent jobs both succeeded" test "$ra$rb" = 00
 "$bin/rad" fetch "$ida" --server "$addr" --out "$tmp/ja" 2>/dev/null
 "$bin/rad" fetch "$idb" --server "$addr" --out "$tmp/jb" 2>/dev/null
 check "concurrent jobs: both images right" bash -c "idiff -fail 0 -warn 0 '$tmp/j1/image.exr' '$tmp/ja/image.exr' >/dev/null && idiff -fail 0 -warn 0 '$tmp/j1/image.exr' '$tmp/jb/image.exr' >/dev/null"
+
+# --- Relight: the same geometry with another light colour. The bakers still hold the rows of
+# the jobs above (same transport key): they apply them with the new Ke instead of rendering.
+mkdir -p "$tmp/relit"
+cp "$scene" "$tmp/relit/"
+sed 's/^Ke 17 12 4$/Ke 6 12 17/' "$src/scenes/cornell_box/cornell_box.mtl" > "$tmp/relit/cornell_box.mtl"
+"$bin/rad-baker" bake "$tmp/relit/cornell_box.obj" --spec "$tmp/s1.json" --out "$tmp/local_relit" >/dev/null 2>&1
+idr=$(run_job s1 jr "$tmp/relit/cornell_box.obj")
+rr=$(rendered "$tmp/jr/report.json")
+echo "relight: $rr hemicubes rendered (the first bake: $r1)"
+check "relight: the report names the job whose rows were reused" python3 -c "import json,sys; t=json.load(open(sys.argv[1]))['transport']; sys.exit(0 if t['reused_from'] in sys.argv[2:] else 1)" "$tmp/jr/report.json" "$ida" "$idb"
+check "relight: said in the skip decisions" grep -q 'transport reused from job' "$tmp/jr/report.json"
+check "relight: under 1% of the hemicubes of a bake" test "$((100 * rr))" -le "$r1"
+check "relight: lightmap == local bake of the edited scene, bit for bit" same_image "$tmp/local_relit/lightmaps/page_000.exr" "$tmp/jr/lightmaps/page_000.exr"
+check "relight: the light colour shows" bash -c "! same_image '$tmp/j1/lightmaps/page_000.exr' '$tmp/jr/lightmaps/page_000.exr'"
 
 # --- SIGTERM to a worker: it stops leasing, closes its session, exits 0.
 term=$(pgrep -f "rad-tracer serve --server $addr --cache-dir $tmp/cache/tb-2")

@@ -54,6 +54,7 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
       {"capture_seconds", in.renderer.capture_seconds},
       {"capture_gl_seconds", in.renderer.capture_gl_seconds},
       {"capture_row_seconds", in.renderer.capture_row_seconds},
+      {"reused_from", in.renderer.transport_reused_from},
       {"counted", in.renderer.transport_counted}};
   json passes = json::array();
   for (const PassStats& p : solve.passes)

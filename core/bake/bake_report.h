@@ -29,6 +29,8 @@ struct BakeRendererInfo {
   // Wall time of the captures in all, of their GL part and of their row building (the two
   // overlap).
   double capture_seconds = 0, capture_gl_seconds = 0, capture_row_seconds = 0;
+  // Relight: the job whose transport rows the gatherers reused (empty: they captured their own).
+  std::string transport_reused_from;
 };
 
 struct BakeReportInputs {

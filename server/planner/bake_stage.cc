@@ -10,6 +10,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/bake/bake_report.h"
 #include "core/bake/direct_light.h"
+#include "core/bake/transport.h"
 #include "core/util/clock.h"
 #include "rpc/convert.h"
 #include "rpc/task_codec.h"
@@ -88,12 +89,9 @@ class TaskGatherer final : public Gatherer {
     if (!results.ok()) return results.status();
     // The worker that gathered a point keeps its row: later tasks of it wait for that worker.
     for (size_t i = 0, first = 0; i < affinity.done_by.size(); first += counts[i], ++i)
-      for (size_t k = first; k < first + counts[i]; ++k) {
-        const uint32_t id = points[k].texel;
-        if (id == GatherPoint::kNoTexel) continue;
-        if (id >= holder_.size()) holder_.resize(id + 1);
-        holder_[id] = affinity.done_by[i];
-      }
+      for (size_t k = first; k < first + counts[i]; ++k)
+        if (points[k].texel != GatherPoint::kNoTexel && !affinity.done_by[i].empty())
+          holders_.Set(points[k].texel, affinity.done_by[i]);
     out->clear();
     out->reserve(points.size());
     for (size_t i = 0; i < results->size(); ++i) {
@@ -117,6 +115,8 @@ class TaskGatherer final : public Gatherer {
       counted_.capture_seconds += r.capture_seconds();
       counted_.capture_gl_seconds += r.capture_gl_seconds();
       counted_.capture_row_seconds += r.capture_row_seconds();
+      if (counted_.transport_reused_from.empty())
+        counted_.transport_reused_from = r.transport_reused_from();
     }
     return absl::OkStatus();
   }
@@ -126,17 +126,21 @@ class TaskGatherer final : public Gatherer {
     return direct_.Evaluate(points, out);
   }
   int64_t hemicubes_rendered() const override { return rendered_; }
-  // What the bakers counted (chunks, transport rows), summed over the tasks; GL names empty.
+  // What the bakers counted (chunks, transport rows), summed over the tasks; GL names empty;
+  // the first task's (in task order) transport_reused_from.
   const BakeRendererInfo& counted() const { return counted_; }
+  // Relight: the bakers that held an earlier bake's rows of the same transport key, so the
+  // first pass's tasks go to them.
+  void SeedHolders(TexelHolders h) { holders_ = std::move(h); }
+  // Who holds which rows now, for later bakes of the same transport key.
+  TexelHolders TakeHolders() { return std::move(holders_); }
 
  private:
   // The worker holding the rows of most of points[first, first + n) ("" when none is known).
   std::string Holder(const std::vector<GatherPoint>& points, size_t first, size_t n) const {
     std::map<std::string, size_t> votes;
-    for (size_t k = first; k < first + n; ++k) {
-      const uint32_t id = points[k].texel;
-      if (id < holder_.size() && !holder_[id].empty()) ++votes[holder_[id]];
-    }
+    for (size_t k = first; k < first + n; ++k)
+      if (const std::string* w = holders_.At(points[k].texel)) ++votes[*w];
     std::string best;
     size_t most = 0;
     for (const auto& [worker, count] : votes)
@@ -157,7 +161,7 @@ class TaskGatherer final : public Gatherer {
   BakeRendererInfo counted_{.transport_counted = true};
   // Per atlas texel: the worker that last gathered it (soft state: lost on a restart, which
   // costs captures, never values).
-  std::vector<std::string> holder_;
+  TexelHolders holders_;
 };
 
 // A finished bake with the same key whose files are all still stored.
@@ -178,6 +182,14 @@ bool ReuseCachedBake(const StageEnv& env, JobPlan* plan) {
   env.board->Update(plan->job_id, [](JobProgressBoard::Entry* e) { e->bake_cached = true; });
   spdlog::info("event=bake_cached job={} from={}", plan->job_id, cached->id);
   return true;
+}
+
+// The skip note of a relit bake (`rendered` < 0: not known, after a restart).
+std::string RelightNote(const std::string& from, int64_t rendered) {
+  std::string note = absl::StrCat("bake: transport reused from job ", from,
+                                  " (same geometry, atlas and gather settings; other materials)");
+  if (rendered >= 0) absl::StrAppend(&note, ": ", rendered, " hemicubes rendered");
+  return note;
 }
 
 // The solve's progress after each pass: pass, residual, estimated error, ETA.
@@ -230,6 +242,14 @@ absl::Status Bake(const StageEnv& env, JobPlan* plan) {
   }
   TaskGatherer gatherer(env, plan->job_id, *ctx_digest, bake.scene, plan->state.gather_bakers(),
                         &plan->cursor);
+  // Relight: an earlier bake with this transport key left rows on some bakers.
+  const std::string transport_key =
+      bs.transport_memory_mb > 0 ? TransportKey(bake.scene, bake.atlas, bs) : "";
+  if (!transport_key.empty())
+    if (auto held = env.transport->Find(transport_key)) {
+      spdlog::info("event=transport_holders job={} from={}", plan->job_id, held->job);
+      gatherer.SeedHolders(*std::move(held));
+    }
   SolveOptions so;
   std::vector<double> pass_seconds;
   so.on_pass = [&](const PassStats& ps) { ReportPass(env, plan->job_id, bs, ps, &pass_seconds); };
@@ -238,6 +258,17 @@ absl::Status Bake(const StageEnv& env, JobPlan* plan) {
   auto solve = SolveRadiosity(bake.scene, bake.atlas, bs, &gatherer, so);
   if (!solve.ok()) return solve.status();
   const double bake_seconds = SecondsSince(t_bake);
+  if (!transport_key.empty()) {
+    TexelHolders holders = gatherer.TakeHolders();
+    holders.job = plan->job_id;
+    env.transport->Put(transport_key, std::move(holders));
+  }
+  const std::string& reused = gatherer.counted().transport_reused_from;
+  if (!reused.empty()) {
+    plan->state.set_transport_reused_from(reused);
+    plan->skipped.push_back(RelightNote(reused, solve->total_rendered));
+    env.Progress(plan->job_id, [&](pb::Progress* p) { p->add_skipped(plan->skipped.back()); });
+  }
   env.Progress(plan->job_id, [](pb::Progress* p) { p->set_stage("write"); });
 
   const fs::path bake_dir = fs::path(plan->dir) / "bake";
@@ -283,6 +314,8 @@ absl::Status RunBakeStage(const StageEnv& env, JobPlan* plan) {
   if (plan->state.has_bake()) {  // done before a restart
     if (!plan->state.bake_cached_from().empty())
       env.board->Update(plan->job_id, [](JobProgressBoard::Entry* e) { e->bake_cached = true; });
+    if (!plan->state.transport_reused_from().empty())
+      plan->skipped.push_back(RelightNote(plan->state.transport_reused_from(), -1));
   } else {
     if (!ReuseCachedBake(env, plan))
       if (auto st = Bake(env, plan); !st.ok()) return st;

@@ -20,7 +20,9 @@ namespace rad {
 class Planner {
  public:
   Planner(StageEnv env, JobDurations* durations, int max_running_jobs)
-      : env_(std::move(env)), durations_(durations), max_running_(max_running_jobs) {}
+      : env_(std::move(env)), durations_(durations), max_running_(max_running_jobs) {
+    if (env_.transport == nullptr) env_.transport = &transport_;
+  }
   ~Planner() { Stop(); }
 
   // Queues unfinished jobs for planning and starts planners while slots are free (all are
@@ -38,6 +40,7 @@ class Planner {
   absl::Status Plan(const std::string& job_id);
 
   StageEnv env_;
+  TransportHolders transport_;  // env_.transport unless the caller gave one
   JobDurations* durations_;
   int max_running_;
   std::mutex mu_;  // guards the containers below

@@ -22,6 +22,7 @@
 #include "server/job_progress.h"
 #include "server/job_store.h"
 #include "server/metrics.h"
+#include "server/planner/transport_holders.h"
 #include "server/worker_registry.h"
 
 namespace rad {
@@ -32,6 +33,7 @@ struct StageEnv {
   JobProgressBoard* board = nullptr;
   WorkerRegistry* workers = nullptr;
   ServiceCounters* counters = nullptr;
+  TransportHolders* transport = nullptr;  // which baker holds which rows, across jobs
   std::string data_dir;
   SceneLimits limits;  // confine_to_directory set
   const std::atomic<bool>* stopping = nullptr;
