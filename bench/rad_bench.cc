@@ -6,10 +6,10 @@
 //     against the closed-form direct light) and on an analytic case (the inside of a sphere,
 //     closed-form mean), then measures the adaptive-sampling speed-up and the peak memory of a
 //     2048 x 2048 lightmap. Writes DIR/bake.csv, DIR/bake_pareto.png, DIR/bake_summary.json.
-//     It also runs bake-transport (bake_transport.csv/.png, summary "transport").
-//   rad-bench bake-transport [--out DIR] [--reference EXR] [--quick] [--gpu N]   re-gathering every
-//   pass
-//     vs transport rows at N = 32/64/128 and two texel sizes (bench/transport_bench.h)
+//     It also runs bake-transport (bake_transport.csv/.png, summary "transport" and "relight").
+//   rad-bench bake-transport [--out DIR] [--reference EXR] [--quick] [--gpu N]
+//     re-gathering every pass vs transport rows at N = 32/64/128 and two texel sizes, and the
+//     relight of the demo's bake (bench/transport_bench.h)
 //   rad-bench bake-memory   one pass on a 2048 x 2048 lightmap, prints peak_memory_bytes=N
 //   rad-bench trace [--out DIR] [--quick]     glossy Cornell box: image time vs error against
 //     Cycles (bench/trace_sweep.cc)
@@ -339,6 +339,7 @@ int BakeTransport(const std::string& out_dir, const std::string& reference, bool
   summary["device"] = {{"gl_renderer", (*ctx)->renderer()}, {"cpu", CpuModel()}};
   summary["transport"] =
       Transport(*cornell, ReferenceBlocks(*cornell, reference, 8), quick, out_dir, device);
+  summary["relight"] = RelightBench(*cornell);
   std::ofstream(std::filesystem::path(out_dir) / "bake_transport.json") << summary.dump(2) << "\n";
   std::printf("wrote %s/bake_transport.csv, bake_transport.png, bake_transport.json\n",
               out_dir.c_str());
@@ -422,6 +423,7 @@ int Bake(const std::string& out_dir, const std::string& reference, bool quick,
                      {"error_vs_cycles", r.error_reference}});
   summary["cornell_pareto_front"] = front;
   summary["transport"] = Transport(*cornell, blocks, quick, out_dir, device);
+  summary["relight"] = RelightBench(*cornell);
   ctx->reset();
   summary["adaptive"] = AdaptiveSpeedup(cornell_path);
   // Peak memory of one pass on a 2048 x 2048 lightmap, in a fresh process.

@@ -3,11 +3,13 @@
 
 #include "bench/transport_bench.h"
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
 #include "core/bake/bake_pipeline.h"
 #include "core/scene/job_spec.h"
+#include "core/util/clock.h"
 
 namespace rad {
 namespace {
@@ -93,6 +95,58 @@ TransportBenchResult TransportBench(const Scene& cornell, const std::vector<Bloc
               st.capture_gl_seconds > 0 ? captured / st.capture_gl_seconds : 0.0}});
         out.rows.insert(out.rows.end(), rows.begin(), rows.end());
       }
+  return out;
+}
+
+json RelightBench(const Scene& cornell) {
+  json out = json::array();
+  auto resolved = ResolveJobSpec(radiosity::v1::JobSpec(), cornell.bounds);
+  if (!resolved.ok()) return out;
+  BakeSettings b = resolved->bake;
+  b.hemicube_resolution = 64;
+  b.tolerance = 1e-3;
+  auto bake = PrepareBakeOf(cornell, b);
+  if (!bake.ok()) return out;
+  auto g = GlGatherer::Create(bake->scene, bake->atlas, GlGathererOptions::ForBake(b));
+  if (!g.ok()) {
+    std::fprintf(stderr, "rad-bench: %s\n", std::string(g.status().message()).c_str());
+    return out;
+  }
+  Scene light = bake->scene, walls;
+  for (Material& m : light.materials) m.ke = vec3(m.ke.b, m.ke.g, m.ke.r);
+  walls = light;
+  for (Material& m : walls.materials)
+    if (m.kd.r > 2 * m.kd.g || m.kd.g > 2 * m.kd.r) m.kd = vec3(m.kd.g, m.kd.r, m.kd.b);
+  struct Case {
+    const char* what;
+    const Scene* scene;
+  };
+  for (const Case& c : {Case{"bake", &bake->scene}, Case{"relight: light colour", &light},
+                        Case{"relight: light colour and walls' albedo", &walls}}) {
+    if (c.scene != &bake->scene)
+      if (auto st = (*g)->Relight(*c.scene); !st.ok()) {
+        std::fprintf(stderr, "rad-bench: %s\n", std::string(st.message()).c_str());
+        return out;
+      }
+    const int64_t before = (*g)->stats().hemicubes;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto solved = SolveRadiosity(*c.scene, bake->atlas, b, g->get());
+    const double seconds = SecondsSince(t0);
+    if (!solved.ok()) {
+      std::fprintf(stderr, "rad-bench: %s\n", std::string(solved.status().message()).c_str());
+      return out;
+    }
+    const int64_t rendered = (*g)->stats().hemicubes - before;
+    std::printf("relight %s: seconds=%.3f passes=%zu hemicubes_rendered=%lld\n", c.what, seconds,
+                solved->passes.size(), static_cast<long long>(rendered));
+    std::fflush(stdout);
+    out.push_back({{"case", c.what},
+                   {"texels", bake->atlas.texels.size()},
+                   {"hemicube_resolution", b.hemicube_resolution},
+                   {"seconds", seconds},
+                   {"passes", solved->passes.size()},
+                   {"hemicubes_rendered", rendered}});
+  }
   return out;
 }
 

@@ -33,4 +33,10 @@ struct TransportBenchResult {
 TransportBenchResult TransportBench(const Scene& cornell, const std::vector<Block>& blocks,
                                     bool quick);
 
+// Relight on the demo's settings (default texel size, N = 64, tolerance 1e-3): the bake, then
+// the same gatherer relit (GlGatherer::Relight) to the light's colour with red and blue
+// swapped, then also the red and green walls' albedo swapped; seconds of each solve, passes,
+// hemicubes rendered. Needs a current GL context.
+nlohmann::json RelightBench(const Scene& cornell);
+
 }  // namespace rad
