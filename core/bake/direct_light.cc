@@ -11,7 +11,8 @@ AnalyticDirectLight::AnalyticDirectLight(const Scene& scene, int max_emitters) {
     if (!m.Emissive()) continue;
     emitters_.push_back({{dvec3(scene.positions[3 * t]), dvec3(scene.positions[3 * t + 1]),
                           dvec3(scene.positions[3 * t + 2])},
-                         m.ke, scene.material[t]});
+                         m.ke,
+                         scene.material[t]});
   }
   enabled_ = static_cast<int>(emitters_.size()) <= max_emitters;
 }

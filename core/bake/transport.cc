@@ -38,7 +38,9 @@ void TransportRowBuilder::AddEmitterPixel(int material, double w, bool unocclude
   (unoccluded ? e.unoccluded : e.visible) += w;
 }
 
-void TransportRowBuilder::AddFormFactor(int material, double f) { Emitter(material).form_factor += f; }
+void TransportRowBuilder::AddFormFactor(int material, double f) {
+  Emitter(material).form_factor += f;
+}
 
 TransportRowBuilder::Key& TransportRowBuilder::Touch(uint32_t texel, int group) {
   int32_t k = slot_[texel];
@@ -178,10 +180,9 @@ void TransportRow::Assign(const TransportRowView& v) {
 }
 
 TransportRowView TransportRow::view() const {
-  return {segments.data(), static_cast<uint32_t>(segments.size()),
-          entries.data(),  rgb_entries.data(),
-          emitters.data(), static_cast<uint32_t>(emitters.size()),
-          backface};
+  return {
+      segments.data(), static_cast<uint32_t>(segments.size()), entries.data(), rgb_entries.data(),
+      emitters.data(), static_cast<uint32_t>(emitters.size()), backface};
 }
 
 vec3 TransportDirect(const TransportRowView& row, const TransportMaterials& m) {
@@ -329,7 +330,8 @@ std::string TransportKey(const Scene& scene, const Atlas& atlas, const BakeSetti
     put_i64(static_cast<int64_t>(v.size()));
     if (!v.empty()) put(v.data(), v.size() * sizeof(v[0]));
   };
-  const std::string version = std::string("rad transport 1\n") + RAD_VERSION + "\n" + RAD_GIT_COMMIT;
+  const std::string version =
+      std::string("rad transport 1\n") + RAD_VERSION + "\n" + RAD_GIT_COMMIT;
   put(version.data(), version.size());
   put_i64(bake.hemicube_resolution);
   put_vector(scene.positions);

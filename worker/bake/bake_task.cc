@@ -52,8 +52,8 @@ absl::Status BakeTaskHandler::LoadContext(const pb::Task& task, const BlobFetche
       spdlog::info("event=transport_reused job={} from={} rows={}", task.job_id(), ctx_->job_id,
                    c->gatherer->stats().rows_kept);
     } else {
-      spdlog::warn("event=relight_refused job={} from={} error=\"{}\"", task.job_id(),
-                   ctx_->job_id, std::string(st.message()));
+      spdlog::warn("event=relight_refused job={} from={} error=\"{}\"", task.job_id(), ctx_->job_id,
+                   std::string(st.message()));
     }
   }
   // The old gatherer's GL objects go before the new one's are made.

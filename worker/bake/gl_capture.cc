@@ -64,8 +64,7 @@ void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& poi
     // The emitters alone: the unoccluded emitter weight of the direct term's visibility.
     for (size_t p = 0; p < per; ++p)
       if (const uint32_t c = code[per + p]; c != 0)
-        builder->AddEmitterPixel(static_cast<int>((c - 1) / 256), weights_[p] / weight_sum_,
-                                 true);
+        builder->AddEmitterPixel(static_cast<int>((c - 1) / 256), weights_[p] / weight_sum_, true);
   }
   if (stats_.analytic_direct) {
     thread_local std::vector<double> ff;
@@ -91,7 +90,8 @@ void GlGatherer::CompleteCapture(const std::vector<GatherPoint>& points,
   std::vector<uint8_t> keep(count, 0);
   for (int k = 0; k < count; ++k) {
     const uint32_t id = points[which[base + k]].texel;
-    keep[k] = id != GatherPoint::kNoTexel && id < atlas_texels_ && store_->Reserve(id, rows[k].view());
+    keep[k] =
+        id != GatherPoint::kNoTexel && id < atlas_texels_ && store_->Reserve(id, rows[k].view());
     ++(keep[k] ? stats_.rows_kept : stats_.rows_not_kept);
   }
   ParallelFor(static_cast<size_t>(count), [&](size_t k) {
@@ -139,7 +139,8 @@ absl::Status GlGatherer::Relight(const Scene& scene) {
   if (!transport_)
     return absl::FailedPreconditionError("relight: this gatherer keeps no transport rows");
   if (scene.materials.size() != mat_black_.size())
-    return absl::FailedPreconditionError(absl::StrCat("relight: the scene has ", scene.materials.size(),
+    return absl::FailedPreconditionError(absl::StrCat("relight: the scene has ",
+                                                      scene.materials.size(),
                                                       " materials, the rows ", mat_black_.size()));
   for (size_t m = 0; m < scene.materials.size(); ++m) {
     const Material& mat = scene.materials[m];

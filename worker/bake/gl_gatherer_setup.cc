@@ -114,8 +114,8 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   g->stats_.transport = g->transport_;
   if (g->transport_) {
     g->atlas_texels_ = atlas.texels.size();
-    g->store_ = std::make_unique<TransportStore>(atlas.texels.size(), options.transport_memory_bytes,
-                                                 TransportMaterials::Of(scene));
+    g->store_ = std::make_unique<TransportStore>(
+        atlas.texels.size(), options.transport_memory_bytes, TransportMaterials::Of(scene));
     // One row builder per thread (the GL calls stay on this thread; rows build on all cores).
     for (int t = 0; t < UsableCores(); ++t)
       g->builders_.push_back(std::make_unique<TransportRowBuilder>(std::max(1, atlas.page_width),
