@@ -103,6 +103,16 @@ TEST(RenderService, RejectsBadSubmissionsNamingTheField) {
   r.mutable_files()->RemoveLast();  // the MTL (with the emitter) is not submitted
   EXPECT_EQ(code(r).code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(code(r).message().find("must be submitted"), std::string::npos) << code(r);
+  // A material library outside the job's directory, named as tinyobjloader unescapes it
+  // (another job's input; the client's name check bypassed).
+  for (const char* lib : {"mtllib ..\\/..\\/..\\/..\\/job-1\\/input\\/m.mtl\n",
+                          "mtllib\t../../../../job-1/input/m.mtl\n"}) {
+    r = Request(s.get());
+    *r.mutable_files(0)->mutable_digest() = ToProto(*s->blobs()->Put(lib + std::string(kObj)));
+    EXPECT_EQ(code(r).code(), absl::StatusCode::kInvalidArgument) << lib << code(r);
+    EXPECT_NE(code(r).message().find("outside the scene's directory"), std::string::npos)
+        << code(r);
+  }
   r = Request(s.get());
   r.mutable_spec()->mutable_image()->set_width(0);
   EXPECT_NE(code(r).message().find("image.width"), std::string::npos) << code(r);

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include <tiny_obj_loader.h>
 
@@ -22,27 +23,67 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// reads their values but not whether they were given (Pr 0 is a valid mirror).
-// The material library names an OBJ file references (as written).
-std::vector<std::string> MtlLibs(const std::string& obj_path) {
-  std::ifstream obj(obj_path);
-  std::string line;
-  std::vector<std::string> libs;
-  while (std::getline(obj, line)) {
-    absl::string_view l = absl::StripLeadingAsciiWhitespace(line);
-    if (!absl::ConsumePrefix(&l, "mtllib")) continue;
-    for (absl::string_view f : absl::StrSplit(l, ' ', absl::SkipWhitespace()))
-      libs.emplace_back(absl::StripTrailingAsciiWhitespace(f));
-  }
-  return libs;
-}
+// tinyobjloader's material reader: checks the exact library name tinyobjloader parsed (its
+// own splitting, one separator after `mtllib`, '\\' escapes; a scan of the OBJ text would check
+// another name) before opening it: inside the scene's directory where the limits confine
+// references, a regular file (not a device or a FIFO: no endless reads), at most
+// limits.max_file_bytes. Keeps the texts it read (for the Pr/Pm scan) and the first error.
+class CheckedMtlReader final : public tinyobj::MaterialReader {
+ public:
+  CheckedMtlReader(std::string obj_path, std::string dir, const SceneLimits& limits)
+      : obj_path_(std::move(obj_path)), dir_(std::move(dir)), limits_(limits) {}
 
-std::set<std::string> PbrMaterialNames(const std::string& obj_path) {
+  bool operator()(const std::string& name, std::vector<tinyobj::material_t>* materials,
+                  std::map<std::string, int>* material_map, std::string* warn,
+                  std::string* err) override {
+    if (!status_.ok()) return false;
+    status_ = Read(name);
+    if (!status_.ok()) return false;
+    std::istringstream in(texts_.back());
+    tinyobj::LoadMtl(material_map, materials, &in, warn, err);
+    return true;
+  }
+  const absl::Status& status() const { return status_; }
+  const std::vector<std::string>& texts() const { return texts_; }
+
+ private:
+  absl::Status Read(const std::string& name) {
+    const std::string what = absl::StrCat(obj_path_, ": mtllib");
+    if (limits_.confine_to_directory)
+      if (auto st = CheckConfined(dir_, name, what); !st.ok()) return st;
+    const fs::path path = fs::path(dir_) / name;
+    std::error_code ec;
+    const fs::file_status st = fs::status(path, ec);
+    if (ec || !fs::exists(st))
+      return absl::NotFoundError(
+          absl::StrCat(what, " '", name, "': ", path.string(), " not found"));
+    if (!fs::is_regular_file(st))
+      return absl::InvalidArgumentError(absl::StrCat(what, " '", name, "' is not a regular file"));
+    const uintmax_t size = fs::file_size(path, ec);
+    if (ec || size > limits_.max_file_bytes)
+      return absl::ResourceExhaustedError(
+          absl::StrCat(what, " '", name, "': larger than ", limits_.max_file_bytes, " bytes"));
+    std::ifstream f(path, std::ios::binary);
+    std::string text(size, '\0');
+    f.read(text.data(), static_cast<std::streamsize>(size));
+    if (!f) return absl::DataLossError(absl::StrCat(what, " '", name, "': read error"));
+    texts_.push_back(std::move(text));
+    return absl::OkStatus();
+  }
+
+  std::string obj_path_, dir_;
+  SceneLimits limits_;
+  absl::Status status_;
+  std::vector<std::string> texts_;
+};
+
+// The materials of MTL texts that use the PBR extension (Pr or Pm): tinyobjloader reads their
+// values but not whether they were given (Pr 0 is a valid mirror).
+std::set<std::string> PbrMaterialNames(const std::vector<std::string>& mtl_texts) {
   std::set<std::string> names;
   std::string line;
-  for (const std::string& name : MtlLibs(obj_path)) {
-    const std::string lib = (fs::path(obj_path).parent_path() / name).string();
-    std::ifstream mtl(lib);
+  for (const std::string& text : mtl_texts) {
+    std::istringstream mtl(text);
     std::string current;
     while (std::getline(mtl, line)) {
       absl::string_view l = absl::StripAsciiWhitespace(line);
@@ -132,25 +173,26 @@ absl::Status PrescanObj(const std::string& path, const SceneLimits& limits) {
 absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* scene) {
   if (auto st = PrescanObj(path, limits); !st.ok()) return st;
   const std::string dir = fs::path(path).parent_path().string();
-  if (limits.confine_to_directory)
-    for (const std::string& lib : MtlLibs(path))
-      if (auto st = CheckConfined(dir, lib, absl::StrCat(path, ": mtllib")); !st.ok()) return st;
-  tinyobj::ObjReaderConfig config;
-  config.triangulate = true;
-  config.vertex_color = false;
-  config.mtl_search_path = dir.empty() ? "./" : dir + "/";
-  tinyobj::ObjReader reader;
-  if (!reader.ParseFromFile(path, config))
-    return absl::InvalidArgumentError(absl::StrCat(path, ": ", reader.Error()));
-  // tinyobjloader reports a missing material library only as a warning; emitters live there.
-  for (absl::string_view w : absl::StrSplit(reader.Warning(), '\n')) {
+  std::ifstream obj(path);
+  if (!obj) return absl::NotFoundError(absl::StrCat(path, ": cannot open"));
+  CheckedMtlReader mtl_reader(path, dir, limits);
+  tinyobj::attrib_t attrib;
+  std::vector<tinyobj::shape_t> shapes;
+  std::vector<tinyobj::material_t> materials;
+  std::string warn, err;
+  const bool parsed = tinyobj::LoadObj(&attrib, &shapes, &materials, &warn, &err, &obj, &mtl_reader,
+                                       /*triangulate=*/true,
+                                       /*default_vcols_fallback=*/false);
+  // The library check first: tinyobjloader goes on with default materials after a refusal.
+  if (!mtl_reader.status().ok()) return mtl_reader.status();
+  if (!parsed) return absl::InvalidArgumentError(absl::StrCat(path, ": ", err));
+  for (absl::string_view w : absl::StrSplit(warn, '\n')) {
     if (w.empty()) continue;
     if (absl::StrContains(w, "not found")) return absl::NotFoundError(absl::StrCat(path, ": ", w));
     scene->warnings.push_back(absl::StrCat(path, ": ", w));
   }
-  const tinyobj::attrib_t& attrib = reader.GetAttrib();
-  const std::set<std::string> pbr_materials = PbrMaterialNames(path);
-  for (const tinyobj::material_t& m : reader.GetMaterials()) {
+  const std::set<std::string> pbr_materials = PbrMaterialNames(mtl_reader.texts());
+  for (const tinyobj::material_t& m : materials) {
     Material mat;
     mat.name = m.name;
     mat.kd = vec3(m.diffuse[0], m.diffuse[1], m.diffuse[2]);
@@ -183,7 +225,7 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
   }
   const uint32_t default_material = static_cast<uint32_t>(scene->materials.size());
   bool used_default = false;
-  for (const tinyobj::shape_t& shape : reader.GetShapes()) {
+  for (const tinyobj::shape_t& shape : shapes) {
     const auto& mesh = shape.mesh;
     for (size_t f = 0; f < mesh.num_face_vertices.size(); ++f) {
       RAD_CHECK_EQ(static_cast<int>(mesh.num_face_vertices[f]), 3);

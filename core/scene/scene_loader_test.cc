@@ -122,6 +122,34 @@ TEST_F(SceneLoader, BadObjInputsNameFileAndLine) {
   ExpectError((fs::path(Dir()) / "absent.obj").string(), C::kNotFound, {"absent.obj"});
 }
 
+// The material library tinyobjloader opens is the name it parsed (one separator after
+// `mtllib`, '\' escapes), so that is the name checked: the escaped and tab forms that a scan
+// of the OBJ text would have read as other names are refused under confinement, and a
+// library that is not a regular file (an endless read) is refused everywhere.
+TEST_F(SceneLoader, MaterialLibrariesAreCheckedUnderTheNameTheParserOpens) {
+  const fs::path outside = fs::path(Dir()).parent_path() / "secret_mtllib_test.mtl";
+  ASSERT_TRUE(WriteFileBytes(outside.string(), kMtl).ok());
+  const std::string tri = "usemtl white\nv 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  SceneLimits confined;
+  confined.confine_to_directory = true;
+  const std::string escaped = Write("escaped.obj", "mtllib ..\\/secret_mtllib_test.mtl\n" + tri);
+  ExpectError(escaped, absl::StatusCode::kInvalidArgument,
+              {"escaped.obj: mtllib", "outside the scene's directory"}, confined);
+  EXPECT_TRUE(LoadScene(escaped).ok()) << "unconfined (local tools): the same file loads";
+  ExpectError(Write("tab.obj", "mtllib\t../secret_mtllib_test.mtl\n" + tri),
+              absl::StatusCode::kInvalidArgument, {"outside the scene's directory"}, confined);
+  ExpectError(Write("device.obj", "mtllib /dev/zero\n" + tri), absl::StatusCode::kInvalidArgument,
+              {"'/dev/zero' is not a regular file"});
+  ExpectError(
+      Write("device2.obj", "mtllib ..\\/..\\/..\\/..\\/..\\/..\\/..\\/..\\/dev\\/zero\n" + tri),
+      absl::StatusCode::kInvalidArgument, {"outside the scene's directory"}, confined);
+  // Inside the directory, with an escaped space in the name, under confinement: loads.
+  Write("my lib.mtl", kMtl);
+  auto ok = LoadScene(Write("spaced.obj", "mtllib my\\ lib.mtl\n" + tri), confined);
+  ASSERT_TRUE(ok.ok()) << ok.status();
+  EXPECT_EQ(ok->materials[ok->material[0]].kd, vec3(0.5f));
+}
+
 TEST_F(SceneLoader, DegenerateTrianglesAreDroppedAndCounted) {
   auto s = LoadScene(Write("somedegen.obj",
                            Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 2 0 0\nf 1 2 3\nf 1 2 4\nf 3 3 3\n")));
