@@ -1,5 +1,6 @@
 #include "rpc/task_codec.h"
 
+#include <cmath>
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
@@ -169,6 +170,58 @@ absl::StatusOr<TileResult> FromProto(const radiosity::v1::TraceTileResult& m,
   std::memcpy(r.variance.data(), m.variance().data(), m.variance().size());
   r.stats = FromProto(m.stats());
   return r;
+}
+
+absl::Status ValidateGatherResult(const std::string& payload, const std::string& result) {
+  radiosity::v1::GatherTask task;
+  if (!task.ParseFromString(payload))
+    return absl::InvalidArgumentError("gather task does not parse");
+  auto points = UnpackPoints(task.points());
+  if (!points.ok()) return points.status();
+  radiosity::v1::GatherResult r;
+  if (!r.ParseFromString(result)) return absl::InvalidArgumentError("gather result does not parse");
+  auto values = UnpackValues(r.values(), points->size());
+  if (!values.ok()) return values.status();
+  for (size_t i = 0; i < values->size(); ++i) {
+    const GatherValue& v = (*values)[i];
+    const bool h_ok = std::isfinite(v.h.r) && std::isfinite(v.h.g) && std::isfinite(v.h.b) &&
+                      v.h.r >= 0 && v.h.g >= 0 && v.h.b >= 0;
+    if (!h_ok || !(v.backface >= 0 && v.backface <= 1 + 1e-5f))
+      return absl::InvalidArgumentError(absl::StrCat("gather result value ", i, " (H ", v.h.r, " ",
+                                                     v.h.g, " ", v.h.b, ", back faces ", v.backface,
+                                                     ") is not finite, negative or out of range"));
+  }
+  for (const int64_t c :
+       {r.chunks_drawn(), r.chunks_culled(), r.hemicubes_rendered(), r.rows_kept(),
+        r.rows_not_kept(), r.rows_applied(), r.transport_bytes(), r.transport_entries()})
+    if (c < 0) return absl::InvalidArgumentError("gather result: a negative count");
+  for (const double t : {r.capture_seconds(), r.capture_gl_seconds(), r.capture_row_seconds()})
+    if (!(t >= 0 && std::isfinite(t)))
+      return absl::InvalidArgumentError("gather result: a negative or non-finite time");
+  return absl::OkStatus();
+}
+
+absl::Status ValidateTraceTileResult(const std::string& payload, const std::string& result) {
+  radiosity::v1::TraceTileTask task;
+  if (!task.ParseFromString(payload))
+    return absl::InvalidArgumentError("trace tile task does not parse");
+  radiosity::v1::TraceTileResult r;
+  if (!r.ParseFromString(result))
+    return absl::InvalidArgumentError("trace tile result does not parse");
+  TileRect rect{task.x0(), task.y0(), task.width(), task.height()};
+  auto tile = FromProto(r, rect);
+  if (!tile.ok()) return tile.status();
+  for (size_t i = 0; i < tile->rgb.size(); ++i) {
+    const vec3& c = tile->rgb[i];
+    const float var = tile->variance[i];
+    if (!(std::isfinite(c.r) && std::isfinite(c.g) && std::isfinite(c.b) && c.r >= 0 && c.g >= 0 &&
+          c.b >= 0 && std::isfinite(var) && var >= 0))
+      return absl::InvalidArgumentError(
+          absl::StrCat("tile result pixel ", i, " is not finite or negative"));
+  }
+  if (!(std::isfinite(r.seconds()) && r.seconds() >= 0))
+    return absl::InvalidArgumentError("tile result: a negative or non-finite time");
+  return absl::OkStatus();
 }
 
 }  // namespace rad

@@ -32,4 +32,12 @@ radiosity::v1::TraceTileResult ToProto(const TileResult& r, double seconds);
 // INVALID_ARGUMENT unless the result holds exactly rect's pixels.
 absl::StatusOr<TileResult> FromProto(const radiosity::v1::TraceTileResult& m, const TileRect& rect);
 
+// A worker's result checked against its task before the server records it (a broken GPU or
+// a buggy or hostile worker must not bring a NaN into the solve, the image or the bake cache):
+// INVALID_ARGUMENT, saying what is wrong, unless the result parses and holds exactly the
+// task's points (pixels), every value finite, radiance >= 0, back-face fractions in [0, 1],
+// variances >= 0 and counts >= 0. `payload` is the task's (GatherTask, TraceTileTask).
+absl::Status ValidateGatherResult(const std::string& payload, const std::string& result);
+absl::Status ValidateTraceTileResult(const std::string& payload, const std::string& result);
+
 }  // namespace rad

@@ -74,6 +74,8 @@ std::string MetricsText(const MetricsInputs& in) {
       {"rad_tasks_retried_total", &c.retried, "Failed tasks queued again for another attempt."},
       {"rad_tasks_handed_back_total", &c.handed_back,
        "Tasks handed back by stopping workers (retried, no attempt used)."},
+      {"rad_results_rejected_total", &c.rejected,
+       "Task results refused as malformed or not finite (a failed attempt, retried)."},
       {"rad_leases_expired_total", &c.expired, "Leases that expired without heartbeat (retried)."},
       {"rad_leases_released_total", &c.released,
        "Leases returned when a worker's session ended (retried)."},

@@ -15,7 +15,7 @@ namespace rad {
 
 struct ServiceCounters {
   std::atomic<int64_t> leased{0}, completed{0}, failed{0}, retried{0}, handed_back{0}, expired{0},
-      released{0}, hemicubes{0}, rays{0};
+      released{0}, hemicubes{0}, rays{0}, rejected{0};
 };
 
 // Submission-to-end time of finished jobs, by final state.

@@ -20,6 +20,7 @@
 #include <gtest/gtest.h>
 
 #include "rpc/convert.h"
+#include "rpc/task_codec.h"
 #include "server/grpc_services.h"
 #include "server/metrics_http.h"
 #include "testing/noop_jobs.h"
@@ -158,6 +159,61 @@ TEST(RenderService, PinsABakeToOneGlRendererAndSkipsFailingWorkers) {
   EXPECT_EQ(failed.state(), pb::JOB_STATE_FAILED);
   EXPECT_NE(failed.error().find("failed 3 times"), std::string::npos) << failed.error();
   EXPECT_NE(failed.error().find("driver crash"), std::string::npos) << failed.error();
+  s->Shutdown();
+}
+
+// A result that does not hold the task's points, or holds a NaN, is the worker's failed
+// attempt: not recorded, the task goes to another worker; a valid result is recorded.
+TEST(RenderService, RejectsMalformedOrNonFiniteResultsAsFailedAttempts) {
+  ServiceOptions o;
+  o.data_dir = DataDir("reject");
+  o.max_attempts = 3;
+  auto s = *RenderService::Create(o);
+  s->Start();
+  auto job = *s->Submit(Request(s.get()));
+  const std::string a = *s->workers()->Connect(Baker("r"));
+  const std::string b = *s->workers()->Connect(Baker("r"));
+  const std::string c = *s->workers()->Connect(Baker("r"));
+  auto result = [](const pb::Task& t, float h, int extra_points) {
+    const size_t n = UnpackPoints(t.gather().points())->size() + extra_points;
+    std::vector<GatherValue> v(n);
+    for (GatherValue& x : v) x.h = vec3(h);
+    pb::GatherResult r;
+    r.set_values(PackValues(v));
+    return r.SerializeAsString();
+  };
+  auto complete = [&](const std::string& w, const pb::Task& t, const std::string& r) {
+    auto accepted = s->workers()->Complete(w, {{job.id(), t.task_id(), w, r}});
+    EXPECT_TRUE(accepted.ok()) << accepted.status();
+    return accepted.ok() && accepted->size() == 1 && (*accepted)[0];
+  };
+  auto first = LeaseSoon(s.get(), a);
+  ASSERT_EQ(first.size(), 1u);
+  EXPECT_FALSE(complete(a, first[0], result(first[0], std::nanf(""), 0))) << "NaN recorded";
+  auto second = LeaseSoon(s.get(), b);
+  ASSERT_EQ(second.size(), 1u);
+  EXPECT_EQ(second[0].task_id(), first[0].task_id()) << "the rejected task is queued again";
+  EXPECT_EQ(second[0].attempt(), 2);
+  EXPECT_FALSE(complete(b, second[0], result(second[0], 0.5f, 1))) << "a value too many recorded";
+  auto third = LeaseSoon(s.get(), c);
+  ASSERT_EQ(third.size(), 1u);
+  EXPECT_EQ(third[0].attempt(), 3);
+  EXPECT_FALSE(complete(c, third[0], result(third[0], -1.0f, 0))) << "negative H recorded";
+  // Three rejected attempts: the job fails, naming why.
+  for (int i = 0; i < 100 && s->GetJob(job.id())->state() != pb::JOB_STATE_FAILED; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const pb::Job failed = *s->GetJob(job.id());
+  EXPECT_EQ(failed.state(), pb::JOB_STATE_FAILED);
+  EXPECT_NE(failed.error().find("result rejected"), std::string::npos) << failed.error();
+  // A valid result is recorded.
+  auto job2 = *s->Submit(Request(s.get()));
+  const std::string d = *s->workers()->Connect(Baker("r"));
+  auto t = LeaseSoon(s.get(), d);
+  ASSERT_EQ(t.size(), 1u);
+  ASSERT_EQ(t[0].job_id(), job2.id());
+  auto ok = s->workers()->Complete(d, {{job2.id(), t[0].task_id(), d, result(t[0], 0.5f, 0)}});
+  ASSERT_TRUE(ok.ok());
+  EXPECT_TRUE((*ok)[0]);
   s->Shutdown();
 }
 

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/util/clock.h"
+#include "rpc/task_codec.h"
 #include "server/task_kinds.h"
 
 namespace rad {
@@ -143,8 +144,29 @@ absl::StatusOr<std::vector<bool>> WorkerRegistry::Complete(
     std::lock_guard<std::mutex> lock(mu_);
     if (!workers_.count(worker_id)) return NotConnected(worker_id);
   }
-  auto accepted = store_->CompleteBatch(done);
-  if (!accepted.ok()) return accepted.status();
+  // Results are checked against their tasks first: a rejected one is this worker's failed
+  // attempt (queued again for another worker, counted against this worker like any failure).
+  std::vector<JobStore::Completion> valid;
+  std::vector<int> slot(done.size(), -1);  // index in valid, or -1: rejected
+  for (size_t i = 0; i < done.size(); ++i) {
+    const absl::Status st = CheckResult(done[i]);
+    if (st.ok()) {
+      slot[i] = static_cast<int>(valid.size());
+      valid.push_back(done[i]);
+      continue;
+    }
+    spdlog::warn("event=result_rejected job={} task={} worker={} error=\"{}\"", done[i].job_id,
+                 done[i].task_id, worker_id, std::string(st.message()));
+    ++counters_->rejected;
+    (void)Fail(worker_id, done[i].job_id, done[i].task_id,
+               absl::StrCat("result rejected: ", st.message()), /*handed_back=*/false);
+  }
+  auto recorded = store_->CompleteBatch(valid);
+  if (!recorded.ok()) return recorded.status();
+  std::vector<bool> accepted_all(done.size(), false);
+  for (size_t i = 0; i < done.size(); ++i)
+    if (slot[i] >= 0) accepted_all[i] = (*recorded)[slot[i]];
+  absl::StatusOr<std::vector<bool>> accepted = std::move(accepted_all);
   int n = 0;
   for (bool a : *accepted) n += a;
   counters_->completed += n;
@@ -158,6 +180,16 @@ absl::StatusOr<std::vector<bool>> WorkerRegistry::Complete(
   }
   board_->Notify();
   return accepted;
+}
+
+absl::Status WorkerRegistry::CheckResult(const JobStore::Completion& c) {
+  auto task = store_->TasksRange(c.job_id, c.task_id, 1);
+  if (!task.ok() || task->empty()) return absl::OkStatus();  // CompleteBatch ignores it
+  const TaskRecord& t = task->front();
+  if (t.state != TaskState::kLeased || t.lease_owner != c.worker) return absl::OkStatus();
+  if (t.kind == kGatherTask) return ValidateGatherResult(t.payload, c.result);
+  if (t.kind == kTraceTileTask) return ValidateTraceTileResult(t.payload, c.result);
+  return absl::OkStatus();  // noop tasks have no result
 }
 
 absl::Status WorkerRegistry::Fail(const std::string& worker_id, const std::string& job_id,

@@ -38,6 +38,8 @@ class WorkerRegistry {
   absl::StatusOr<std::vector<radiosity::v1::Task>> Lease(const std::string& worker_id,
                                                          int max_tasks);
   absl::StatusOr<int> Heartbeat(const std::string& worker_id);
+  // Records results (JobStore::CompleteBatch) after checking each against its task
+  // (CheckResult): a result that fails is the worker's failed attempt (Fail) and not accepted.
   absl::StatusOr<std::vector<bool>> Complete(const std::string& worker_id,
                                              const std::vector<JobStore::Completion>& done);
   absl::Status Fail(const std::string& worker_id, const std::string& job_id, int64_t task_id,
@@ -60,6 +62,9 @@ class WorkerRegistry {
   void NotifyWork();
 
  private:
+  // A completion's result checked against its task (rpc/task_codec.h): OK for tasks not
+  // leased to the worker any more (CompleteBatch ignores those) and for noop tasks.
+  absl::Status CheckResult(const JobStore::Completion& c);
   struct Entry {
     radiosity::v1::ConnectRequest caps;
     double connected_at = 0;
