@@ -385,10 +385,23 @@ absl::StatusOr<int> JobStore::ExpireLeases(double now) {
   return static_cast<int>(expired.size());
 }
 
-absl::StatusOr<int> JobStore::ReleaseWorker(const std::string& worker) {
+absl::StatusOr<int> JobStore::ReleaseWorker(const std::string& worker, bool count_attempt) {
   std::lock_guard<std::mutex> lock(mu_);
   Transaction tx(db_);
   if (auto st = tx.Begun(); !st.ok()) return st;
+  if (!count_attempt) {
+    Stmt u(db_,
+           "UPDATE tasks SET state = 0, attempt = MAX(attempt - 1, 0), lease_owner = '', "
+           "lease_deadline = 0 WHERE state = 1 AND lease_owner = ?");
+    u.BindText(1, worker);
+    if (auto st = u.Run(); !st.ok()) return st;
+    const int n = sqlite3_changes(db_);
+    Stmt drop(db_, "UPDATE tasks SET prefer = '' WHERE state = 0 AND prefer = ?");
+    drop.BindText(1, worker);
+    if (auto st = drop.Run(); !st.ok()) return st;
+    if (auto st = tx.Commit(); !st.ok()) return st;
+    return n;
+  }
   Stmt q(db_, "SELECT job_id, task_id, attempt FROM tasks WHERE state = 1 AND lease_owner = ?");
   q.BindText(1, worker);
   std::vector<std::tuple<std::string, int64_t, int>> held;

@@ -111,7 +111,9 @@ class JobStore {
   // Leases past their deadline / of a worker that went away go back to the queue (or fail
   // when their attempts are used up). Returns how many.
   absl::StatusOr<int> ExpireLeases(double now);
-  absl::StatusOr<int> ReleaseWorker(const std::string& worker);
+  // `count_attempt` false: the leases go back as if never handed out (the server itself is
+  // stopping, not the worker failing).
+  absl::StatusOr<int> ReleaseWorker(const std::string& worker, bool count_attempt = true);
   // Cancels a job: its unfinished tasks are cancelled. NOT_FOUND for an unknown id;
   // FAILED_PRECONDITION if it already ended.
   absl::Status Cancel(const std::string& job_id);

@@ -85,6 +85,24 @@ TEST(JobStore, ExpiryAndWorkerLossRequeueUntilRetriesRunOut) {
   EXPECT_EQ(store->AddTasks(job.id, Tiles(1)).code(), absl::StatusCode::kFailedPrecondition);
 }
 
+// A session the stopping server itself ends gives its tasks back as if never leased, even
+// with one attempt allowed; the same loss from the worker's side uses the attempt.
+TEST(JobStore, ReleasingAWorkerWithoutCountingKeepsTheAttempts) {
+  auto store = *JobStore::Open(DbPath("release.db"), JobStore::Options{1});
+  auto job = *store->CreateJob(0, "spec");
+  ASSERT_TRUE(store->AddTasks(job.id, Tiles(2)).ok());
+  auto first = *store->Lease("w1", 2, 0.0, 10.0);
+  ASSERT_EQ(first.size(), 2u);
+  EXPECT_EQ(first[0].attempt, 1);
+  EXPECT_EQ(*store->ReleaseWorker("w1", /*count_attempt=*/false), 2);
+  EXPECT_NE(store->GetJob(job.id)->state, JobState::kFailed);
+  auto again = *store->Lease("w2", 2, 1.0, 10.0);
+  ASSERT_EQ(again.size(), 2u) << "queued again, offered to anyone";
+  EXPECT_EQ(again[0].attempt, 1) << "the released lease did not count";
+  EXPECT_EQ(*store->ReleaseWorker("w2"), 2);
+  EXPECT_EQ(store->GetJob(job.id)->state, JobState::kFailed) << "a counted loss uses the attempt";
+}
+
 TEST(JobStore, FailRequeuesThenFailsTheJob) {
   auto store = *JobStore::Open(DbPath("fail.db"), JobStore::Options{2});
   auto job = *store->CreateJob(0, "spec");

@@ -151,6 +151,7 @@ int main(int argc, char** argv) {
   std::signal(SIGPIPE, SIG_IGN);
   while (g_signal == 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   spdlog::info("event=shutdown signal={}", g_signal.load());
+  (*service)->BeginShutdown();  // the sessions the RPC stop ends cost their tasks nothing
   (*rpc)->Shutdown(grace);
   metrics_server.reset();
   (*service)->Shutdown();

@@ -92,7 +92,12 @@ void RenderService::Start() {
   background_ = std::thread([this] { BackgroundLoop(); });
 }
 
+void RenderService::BeginShutdown() {
+  if (workers_) workers_->BeginShutdown();
+}
+
 void RenderService::Shutdown() {
+  BeginShutdown();
   if (stopping_.exchange(true)) return;
   board_.Stop();
   if (background_.joinable()) background_.join();

@@ -61,6 +61,9 @@ class RenderService {
 
   // Resumes unfinished jobs, starts the lease-expiry and retention thread.
   void Start();
+  // Before the RPC server stops: no more leases, and the worker sessions its stop ends give
+  // their tasks back without using an attempt (WorkerRegistry::BeginShutdown).
+  void BeginShutdown();
   // Stops planners (jobs stay as they are in the store, to resume later) and threads.
   void Shutdown();
 

@@ -48,9 +48,12 @@ void WorkerRegistry::Disconnect(const std::string& worker_id) {
     std::lock_guard<std::mutex> lock(mu_);
     workers_.erase(worker_id);
   }
-  auto n = store_->ReleaseWorker(worker_id);
+  // A session the stopping server ends costs its tasks no attempt.
+  const bool stopping = stopping_.load();
+  auto n = store_->ReleaseWorker(worker_id, /*count_attempt=*/!stopping);
   if (n.ok()) counters_->released += *n;
-  spdlog::info("event=worker_disconnected worker={} released={}", worker_id, n.ok() ? *n : -1);
+  spdlog::info("event=worker_disconnected worker={} released={} server_stopping={}", worker_id,
+               n.ok() ? *n : -1, stopping);
   board_->Notify();
   if (n.ok() && *n > 0) NotifyWork();
 }
@@ -75,6 +78,7 @@ absl::StatusOr<std::vector<pb::Task>> WorkerRegistry::Lease(const std::string& w
   if (max_tasks < 1 || max_tasks > 256)
     return absl::InvalidArgumentError("max_tasks: must be in [1, 256]");
   std::lock_guard<std::mutex> lease_lock(lease_mu_);
+  if (stopping_) return std::vector<pb::Task>{};  // nothing new while the server stops
   pb::ConnectRequest caps;
   std::vector<std::string> skip;
   {

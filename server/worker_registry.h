@@ -4,6 +4,7 @@
 // JobStore; this holds what lasts only as long as a session. Thread-safe.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -33,6 +34,9 @@ class WorkerRegistry {
   absl::StatusOr<std::string> Connect(const radiosity::v1::ConnectRequest& req);
   // The session ended: its leases go back to the queue at once.
   void Disconnect(const std::string& worker_id);
+  // The server is stopping: no more leases, and the sessions that end from now on give their
+  // tasks back without using an attempt (a graceful restart costs no task anything).
+  void BeginShutdown() { stopping_ = true; }
 
   // NOT_FOUND for a worker that is not connected (every call below).
   absl::StatusOr<std::vector<radiosity::v1::Task>> Lease(const std::string& worker_id,
@@ -80,6 +84,7 @@ class WorkerRegistry {
   ServiceCounters* counters_;
   Options options_;
 
+  std::atomic<bool> stopping_{false};
   mutable std::mutex mu_;  // guards the maps below
   std::map<std::string, Entry> workers_;
   std::map<std::string, std::string> pinned_;                         // job -> GL renderer

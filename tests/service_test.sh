@@ -4,7 +4,7 @@
 # with 1 or 3 workers; a worker killed with SIGKILL mid-bake and the server killed with
 # SIGKILL mid-job and restarted change nothing; cancel; two concurrent jobs; the bake cache;
 # a relight (the same scene with another light colour reuses the bakers' transport rows and
-# equals a local bake of the edited scene); bad input rejected at submit while the server keeps
+# equals a local bake of the edited scene); a graceful server restart costs no attempt; bad input rejected at submit while the server keeps
 # serving; tokens; TLS.
 # Usage: service_test.sh BUILD_BIN_DIR SOURCE_DIR
 set -u
@@ -227,6 +227,29 @@ check "... handing the task back" grep -q "event=handed_back job=$ids task=[0-9]
 curl -s "http://$metrics/metrics" > "$tmp/metrics2.txt"
 check "the server re-queued it without using an attempt" bash -c "grep -q 'job=$ids .*handed_back=true.*now=queued' '$tmp/server.log' && grep -q '^rad_tasks_handed_back_total 1$' '$tmp/metrics2.txt' && grep -q '^rad_tasks_failed_total 0$' '$tmp/metrics2.txt'"
 "$bin/rad" cancel "$ids" --server "$addr" >/dev/null 2>&1
+kill "$server_pid"
+wait "$server_pid" 2>/dev/null
+
+# --- A graceful restart costs no task an attempt: with --max-attempts 1, SIGTERM to the server
+# while a baker holds a gather task, and a restart on the same data directory and port: the
+# task was given back uncounted and the job succeeds.
+printf '{"bake": {"texel_size": 20, "hemicube_resolution": 128}, "image": {"width": 32, "height": 32, "samples_per_pixel": 1}}' > "$tmp/graceful.json"
+start_server "$tmp/d5" 127.0.0.1:0 --max-attempts 1 --shutdown-grace-seconds 0.2 --metrics 127.0.0.1:0
+port5=${addr##*:}
+metrics=$(metrics_address "$tmp/server.log")
+start_workers 1 g
+idg=$("$bin/rad" submit "$scene" --spec "$tmp/graceful.json" --server "$addr" 2>/dev/null | tail -1)
+for _ in $(seq 1 600); do
+  curl -s "http://$metrics/metrics" | grep -q '^rad_tasks{kind="gather",state="leased"} 1$' && break
+  sleep 0.05
+done
+kill -TERM "$server_pid"
+wait "$server_pid"
+check "SIGTERM with a task leased: rad-server exits 0" test $? = 0
+check "... the baker's session gave its task back without using the attempt" grep -Eq "event=worker_disconnected .*released=1 server_stopping=true" "$tmp/server.log"
+start_server "$tmp/d5" "127.0.0.1:$port5" --max-attempts 1
+"$bin/rad" watch "$idg" --server "$addr" >/dev/null 2>"$tmp/watchg.err"
+check "after the graceful restart the job succeeds (max-attempts 1)" test $? = 0
 kill "$server_pid"
 wait "$server_pid" 2>/dev/null
 
