@@ -66,7 +66,13 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> Channel(const Global& g) {
     if (!t.ok()) return t.status();
     token = *t;
   }
-  return rad::MakeChannel(g.server, token, g.tls_ca, g.tls_name);
+  std::string ca;
+  if (!g.tls_ca.empty()) {
+    auto pem = rad::ReadCaFile(g.tls_ca);
+    if (!pem.ok()) return pem.status();
+    ca = *pem;
+  }
+  return rad::MakeChannel(g.server, token, ca, g.tls_name);
 }
 
 // Progress on a terminal: one rewritten line with a bar; otherwise a line per change (at most

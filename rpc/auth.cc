@@ -1,5 +1,8 @@
 #include "rpc/auth.h"
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+
 #include <fstream>
 
 #include <grpcpp/support/client_interceptor.h>
@@ -87,20 +90,45 @@ absl::StatusOr<std::string> ReadTokenFile(const std::string& path) {
 }
 
 bool IsLocalAddress(const std::string& a) {
-  return absl::StartsWith(a, "unix:") || absl::StartsWith(a, "127.") ||
-         absl::StartsWith(a, "localhost:") || absl::StartsWith(a, "[::1]:");
+  if (absl::StartsWith(a, "unix:")) return true;
+  // HOST:PORT or [IPV6]:PORT; the host must be "localhost" or a loopback IP literal (a name
+  // such as 127.evil.example resolves anywhere).
+  std::string host;
+  if (absl::StartsWith(a, "[")) {
+    const size_t close = a.find(']');
+    if (close == std::string::npos || a.compare(close + 1, 1, ":") != 0) return false;
+    host = a.substr(1, close - 1);
+  } else {
+    const size_t colon = a.rfind(':');
+    if (colon == std::string::npos || a.find(':') != colon) return false;
+    host = a.substr(0, colon);
+  }
+  if (host == "localhost") return true;
+  in_addr v4{};
+  if (inet_pton(AF_INET, host.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  if (inet_pton(AF_INET6, host.c_str(), &v6) == 1) return IN6_IS_ADDR_LOOPBACK(&v6);
+  return false;
+}
+
+absl::StatusOr<std::string> ReadCaFile(const std::string& path) {
+  auto pem = ReadFileBytes(path);
+  if (!pem.ok()) return absl::NotFoundError(absl::StrCat("--tls-ca ", pem.status().message()));
+  if (!absl::StrContains(*pem, "-----BEGIN CERTIFICATE-----"))
+    return absl::InvalidArgumentError(
+        absl::StrCat("--tls-ca ", path, ": no PEM certificate in it"));
+  return *pem;
 }
 
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, const std::string& token,
-                                           const std::string& ca_file,
-                                           const std::string& tls_name) {
+                                           const std::string& ca_pem, const std::string& tls_name) {
   std::shared_ptr<grpc::ChannelCredentials> creds;
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);
   args.SetMaxSendMessageSize(64 << 20);
-  if (!ca_file.empty()) {
+  if (!ca_pem.empty()) {
     grpc::SslCredentialsOptions o;
-    o.pem_root_certs = ReadFileBytes(ca_file).value_or("");
+    o.pem_root_certs = ca_pem;
     creds = grpc::SslCredentials(o);
     if (!tls_name.empty()) args.SetSslTargetNameOverride(tls_name);
   } else {

@@ -30,14 +30,20 @@ class Authorizer {
 // Reads a token file: INVALID_ARGUMENT for an empty or short token, NOT_FOUND for a missing file.
 absl::StatusOr<std::string> ReadTokenFile(const std::string& path);
 
-// Whether a listen address is a Unix socket or a loopback address (tokens optional there).
+// Whether a listen address is a Unix socket or a loopback address (tokens optional there):
+// "unix:PATH", or HOST:PORT / [HOST]:PORT whose host is "localhost", an IPv4 literal in
+// 127.0.0.0/8 or ::1. Host names (127.evil.example) are not loopback.
 bool IsLocalAddress(const std::string& address);
 
+// The PEM text of a --tls-ca file: NOT_FOUND when it cannot be read, INVALID_ARGUMENT when it
+// holds no certificate (never a silent fall-back to the system's roots).
+absl::StatusOr<std::string> ReadCaFile(const std::string& path);
+
 // A channel to `target` ("unix:PATH" or "HOST:PORT") that sends `token` (if not empty) with
-// every call; TLS when `ca_file` is not empty (the server's certificate must verify against
-// it; `tls_name` overrides the name checked).
+// every call; TLS when `ca_pem` (ReadCaFile) is not empty (the server's certificate must
+// verify against it; `tls_name` overrides the name checked).
 std::shared_ptr<grpc::Channel> MakeChannel(const std::string& target, const std::string& token,
-                                           const std::string& ca_file = "",
+                                           const std::string& ca_pem = "",
                                            const std::string& tls_name = "");
 
 }  // namespace rad

@@ -1,11 +1,18 @@
 #include "server/render_service.h"
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <random>
 
 #include <spdlog/spdlog.h>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "core/bake/bake_pipeline.h"
 #include "core/util/clock.h"
@@ -45,6 +52,23 @@ absl::StatusOr<std::unique_ptr<RenderService>> RenderService::Create(const Servi
   std::error_code ec;
   fs::create_directories(fs::path(o.data_dir) / "jobs", ec);
   if (ec) return absl::PermissionDeniedError(absl::StrCat(o.data_dir, ": ", ec.message()));
+  // One server per data directory: a second one would lease the same tasks and replay the
+  // same jobs. The lock goes with the process (and with this object).
+  const std::string lock_path = (fs::path(o.data_dir) / "lock").string();
+  s->lock_fd_ = open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  if (s->lock_fd_ < 0)
+    return absl::PermissionDeniedError(absl::StrCat(lock_path, ": ", std::strerror(errno)));
+  if (flock(s->lock_fd_, LOCK_EX | LOCK_NB) != 0) {
+    std::string holder(32, '\0');
+    const ssize_t n = pread(s->lock_fd_, holder.data(), holder.size(), 0);
+    holder.resize(n > 0 ? static_cast<size_t>(n) : 0);
+    return absl::FailedPreconditionError(
+        absl::StrCat(o.data_dir, " is in use by another rad-server (pid ",
+                     absl::StripAsciiWhitespace(holder), "); give each server its own --data"));
+  }
+  const std::string pid = absl::StrCat(getpid(), "\n");
+  if (ftruncate(s->lock_fd_, 0) != 0 || pwrite(s->lock_fd_, pid.data(), pid.size(), 0) < 0)
+    spdlog::warn("event=lock_file_unwritable path={}", lock_path);
   JobStore::Options jo;
   jo.max_attempts = o.max_attempts;
   auto store = JobStore::Open((fs::path(o.data_dir) / "jobs.sqlite").string(), jo);
@@ -71,7 +95,10 @@ absl::StatusOr<std::unique_ptr<RenderService>> RenderService::Create(const Servi
   return s;
 }
 
-RenderService::~RenderService() { Shutdown(); }
+RenderService::~RenderService() {
+  Shutdown();
+  if (lock_fd_ >= 0) close(lock_fd_);  // releases the data directory's lock
+}
 
 void RenderService::Start() {
   if (auto n = store_->ReleaseAllLeases(); n.ok() && *n > 0)

@@ -107,6 +107,7 @@ class RenderService {
   std::unique_ptr<Planner> planner_;
   std::atomic<bool> stopping_{false};
   std::thread background_;
+  int lock_fd_ = -1;  // DATA/lock, flock'ed while this service lives
 };
 
 }  // namespace rad

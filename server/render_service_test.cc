@@ -19,6 +19,7 @@
 #include <grpcpp/generic/generic_stub.h>
 #include <gtest/gtest.h>
 
+#include "rpc/auth.h"
 #include "rpc/convert.h"
 #include "rpc/task_codec.h"
 #include "server/grpc_services.h"
@@ -215,6 +216,32 @@ TEST(RenderService, RejectsMalformedOrNonFiniteResultsAsFailedAttempts) {
   ASSERT_TRUE(ok.ok());
   EXPECT_TRUE((*ok)[0]);
   s->Shutdown();
+}
+
+TEST(RenderService, OneServerPerDataDirectory) {
+  ServiceOptions o;
+  o.data_dir = DataDir("lock");
+  auto first = RenderService::Create(o);
+  ASSERT_TRUE(first.ok()) << first.status();
+  auto second = RenderService::Create(o);
+  ASSERT_FALSE(second.ok());
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(second.status().message().find("in use by another rad-server (pid " +
+                                           std::to_string(getpid()) + ")"),
+            std::string::npos)
+      << second.status();
+  first->reset();
+  EXPECT_TRUE(RenderService::Create(o).ok()) << "the lock goes with the service";
+}
+
+TEST(Auth, LoopbackAddressesAreIpLiteralsOrLocalhost) {
+  for (const char* a :
+       {"unix:/tmp/s.sock", "127.0.0.1:5000", "127.1.2.3:1", "localhost:80", "[::1]:5000"})
+    EXPECT_TRUE(IsLocalAddress(a)) << a;
+  for (const char* a :
+       {"127.evil.example:5000", "0.0.0.0:5000", "10.0.0.1:1", "[::]:5000",
+        "localhost.evil.example:1", "128.0.0.1:1", "example.com:443", "127.0.0.1", "[::1]"})
+    EXPECT_FALSE(IsLocalAddress(a)) << a;
 }
 
 TEST(RenderService, HandedBackTasksKeepTheirAttemptsAndDisconnectRequeues) {

@@ -5,7 +5,7 @@
 # SIGKILL mid-job and restarted change nothing; cancel; two concurrent jobs; the bake cache;
 # a relight (the same scene with another light colour reuses the bakers' transport rows and
 # equals a local bake of the edited scene); a graceful server restart costs no attempt; bad input rejected at submit while the server keeps
-# serving; tokens; TLS.
+# serving; tokens; TLS (an unreadable --tls-ca is an error); one server per data directory.
 # Usage: service_test.sh BUILD_BIN_DIR SOURCE_DIR
 set -u
 bin="$1"
@@ -272,6 +272,10 @@ openssl req -x509 -newkey rsa:2048 -nodes -keyout "$tmp/key.pem" -out "$tmp/cert
   -subj "/CN=localhost" -addext "subjectAltName=DNS:localhost" >/dev/null 2>&1
 start_server "$tmp/d4" 127.0.0.1:0 --tls-cert "$tmp/cert.pem" --tls-key "$tmp/key.pem"
 check "TLS: a client that verifies the certificate connects" "$bin/rad" list --server "localhost:${addr##*:}" --tls-ca "$tmp/cert.pem"
+expect 2 "tls-ca .*missing.pem: cannot read" -- "$bin/rad" list --server "localhost:${addr##*:}" --tls-ca "$tmp/missing.pem"
+expect 2 "no PEM certificate" -- "$bin/rad" list --server "localhost:${addr##*:}" --tls-ca "$tmp/client.token"
+expect 1 "tls-ca .*missing.pem: cannot read" -- "$bin/rad-tracer" serve --server "localhost:${addr##*:}" --tls-ca "$tmp/missing.pem"
+expect 1 "in use by another rad-server" -- "$bin/rad-server" --listen 127.0.0.1:0 --data "$tmp/d4"
 expect 2 "" -- "$bin/rad" list --server "$addr"
 kill "$server_pid"
 

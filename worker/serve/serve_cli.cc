@@ -74,6 +74,14 @@ int RunServeCommand(ServeCommand* cmd,
     }
     o.token = *t;
   }
+  if (!o.ca_file.empty()) {
+    auto pem = ReadCaFile(o.ca_file);
+    if (!pem.ok()) {
+      spdlog::error("{}", std::string(pem.status().message()));
+      return 1;
+    }
+    o.ca_pem = *pem;
+  }
   if (o.cache_dir.empty()) {
     const char* xdg = std::getenv("XDG_CACHE_HOME");
     o.cache_dir =

@@ -36,6 +36,7 @@ struct WorkerLoopOptions {
   std::string server;             // "unix:PATH" or "HOST:PORT"
   std::string token;              // worker token (empty: none)
   std::string ca_file, tls_name;  // TLS to the server when ca_file is set
+  std::string ca_pem;             // ca_file's certificates (RunServeCommand reads them)
   radiosity::v1::ConnectRequest caps;
   std::string cache_dir;            // blob cache (and the task files for reproduce lines)
   int64_t cache_bytes = 4ll << 30;  // evicted down to this after each task

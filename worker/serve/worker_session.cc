@@ -11,7 +11,7 @@ namespace pb = radiosity::v1;
 
 ServerStubs ServerStubs::Open(const WorkerLoopOptions& o) {
   ServerStubs s;
-  s.channel = MakeChannel(o.server, o.token, o.ca_file, o.tls_name);
+  s.channel = MakeChannel(o.server, o.token, o.ca_pem, o.tls_name);
   s.workers = pb::WorkerService::NewStub(s.channel);
   s.blobs = pb::BlobService::NewStub(s.channel);
   return s;
