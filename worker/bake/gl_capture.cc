@@ -150,6 +150,9 @@ absl::Status GlGatherer::Relight(const Scene& scene) {
       return absl::FailedPreconditionError(
           absl::StrCat("relight: material ", m, " '", mat.name,
                        "' changed whether it emits, is black or is textured"));
+    if (mat_textured_[m] && mat.kd != store_->materials().kd[m])
+      return absl::FailedPreconditionError(absl::StrCat(
+          "relight: textured material ", m, " '", mat.name, "' changed its Kd (in its rows)"));
   }
   // Same emitting triangles (the geometry and the emissive set are unchanged), new Ke.
   direct_ = std::make_unique<AnalyticDirectLight>(scene, opt_.max_analytic_emitters);

@@ -109,8 +109,8 @@ class GlGatherer final : public Gatherer {
   // materials, its TransportKey unchanged (untextured Kd and any Ke may differ). Kept rows
   // apply with the new Kd and Ke from now on and captures use them; the direct term follows
   // the new Ke. Nothing is rendered or uploaded (the capture draws codes, not colours; the
-  // albedo of textured materials is in the key). FAILED_PRECONDITION without transport or
-  // when a material changed whether it emits, is black or is textured.
+  // albedo of textured materials is in the key). FAILED_PRECONDITION without transport, when
+  // a material changed whether it emits, is black or is textured, or a textured one its Kd.
   absl::Status Relight(const Scene& scene);
 
  private:
