@@ -19,9 +19,8 @@
 
 #include <cstdint>
 #include <memory>
-#include <vector>
-
 #include <string>
+#include <vector>
 
 #include "core/bake/atlas.h"
 #include "core/bake/lightmap.h"
