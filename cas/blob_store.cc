@@ -23,6 +23,16 @@ std::string Errno(const std::string& what) {
   return absl::StrCat(what, ": ", std::strerror(errno));
 }
 
+// fsync of a directory: makes the entries renamed or created in it durable.
+absl::Status FsyncDirectory(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return absl::InternalError(Errno(dir.string()));
+  const int rc = ::fsync(fd);
+  ::close(fd);
+  if (rc != 0) return absl::InternalError(Errno(dir.string()));
+  return absl::OkStatus();
+}
+
 std::string UniqueSuffix() {
   static std::atomic<uint64_t> counter{0};
   static const uint64_t salt = std::random_device{}();
@@ -153,11 +163,18 @@ absl::Status BlobStore::Writer::Commit() {
   ::close(fd_);
   fd_ = -1;
   const std::string final_path = store_->FinalPath(digest_);
+  const fs::path dir = fs::path(final_path).parent_path();
   std::error_code ec;
-  fs::create_directories(fs::path(final_path).parent_path(), ec);
+  const bool made = fs::create_directories(dir, ec);
   if (ec) return absl::InternalError(absl::StrCat(final_path, ": ", ec.message()));
   if (::rename(temp_path_.c_str(), final_path.c_str()) != 0)
     return absl::InternalError(Errno(final_path));
+  // The rename (and a new fan-out directory) durable too, before the caller records the
+  // digest in the job store (synchronous=FULL): after a power cut no succeeded job names a
+  // blob whose directory entry was lost.
+  if (auto st = FsyncDirectory(dir); !st.ok()) return st;
+  if (made)
+    if (auto st = FsyncDirectory(dir.parent_path()); !st.ok()) return st;
   done_ = true;
   return absl::OkStatus();
 }
