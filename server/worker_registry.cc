@@ -179,7 +179,8 @@ absl::StatusOr<std::vector<bool>> WorkerRegistry::Complete(
     auto it = workers_.find(worker_id);
     if (it != workers_.end()) {
       it->second.completed += n;
-      it->second.leased = std::max(0, it->second.leased - static_cast<int>(done.size()));
+      // (Fail above counted the rejected ones.)
+      it->second.leased = std::max(0, it->second.leased - static_cast<int>(valid.size()));
     }
   }
   board_->Notify();
