@@ -181,7 +181,10 @@ absl::Status BlobStore::Writer::Commit() {
 
 absl::StatusOr<BlobDigest> BlobStore::Put(const std::string& bytes) {
   const BlobDigest d = DigestOf(bytes);
-  if (Contains(d)) return d;
+  if (Contains(d)) {
+    Touch(d);
+    return d;
+  }
   auto w = StartWrite(d);
   if (!w.ok()) return w.status();
   if (auto st = (*w)->Append(bytes.data(), bytes.size()); !st.ok()) return st;
@@ -245,7 +248,10 @@ int BlobStore::EvictToBudget(int64_t max_bytes, const std::vector<BlobDigest>& k
 absl::StatusOr<BlobDigest> BlobStore::PutFile(const std::string& path) {
   auto d = DigestOfFile(path);
   if (!d.ok()) return d.status();
-  if (Contains(*d)) return *d;
+  if (Contains(*d)) {
+    Touch(*d);
+    return *d;
+  }
   auto w = StartWrite(*d);
   if (!w.ok()) return w.status();
   std::ifstream f(path, std::ios::binary);

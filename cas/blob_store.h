@@ -66,7 +66,8 @@ class BlobStore {
   };
   absl::StatusOr<std::unique_ptr<Writer>> StartWrite(const BlobDigest& d);
 
-  // Stores bytes held in memory (tests, small blobs).
+  // Stores bytes held in memory (tests, small blobs). Put and PutFile of a blob already stored
+  // refresh its time (Touch), so retention counts its age from its last use.
   absl::StatusOr<BlobDigest> Put(const std::string& bytes);
   // Stores a file's contents (streamed; verified like an upload).
   absl::StatusOr<BlobDigest> PutFile(const std::string& path);

@@ -19,11 +19,13 @@
 #include <grpcpp/generic/generic_stub.h>
 #include <gtest/gtest.h>
 
+#include "core/util/clock.h"
 #include "rpc/auth.h"
 #include "rpc/convert.h"
 #include "rpc/task_codec.h"
 #include "server/grpc_services.h"
 #include "server/metrics_http.h"
+#include "server/retention.h"
 #include "testing/noop_jobs.h"
 
 namespace rad {
@@ -271,6 +273,9 @@ TEST(RenderService, RetentionRemovesFinishedJobsAndUnreferencedBlobs) {
   auto s = *RenderService::Create(o);
   s->Start();
   const BlobDigest orphan = *s->blobs()->Put("an upload nobody submitted");
+  // Older than the queued job below (blobs written while a job runs are kept: the next test).
+  fs::last_write_time(*s->blobs()->PathOf(orphan),
+                      fs::file_time_type::clock::now() - std::chrono::seconds(10));
   auto live = *s->Submit(Request(s.get()));  // queued, no workers: its files stay
   const std::string done = *testing::CreateNoopJob(s.get(), 1, 0);
   ASSERT_TRUE(s->jobs()->SetJobState(done, JobState::kSucceeded, "").ok());
@@ -283,6 +288,33 @@ TEST(RenderService, RetentionRemovesFinishedJobsAndUnreferencedBlobs) {
   for (const pb::SceneFile& f : req.files())
     EXPECT_TRUE(s->blobs()->Contains(FromProto(f.digest())));
   s->Shutdown();
+}
+
+// A blob that only a running job's tasks name (a bake context, a pass's lightmap) outlives the
+// retention time while the job runs; so does an old blob the job reuses (Put refreshes it).
+TEST(RenderService, RetentionKeepsWhatRunningJobsMayUse) {
+  ServiceOptions o;
+  o.data_dir = DataDir("retention_running");
+  auto s = *RenderService::Create(o);
+  const BlobDigest old_unused = *s->blobs()->Put("written before the job, never used again");
+  const BlobDigest old_reused = *s->blobs()->Put("written before the job, reused by it");
+  const auto before = fs::file_time_type::clock::now() - std::chrono::seconds(10);
+  for (const BlobDigest& d : {old_unused, old_reused})
+    fs::last_write_time(*s->blobs()->PathOf(d), before);
+  const std::string running = s->Submit(Request(s.get()))->id();  // not started: stays queued
+  const BlobDigest context = *s->blobs()->Put("a bake context only the job's tasks name");
+  ASSERT_EQ(*s->blobs()->Put("written before the job, reused by it"), old_reused);
+  // Two hours later with a one-hour retention, the job still running.
+  const double later = UnixNow() + 7200;
+  const std::string jobs_dir = (fs::path(o.data_dir) / "jobs").string();
+  RunRetention(s->jobs(), s->blobs(), jobs_dir, 3600, later);
+  EXPECT_FALSE(s->blobs()->Contains(old_unused));
+  EXPECT_TRUE(s->blobs()->Contains(context)) << "written while the job runs";
+  EXPECT_TRUE(s->blobs()->Contains(old_reused)) << "reused by the running job";
+  // Once the job has ended, its unreferenced blobs age out.
+  ASSERT_TRUE(s->jobs()->SetJobState(running, JobState::kSucceeded, "").ok());
+  RunRetention(s->jobs(), s->blobs(), jobs_dir, 3600, later);
+  EXPECT_FALSE(s->blobs()->Contains(context));
 }
 
 // Kubernetes probes (kubelet's gRPC probe) send no token: the health service must answer

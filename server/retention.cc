@@ -1,5 +1,6 @@
 #include "server/retention.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <set>
 
@@ -18,6 +19,13 @@ RetentionResult RunRetention(JobStore* store, BlobStore* blobs, const std::strin
   auto jobs = store->ListJobs();
   if (!jobs.ok()) return out;
   std::set<std::string> referenced;
+  // Blobs written or reused (BlobStore::Put refreshes the time of an existing blob) since the
+  // oldest unfinished job was submitted may be what its tasks name (bake contexts, lightmaps):
+  // kept whatever their age. (File times come from the kernel's coarse clock, a tick behind
+  // the job's submission time: 2 s of slack.)
+  double oldest_active = now_unix;
+  for (const JobRecord& j : *jobs)
+    if (!IsTerminal(j.state)) oldest_active = std::min(oldest_active, j.submitted_unix - 2.0);
   for (const JobRecord& j : *jobs) {
     if (IsTerminal(j.state) && j.finished_unix > 0 && j.finished_unix < cutoff) {
       std::error_code ec;
@@ -36,7 +44,8 @@ RetentionResult RunRetention(JobStore* store, BlobStore* blobs, const std::strin
     }
   }
   for (const BlobStore::Entry& e : blobs->List())
-    if (!referenced.count(e.digest.sha256) && e.mtime_unix < cutoff) {
+    if (!referenced.count(e.digest.sha256) && e.mtime_unix < cutoff &&
+        e.mtime_unix < oldest_active) {
       if (blobs->Remove(e.digest).ok()) ++out.blobs_removed;
     }
   if (!out.jobs_removed.empty() || out.blobs_removed > 0)
