@@ -81,6 +81,12 @@ std::vector<pb::Task> LeaseSoon(RenderService* s, const std::string& worker, int
   return {};
 }
 
+// Waits (up to ~2 s) for the planner to mark a job FAILED.
+void WaitUntilFailed(RenderService* s, const std::string& job_id) {
+  for (int i = 0; i < 100 && s->GetJob(job_id)->state() != pb::JOB_STATE_FAILED; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+}
+
 TEST(RenderService, RejectsBadSubmissionsNamingTheField) {
   ServiceOptions o;
   o.data_dir = DataDir("bad");
@@ -156,8 +162,7 @@ TEST(RenderService, PinsABakeToOneGlRendererAndSkipsFailingWorkers) {
   EXPECT_EQ(third[0].attempt(), 3);
   // The last attempt fails too: the job fails, naming the task and the reason.
   ASSERT_TRUE(s->workers()->Fail(a2, job.id(), third[0].task_id(), "driver crash", false).ok());
-  for (int i = 0; i < 100 && s->GetJob(job.id())->state() != pb::JOB_STATE_FAILED; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  WaitUntilFailed(s.get(), job.id());
   const pb::Job failed = *s->GetJob(job.id());
   EXPECT_EQ(failed.state(), pb::JOB_STATE_FAILED);
   EXPECT_NE(failed.error().find("failed 3 times"), std::string::npos) << failed.error();
@@ -203,8 +208,7 @@ TEST(RenderService, RejectsMalformedOrNonFiniteResultsAsFailedAttempts) {
   EXPECT_EQ(third[0].attempt(), 3);
   EXPECT_FALSE(complete(c, third[0], result(third[0], -1.0f, 0))) << "negative H recorded";
   // Three rejected attempts: the job fails, naming why.
-  for (int i = 0; i < 100 && s->GetJob(job.id())->state() != pb::JOB_STATE_FAILED; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  WaitUntilFailed(s.get(), job.id());
   const pb::Job failed = *s->GetJob(job.id());
   EXPECT_EQ(failed.state(), pb::JOB_STATE_FAILED);
   EXPECT_NE(failed.error().find("result rejected"), std::string::npos) << failed.error();
