@@ -43,6 +43,7 @@ find_package(OpenImageIO CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(GTest CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)          # cpp-httplib (the web UI, server/web/)
 find_package(embree 3 CONFIG REQUIRED)  # test oracle and benchmark baseline only
 
 # OpenImageIO's imported target names a missing /usr/include/opencv4: drop it.

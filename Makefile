@@ -12,7 +12,8 @@ DEPS := cmake ninja-build g++ pkg-config git \
   libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
   libtinyobjloader-dev libtinygltf-dev libcli11-dev \
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
-  libgtest-dev libgmock-dev libembree-dev libtbb-dev
+  libgtest-dev libgmock-dev libembree-dev libtbb-dev \
+  libcpp-httplib-dev nodejs chromium
 
 # rad-bench's plot labels use DejaVu Sans.
 BENCH_DEPS := fonts-dejavu-core
@@ -22,7 +23,7 @@ BENCH_DEPS := fonts-dejavu-core
 DEPLOY_DEPS := podman runc fuse-overlayfs slirp4netns uidmap netavark aardvark-dns \
   debootstrap podman-compose curl
 
-.PHONY: deps bench-deps deploy-deps build test demo bench format clean asan images deploy-smoke k8s-check
+.PHONY: deps web-deps bench-deps deploy-deps build test demo bench format clean asan images deploy-smoke k8s-check
 
 deps bench-deps deploy-deps: PKGS = $(if $(filter bench-deps,$@),$(BENCH_DEPS),$(if $(filter deploy-deps,$@),$(DEPLOY_DEPS),$(DEPS)))
 deps bench-deps deploy-deps:
@@ -32,6 +33,16 @@ deps bench-deps deploy-deps:
 	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
 	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends $$missing; \
 	else echo "deps: all present"; fi
+	@if [ "$@" = deps ]; then $(MAKE) --no-print-directory web-deps; fi
+
+# The web UI's npm packages (three.js, esbuild; playwright-core for the browser test), exactly
+# as web/package-lock.json pins them. Debian's nodejs has no npm: the npm package brings it.
+web-deps:
+	@command -v npm >/dev/null || { SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq --no-install-recommends npm; }
+	@if [ ! -f web/node_modules/.package-lock.json ] || [ web/package-lock.json -nt web/node_modules/.package-lock.json ]; then \
+	  echo "npm ci in web/"; cd web && npm ci --no-audit --no-fund --loglevel=error; \
+	else echo "web-deps: all present"; fi
 
 $(BUILD)/build.ninja:
 	cmake -S . -B $(BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
@@ -51,9 +62,11 @@ asan: deps
 test: build asan
 	cd $(BUILD) && ctest --output-on-failure -j 2 --timeout 1200
 
+# `make demo HTTP=127.0.0.1:8080` also serves the web UI: open the URL it prints to watch the
+# bake pass by pass (it keeps serving after the render until Ctrl-C).
 demo: build
 	@mkdir -p out/cornell_box
-	$(BUILD)/bin/rad render scenes/cornell_box/cornell_box.obj --spec scenes/cornell_box/demo_spec.json --out out/cornell_box
+	$(BUILD)/bin/rad render scenes/cornell_box/cornell_box.obj --spec scenes/cornell_box/demo_spec.json --out out/cornell_box$(if $(HTTP), --http $(HTTP))
 	@echo "demo: image in out/cornell_box/image.png (image.exr, lightmaps/, scene.gltf, report.json beside it)"
 
 bench: build bench-deps

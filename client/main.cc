@@ -1,5 +1,5 @@
 // rad: the thin client of the render service (docs/cli.md).
-//   rad render SCENE [--spec SPEC.json] --out DIR [--workers N]   (embedded: private server)
+//   rad render SCENE [--spec SPEC.json] --out DIR [--workers N] [--http HOST:PORT]  (embedded)
 //   rad submit SCENE [--spec SPEC.json] [--priority P]            (prints the job id last)
 //   rad watch JOB        exit 0 succeeded, 1 failed, 3 cancelled, 2 usage/connection error
 //   rad fetch JOB --out DIR
@@ -12,7 +12,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -185,8 +187,25 @@ void PrintLogTails(const std::vector<Child>& children) {
   }
 }
 
+std::atomic<int> g_stop_signal{0};
+void OnStopSignal(int sig) { g_stop_signal = sig; }
+
+// The web UI's address from the private server's log (`event=http address=HOST:PORT`), which
+// it writes before its ready file.
+std::string HttpAddressFromLog(const std::string& log) {
+  std::ifstream f(log);
+  std::string line;
+  const std::string key = "event=http address=";
+  while (std::getline(f, line))
+    if (const size_t at = line.find(key); at != std::string::npos) {
+      const std::string rest = line.substr(at + key.size());
+      return rest.substr(0, rest.find(' '));
+    }
+  return "";
+}
+
 int Render(const Global& g, const std::string& scene, const pb::JobSpec& spec,
-           const std::string& out, int workers, bool keep_temp) {
+           const std::string& out, int workers, bool keep_temp, const std::string& http) {
   char tmpl[] = "/tmp/rad-render-XXXXXX";
   if (!mkdtemp(tmpl))
     return Fail(absl::InternalError("cannot create a temporary directory"), "render");
@@ -199,10 +218,15 @@ int Render(const Global& g, const std::string& scene, const pb::JobSpec& spec,
     std::error_code ec;
     if (!keep_temp) fs::remove_all(tmp, ec);
   };
-  auto server = Spawn("rad-server",
-                      {(bin / "rad-server").string(), "--listen", sock, "--data", tmp + "/data",
-                       "--ready-file", tmp + "/ready"},
-                      tmp + "/server.log");
+  std::vector<std::string> server_args = {(bin / "rad-server").string(),
+                                          "--listen",
+                                          sock,
+                                          "--data",
+                                          tmp + "/data",
+                                          "--ready-file",
+                                          tmp + "/ready"};
+  if (!http.empty()) server_args.insert(server_args.end(), {"--http", http});
+  auto server = Spawn("rad-server", server_args, tmp + "/server.log");
   if (!server.ok()) return Fail(server.status(), "render");
   children.push_back(*server);
   for (int i = 0; i < 300 && !fs::exists(tmp + "/ready"); ++i) {
@@ -214,6 +238,7 @@ int Render(const Global& g, const std::string& scene, const pb::JobSpec& spec,
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
+  const std::string web = http.empty() ? "" : HttpAddressFromLog(tmp + "/server.log");
   const int cores = rad::UsableCores();
   for (int i = 0; i < workers; ++i) {
     auto b = Spawn(absl::StrCat("rad-baker ", i),
@@ -234,6 +259,10 @@ int Render(const Global& g, const std::string& scene, const pb::JobSpec& spec,
     cleanup();
     return Fail(job.status(), "render");
   }
+  if (!web.empty())
+    std::fprintf(stderr,
+                 "rad render: watch the bake at http://%s/jobs/%s/view (jobs: http://%s/)\n",
+                 web.c_str(), job->id().c_str(), web.c_str());
   ProgressPrinter progress(g.quiet);
   auto final_job = client.Watch(
       job->id(), [&](const pb::Job& j) { progress(j); }, 30);
@@ -251,6 +280,14 @@ int Render(const Global& g, const std::string& scene, const pb::JobSpec& spec,
     if (g.json) std::printf("%s\n", ToJson(*final_job).c_str());
     std::fprintf(stderr, "rad render: wrote %s/image.exr, image.png, lightmaps/, report.json\n",
                  out.c_str());
+  }
+  if (!web.empty() && code == 0) {
+    // The page stays for the user to look at; Ctrl-C (or SIGTERM) ends it.
+    std::signal(SIGINT, OnStopSignal);
+    std::signal(SIGTERM, OnStopSignal);
+    std::fprintf(stderr, "rad render: the web UI stays at http://%s/jobs/%s/view: Ctrl-C to stop\n",
+                 web.c_str(), job->id().c_str());
+    while (g_stop_signal == 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   }
   cleanup();
   return code;
@@ -289,6 +326,10 @@ int main(int argc, char** argv) {
   render->add_flag("--json", g.json, "print the finished job as JSON");
   render->add_flag("--quiet", g.quiet, "no progress output");
   render->add_flag("--keep-temp", keep_temp, "keep the private server's directory and logs");
+  std::string http;
+  render->add_option("--http", http,
+                     "serve the web UI at HOST:PORT while rendering (prints the viewer's URL) "
+                     "and afterwards until Ctrl-C; loopback only");
   auto* submit = app.add_subcommand("submit", "upload a scene, submit a job, print its id");
   connection(submit);
   submit->add_option("SCENE", scene, "scene file (.obj, .gltf, .glb)")->required();
@@ -321,7 +362,17 @@ int main(int argc, char** argv) {
     if (!s.ok()) return Fail(s.status(), "");
     spec = *s;
   }
-  if (render->parsed()) return Render(g, scene, spec, out, workers, keep_temp);
+  if (render->parsed()) {
+    if (!http.empty() && !rad::IsLocalAddress(http)) {
+      std::fprintf(stderr,
+                   "rad render: --http %s: a loopback address (127.0.0.1:PORT, [::1]:PORT, "
+                   "localhost:PORT): the private server has no token; for a farm use rad-server "
+                   "--http\n",
+                   http.c_str());
+      return 2;
+    }
+    return Render(g, scene, spec, out, workers, keep_temp, http);
+  }
 
   auto channel = Channel(g);
   if (!channel.ok()) {

@@ -13,7 +13,6 @@
 #include "core/util/file_util.h"
 
 namespace rad {
-namespace {
 
 bool ConstantTimeEqual(const std::string& a, const std::string& b) {
   if (a.size() != b.size()) return false;
@@ -21,6 +20,8 @@ bool ConstantTimeEqual(const std::string& a, const std::string& b) {
   for (size_t i = 0; i < a.size(); ++i) d |= static_cast<unsigned char>(a[i] ^ b[i]);
   return d == 0;
 }
+
+namespace {
 
 class TokenInterceptor final : public grpc::experimental::Interceptor {
  public:

@@ -30,6 +30,9 @@ class Authorizer {
 // Reads a token file: INVALID_ARGUMENT for an empty or short token, NOT_FOUND for a missing file.
 absl::StatusOr<std::string> ReadTokenFile(const std::string& path);
 
+// Compares secrets in time that depends only on their lengths.
+bool ConstantTimeEqual(const std::string& a, const std::string& b);
+
 // Whether a listen address is a Unix socket or a loopback address (tokens optional there):
 // "unix:PATH", or HOST:PORT / [HOST]:PORT whose host is "localhost", an IPv4 literal in
 // 127.0.0.0/8 or ::1. Host names (127.evil.example) are not loopback.

@@ -9,7 +9,9 @@ rad_library(rad_server
   DEPS rad_rpc rad_rpc_tasks rad_bake_core rad_trace_core SQLite::SQLite3
        gRPC::grpc++_reflection spdlog::spdlog)
 
-rad_executable(rad-server SOURCES main.cc DEPS rad_server CLI11::CLI11)
+add_subdirectory(web)
+
+rad_executable(rad-server SOURCES main.cc DEPS rad_server rad_web CLI11::CLI11)
 
 # The service side (no GL): blob store and BlobService over loopback gRPC, the job store, the
 # RenderService with in-process workers. Also under ASan/UBSan.

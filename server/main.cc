@@ -22,6 +22,7 @@
 #include "server/grpc_services.h"
 #include "server/metrics_http.h"
 #include "server/render_service.h"
+#include "server/web/web_server.h"
 
 namespace {
 std::atomic<int> g_signal{0};
@@ -74,6 +75,9 @@ int main(int argc, char** argv) {
   app.add_option("--shutdown-grace-seconds", grace,
                  "seconds open calls get to finish at SIGTERM (default 5)")
       ->check(CLI::Range(0.0, 600.0));
+  std::string http;
+  app.add_option("--http", http,
+                 "serve the web UI and its JSON API at HOST:PORT (docs/web.md; default: off)");
   std::string metrics;
   app.add_option("--metrics", metrics,
                  "serve Prometheus metrics over HTTP at HOST:PORT/metrics (default: off)");
@@ -111,6 +115,16 @@ int main(int argc, char** argv) {
                  listen.c_str());
     return 1;
   }
+  const bool http_local = http.empty() || rad::IsLocalAddress(http);
+  if (!http_local && !insecure && (client_token.empty() || tls_cert.empty())) {
+    std::fprintf(stderr,
+                 "rad-server: --http %s is not a loopback address: give --client-token-file and "
+                 "--tls-cert/--tls-key (the token must not cross the network in plaintext), or "
+                 "--insecure\n",
+                 http.c_str());
+    return 1;
+  }
+  o.live_lightmaps = !http.empty();
   auto service = rad::RenderService::Create(o);
   if (!service.ok()) {
     std::fprintf(stderr, "rad-server: %s\n", std::string(service.status().message()).c_str());
@@ -139,6 +153,25 @@ int main(int argc, char** argv) {
     metrics_server = *std::move(m);
     spdlog::info("event=metrics address={}", metrics_bound);
   }
+  std::unique_ptr<rad::WebServer> web;
+  if (!http.empty()) {
+    rad::WebOptions wo;
+    wo.address = http;
+    wo.tls_cert = tls_cert;
+    wo.tls_key = tls_key;
+    wo.client_token = client_token;
+    wo.require_token = !http_local && !client_token.empty();
+    std::string http_bound;
+    auto w = rad::WebServer::Start(service->get(), wo, &http_bound);
+    if (!w.ok()) {
+      std::fprintf(stderr, "rad-server: %s\n", std::string(w.status().message()).c_str());
+      (*rpc)->Shutdown(0);
+      return 1;
+    }
+    web = *std::move(w);
+    spdlog::info("event=http address={} url={}://{}/ tokens={}", http_bound,
+                 tls_cert.empty() ? "http" : "https", http_bound, wo.require_token);
+  }
   spdlog::info("event=listening address={} data={} tls={} tokens={}", bound, data,
                !tls_cert.empty(), !client_token.empty() || !worker_token.empty());
   if (!ready_file.empty()) {
@@ -152,6 +185,7 @@ int main(int argc, char** argv) {
   while (g_signal == 0) std::this_thread::sleep_for(std::chrono::milliseconds(100));
   spdlog::info("event=shutdown signal={}", g_signal.load());
   (*service)->BeginShutdown();  // the sessions the RPC stop ends cost their tasks nothing
+  if (web) web->Stop();         // ends the event streams
   (*rpc)->Shutdown(grace);
   metrics_server.reset();
   (*service)->Shutdown();

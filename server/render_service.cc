@@ -90,6 +90,7 @@ absl::StatusOr<std::unique_ptr<RenderService>> RenderService::Create(const Servi
   env.counters = &s->counters_;
   env.data_dir = o.data_dir;
   env.limits = s->options_.limits;
+  env.live_lightmaps = o.live_lightmaps;
   env.stopping = &s->stopping_;
   s->planner_ = std::make_unique<Planner>(std::move(env), &s->durations_, o.max_running_jobs);
   return s;
@@ -200,7 +201,10 @@ pb::Job RenderService::ToJob(const JobRecord& r, bool details) {
     *j.mutable_progress() = p->progress;
     j.set_bake_cached(p->bake_cached);
   }
-  if (!details) j.mutable_progress()->clear_skipped();
+  if (!details) {
+    j.mutable_progress()->clear_skipped();
+    j.mutable_progress()->clear_passes();
+  }
   if (auto state = ParsePlannerState(r.meta); state.ok()) {
     if (!state->bake_cached_from().empty()) j.set_bake_cached(true);
     if (details && r.state == JobState::kSucceeded) *j.mutable_outputs() = state->outputs();
@@ -215,6 +219,19 @@ absl::StatusOr<pb::Job> RenderService::GetJob(const std::string& id, bool detail
   auto r = store_->GetJob(id);
   if (!r.ok()) return r.status();
   return ToJob(*r, details);
+}
+
+absl::StatusOr<pb::SubmitJobRequest> RenderService::Request(const std::string& id) {
+  auto r = store_->GetJob(id);
+  if (!r.ok()) return r.status();
+  pb::SubmitJobRequest req;
+  if (!req.ParseFromString(r->spec))
+    return absl::DataLossError(absl::StrCat(id, ": stored request does not parse"));
+  return req;
+}
+
+std::string RenderService::JobDir(const std::string& id) const {
+  return (std::filesystem::path(options_.data_dir) / "jobs" / id).string();
 }
 
 absl::StatusOr<std::vector<pb::Job>> RenderService::ListJobs(const std::set<pb::JobState>& states) {

@@ -50,6 +50,9 @@ struct ServiceOptions {
   int64_t max_upload_bytes = 8ll << 30;      // one blob
   int64_t max_job_input_bytes = 16ll << 30;  // all files of one job
   SceneLimits limits;                        // confine_to_directory is always set
+  // Each bake pass's lightmaps (and the scene as glTF) under jobs/<id>/live/ for the web UI's
+  // walk-through (rad-server --http); costs one fill, dilation and EXR write per pass.
+  bool live_lightmaps = false;
 };
 
 class RenderService {
@@ -85,6 +88,10 @@ class RenderService {
     board_.WaitForChange(seen, timeout_seconds);
   }
   std::vector<radiosity::v1::WorkerInfo> Workers() const { return workers_->Workers(); }
+  // The job's request as submitted (files, scene, spec). NOT_FOUND for an unknown id.
+  absl::StatusOr<radiosity::v1::SubmitJobRequest> Request(const std::string& id);
+  // DATA/jobs/<id>: where the job's input/, bake/ and live/ files are.
+  std::string JobDir(const std::string& id) const;
 
   // Prometheus text exposition (version 0.0.4) of the service's state and counters
   // (docs/service.md lists the metrics).

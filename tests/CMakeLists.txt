@@ -29,6 +29,11 @@ set_tests_properties(rad_tracer_cli PROPERTIES LABELS gl TIMEOUT 300)
 add_test(NAME service_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/service_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(service_integration PROPERTIES LABELS "gl;service" TIMEOUT 1200 RUN_SERIAL TRUE)
 
+# The web UI in a real browser (Debian's chromium via playwright-core, software WebGL) and its
+# API with curl: real processes on loopback.
+add_test(NAME web_ui COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(web_ui PROPERTIES LABELS "gl;service;web" TIMEOUT 900 RUN_SERIAL TRUE)
+
 # deploy/k8s rendered with kubectl kustomize and validated offline (schemas, unknown fields, the
 # binaries' options, probes, grace periods, metrics); exit 77 = skipped without kubectl/node.
 add_test(NAME k8s_manifests COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/k8s_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})

@@ -4,14 +4,20 @@
 #include <cmath>
 #include <filesystem>
 #include <map>
+#include <optional>
 
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "core/bake/bake_report.h"
+#include "core/bake/baked_scene.h"
 #include "core/bake/direct_light.h"
+#include "core/bake/lightmap.h"
 #include "core/bake/transport.h"
+#include "core/scene/job_spec.h"
 #include "core/util/clock.h"
+#include "core/util/file_util.h"
 #include "rpc/convert.h"
 #include "rpc/task_codec.h"
 #include "server/planner/planner_state.h"
@@ -211,7 +217,20 @@ void ReportPass(const StageEnv& env, const std::string& job_id, const BakeSettin
   }
   spdlog::info("event=pass job={} pass={} residual={:.3e} estimated_error={:.3e}", job_id, ps.pass,
                ps.residual, ps.estimated_error);
+  double seconds = 0;
+  for (double s : *pass_seconds) seconds += s;
   env.Progress(job_id, [&](pb::Progress* p) {
+    if (p->passes_size() >= ps.pass)
+      p->mutable_passes()->DeleteSubrange(ps.pass - 1, p->passes_size() - ps.pass + 1);
+    pb::PassSummary* s = p->add_passes();
+    s->set_pass(static_cast<uint32_t>(ps.pass));
+    s->set_residual(ps.residual);
+    s->set_estimated_error(ps.estimated_error);
+    s->set_seconds(seconds);
+    s->set_gathered(ps.gathered);
+    s->set_interpolated(ps.interpolated);
+    s->set_skipped_converged(ps.skipped_converged);
+    s->set_rendered(ps.rendered);
     p->set_pass(static_cast<uint32_t>(ps.pass + 1));
     p->set_passes_done(static_cast<uint32_t>(ps.pass));
     p->set_residual(ps.residual);
@@ -219,6 +238,55 @@ void ReportPass(const StageEnv& env, const std::string& job_id, const BakeSettin
     p->set_eta_seconds(eta);
   });
 }
+
+// The web UI's view of a running bake (ServiceOptions::live_lightmaps): DIR/live/scene.gltf
+// (+ scene.bin, base colour textures) and settings.json at the start, then each pass's
+// lightmaps in DIR/live/passes/<N>/lightmaps/ (written to a temporary name, then renamed, so a
+// reader sees a whole pass or none). Failures are logged and cost the bake nothing.
+class LiveBakeFiles {
+ public:
+  LiveBakeFiles(const StageEnv& env, const JobPlan& plan)
+      : env_(env), job_(plan.job_id), dir_(fs::path(plan.dir) / "live") {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+    fs::create_directories(dir_ / "passes", ec);
+    std::vector<std::string> names;
+    for (int p = 0; p < plan.bake.atlas.page_count; ++p)
+      names.push_back(absl::StrFormat("page_%03d.exr", p));
+    absl::Status st = WriteBakedGltf(plan.bake.scene, plan.bake.atlas, names, dir_.string());
+    if (st.ok())
+      st = WriteFileBytes((dir_ / "settings.json").string(),
+                          SettingsToJson(plan.bake.settings).dump(2) + "\n");
+    if (!st.ok())
+      spdlog::warn("event=live_files job={} error=\"{}\"", job_, std::string(st.message()));
+    ok_ = st.ok();
+  }
+  void Pass(int pass, const Lightmap& lm) {
+    if (!ok_) return;
+    const fs::path tmp = dir_ / "passes" / absl::StrCat(pass, ".tmp");
+    const fs::path final_dir = dir_ / "passes" / absl::StrCat(pass);
+    std::error_code ec;
+    fs::remove_all(tmp, ec);
+    auto files = WriteLightmapExr(lm, (tmp / "lightmaps").string());
+    if (files.ok()) {
+      fs::remove_all(final_dir, ec);
+      fs::rename(tmp, final_dir, ec);
+    }
+    if (!files.ok() || ec) {
+      spdlog::warn("event=live_files job={} pass={} error=\"{}\"", job_, pass,
+                   files.ok() ? ec.message() : std::string(files.status().message()));
+      return;
+    }
+    env_.Progress(job_,
+                  [&](pb::Progress* p) { p->set_lightmap_pass(static_cast<uint32_t>(pass)); });
+  }
+
+ private:
+  const StageEnv& env_;
+  std::string job_;
+  fs::path dir_;
+  bool ok_ = false;
+};
 
 // Bakes with gather tasks; the bake's files become blobs named in plan->state.bake.
 absl::Status Bake(const StageEnv& env, JobPlan* plan) {
@@ -253,6 +321,11 @@ absl::Status Bake(const StageEnv& env, JobPlan* plan) {
   SolveOptions so;
   std::vector<double> pass_seconds;
   so.on_pass = [&](const PassStats& ps) { ReportPass(env, plan->job_id, bs, ps, &pass_seconds); };
+  std::optional<LiveBakeFiles> live;
+  if (env.live_lightmaps) {
+    live.emplace(env, *plan);
+    so.on_pass_lightmap = [&](const PassStats& ps, const Lightmap& lm) { live->Pass(ps.pass, lm); };
+  }
   env.Progress(plan->job_id, [](pb::Progress* p) { p->set_pass(1); });
   const auto t_bake = std::chrono::steady_clock::now();
   auto solve = SolveRadiosity(bake.scene, bake.atlas, bs, &gatherer, so);

@@ -37,6 +37,7 @@ struct StageEnv {
   std::string data_dir;
   SceneLimits limits;  // confine_to_directory set
   const std::atomic<bool>* stopping = nullptr;
+  bool live_lightmaps = false;  // write each pass's lightmaps for the web UI (LiveBakeFiles)
 
   std::string JobDir(const std::string& job_id) const;
   // Changes the job's live progress (and wakes watchers).
