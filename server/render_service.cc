@@ -209,6 +209,10 @@ pb::Job RenderService::ToJob(const JobRecord& r, bool details) {
     if (!state->bake_cached_from().empty()) j.set_bake_cached(true);
     if (details && r.state == JobState::kSucceeded) *j.mutable_outputs() = state->outputs();
   }
+  if (IsTerminal(r.state)) {  // nobody works on it any more
+    j.mutable_progress()->set_workers(0);
+    j.mutable_progress()->clear_worker_ids();
+  }
   if (r.state == JobState::kSucceeded) j.mutable_progress()->set_stage("done");
   if (r.state == JobState::kQueued && j.progress().stage().empty())
     j.mutable_progress()->set_stage("queued");

@@ -1,5 +1,7 @@
 #include "server/worker_registry.h"
 
+#include <algorithm>
+
 #include <chrono>
 #include <random>
 
@@ -250,14 +252,16 @@ int WorkerRegistry::Count(pb::WorkerKind kind) const {
   return n;
 }
 
-int WorkerRegistry::ActiveOn(const std::string& job_id) const {
+std::vector<std::string> WorkerRegistry::ActiveOn(const std::string& job_id) const {
   std::lock_guard<std::mutex> lock(mu_);
+  std::vector<std::string> ids;
   auto it = job_workers_.find(job_id);
-  if (it == job_workers_.end()) return 0;
-  int n = 0;
+  if (it == job_workers_.end()) return ids;
   const double now = UnixNow();
-  for (const auto& [w, at] : it->second) n += now - at < 10.0;
-  return n;
+  for (const auto& [w, at] : it->second)
+    if (now - at < 10.0) ids.push_back(w);
+  std::sort(ids.begin(), ids.end());
+  return ids;
 }
 
 void WorkerRegistry::RestorePin(const std::string& job_id, const std::string& gl_renderer) {

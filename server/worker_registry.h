@@ -51,8 +51,8 @@ class WorkerRegistry {
 
   std::vector<radiosity::v1::WorkerInfo> Workers() const;
   int Count(radiosity::v1::WorkerKind kind) const;
-  // Workers that leased a task of the job in the last 10 seconds.
-  int ActiveOn(const std::string& job_id) const;
+  // Workers that leased a task of the job in the last 10 seconds (their ids, in id order).
+  std::vector<std::string> ActiveOn(const std::string& job_id) const;
 
   // A job's bake pinned to a GL renderer by an earlier server run (resume).
   void RestorePin(const std::string& job_id, const std::string& gl_renderer);

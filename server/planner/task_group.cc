@@ -88,13 +88,14 @@ absl::StatusOr<std::vector<std::string>> RunTaskGroup(
     if (done == n) break;
     const double t =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const int workers = env.workers->ActiveOn(job_id);
+    const std::vector<std::string> workers = env.workers->ActiveOn(job_id);
     // Quietly: ETA and worker count are read with the next real change.
     env.board->Update(
         job_id,
         [&](JobProgressBoard::Entry* e) {
           e->progress.set_eta_seconds(done > 0 ? t / done * (n - done) : -1.0);
-          e->progress.set_workers(workers);
+          e->progress.set_workers(static_cast<int32_t>(workers.size()));
+          e->progress.mutable_worker_ids()->Assign(workers.begin(), workers.end());
         },
         /*notify=*/false);
     env.board->WaitForChange(seen, 0.5);

@@ -5,7 +5,13 @@ import { api, esc, num, stateName, fmtSeconds, fmtError, jobFraction, progressTe
 
 const id = decodeURIComponent(location.pathname.split('/')[2] || '');
 const files = `/api/v1/jobs/${encodeURIComponent(id)}/files/`;
-let reportPasses = null;  // a finished job's passes from report.json (progress has none after a restart)
+let reportPasses = null;
+const workers = new Map();  // id -> WorkerInfo, refreshed every few seconds
+async function refreshWorkers() {
+  try { for (const w of (await api('workers')).workers || []) workers.set(w.id, w); } catch (e) { /* shown elsewhere */ }
+}
+refreshWorkers();
+setInterval(refreshWorkers, 3000);  // a finished job's passes from report.json (progress has none after a restart)
 
 // Passes in the progress' form: {pass, residual, estimated_error, seconds, ...}.
 function passesOf(job) {
@@ -64,6 +70,11 @@ function render(job) {
   const passes = passesOf(job);
   drawPlot(passes);
   document.getElementById('passes').innerHTML = passes.map((q) => `<tr><td>${num(q.pass)}</td><td>${fmtError(q.residual)}</td><td>${fmtError(q.estimated_error)}</td><td>${num(q.seconds).toFixed(2)}</td><td>${num(q.rendered) < 0 ? '?' : num(q.rendered)}</td><td>${num(q.gathered)}</td><td>${num(q.interpolated)}</td><td>${num(q.skipped_converged)}</td></tr>`).join('');
+  const ids = p.worker_ids || [];
+  document.getElementById('workers').innerHTML = ids.map((w) => {
+    const info = workers.get(w);
+    return `<li>${esc(w)}${info ? ` <span class="sub">${esc(info.gl_renderer || info.cpu)} on ${esc(info.hostname)}</span>` : ''}</li>`;
+  }).join('') || '<li class="sub">none now</li>';
   document.getElementById('skipped').innerHTML = (p.skipped || []).map((s) => `<li>${esc(s)}</li>`).join('') || '<li class="sub">none</li>';
   const outs = job.outputs || [];
   document.getElementById('outputs').innerHTML = outs.map((o) => `<li><a href="${files}${o.name.split('/').map(encodeURIComponent).join('/')}">${esc(o.name)}</a> <span class="sub">${num(o.digest?.size_bytes)} bytes</span></li>`).join('') || '<li class="sub">when the job succeeds</li>';

@@ -35,7 +35,7 @@ await viewer.goto(`${base}/jobs/${job}/view`);
 
 // Poll both pages until the job ends and the viewer shows the final lightmaps.
 const passes = new Set(), widths = [], livePasses = [];
-let state = '', final = false, firstLiveMean = null;
+let state = '', final = false, firstLiveMean = null, dashShot = false;
 const t0 = Date.now();
 while (Date.now() - t0 < 240000) {
   const row = await dash.evaluate((id) => {
@@ -45,6 +45,10 @@ while (Date.now() - t0 < 240000) {
   }, job);
   if (row) {
     state = row.state;
+    if (row.state === 'running' && row.pass >= 2 && !dashShot) {
+      await dash.screenshot({ path: `${out}/dashboard.png` });  // for the README: a bake in progress
+      dashShot = true;
+    }
     if (row.state === 'running' && row.pass > 0) passes.add(row.pass);
     widths.push(row.width);
   }
@@ -73,8 +77,8 @@ if (firstLiveMean !== null && livePasses[0] === 1)
 const png = await viewer.evaluate(() => window.radViewer.snapshot());
 writeFileSync(`${out}/viewer.png`, Buffer.from(png.split(',')[1], 'base64'));
 
-// Pictures for the README: the dashboard, the job page and the viewer with its controls.
-await dash.screenshot({ path: `${out}/dashboard.png` });
+// Pictures for the README: the dashboard (above), the job page and the viewer with its controls.
+if (!dashShot) await dash.screenshot({ path: `${out}/dashboard.png` });
 const jobPage = await context.newPage();
 watch(jobPage, 'job page');
 await jobPage.goto(`${base}/jobs/${job}`);
