@@ -72,6 +72,13 @@ int main(int argc, char** argv) {
   app.add_option("--max-triangles", o.limits.max_triangles,
                  "largest scene accepted, triangles (default 50 M)")
       ->check(CLI::Range(uint64_t{1}, uint64_t{1} << 40));
+  app.add_option("--max-texels", o.max_texels,
+                 "most lightmap texels of one job (about 300 bytes of server memory each while "
+                 "it bakes; default 8 Mi)")
+      ->check(CLI::Range(uint64_t{1}, uint64_t{1} << 34));
+  app.add_option("--max-plan-starts", o.max_plan_starts,
+                 "a job whose planning the server died in this many times fails (default 4)")
+      ->check(CLI::Range(1, 1000));
   app.add_option("--shutdown-grace-seconds", grace,
                  "seconds open calls get to finish at SIGTERM (default 5)")
       ->check(CLI::Range(0.0, 600.0));

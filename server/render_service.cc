@@ -14,6 +14,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "core/bake/bake_pipeline.h"
 #include "core/util/clock.h"
 #include "rpc/convert.h"
@@ -91,6 +92,8 @@ absl::StatusOr<std::unique_ptr<RenderService>> RenderService::Create(const Servi
   env.data_dir = o.data_dir;
   env.limits = s->options_.limits;
   env.live_lightmaps = o.live_lightmaps;
+  env.max_plan_starts = o.max_plan_starts;
+  env.max_texels = o.max_texels;
   env.stopping = &s->stopping_;
   s->planner_ = std::make_unique<Planner>(std::move(env), &s->durations_, o.max_running_jobs);
   return s;
@@ -167,6 +170,20 @@ absl::StatusOr<pb::Job> RenderService::Submit(const pb::SubmitJobRequest& req) {
       st = absl::InvalidArgumentError(
           absl::StrCat(st.message(), " (every file the scene references must be submitted)"));
     return st;
+  }
+  // The atlas and the solve are built after the job is saved: a texel count this server cannot
+  // hold must be refused now, not crash it while planning (and again at every restart).
+  {
+    double area = 0;
+    for (size_t t = 0; t < inputs->scene.TriangleCount(); ++t) area += inputs->scene.Area(t);
+    const double ts = inputs->settings.bake.texel_size;
+    const double texels = area / (ts * ts);
+    if (!(texels <= static_cast<double>(options_.max_texels)))
+      return absl::ResourceExhaustedError(absl::StrFormat(
+          "bake.texel_size=%g gives about %.3g lightmap texels (surface area %.4g / texel "
+          "area), over this server's limit of %d (rad-server --max-texels): raise "
+          "bake.texel_size",
+          ts, texels, area, options_.max_texels));
   }
   auto rec =
       store_->CreateJob(req.priority(), req.SerializeAsString(), BakeKey(req, inputs->settings));

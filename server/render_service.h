@@ -50,6 +50,13 @@ struct ServiceOptions {
   int64_t max_upload_bytes = 8ll << 30;      // one blob
   int64_t max_job_input_bytes = 16ll << 30;  // all files of one job
   SceneLimits limits;                        // confine_to_directory is always set
+  // Most lightmap texels of one job (the server holds the solve: ~300 bytes a texel,
+  // docs/service.md "Limits"); Submit refuses specs whose estimate is over it, the atlas
+  // enforces it exactly.
+  uint64_t max_texels = 8ull << 20;
+  // Planner starts on a job that ended without a clean stop (the server died) before the job
+  // fails instead, >= 1.
+  int max_plan_starts = 4;
   // Each bake pass's lightmaps (and the scene as glTF) under jobs/<id>/live/ for the web UI's
   // walk-through (rad-server --http); costs one fill, dilation and EXR write per pass.
   bool live_lightmaps = false;

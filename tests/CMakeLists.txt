@@ -29,6 +29,11 @@ set_tests_properties(rad_tracer_cli PROPERTIES LABELS gl TIMEOUT 300)
 add_test(NAME service_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/service_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(service_integration PROPERTIES LABELS "gl;service" TIMEOUT 1200 RUN_SERIAL TRUE)
 
+# Jobs that would take the server down: refused at submit, or failed after N crashed planner
+# starts (real processes, a 4 GiB address-space limit).
+add_test(NAME hardening COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hardening_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(hardening PROPERTIES LABELS service TIMEOUT 300)
+
 # The web UI in a real browser (Debian's chromium via playwright-core, software WebGL) and its
 # API with curl: real processes on loopback.
 add_test(NAME web_ui COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})

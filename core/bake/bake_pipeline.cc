@@ -23,9 +23,10 @@ absl::StatusOr<PreparedBake> LoadBakeInputs(const std::string& scene_path,
   return out;
 }
 
-absl::Status BuildBakeAtlas(PreparedBake* bake) {
+absl::Status BuildBakeAtlas(PreparedBake* bake, uint64_t max_texels) {
   const auto t0 = std::chrono::steady_clock::now();
   AtlasOptions ao;
+  ao.max_texels = max_texels;
   ao.texel_size = bake->settings.bake.texel_size;
   ao.max_page_size = bake->settings.bake.max_page_size;
   auto atlas = BuildAtlas(bake->scene, ao);

@@ -41,8 +41,9 @@ struct PreparedBake {
 absl::StatusOr<PreparedBake> LoadBakeInputs(const std::string& scene_path,
                                             const radiosity::v1::JobSpec& spec,
                                             const SceneLimits& limits);
-// Charts and packs the atlas at settings.bake.texel_size / max_page_size.
-absl::Status BuildBakeAtlas(PreparedBake* bake);
+// Charts and packs the atlas at settings.bake.texel_size / max_page_size; RESOURCE_EXHAUSTED
+// (naming bake.texel_size) over `max_texels` page texels.
+absl::Status BuildBakeAtlas(PreparedBake* bake, uint64_t max_texels = AtlasOptions{}.max_texels);
 // LoadBakeInputs + BuildBakeAtlas, logging the scene's size.
 absl::StatusOr<PreparedBake> PrepareBake(const std::string& scene_path,
                                          const radiosity::v1::JobSpec& spec,

@@ -297,7 +297,7 @@ absl::Status Bake(const StageEnv& env, JobPlan* plan) {
     p->set_max_passes(static_cast<uint32_t>(bs.max_passes));
     for (const std::string& s : plan->skipped) p->add_skipped(s);
   });
-  if (auto st = BuildBakeAtlas(&bake); !st.ok()) return st;
+  if (auto st = BuildBakeAtlas(&bake, env.max_texels); !st.ok()) return st;
   pb::BakeContext ctx;
   *ctx.mutable_files() = plan->req.files();
   ctx.set_scene(plan->req.scene());

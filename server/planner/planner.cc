@@ -111,6 +111,27 @@ absl::Status Planner::Plan(const std::string& job_id) {
   if (!state.ok()) return state.status();
   plan.state = *std::move(state);
   plan.dir = env_.JobDir(job_id);
+  // A job that took the server down while it was planned must not do it again at every start.
+  const int starts = plan.state.plan_starts() + 1;
+  if (starts > env_.max_plan_starts)
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "the server stopped without warning ", starts - 1,
+        " times while planning this job (out of memory? see its log); not tried again"));
+  plan.state.set_plan_starts(starts);
+  if (auto st = env_.Save(job_id, plan.state); !st.ok()) return st;
+  spdlog::info("event=plan_start job={} start={}", job_id, starts);
+  struct GiveBack {  // a graceful stop (or the end) was no crash: the start is given back
+    const StageEnv& env;
+    const std::string& id;
+    ~GiveBack() {
+      auto r = env.store->GetJob(id);
+      if (!r.ok()) return;
+      auto s = ParsePlannerState(r->meta);
+      if (!s.ok() || s->plan_starts() <= 0) return;
+      s->set_plan_starts(s->plan_starts() - 1);
+      (void)env.Save(id, *s);
+    }
+  } give_back{env_, job_id};
 
   if (auto st = AnalyseJob(env_, &plan); !st.ok()) return st;
   if (auto st = RunBakeStage(env_, &plan); !st.ok()) return st;

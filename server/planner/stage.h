@@ -37,7 +37,10 @@ struct StageEnv {
   std::string data_dir;
   SceneLimits limits;  // confine_to_directory set
   const std::atomic<bool>* stopping = nullptr;
-  bool live_lightmaps = false;  // write each pass's lightmaps for the web UI (LiveBakeFiles)
+  bool live_lightmaps = false;
+  int max_plan_starts = 4;           // ServiceOptions::max_plan_starts
+  uint64_t max_texels = 8ull << 20;  // ServiceOptions::max_texels  // write each pass's lightmaps
+                                     // for the web UI (LiveBakeFiles)
 
   std::string JobDir(const std::string& job_id) const;
   // Changes the job's live progress (and wakes watchers).
