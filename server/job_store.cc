@@ -448,13 +448,24 @@ absl::Status JobStore::SetJobState(const std::string& job_id, JobState state,
                                    const std::string& error) {
   std::lock_guard<std::mutex> lock(mu_);
   const bool ended = IsTerminal(state);
-  Stmt u(db_, "UPDATE jobs SET state = ?, error = ?, finished = ? WHERE id = ?");
+  // Only a job that has not ended changes: a cancel is never overwritten by a planner that
+  // finishes at the same moment (one statement, so no check-then-set race).
+  Stmt u(db_,
+         "UPDATE jobs SET state = ?, error = ?, finished = ? WHERE id = ? AND state IN (?, ?)");
   u.Bind(1, static_cast<int64_t>(state)).BindText(2, error).Bind(3, ended ? WallClock() : 0.0);
-  u.BindText(4, job_id);
+  u.BindText(4, job_id)
+      .Bind(5, static_cast<int64_t>(JobState::kQueued))
+      .Bind(6, static_cast<int64_t>(JobState::kRunning));
   if (auto st = u.Run(); !st.ok()) return st;
-  if (sqlite3_changes(db_) != 1)
+  if (sqlite3_changes(db_) == 1) return absl::OkStatus();
+  Stmt q(db_, "SELECT state FROM jobs WHERE id = ?");
+  q.BindText(1, job_id);
+  if (!q.Step()) {
+    if (auto st = q.status(); !st.ok()) return st;
     return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
-  return absl::OkStatus();
+  }
+  return absl::FailedPreconditionError(absl::StrCat(
+      "job ", job_id, " already ended (", JobStateName(static_cast<JobState>(q.Int(0))), ")"));
 }
 
 absl::StatusOr<JobRecord> JobStore::GetJob(const std::string& job_id) {

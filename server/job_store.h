@@ -119,7 +119,8 @@ class JobStore {
   absl::Status Cancel(const std::string& job_id);
 
   // The planner's decisions: kRunning, kSucceeded, kFailed (with error). NOT_FOUND for an
-  // unknown id.
+  // unknown id; FAILED_PRECONDITION (nothing changed) once the job has ended, so a finishing
+  // planner never overwrites a cancel.
   absl::Status SetJobState(const std::string& job_id, JobState state, const std::string& error);
 
   absl::Status SetJobMeta(const std::string& job_id, const std::string& meta);

@@ -133,6 +133,13 @@ TEST(JobStore, CancelAndPlannerStates) {
   EXPECT_EQ(store->GetJob(other.id)->state, JobState::kSucceeded);
   EXPECT_EQ(store->SetJobState("job-404", JobState::kFailed, "x").code(),
             absl::StatusCode::kNotFound);
+  // A planner finishing after the cancel does not overwrite it (nor a succeeded job's state).
+  EXPECT_EQ(store->SetJobState(job.id, JobState::kSucceeded, "").code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(store->GetJob(job.id)->state, JobState::kCancelled);
+  EXPECT_EQ(store->SetJobState(other.id, JobState::kFailed, "late").code(),
+            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(store->GetJob(other.id)->state, JobState::kSucceeded);
   EXPECT_EQ(store->ListJobs()->size(), 2u);
 }
 

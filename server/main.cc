@@ -20,7 +20,7 @@
 #include "core/util/logging.h"
 #include "rpc/auth.h"
 #include "server/grpc_services.h"
-#include "server/metrics_http.h"
+#include "server/web/metrics_http.h"
 #include "server/render_service.h"
 #include "server/web/web_server.h"
 

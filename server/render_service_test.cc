@@ -24,8 +24,8 @@
 #include "rpc/convert.h"
 #include "rpc/task_codec.h"
 #include "server/grpc_services.h"
-#include "server/metrics_http.h"
 #include "server/retention.h"
+#include "server/web/metrics_http.h"
 #include "testing/noop_jobs.h"
 
 namespace rad {
@@ -382,7 +382,7 @@ std::string HttpGet(const std::string& addr, const std::string& path) {
     close(fd);
     return "";
   }
-  const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\n\r\n";
+  const std::string req = "GET " + path + " HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n";
   (void)!write(fd, req.data(), req.size());
   std::string out;
   char buf[4096];
@@ -408,7 +408,22 @@ TEST(Metrics, PrometheusTextIsWellFormedAndCounts) {
   auto http = MetricsHttpServer::Start(
       "127.0.0.1:0", [&] { return s->MetricsText(); }, &addr);
   ASSERT_TRUE(http.ok()) << http.status();
+  // Three clients that connect and send nothing do not hold the endpoint: a scrape is answered
+  // at once (a one-connection server waited 5 s for each of them).
+  std::vector<int> silent;
+  for (int i = 0; i < 3; ++i) {
+    const size_t colon = addr.rfind(':');
+    sockaddr_in sa{};
+    sa.sin_family = AF_INET;
+    sa.sin_port = htons(static_cast<uint16_t>(std::stoi(addr.substr(colon + 1))));
+    inet_pton(AF_INET, addr.substr(0, colon).c_str(), &sa.sin_addr);
+    silent.push_back(socket(AF_INET, SOCK_STREAM, 0));
+    ASSERT_EQ(connect(silent.back(), reinterpret_cast<sockaddr*>(&sa), sizeof(sa)), 0);
+  }
+  const auto t0 = std::chrono::steady_clock::now();
   const std::string resp = HttpGet(addr, "/metrics");
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 4.0);
+  for (int fd : silent) close(fd);
   ASSERT_EQ(resp.rfind("HTTP/1.1 200 OK\r\n", 0), 0u) << resp;
   EXPECT_NE(resp.find("Content-Type: text/plain; version=0.0.4"), std::string::npos);
   const std::string body = resp.substr(resp.find("\r\n\r\n") + 4);

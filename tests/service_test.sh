@@ -13,6 +13,7 @@ src="$2"
 tmp=$(mktemp -d)
 pids=()
 cleanup() {
+  [ -n "${KEEP_TMP:-}" ] && { echo "kept $tmp"; return; }
   for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
   wait 2>/dev/null
   rm -rf "$tmp"
@@ -92,10 +93,20 @@ check "cache hit: same image" same_image "$tmp/j1/image.exr" "$tmp/j2/image.exr"
 check "cache hit: no gather tasks" bash -c "! grep -q 'job=$id2 pass=' '$tmp/server.log'"
 
 # --- Three workers of each kind.
+# The baker above holds the transport rows of jobs 1 and 2, and a job that differs only in
+# batch_size has their transport key: it would relight on that one baker. It leaves, so the
+# next job is baked by three bakers that hold nothing.
+a_baker=$(pgrep -f "rad-baker serve --server $addr --cache-dir $tmp/cache/ba-1")
+kill -TERM "$a_baker"
+wait "$a_baker" 2>/dev/null
 start_workers 2 b
+"$bin/rad-baker" serve --server "$addr" --cache-dir "$tmp/cache/bb-3" >"$tmp/baker-b-3.log" 2>&1 &
+pids+=($!)
 for _ in $(seq 1 200); do [ "$("$bin/rad" workers --server "$addr" | wc -l)" = 6 ] && break; sleep 0.1; done
 check "rad workers lists 6" test "$("$bin/rad" workers --server "$addr" | wc -l)" = 6
 run_job s2 j3 >/dev/null
+check "3 workers: baked, not a cache hit" grep -q '"bake_cached": false' "$tmp/j3/report.json"
+check "3 workers: more than one baker and one tracer did tasks" python3 -c "import json,sys; w=json.load(open(sys.argv[1]))['service']['workers']; sys.exit(0 if len(w.get('gather', {})) > 1 and len(w.get('trace_tile', {})) > 1 else 1)" "$tmp/j3/report.json"
 check "3 workers: same image as 1 worker" same_image "$tmp/j1/image.exr" "$tmp/j3/image.exr"
 check "3 workers: same lightmap" same_image "$tmp/j1/lightmaps/page_000.exr" "$tmp/j3/lightmaps/page_000.exr"
 rendered() { python3 -c "import json,sys; print(sum(p['hemicubes_rendered'] for p in json.load(open(sys.argv[1]))['passes']))" "$1"; }
@@ -108,13 +119,23 @@ check "3 workers: at most 1.5x the hemicubes of 1 worker (affinity)" test "$((2 
 id4=$("$bin/rad" submit "$scene" --spec "$tmp/s3.json" --server "$addr" 2>/dev/null | tail -1)
 for _ in $(seq 1 400); do grep -q "job=$id4 pass=2" "$tmp/server.log" && break; sleep 0.05; done
 victim=$(pgrep -f "rad-baker serve --server $addr --cache-dir $tmp/cache/bb-1")
+vid=$(grep -o 'event=connected server=[^ ]* worker=[^ ]*' "$tmp/baker-b-1.log" | tail -1 | sed 's/.*worker=//')
+# Killed while it holds a lease of the job, not between tasks: stopped (SIGSTOP: it can finish
+# nothing), then killed if the server lists a lease for it, else let go on and tried again.
+for _ in $(seq 1 200); do
+  kill -STOP "$victim"
+  "$bin/rad" workers --server "$addr" --json 2>/dev/null | python3 -c "import json,sys; sys.exit(0 if any(w['id'] == sys.argv[1] and int(w.get('leased_tasks', 0)) > 0 for w in map(json.loads, sys.stdin)) else 1)" "$vid" && break
+  kill -CONT "$victim"
+  sleep 0.05
+done
 kill -9 "$victim"
 wait "$victim" 2>/dev/null
 "$bin/rad" watch "$id4" --server "$addr" >/dev/null 2>&1
 check "baker SIGKILLed mid-bake: job succeeded" test $? = 0
 "$bin/rad" fetch "$id4" --server "$addr" --out "$tmp/j4" 2>/dev/null
 check "baker SIGKILLed mid-bake: same image" same_image "$tmp/j1/image.exr" "$tmp/j4/image.exr"
-check "its leases went back at once" grep -q "event=worker_disconnected" "$tmp/server.log"
+check "the killed baker held a lease, released when its session ended" \
+  grep -q "event=worker_disconnected worker=$vid released=[1-9]" "$tmp/server.log"
 
 # --- The server killed with SIGKILL mid-job, restarted on the same data directory and port.
 id5=$("$bin/rad" submit "$scene" --spec "$tmp/s4.json" --server "$addr" 2>/dev/null | tail -1)

@@ -206,12 +206,14 @@ void ReportPass(const StageEnv& env, const std::string& job_id, const BakeSettin
   const double tol = bs.tolerance;
   const float ratio = std::max({ps.ratio.x, ps.ratio.y, ps.ratio.z});
   const int left_max = bs.max_passes - ps.pass;
+  double mean = 0;
+  for (double s : *pass_seconds) mean += s;
+  mean /= static_cast<double>(pass_seconds->size());
   if (left_max <= 0 || (tol > 0 && ps.estimated_error <= tol)) {
     eta = 0;
-  } else if (ps.ratio_measured && ratio > 0 && ratio < 1 && tol > 0) {
-    double mean = 0;
-    for (double s : *pass_seconds) mean += s;
-    mean /= static_cast<double>(pass_seconds->size());
+  } else if (tol <= 0) {  // every pass runs
+    eta = left_max * mean;
+  } else if (ps.ratio_measured && ratio > 0 && ratio < 1) {
     const double passes = std::ceil(std::log(tol / ps.estimated_error) / std::log(ratio));
     eta = std::min<double>(left_max, std::max(1.0, passes)) * mean;
   }

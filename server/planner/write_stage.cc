@@ -2,6 +2,7 @@
 // sections added) and its outputs, recorded before the job is marked SUCCEEDED.
 #include <filesystem>
 #include <fstream>
+#include <map>
 
 #include <spdlog/spdlog.h>
 
@@ -41,6 +42,14 @@ absl::Status FinishJob(const StageEnv& env, JobPlan* plan, const std::string& ou
                        {"tasks", rec.ok() ? rec->tasks_total : 0},
                        {"plan_seconds_this_run", SecondsSince(plan->started)},
                        {"skipped", plan->skipped}};
+  // Which workers did the job's tasks (the ones whose results were recorded), per kind.
+  std::map<std::string, std::map<std::string, int64_t>> by_kind;
+  if (auto tasks = env.store->Tasks(job_id); tasks.ok())
+    for (const TaskRecord& t : *tasks)
+      if (!t.done_by.empty()) ++by_kind[t.kind][t.done_by];
+  nlohmann::json workers = nlohmann::json::object();
+  for (const auto& [kind, counts] : by_kind) workers[kind] = counts;
+  report["service"]["workers"] = workers;
   nlohmann::json names = nlohmann::json::array();
   for (const pb::OutputFile& o : outputs) names.push_back(o.name());
   names.push_back("report.json");
@@ -58,7 +67,9 @@ absl::Status FinishJob(const StageEnv& env, JobPlan* plan, const std::string& ou
   auto now_rec = env.store->GetJob(job_id);
   if (!now_rec.ok()) return now_rec.status();
   if (IsTerminal(now_rec->state)) return absl::CancelledError(JobStateName(now_rec->state));
-  if (auto st = env.store->SetJobState(job_id, JobState::kSucceeded, ""); !st.ok()) return st;
+  if (auto st = env.store->SetJobState(job_id, JobState::kSucceeded, ""); !st.ok())
+    return st.code() == absl::StatusCode::kFailedPrecondition ? absl::CancelledError(st.message())
+                                                              : st;  // cancelled meanwhile
   env.Progress(job_id, [](pb::Progress* p) {
     p->set_stage("done");
     p->set_eta_seconds(0);

@@ -28,5 +28,5 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc
   VERBATIM)
 
 rad_library(rad_web
-  SOURCES web_server.cc web_api.cc ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc
+  SOURCES web_server.cc web_api.cc metrics_http.cc ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cc
   DEPS rad_server PkgConfig::HTTPLIB)

@@ -18,6 +18,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "rpc/auth.h"
+#include "server/web/metrics_http.h"
 #include "server/web/web_assets.h"
 
 namespace rad {
@@ -86,15 +87,9 @@ void WebServer::Stop() {
 absl::StatusOr<std::unique_ptr<WebServer>> WebServer::Start(RenderService* service,
                                                             const WebOptions& options,
                                                             std::string* bound) {
-  const size_t colon = options.address.rfind(':');
-  int port = -1;
-  if (colon == std::string::npos || !absl::SimpleAtoi(options.address.substr(colon + 1), &port) ||
-      port < 0 || port > 65535)
-    return absl::InvalidArgumentError(
-        absl::StrCat("--http ", options.address, ": expected HOST:PORT (port 0..65535)"));
-  std::string host = options.address.substr(0, colon);
-  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
-    host = host.substr(1, host.size() - 2);
+  auto hp = ParseHttpAddress("--http", options.address);
+  if (!hp.ok()) return hp.status();
+  const auto& [host, port] = *hp;
   if (options.tls_cert.empty() != options.tls_key.empty())
     return absl::InvalidArgumentError("--http: TLS needs both a certificate and a key");
   std::unique_ptr<WebServer> w(new WebServer(service, options));
@@ -122,8 +117,7 @@ absl::StatusOr<std::unique_ptr<WebServer>> WebServer::Start(RenderService* servi
   if (got <= 0)
     return absl::UnavailableError(
         absl::StrCat("--http ", options.address, ": cannot listen (in use, or no such address)"));
-  *bound = absl::StrCat(host.find(':') != std::string::npos ? absl::StrCat("[", host, "]") : host,
-                        ":", got);
+  *bound = HttpAddressString(host, got);
   WebServer* raw = w.get();
   w->thread_ = std::thread([raw] { raw->http_->listen_after_bind(); });
   return w;

@@ -72,7 +72,7 @@ check(final, 'viewer never showed the final lightmaps');
 
 const viewerState = await viewer.evaluate(() => ({ ...window.radViewer }));
 const finalMean = await viewer.evaluate(() => window.radViewer.mean());
-if (firstLiveMean !== null && livePasses[0] === 1)
+if (firstLiveMean !== null && livePasses[0] <= 3)  // passes 1-3 are visibly darker than the last
   check(finalMean > firstLiveMean * 1.05, `viewer did not brighten: pass 1 mean ${firstLiveMean}, final ${finalMean}`);
 const png = await viewer.evaluate(() => window.radViewer.snapshot());
 writeFileSync(`${out}/viewer.png`, Buffer.from(png.split(',')[1], 'base64'));

@@ -1,0 +1,65 @@
+#include "server/web/metrics_http.h"
+
+#include <httplib.h>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+
+namespace rad {
+
+absl::StatusOr<std::pair<std::string, int>> ParseHttpAddress(const std::string& flag,
+                                                             const std::string& address) {
+  const size_t colon = address.rfind(':');
+  int port = -1;
+  if (colon == std::string::npos || !absl::SimpleAtoi(address.substr(colon + 1), &port) ||
+      port < 0 || port > 65535)
+    return absl::InvalidArgumentError(
+        absl::StrCat(flag, " ", address, ": expected HOST:PORT (port 0..65535)"));
+  std::string host = address.substr(0, colon);
+  if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
+    host = host.substr(1, host.size() - 2);
+  return std::pair{host, port};
+}
+
+std::string HttpAddressString(const std::string& host, int port) {
+  return absl::StrCat(host.find(':') != std::string::npos ? absl::StrCat("[", host, "]") : host,
+                      ":", port);
+}
+
+absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
+    const std::string& address, std::function<std::string()> body, std::string* bound) {
+  auto hp = ParseHttpAddress("--metrics", address);
+  if (!hp.ok()) return hp.status();
+  const auto& [host, port] = *hp;
+  std::unique_ptr<MetricsHttpServer> s(new MetricsHttpServer());
+  s->http_ = std::make_unique<httplib::Server>();
+  s->http_->new_task_queue = [] { return new httplib::ThreadPool(4); };
+  s->http_->set_read_timeout(5, 0);
+  s->http_->set_write_timeout(5, 0);
+  s->http_->set_keep_alive_timeout(5);
+  s->http_->set_payload_max_length(16 * 1024);
+  s->http_->Get("/metrics", [body](const httplib::Request&, httplib::Response& res) {
+    res.set_content(body(), "text/plain; version=0.0.4; charset=utf-8");
+  });
+  s->http_->Get("/healthz", [](const httplib::Request&, httplib::Response& res) {
+    res.set_content("ok\n", "text/plain");
+  });
+  s->http_->set_error_handler([](const httplib::Request&, httplib::Response& res) {
+    if (res.status == 404) res.set_content("not found: try /metrics\n", "text/plain");
+  });
+  const int got = port == 0 ? s->http_->bind_to_any_port(host)
+                            : (s->http_->bind_to_port(host, port) ? port : -1);
+  if (got <= 0)
+    return absl::UnavailableError(
+        absl::StrCat("--metrics ", address, ": cannot listen (in use, or no such address)"));
+  *bound = HttpAddressString(host, got);
+  s->thread_ = std::thread([p = s.get()] { p->http_->listen_after_bind(); });
+  return s;
+}
+
+MetricsHttpServer::~MetricsHttpServer() {
+  if (http_) http_->stop();
+  if (thread_.joinable()) thread_.join();
+}
+
+}  // namespace rad
