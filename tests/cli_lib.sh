@@ -1,5 +1,20 @@
 # Shared by the shell tests (tests/*.sh, deploy/smoke.sh). The caller sets $tmp (a scratch
-# directory) and fail=0.
+# directory) and fail=0, or calls `scratch`.
+
+# `scratch`: a new scratch directory in $tmp, an empty array `pids` for the processes the test
+# starts, fail=0; at exit every process in `pids` is killed (SIGKILL) and $tmp removed
+# (KEEP_TMP=1 keeps it and prints where, for a look at the logs).
+scratch() {
+  tmp=$(mktemp -d)
+  pids=()
+  fail=0
+  trap scratch_cleanup EXIT
+}
+scratch_cleanup() {
+  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
+  wait 2>/dev/null
+  if [ -n "${KEEP_TMP:-}" ]; then echo "kept $tmp"; else rm -rf "$tmp"; fi
+}
 # `expect CODE PATTERN -- command...` runs the command and checks its exit code and that
 # stderr contains PATTERN; on mismatch prints why and sets fail=1.
 expect() {

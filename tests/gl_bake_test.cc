@@ -69,7 +69,7 @@ TEST(Furnace, ConvergesInFewPassesAndNeverExceedsTheClosedForm) {
     const double exact = FurnaceH(c.rho, 1);
     double worst = 0;
     for (const vec3& v : k.result.h) {
-      EXPECT_LE(v.r, exact * (1 + 1e-6)) << "rho=" << c.rho;  // float storage: half an ulp
+      EXPECT_LE(v.r, exact * (1 + 1e-6)) << "rho=" << c.rho;  // float storage: ~8 ulps
       worst = std::max(worst, std::fabs(v.r - exact) / exact);
     }
     std::printf("furnace rho=%g passes=%zu stop=%s max_rel_err=%.2e (plain Jacobi needs ~%.0f)\n",

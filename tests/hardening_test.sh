@@ -11,16 +11,8 @@
 set -u
 bin="$1"
 src="$2"
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
-  wait 2>/dev/null
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail=0
 . "$(dirname "$0")/cli_lib.sh"
+scratch
 scene="$src/scenes/cornell_box/cornell_box.obj"
 
 start_server() {  # start_server DATA [args]: sets server_pid, addr

@@ -10,17 +10,8 @@
 set -u
 bin="$1"
 src="$2"
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-  [ -n "${KEEP_TMP:-}" ] && { echo "kept $tmp"; return; }
-  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
-  wait 2>/dev/null
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail=0
 . "$(dirname "$0")/cli_lib.sh"
+scratch
 scene="$src/scenes/cornell_box/cornell_box.obj"
 # Small and quick (about 10 s of llvmpipe work per bake). batch_size does not change results,
 # so specs that differ only in it have other bake keys (no cache hit) and the same image.

@@ -18,16 +18,8 @@ set -u
 bin="$1"
 src="$2"
 pictures="${3:-}"
-tmp=$(mktemp -d)
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -9 "$p" 2>/dev/null; done
-  wait 2>/dev/null
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail=0
 . "$(dirname "$0")/cli_lib.sh"
+scratch
 scene="$src/scenes/cornell_box/cornell_box.obj"
 W=256
 H=256
