@@ -20,8 +20,8 @@
 #include "core/util/logging.h"
 #include "rpc/auth.h"
 #include "server/grpc_services.h"
-#include "server/web/metrics_http.h"
 #include "server/render_service.h"
+#include "server/web/metrics_http.h"
 #include "server/web/web_server.h"
 
 namespace {
@@ -78,6 +78,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(uint64_t{1}, uint64_t{1} << 34));
   app.add_option("--max-plan-starts", o.max_plan_starts,
                  "a job whose planning the server died in this many times fails (default 4)")
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--max-concurrent-submits", o.max_concurrent_submits,
+                 "submits that load their scene at once; more wait (up to 60 s) (default 2)")
       ->check(CLI::Range(1, 1000));
   app.add_option("--shutdown-grace-seconds", grace,
                  "seconds open calls get to finish at SIGTERM (default 5)")

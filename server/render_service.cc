@@ -150,6 +150,27 @@ absl::StatusOr<pb::Job> RenderService::Submit(const pb::SubmitJobRequest& req) {
       return absl::ResourceExhaustedError(
           absl::StrCat(queued, " jobs are queued (the limit); retry later"));
   }
+  // A turn to load the scene: unbounded concurrent submits would hold unbounded scenes.
+  {
+    std::unique_lock<std::mutex> lock(submit_mu_);
+    if (!submit_cv_.wait_for(lock, std::chrono::seconds(60), [&] {
+          return submits_loading_ < options_.max_concurrent_submits || stopping_;
+        }))
+      return absl::ResourceExhaustedError(absl::StrCat(
+          submits_loading_, " submissions are being checked (the limit); retry later"));
+    if (stopping_) return absl::UnavailableError("server stopping");
+    submits_peak_ = std::max(submits_peak_, ++submits_loading_);
+  }
+  struct Turn {
+    RenderService* s;
+    ~Turn() {
+      {
+        std::lock_guard<std::mutex> lock(s->submit_mu_);
+        --s->submits_loading_;
+      }
+      s->submit_cv_.notify_one();
+    }
+  } turn{this};
   static thread_local std::mt19937_64 rng{std::random_device{}()};
   const fs::path tmp = fs::path(options_.data_dir) / "jobs" /
                        absl::StrCat("tmp-", absl::Hex(rng(), absl::kZeroPad16));
@@ -240,6 +261,11 @@ absl::StatusOr<pb::Job> RenderService::GetJob(const std::string& id, bool detail
   auto r = store_->GetJob(id);
   if (!r.ok()) return r.status();
   return ToJob(*r, details);
+}
+
+int RenderService::SubmitsLoadingPeak() const {
+  std::lock_guard<std::mutex> lock(submit_mu_);
+  return submits_peak_;
 }
 
 absl::StatusOr<pb::SubmitJobRequest> RenderService::Request(const std::string& id) {

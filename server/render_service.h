@@ -19,8 +19,10 @@
 #pragma once
 
 #include <atomic>
+#include <condition_variable>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <set>
 #include <string>
 #include <thread>
@@ -57,6 +59,9 @@ struct ServiceOptions {
   // Planner starts on a job that ended without a clean stop (the server died) before the job
   // fails instead, >= 1.
   int max_plan_starts = 4;
+  // Submits that lay out and load their scene at once (each holds the scene in memory); more
+  // wait up to 60 s for a turn, then fail RESOURCE_EXHAUSTED. >= 1.
+  int max_concurrent_submits = 2;
   // Each bake pass's lightmaps (and the scene as glTF) under jobs/<id>/live/ for the web UI's
   // walk-through (rad-server --http); costs one fill, dilation and EXR write per pass.
   bool live_lightmaps = false;
@@ -100,6 +105,9 @@ class RenderService {
   // DATA/jobs/<id>: where the job's input/, bake/ and live/ files are.
   std::string JobDir(const std::string& id) const;
 
+  // The most Submits that were loading scenes at the same time (tests).
+  int SubmitsLoadingPeak() const;
+
   // Prometheus text exposition (version 0.0.4) of the service's state and counters
   // (docs/service.md lists the metrics).
   std::string MetricsText();
@@ -122,6 +130,9 @@ class RenderService {
   std::atomic<bool> stopping_{false};
   std::thread background_;
   int lock_fd_ = -1;  // DATA/lock, flock'ed while this service lives
+  mutable std::mutex submit_mu_;
+  std::condition_variable submit_cv_;
+  int submits_loading_ = 0, submits_peak_ = 0;
 };
 
 }  // namespace rad

@@ -9,6 +9,7 @@
 #include <sys/socket.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -61,6 +62,32 @@ pb::SubmitJobRequest Request(RenderService* s) {
   req.set_scene("room.obj");
   req.mutable_spec()->mutable_bake()->set_texel_size(0.1);
   return req;
+}
+
+// Submits take turns to load their scenes: with --max-concurrent-submits 1, four clients that
+// submit a 100k-triangle scene (tens of milliseconds to parse) at once are loaded one by one,
+// and every job is accepted.
+TEST(RenderService, ConcurrentSubmitsLoadTheirScenesInTurn) {
+  ServiceOptions o;
+  o.data_dir = DataDir("submit_turns");
+  o.max_concurrent_submits = 1;
+  auto s = *RenderService::Create(o);
+  std::string obj = "mtllib m.mtl\nusemtl l\n";
+  for (int i = 0; i < 50000; ++i) {
+    const float x = static_cast<float>(i % 250), y = static_cast<float>(i / 250);
+    absl::StrAppend(&obj, "v ", x, " ", y, " 0\nv ", x + 1, " ", y, " 0\nv ", x + 1, " ", y + 1,
+                    " 0\nv ", x, " ", y + 1, " 0\nf -4 -3 -2\nf -4 -2 -1\n");
+  }
+  pb::SubmitJobRequest req = Request(s.get());
+  *req.mutable_files(0)->mutable_digest() = ToProto(*s->blobs()->Put(obj));
+  req.mutable_spec()->mutable_bake()->set_texel_size(5);
+  std::vector<std::thread> clients;
+  std::atomic<int> accepted{0};
+  for (int i = 0; i < 4; ++i) clients.emplace_back([&] { accepted += s->Submit(req).ok(); });
+  for (std::thread& t : clients) t.join();
+  EXPECT_EQ(accepted.load(), 4);
+  EXPECT_EQ(s->SubmitsLoadingPeak(), 1);
+  s->Shutdown();
 }
 
 pb::ConnectRequest Baker(const std::string& renderer) {
