@@ -137,23 +137,14 @@ grpc::Status JobServiceImpl::CancelJob(grpc::ServerContext* ctx, const pb::Cance
 grpc::Status JobServiceImpl::WatchJob(grpc::ServerContext* ctx, const pb::WatchJobRequest* req,
                                       grpc::ServerWriter<pb::JobEvent>* writer) {
   if (grpc::Status a = auth_->Check(*ctx, Role::kClient); !a.ok()) return a;
-  std::string last;
-  while (!ctx->IsCancelled()) {
-    const uint64_t seen = s_->Version();
-    auto j = s_->GetJob(req->job_id());
-    if (!j.ok()) return ToGrpc(j.status());
-    pb::JobEvent ev;
-    *ev.mutable_job() = *j;
-    std::string bytes = ev.SerializeAsString();
-    if (bytes != last) {
-      if (!writer->Write(ev)) return grpc::Status(grpc::StatusCode::CANCELLED, "watcher left");
-      last = std::move(bytes);
-    }
-    if (IsTerminal(j->state())) return grpc::Status::OK;
-    s_->WaitForChange(seen, 1.0);
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // at most ~10 events/s
-  }
-  return grpc::Status(grpc::StatusCode::CANCELLED, "watcher left");
+  return ToGrpc(s_->WatchJob(
+      req->job_id(),
+      [&](const pb::Job& j) {
+        pb::JobEvent ev;
+        *ev.mutable_job() = j;
+        return writer->Write(ev);
+      },
+      [&] { return ctx->IsCancelled(); }));
 }
 
 grpc::Status JobServiceImpl::ListWorkers(grpc::ServerContext* ctx, const pb::ListWorkersRequest*,

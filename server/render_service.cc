@@ -20,6 +20,7 @@
 #include "rpc/convert.h"
 #include "server/planner/analyse.h"
 #include "server/planner/planner_state.h"
+#include "server/planner/stage.h"
 #include "server/retention.h"
 #include "server/task_kinds.h"
 
@@ -210,7 +211,7 @@ absl::StatusOr<pb::Job> RenderService::Submit(const pb::SubmitJobRequest& req) {
       store_->CreateJob(req.priority(), req.SerializeAsString(), BakeKey(req, inputs->settings));
   if (!rec.ok()) return rec.status();
   std::error_code ec;
-  fs::rename(tmp, fs::path(options_.data_dir) / "jobs" / rec->id, ec);
+  fs::rename(tmp, JobDir(rec->id), ec);
   if (ec) return absl::InternalError(absl::StrCat(rec->id, ": ", ec.message()));
   cleanup.p.clear();
   spdlog::info("event=submit job={} scene={} triangles={} priority={}", rec->id, req.scene(),
@@ -263,6 +264,26 @@ absl::StatusOr<pb::Job> RenderService::GetJob(const std::string& id, bool detail
   return ToJob(*r, details);
 }
 
+absl::Status RenderService::WatchJob(const std::string& id,
+                                     const std::function<bool(const pb::Job&)>& send,
+                                     const std::function<bool()>& gone) {
+  std::string last;
+  while (!gone()) {
+    const uint64_t seen = Version();
+    auto j = GetJob(id);
+    if (!j.ok()) return j.status();
+    std::string bytes = j->SerializeAsString();
+    if (bytes != last) {
+      if (!send(*j)) return absl::CancelledError("watcher left");
+      last = std::move(bytes);
+    }
+    if (IsTerminal(j->state())) return absl::OkStatus();
+    WaitForChange(seen, 1.0);
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));  // at most ~10 events/s
+  }
+  return absl::CancelledError("watcher left");
+}
+
 int RenderService::SubmitsLoadingPeak() const {
   std::lock_guard<std::mutex> lock(submit_mu_);
   return submits_peak_;
@@ -278,7 +299,7 @@ absl::StatusOr<pb::SubmitJobRequest> RenderService::Request(const std::string& i
 }
 
 std::string RenderService::JobDir(const std::string& id) const {
-  return (std::filesystem::path(options_.data_dir) / "jobs" / id).string();
+  return JobDirOf(options_.data_dir, id);
 }
 
 absl::StatusOr<std::vector<pb::Job>> RenderService::ListJobs(const std::set<pb::JobState>& states) {

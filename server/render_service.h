@@ -99,6 +99,13 @@ class RenderService {
   void WaitForChange(uint64_t seen, double timeout_seconds) {
     board_.WaitForChange(seen, timeout_seconds);
   }
+  // The job feed of WatchJob and the web UI's event stream: `send` gets the job at once and
+  // after every change (at most ~10 a second) until the job is final (OK); CANCELLED
+  // ("watcher left") once `send` returns false or `gone()` (asked about once a second)
+  // returns true; NOT_FOUND for an unknown id.
+  absl::Status WatchJob(const std::string& id,
+                        const std::function<bool(const radiosity::v1::Job&)>& send,
+                        const std::function<bool()>& gone);
   std::vector<radiosity::v1::WorkerInfo> Workers() const { return workers_->Workers(); }
   // The job's request as submitted (files, scene, spec). NOT_FOUND for an unknown id.
   absl::StatusOr<radiosity::v1::SubmitJobRequest> Request(const std::string& id);

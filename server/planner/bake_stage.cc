@@ -206,9 +206,9 @@ void ReportPass(const StageEnv& env, const std::string& job_id, const BakeSettin
   const double tol = bs.tolerance;
   const float ratio = std::max({ps.ratio.x, ps.ratio.y, ps.ratio.z});
   const int left_max = bs.max_passes - ps.pass;
-  double mean = 0;
-  for (double s : *pass_seconds) mean += s;
-  mean /= static_cast<double>(pass_seconds->size());
+  double seconds = 0;  // since the solve started
+  for (double s : *pass_seconds) seconds += s;
+  const double mean = seconds / static_cast<double>(pass_seconds->size());
   if (left_max <= 0 || (tol > 0 && ps.estimated_error <= tol)) {
     eta = 0;
   } else if (tol <= 0) {  // every pass runs
@@ -219,8 +219,6 @@ void ReportPass(const StageEnv& env, const std::string& job_id, const BakeSettin
   }
   spdlog::info("event=pass job={} pass={} residual={:.3e} estimated_error={:.3e}", job_id, ps.pass,
                ps.residual, ps.estimated_error);
-  double seconds = 0;
-  for (double s : *pass_seconds) seconds += s;
   env.Progress(job_id, [&](pb::Progress* p) {
     if (p->passes_size() >= ps.pass)
       p->mutable_passes()->DeleteSubrange(ps.pass - 1, p->passes_size() - ps.pass + 1);

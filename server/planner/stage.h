@@ -27,6 +27,9 @@
 
 namespace rad {
 
+// DATA/jobs/<id>: a job's input/, bake/, live/ and out/ files.
+std::string JobDirOf(const std::string& data_dir, const std::string& job_id);
+
 struct StageEnv {
   JobStore* store = nullptr;
   BlobStore* blobs = nullptr;

@@ -11,9 +11,11 @@ namespace rad {
 namespace fs = std::filesystem;
 namespace pb = radiosity::v1;
 
-std::string StageEnv::JobDir(const std::string& job_id) const {
+std::string JobDirOf(const std::string& data_dir, const std::string& job_id) {
   return (fs::path(data_dir) / "jobs" / job_id).string();
 }
+
+std::string StageEnv::JobDir(const std::string& job_id) const { return JobDirOf(data_dir, job_id); }
 
 void StageEnv::Progress(const std::string& job_id,
                         const std::function<void(pb::Progress*)>& f) const {

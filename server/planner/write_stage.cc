@@ -63,10 +63,8 @@ absl::Status FinishJob(const StageEnv& env, JobPlan* plan, const std::string& ou
   outputs.push_back(std::move(r));
   plan->state.mutable_outputs()->Assign(outputs.begin(), outputs.end());
   if (auto st = env.Save(job_id, plan->state); !st.ok()) return st;
-  // The job may have been cancelled meanwhile: only a running job succeeds.
-  auto now_rec = env.store->GetJob(job_id);
-  if (!now_rec.ok()) return now_rec.status();
-  if (IsTerminal(now_rec->state)) return absl::CancelledError(JobStateName(now_rec->state));
+  // The job may have been cancelled meanwhile: only a job that has not ended succeeds
+  // (SetJobState refuses the others in the same statement).
   if (auto st = env.store->SetJobState(job_id, JobState::kSucceeded, ""); !st.ok())
     return st.code() == absl::StatusCode::kFailedPrecondition ? absl::CancelledError(st.message())
                                                               : st;  // cancelled meanwhile

@@ -7,8 +7,8 @@
 
 namespace rad {
 
-absl::StatusOr<std::pair<std::string, int>> ParseHttpAddress(const std::string& flag,
-                                                             const std::string& address) {
+absl::StatusOr<std::string> BindHttp(httplib::Server* server, const std::string& flag,
+                                     const std::string& address) {
   const size_t colon = address.rfind(':');
   int port = -1;
   if (colon == std::string::npos || !absl::SimpleAtoi(address.substr(colon + 1), &port) ||
@@ -18,19 +18,17 @@ absl::StatusOr<std::pair<std::string, int>> ParseHttpAddress(const std::string& 
   std::string host = address.substr(0, colon);
   if (host.size() >= 2 && host.front() == '[' && host.back() == ']')
     host = host.substr(1, host.size() - 2);
-  return std::pair{host, port};
-}
-
-std::string HttpAddressString(const std::string& host, int port) {
+  const int got =
+      port == 0 ? server->bind_to_any_port(host) : (server->bind_to_port(host, port) ? port : -1);
+  if (got <= 0)
+    return absl::UnavailableError(
+        absl::StrCat(flag, " ", address, ": cannot listen (in use, or no such address)"));
   return absl::StrCat(host.find(':') != std::string::npos ? absl::StrCat("[", host, "]") : host,
-                      ":", port);
+                      ":", got);
 }
 
 absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
     const std::string& address, std::function<std::string()> body, std::string* bound) {
-  auto hp = ParseHttpAddress("--metrics", address);
-  if (!hp.ok()) return hp.status();
-  const auto& [host, port] = *hp;
   std::unique_ptr<MetricsHttpServer> s(new MetricsHttpServer());
   s->http_ = std::make_unique<httplib::Server>();
   s->http_->new_task_queue = [] { return new httplib::ThreadPool(4); };
@@ -47,12 +45,9 @@ absl::StatusOr<std::unique_ptr<MetricsHttpServer>> MetricsHttpServer::Start(
   s->http_->set_error_handler([](const httplib::Request&, httplib::Response& res) {
     if (res.status == 404) res.set_content("not found: try /metrics\n", "text/plain");
   });
-  const int got = port == 0 ? s->http_->bind_to_any_port(host)
-                            : (s->http_->bind_to_port(host, port) ? port : -1);
-  if (got <= 0)
-    return absl::UnavailableError(
-        absl::StrCat("--metrics ", address, ": cannot listen (in use, or no such address)"));
-  *bound = HttpAddressString(host, got);
+  auto b = BindHttp(s->http_.get(), "--metrics", address);
+  if (!b.ok()) return b.status();
+  *bound = *b;
   s->thread_ = std::thread([p = s.get()] { p->http_->listen_after_bind(); });
   return s;
 }

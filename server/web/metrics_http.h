@@ -35,11 +35,9 @@ class MetricsHttpServer {
   std::thread thread_;
 };
 
-// "HOST:PORT" or "[V6]:PORT" → host (brackets removed) and port in [0, 65535]; the error names
-// `flag` ("--http", "--metrics").
-absl::StatusOr<std::pair<std::string, int>> ParseHttpAddress(const std::string& flag,
-                                                             const std::string& address);
-// The address to print for a bound host and port ("[::1]:8080" for IPv6).
-std::string HttpAddressString(const std::string& host, int port);
+// Binds `server` to "HOST:PORT" or "[V6]:PORT" (port 0: any free one) and returns the address
+// bound ("[::1]:8080" for IPv6). Errors name `flag` ("--http", "--metrics").
+absl::StatusOr<std::string> BindHttp(httplib::Server* server, const std::string& flag,
+                                     const std::string& address);
 
 }  // namespace rad

@@ -5,14 +5,13 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <thread>
 
 #include <google/protobuf/util/json_util.h>
 #include <spdlog/spdlog.h>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_split.h"
+#include "core/scene/scene_files.h"
 #include "rpc/convert.h"
 #include "server/render_service.h"
 #include "server/web/web_server.h"
@@ -75,21 +74,6 @@ const char* ContentType(const std::string& name) {
   return "application/octet-stream";
 }
 
-// A relative path of 1..16 components of [A-Za-z0-9._-], none "." / ".." or starting with '.'
-// (the scene file rule): it can only name a file inside the directory it is joined to.
-bool SafeRelativePath(const std::string& path) {
-  if (path.empty() || path.size() > 1024) return false;
-  const std::vector<std::string> parts = absl::StrSplit(path, '/');
-  if (parts.size() > 16) return false;
-  for (const std::string& p : parts) {
-    if (p.empty() || p[0] == '.') return false;
-    for (char c : p)
-      if (!(absl::ascii_isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-'))
-        return false;
-  }
-  return true;
-}
-
 // Streams a file (an output blob or a live file) in 64 KiB pieces.
 void SendFile(const std::string& path, const std::string& name, httplib::Response& res) {
   std::error_code ec;
@@ -148,9 +132,8 @@ void WebServer::ApiRoutes() {
     const std::string id = req.matches[1], name = req.matches[2];
     auto j = svc->GetJob(id);
     if (!j.ok()) return SendError(j.status(), res);
-    if (!SafeRelativePath(name))
-      return SendError(
-          absl::InvalidArgumentError(absl::StrCat(name, ": not a file name of this job")), res);
+    // The scene file name rule: it can only name a file inside the directory it is joined to.
+    if (auto st = ValidateSceneFileName(name, "files/"); !st.ok()) return SendError(st, res);
     if (absl::StartsWith(name, "live/"))  // each pass's files (bake_stage.cc)
       return SendFile((fs::path(svc->JobDir(id)) / name).string(), name, res);
     for (const pb::OutputFile& f : j->outputs())
@@ -173,37 +156,28 @@ void WebServer::ApiRoutes() {
     if (auto j = svc->GetJob(id); !j.ok()) return SendError(j.status(), res);
     res.set_header("Cache-Control", "no-store");
     res.set_header("X-Accel-Buffering", "no");
-    auto last = std::make_shared<std::string>();
-    auto quiet_since =
-        std::make_shared<std::chrono::steady_clock::time_point>(std::chrono::steady_clock::now());
+    // One call streams the whole feed (RenderService::WatchJob), then ends the response.
     res.set_chunked_content_provider(
-        "text/event-stream", [this, svc, id, last, quiet_since](size_t, httplib::DataSink& sink) {
-          if (stopping_) return false;
-          const uint64_t seen = svc->Version();
-          auto j = svc->GetJob(id);
-          if (!j.ok()) {
-            sink.done();
-            return true;
-          }
-          std::string json = ToJson(*j);
-          if (json != *last) {
-            const std::string event = absl::StrCat("data: ", json, "\n\n");
-            if (!sink.write(event.data(), event.size())) return false;
-            *last = std::move(json);
-            *quiet_since = std::chrono::steady_clock::now();
-          } else if (std::chrono::steady_clock::now() - *quiet_since > std::chrono::seconds(15)) {
-            if (!sink.write(": keep-alive\n\n", 14)) return false;
-            *quiet_since = std::chrono::steady_clock::now();
-          }
-          if (IsTerminal(j->state())) {
-            static const std::string end = "event: end\ndata: {}\n\n";
-            sink.write(end.data(), end.size());
-            sink.done();
-            return true;
-          }
-          svc->WaitForChange(seen, 1.0);
-          std::this_thread::sleep_for(std::chrono::milliseconds(100));
-          return !stopping_ && sink.is_writable();
+        "text/event-stream", [this, svc, id](size_t, httplib::DataSink& sink) {
+          auto write = [&](const std::string& s) { return sink.write(s.data(), s.size()); };
+          auto quiet_since = std::chrono::steady_clock::now();
+          const absl::Status st = svc->WatchJob(
+              id,
+              [&](const pb::Job& j) {
+                quiet_since = std::chrono::steady_clock::now();
+                return write(absl::StrCat("data: ", ToJson(j), "\n\n"));
+              },
+              [&] {
+                if (stopping_ || !sink.is_writable()) return true;
+                if (std::chrono::steady_clock::now() - quiet_since < std::chrono::seconds(15))
+                  return false;
+                quiet_since = std::chrono::steady_clock::now();
+                return !write(": keep-alive\n\n");
+              });
+          if (st.code() == absl::StatusCode::kCancelled) return false;  // the client or server left
+          if (st.ok()) write("event: end\ndata: {}\n\n");
+          sink.done();
+          return true;
         });
   });
 }

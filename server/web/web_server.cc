@@ -12,7 +12,6 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
 #include "absl/strings/str_split.h"
@@ -87,9 +86,6 @@ void WebServer::Stop() {
 absl::StatusOr<std::unique_ptr<WebServer>> WebServer::Start(RenderService* service,
                                                             const WebOptions& options,
                                                             std::string* bound) {
-  auto hp = ParseHttpAddress("--http", options.address);
-  if (!hp.ok()) return hp.status();
-  const auto& [host, port] = *hp;
   if (options.tls_cert.empty() != options.tls_key.empty())
     return absl::InvalidArgumentError("--http: TLS needs both a certificate and a key");
   std::unique_ptr<WebServer> w(new WebServer(service, options));
@@ -111,13 +107,9 @@ absl::StatusOr<std::unique_ptr<WebServer>> WebServer::Start(RenderService* servi
   w->http_->set_payload_max_length(64 * 1024);  // requests carry no more than a login form
   w->Routes();
   w->ApiRoutes();
-  const int got = port == 0                            ? w->http_->bind_to_any_port(host)
-                  : w->http_->bind_to_port(host, port) ? port
-                                                       : -1;
-  if (got <= 0)
-    return absl::UnavailableError(
-        absl::StrCat("--http ", options.address, ": cannot listen (in use, or no such address)"));
-  *bound = HttpAddressString(host, got);
+  auto b = BindHttp(w->http_.get(), "--http", options.address);
+  if (!b.ok()) return b.status();
+  *bound = *b;
   WebServer* raw = w.get();
   w->thread_ = std::thread([raw] { raw->http_->listen_after_bind(); });
   return w;
