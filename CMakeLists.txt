@@ -14,10 +14,21 @@ endif()
 # (make test runs this as a second, small configuration).
 option(RAD_SANITIZE "Build the CPU unit tests (core, tracer) with AddressSanitizer and UBSan" OFF)
 option(RAD_BUILD_GL "Build the GL baker and its tests" ON)
+# RAD_FUZZ=ON (with clang): the libFuzzer targets in fuzz/ with ASan/UBSan (make fuzz).
+option(RAD_FUZZ "Build the libFuzzer targets (clang)" OFF)
 
 include(cmake/RadTargets.cmake)
 if(RAD_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+  set(RAD_BUILD_GL OFF)
+endif()
+if(RAD_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "RAD_FUZZ needs clang: cmake -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_C_COMPILER=clang")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
   set(RAD_BUILD_GL OFF)
 endif()
@@ -43,6 +54,7 @@ find_package(OpenImageIO CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(GTest CONFIG REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)                # tests only: CRCs of hand-made PNG headers
 find_package(PkgConfig REQUIRED)          # cpp-httplib (the web UI, server/web/)
 find_package(embree 3 CONFIG REQUIRED)  # test oracle and benchmark baseline only
 
@@ -76,4 +88,7 @@ add_subdirectory(worker)
 add_subdirectory(tests)
 if(RAD_BUILD_GL)
   add_subdirectory(bench)
+endif()
+if(RAD_FUZZ)
+  add_subdirectory(fuzz)
 endif()

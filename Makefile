@@ -13,7 +13,7 @@ DEPS := cmake ninja-build g++ pkg-config git \
   libtinyobjloader-dev libtinygltf-dev libcli11-dev \
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
   libgtest-dev libgmock-dev libembree-dev libtbb-dev \
-  libcpp-httplib-dev nodejs chromium
+  libcpp-httplib-dev nodejs chromium zlib1g-dev
 
 # rad-bench's plot labels use DejaVu Sans.
 BENCH_DEPS := fonts-dejavu-core

@@ -38,7 +38,7 @@ int64_t RssBytes() {
 struct SimWorker {
   std::unique_ptr<grpc::ClientContext> ctx;
   std::unique_ptr<grpc::ClientReader<pb::ConnectResponse>> stream;
-  std::string id;
+  std::string id, session;
 };
 
 }  // namespace
@@ -81,6 +81,7 @@ int DispatchBench(const DispatchBenchOptions& o) {
     req.set_gl_renderer("simulated");
     req.set_threads(1);
     req.set_hostname("sim");
+    req.set_version(BuildVersion());
     w.ctx = std::make_unique<grpc::ClientContext>();
     w.stream = stubs[i % o.threads]->Connect(w.ctx.get(), req);
     pb::ConnectResponse first;
@@ -89,6 +90,7 @@ int DispatchBench(const DispatchBenchOptions& o) {
       return 1;
     }
     w.id = first.worker_id();
+    w.session = first.session();
   }
   const int64_t rss_connected = RssBytes();
   auto job = testing::CreateNoopJob(service->get(), o.tasks, 0);
@@ -104,6 +106,7 @@ int DispatchBench(const DispatchBenchOptions& o) {
           grpc::ClientContext ctx;
           pb::LeaseTasksRequest lr;
           lr.set_worker_id(workers[i].id);
+          lr.set_session(workers[i].session);
           lr.set_max_tasks(o.batch);
           pb::LeaseTasksResponse leased;
           if (!stubs[t]->LeaseTasks(&ctx, lr, &leased).ok()) continue;
@@ -115,6 +118,7 @@ int DispatchBench(const DispatchBenchOptions& o) {
           grpc::ClientContext cctx;
           pb::CompleteTasksRequest cr;
           cr.set_worker_id(workers[i].id);
+          cr.set_session(workers[i].session);
           for (const pb::Task& task : leased.tasks()) {
             pb::TaskOutcome* out = cr.add_outcomes();
             out->set_job_id(task.job_id());

@@ -29,8 +29,8 @@ set_source_files_properties(trace/octree_avx2.cc PROPERTIES COMPILE_OPTIONS "-O3
 # Unit tests next to the code (no GL): also built with ASan/UBSan by `make test`.
 rad_gtest(core_tests LABELS core
   SOURCES util/check_test.cc util/sysinfo_test.cc
-          scene/job_spec_test.cc scene/scene_loader_test.cc
+          scene/job_spec_test.cc scene/scene_loader_test.cc scene/texture_decode_test.cc
           bake/atlas_test.cc bake/baked_scene_test.cc bake/hemicube_test.cc bake/lightmap_test.cc bake/transport_test.cc
           bake/radiosity_solver_test.cc
           trace/brdf_test.cc
-  DEPS rad_bake_core rad_trace_core)
+  DEPS rad_bake_core rad_trace_core ZLIB::ZLIB)

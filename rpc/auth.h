@@ -33,6 +33,13 @@ absl::StatusOr<std::string> ReadTokenFile(const std::string& path);
 // Compares secrets in time that depends only on their lengths.
 bool ConstantTimeEqual(const std::string& a, const std::string& b);
 
+// `bytes` bytes from OpenSSL's RAND_bytes as lower-case hex (2 * bytes digits), "" if the
+// generator fails (callers refuse to go on without a secret).
+std::string RandomHex(int bytes);
+
+// This build, "VERSION COMMIT": workers must be the server's build (ConnectRequest.version).
+inline std::string BuildVersion() { return RAD_VERSION " " RAD_GIT_COMMIT; }
+
 // Whether a listen address is a Unix socket or a loopback address (tokens optional there):
 // "unix:PATH", or HOST:PORT / [HOST]:PORT whose host is "localhost", an IPv4 literal in
 // 127.0.0.0/8 or ::1. Host names (127.evil.example) are not loopback.

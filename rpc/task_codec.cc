@@ -97,10 +97,16 @@ absl::StatusOr<Lightmap> UnpackLightmap(const std::string& bytes) {
   lm.width = dims[0];
   lm.height = dims[1];
   lm.pages = dims[2];
-  const size_t n =
-      static_cast<size_t>(std::max(0, lm.width)) * std::max(0, lm.height) * std::max(0, lm.pages);
-  if (lm.width <= 0 || lm.height <= 0 || lm.pages <= 0 ||
-      bytes.size() != sizeof(dims) + n * 3 * sizeof(float))
+  // Texels the bytes hold, then the dimensions checked against it by division (their
+  // product could overflow).
+  const uint64_t rest = bytes.size() - sizeof(dims), texel_bytes = 3 * sizeof(float);
+  const uint64_t n = rest / texel_bytes;
+  const bool fits =
+      lm.width > 0 && lm.height > 0 && lm.pages > 0 && rest % texel_bytes == 0 &&
+      static_cast<uint64_t>(lm.width) <= n && static_cast<uint64_t>(lm.height) <= n / lm.width &&
+      static_cast<uint64_t>(lm.pages) <= n / (static_cast<uint64_t>(lm.width) * lm.height) &&
+      static_cast<uint64_t>(lm.width) * lm.height * lm.pages == n;
+  if (!fits)
     return absl::InvalidArgumentError(absl::StrCat("lightmap blob: ", bytes.size(),
                                                    " bytes do not match ", lm.width, "x", lm.height,
                                                    "x", lm.pages, " texels"));

@@ -16,5 +16,5 @@ rad_executable(rad-server SOURCES main.cc DEPS rad_server rad_web CLI11::CLI11)
 # The service side (no GL): blob store and BlobService over loopback gRPC, the job store, the
 # RenderService with in-process workers. Also under ASan/UBSan.
 rad_gtest(service_tests LABELS service TIMEOUT 300
-  SOURCES blob_service_test.cc job_store_test.cc render_service_test.cc
+  SOURCES blob_service_test.cc job_store_test.cc render_service_test.cc worker_limits_test.cc
   DEPS rad_server rad_web rad_testing_service)

@@ -33,13 +33,14 @@ class ConnectReactor final : public grpc::ServerWriteReactor<pb::ConnectResponse
       FinishOnce(a);
       return;
     }
-    auto id = s_->workers()->Connect(*req);
-    if (!id.ok()) {
-      FinishOnce(ToGrpc(id.status()));
+    auto session = s_->workers()->Connect(*req);
+    if (!session.ok()) {
+      FinishOnce(ToGrpc(session.status()));
       return;
     }
-    id_ = *id;
+    id_ = session->id;
     first_.set_worker_id(id_);
+    first_.set_session(session->secret);
     first_.set_lease_seconds(s_->options().lease_seconds);
     writing_ = true;
     StartWrite(&first_);
@@ -161,10 +162,17 @@ grpc::ServerWriteReactor<pb::ConnectResponse>* WorkerServiceImpl::Connect(
   return new ConnectReactor(s_, auth_, ctx, req);
 }
 
+grpc::Status WorkerServiceImpl::Check(const grpc::CallbackServerContext& ctx,
+                                      const std::string& worker_id,
+                                      const std::string& session) const {
+  if (grpc::Status a = auth_->Check(ctx, Role::kWorker); !a.ok()) return a;
+  return ToGrpc(s_->workers()->CheckSession(worker_id, session));
+}
+
 grpc::ServerUnaryReactor* WorkerServiceImpl::LeaseTasks(grpc::CallbackServerContext* ctx,
                                                         const pb::LeaseTasksRequest* req,
                                                         pb::LeaseTasksResponse* resp) {
-  if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
+  if (grpc::Status a = Check(*ctx, req->worker_id(), req->session()); !a.ok()) return Done(ctx, a);
   auto tasks = s_->workers()->Lease(req->worker_id(), req->max_tasks());
   if (!tasks.ok()) return Done(ctx, ToGrpc(tasks.status()));
   for (pb::Task& t : *tasks) *resp->add_tasks() = std::move(t);
@@ -177,7 +185,7 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::LeaseTasks(grpc::CallbackServerCont
 grpc::ServerUnaryReactor* WorkerServiceImpl::Heartbeat(grpc::CallbackServerContext* ctx,
                                                        const pb::HeartbeatRequest* req,
                                                        pb::HeartbeatResponse* resp) {
-  if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
+  if (grpc::Status a = Check(*ctx, req->worker_id(), req->session()); !a.ok()) return Done(ctx, a);
   auto n = s_->workers()->Heartbeat(req->worker_id());
   if (!n.ok()) return Done(ctx, ToGrpc(n.status()));
   resp->set_leased_tasks(*n);
@@ -187,7 +195,7 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::Heartbeat(grpc::CallbackServerConte
 grpc::ServerUnaryReactor* WorkerServiceImpl::CompleteTasks(grpc::CallbackServerContext* ctx,
                                                            const pb::CompleteTasksRequest* req,
                                                            pb::CompleteTasksResponse* resp) {
-  if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
+  if (grpc::Status a = Check(*ctx, req->worker_id(), req->session()); !a.ok()) return Done(ctx, a);
   if (req->outcomes_size() > 256)
     return Done(ctx,
                 grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "outcomes: at most 256 per call"));
@@ -204,7 +212,7 @@ grpc::ServerUnaryReactor* WorkerServiceImpl::CompleteTasks(grpc::CallbackServerC
 grpc::ServerUnaryReactor* WorkerServiceImpl::FailTask(grpc::CallbackServerContext* ctx,
                                                       const pb::FailTaskRequest* req,
                                                       pb::FailTaskResponse*) {
-  if (grpc::Status a = auth_->Check(*ctx, Role::kWorker); !a.ok()) return Done(ctx, a);
+  if (grpc::Status a = Check(*ctx, req->worker_id(), req->session()); !a.ok()) return Done(ctx, a);
   return Done(ctx, ToGrpc(s_->workers()->Fail(req->worker_id(), req->job_id(), req->task_id(),
                                               req->reason(), req->handed_back())));
 }

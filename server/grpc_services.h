@@ -57,6 +57,10 @@ class WorkerServiceImpl final : public radiosity::v1::WorkerService::CallbackSer
                                      radiosity::v1::FailTaskResponse*) override;
 
  private:
+  // The worker token, then the session's secret (WorkerRegistry::CheckSession).
+  grpc::Status Check(const grpc::CallbackServerContext& ctx, const std::string& worker_id,
+                     const std::string& session) const;
+
   RenderService* s_;
   const Authorizer* auth_;
 };

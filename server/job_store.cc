@@ -2,6 +2,7 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <chrono>
 #include <random>
 
@@ -60,7 +61,7 @@ CREATE TABLE IF NOT EXISTS tasks(
   lease_owner TEXT NOT NULL DEFAULT '', lease_deadline REAL NOT NULL DEFAULT 0,
   result BLOB NOT NULL DEFAULT '', priority INTEGER NOT NULL, job_seq INTEGER NOT NULL,
   done_by TEXT NOT NULL DEFAULT '', prefer TEXT NOT NULL DEFAULT '',
-  prefer_until REAL NOT NULL DEFAULT 0,
+  prefer_until REAL NOT NULL DEFAULT 0, leased_at REAL NOT NULL DEFAULT 0,
   PRIMARY KEY(job_id, task_id));
 CREATE INDEX IF NOT EXISTS tasks_queue ON tasks(state, priority DESC, job_seq, task_id);
 CREATE INDEX IF NOT EXISTS tasks_owner ON tasks(lease_owner, state);
@@ -95,13 +96,16 @@ double WallClock() {
 }
 
 // Schema version in PRAGMA user_version: a data directory of another version is refused,
-// except version 2, which is upgraded in place (3 added the tasks' done_by, prefer and
-// prefer_until columns).
-constexpr int kSchemaVersion = 3;
+// except versions 2 and 3, which are upgraded in place (3 added the tasks' done_by, prefer
+// and prefer_until columns, 4 their leased_at).
+constexpr int kSchemaVersion = 4;
 constexpr const char* kUpgradeFrom2 = R"sql(
 ALTER TABLE tasks ADD COLUMN done_by TEXT NOT NULL DEFAULT '';
 ALTER TABLE tasks ADD COLUMN prefer TEXT NOT NULL DEFAULT '';
 ALTER TABLE tasks ADD COLUMN prefer_until REAL NOT NULL DEFAULT 0;
+)sql";
+constexpr const char* kUpgradeFrom3 = R"sql(
+ALTER TABLE tasks ADD COLUMN leased_at REAL NOT NULL DEFAULT 0;
 )sql";
 
 }  // namespace
@@ -126,10 +130,11 @@ absl::StatusOr<std::unique_ptr<JobStore>> JobStore::Open(const std::string& path
     Stmt t(db, "SELECT COUNT(*) FROM sqlite_master WHERE type = 'table' AND name = 'jobs'");
     if (t.Step()) tables = t.Int(0);
   }
-  if (tables > 0 && version == 2) {
-    if (auto st = store->Exec(kUpgradeFrom2); !st.ok())
+  for (auto [from, sql] : {std::pair{2, kUpgradeFrom2}, std::pair{3, kUpgradeFrom3}}) {
+    if (tables == 0 || version != from) continue;
+    if (auto st = store->Exec(sql); !st.ok())
       return absl::Status(st.code(), absl::StrCat(path, ": upgrading the schema: ", st.message()));
-    version = kSchemaVersion;
+    version = from + 1;
   }
   if (tables > 0 && version != kSchemaVersion)
     return absl::FailedPreconditionError(absl::StrCat(path, ": job database schema version ",
@@ -257,16 +262,16 @@ absl::StatusOr<std::vector<TaskRecord>> JobStore::Lease(const std::string& worke
     t.attempt = static_cast<int>(q.Int(4)) + 1;
     t.state = TaskState::kLeased;
     t.lease_owner = worker;
-    t.lease_deadline = now + lease_seconds;
+    t.lease_deadline = now + std::min(lease_seconds, options_.task_deadline_seconds);
     out.push_back(std::move(t));
   }
   if (auto st = q.status(); !st.ok()) return st;
   for (const TaskRecord& t : out) {
     Stmt u(db_,
-           "UPDATE tasks SET state = 1, attempt = ?, lease_owner = ?, lease_deadline = ? "
-           "WHERE job_id = ? AND task_id = ?");
+           "UPDATE tasks SET state = 1, attempt = ?, lease_owner = ?, lease_deadline = ?, "
+           "leased_at = ? WHERE job_id = ? AND task_id = ?");
     u.Bind(1, static_cast<int64_t>(t.attempt)).BindText(2, worker).Bind(3, t.lease_deadline);
-    u.BindText(4, t.job_id).Bind(5, t.task_id);
+    u.Bind(4, now).BindText(5, t.job_id).Bind(6, t.task_id);
     if (auto st = u.Run(); !st.ok()) return st;
     Stmt j(db_, "UPDATE jobs SET state = 1 WHERE id = ? AND state = 0");
     j.BindText(1, t.job_id);
@@ -278,8 +283,12 @@ absl::StatusOr<std::vector<TaskRecord>> JobStore::Lease(const std::string& worke
 
 absl::StatusOr<int> JobStore::Renew(const std::string& worker, double now, double lease_seconds) {
   std::lock_guard<std::mutex> lock(mu_);
-  Stmt u(db_, "UPDATE tasks SET lease_deadline = ? WHERE lease_owner = ? AND state = 1");
-  u.Bind(1, now + lease_seconds).BindText(2, worker);
+  // Never past the task's deadline: heartbeats say the worker lives, not that the task moves.
+  Stmt u(db_,
+         "UPDATE tasks SET lease_deadline = MIN(?, leased_at + ?) WHERE lease_owner = ? AND "
+         "state = 1 AND leased_at + ? > ?");
+  u.Bind(1, now + lease_seconds).Bind(2, options_.task_deadline_seconds).BindText(3, worker);
+  u.Bind(4, options_.task_deadline_seconds).Bind(5, now);
   if (auto st = u.Run(); !st.ok()) return st;
   return sqlite3_changes(db_);
 }
@@ -371,15 +380,28 @@ absl::StatusOr<int> JobStore::ExpireLeases(double now) {
   std::lock_guard<std::mutex> lock(mu_);
   Transaction tx(db_);
   if (auto st = tx.Begun(); !st.ok()) return st;
-  Stmt q(db_, "SELECT job_id, task_id, attempt FROM tasks WHERE state = 1 AND lease_deadline < ?");
+  Stmt q(db_,
+         "SELECT job_id, task_id, attempt, leased_at, lease_owner FROM tasks WHERE state = 1 AND "
+         "lease_deadline < ?");
   q.Bind(1, now);
-  std::vector<std::tuple<std::string, int64_t, int>> expired;
-  while (q.Step()) expired.emplace_back(q.Blob(0), q.Int(1), static_cast<int>(q.Int(2)));
+  struct Expired {
+    std::string job, owner;
+    int64_t task;
+    int attempt;
+    bool overdue;  // past its task deadline (not a silent worker)
+  };
+  std::vector<Expired> expired;
+  while (q.Step())
+    expired.push_back({q.Blob(0), q.Blob(4), q.Int(1), static_cast<int>(q.Int(2)),
+                       q.Real(3) + options_.task_deadline_seconds <= now});
   if (auto st = q.status(); !st.ok()) return st;
-  for (const auto& [job, task, attempt] : expired) {
+  for (const Expired& e : expired) {
+    const std::string reason = e.overdue ? absl::StrCat(e.owner, ": ran past the task deadline of ",
+                                                        options_.task_deadline_seconds,
+                                                        " s (rad-server --task-deadline-seconds)")
+                                         : absl::StrCat(e.owner, ": lease expired (no heartbeat)");
     TaskState out;
-    if (auto st = FailOrRequeueLocked(job, task, attempt, "lease expired", &out); !st.ok())
-      return st;
+    if (auto st = FailOrRequeueLocked(e.job, e.task, e.attempt, reason, &out); !st.ok()) return st;
   }
   if (auto st = tx.Commit(); !st.ok()) return st;
   return static_cast<int>(expired.size());
@@ -422,6 +444,14 @@ absl::StatusOr<int> JobStore::ReleaseWorker(const std::string& worker, bool coun
 }
 
 absl::Status JobStore::Cancel(const std::string& job_id) {
+  return EndJob(job_id, JobState::kCancelled, "");
+}
+
+absl::Status JobStore::FailJob(const std::string& job_id, const std::string& error) {
+  return EndJob(job_id, JobState::kFailed, error);
+}
+
+absl::Status JobStore::EndJob(const std::string& job_id, JobState state, const std::string& error) {
   std::lock_guard<std::mutex> lock(mu_);
   Transaction tx(db_);
   if (auto st = tx.Begun(); !st.ok()) return st;
@@ -431,17 +461,27 @@ absl::Status JobStore::Cancel(const std::string& job_id) {
     if (auto st = q.status(); !st.ok()) return st;
     return absl::NotFoundError(absl::StrCat("job ", job_id, " does not exist"));
   }
-  const auto state = static_cast<JobState>(q.Int(0));
-  if (IsTerminal(state))
+  const auto now_state = static_cast<JobState>(q.Int(0));
+  if (IsTerminal(now_state))
     return absl::FailedPreconditionError(
-        absl::StrCat("job ", job_id, " already ended: ", JobStateName(state)));
-  Stmt j(db_, "UPDATE jobs SET state = 4, finished = ? WHERE id = ?");
-  j.Bind(1, WallClock()).BindText(2, job_id);
+        absl::StrCat("job ", job_id, " already ended: ", JobStateName(now_state)));
+  Stmt j(db_, "UPDATE jobs SET state = ?, error = ?, finished = ? WHERE id = ?");
+  j.Bind(1, static_cast<int64_t>(state)).BindText(2, error).Bind(3, WallClock());
+  j.BindText(4, job_id);
   if (auto st = j.Run(); !st.ok()) return st;
   Stmt t(db_, "UPDATE tasks SET state = 4, lease_owner = '' WHERE job_id = ? AND state IN (0, 1)");
   t.BindText(1, job_id);
   if (auto st = t.Run(); !st.ok()) return st;
   return tx.Commit();
+}
+
+absl::StatusOr<int64_t> JobStore::CountTasks(const std::string& job_id, const std::string& kind,
+                                             TaskState state) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt q(db_, "SELECT COUNT(*) FROM tasks WHERE job_id = ? AND kind = ? AND state = ?");
+  q.BindText(1, job_id).BindText(2, kind).Bind(3, static_cast<int64_t>(state));
+  if (!q.Step()) return q.status().ok() ? absl::InternalError("no count") : q.status();
+  return q.Int(0);
 }
 
 absl::Status JobStore::SetJobState(const std::string& job_id, JobState state,

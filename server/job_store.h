@@ -62,6 +62,8 @@ class JobStore {
  public:
   struct Options {
     int max_attempts = 3;  // leases per task before the task (and its job) fail
+    // A lease ends this long after it began, heartbeats or not (a hung GL call); seconds.
+    double task_deadline_seconds = 1800;
   };
   static absl::StatusOr<std::unique_ptr<JobStore>> Open(const std::string& path, Options o);
   static absl::StatusOr<std::unique_ptr<JobStore>> Open(const std::string& path) {
@@ -87,7 +89,8 @@ class JobStore {
                                                 double now, double lease_seconds,
                                                 const std::vector<std::string>& skip_jobs = {},
                                                 const std::vector<std::string>& kinds = {});
-  // Extends the worker's leases to now + lease_seconds; returns how many it still holds.
+  // Extends the worker's leases to now + lease_seconds, never past leased_at + the task
+  // deadline (a lease past it is not renewed); returns how many it still holds.
   absl::StatusOr<int> Renew(const std::string& worker, double now, double lease_seconds);
   // true: recorded; false: ignored (not leased to this worker any more, or already done).
   // Jobs do not end by themselves (the planner may add the next stage's tasks): SetJobState.
@@ -117,6 +120,14 @@ class JobStore {
   // Cancels a job: its unfinished tasks are cancelled. NOT_FOUND for an unknown id;
   // FAILED_PRECONDITION if it already ended.
   absl::Status Cancel(const std::string& job_id);
+
+  // Fails a job that has not ended (its unfinished tasks are cancelled) with `error`: the
+  // server's own limits (job time limit, no worker can serve it). NOT_FOUND for an unknown
+  // id; FAILED_PRECONDITION if it already ended.
+  absl::Status FailJob(const std::string& job_id, const std::string& error);
+  // Tasks of the job of this kind in this state.
+  absl::StatusOr<int64_t> CountTasks(const std::string& job_id, const std::string& kind,
+                                     TaskState state);
 
   // The planner's decisions: kRunning, kSucceeded, kFailed (with error). NOT_FOUND for an
   // unknown id; FAILED_PRECONDITION (nothing changed) once the job has ended, so a finishing
@@ -150,6 +161,8 @@ class JobStore {
  private:
   JobStore(sqlite3* db, Options o) : db_(db), options_(o) {}
   absl::Status Exec(const std::string& sql);
+  // Cancel and FailJob: the job (unless it ended) and its unfinished tasks, in one transaction.
+  absl::Status EndJob(const std::string& job_id, JobState state, const std::string& error);
   absl::Status FailOrRequeueLocked(const std::string& job_id, int64_t task_id, int attempt,
                                    const std::string& reason, TaskState* out);
   std::mutex mu_;

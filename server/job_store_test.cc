@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include "absl/strings/str_cat.h"
+
 namespace rad {
 namespace {
 
@@ -199,31 +201,93 @@ TEST(JobStore, PreferredTasksWaitForTheirWorkerUntilTheDeadlineOrItsLoss) {
   EXPECT_EQ(tasks[1].prefer, "") << "dropped with w2";
 }
 
-TEST(JobStore, UpgradesAVersion2DatabaseInPlace) {
-  const std::string path = DbPath("v2.db");
-  {
-    auto store = *JobStore::Open(path);
-    auto job = *store->CreateJob(0, "spec");
-    ASSERT_TRUE(store->AddTasks(job.id, Tiles(2)).ok());
+TEST(JobStore, UpgradesVersion2And3DatabasesInPlace) {
+  for (const auto& [version, columns] :
+       {std::pair{2, std::vector<std::string>{"done_by", "prefer", "prefer_until", "leased_at"}},
+        std::pair{3, std::vector<std::string>{"leased_at"}}}) {
+    const std::string path = DbPath(absl::StrCat("v", version, ".db"));
+    {
+      auto store = *JobStore::Open(path);
+      auto job = *store->CreateJob(0, "spec");
+      ASSERT_TRUE(store->AddTasks(job.id, Tiles(2)).ok());
+    }
+    {
+      // Turn it back into what that version wrote: the tasks table without the later columns.
+      sqlite3* db = nullptr;
+      ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+      std::vector<std::string> sqls;
+      for (const std::string& c : columns) sqls.push_back("ALTER TABLE tasks DROP COLUMN " + c);
+      sqls.push_back(absl::StrCat("PRAGMA user_version = ", version));
+      for (const std::string& sql : sqls)
+        ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sql;
+      sqlite3_close(db);
+    }
+    auto store = JobStore::Open(path);
+    ASSERT_TRUE(store.ok()) << version << ": " << store.status();
+    auto jobs = *(*store)->ListJobs();
+    ASSERT_EQ(jobs.size(), 1u);
+    auto got = *(*store)->Lease("w1", 2, 10.0, 30.0);
+    ASSERT_EQ(got.size(), 2u) << "the version-" << version << " tasks are still leasable";
+    ASSERT_TRUE(*(*store)->Complete(jobs[0].id, 0, "w1", "r"));
+    EXPECT_EQ((*(*store)->TasksRange(jobs[0].id, 0, 1))[0].done_by, "w1");
   }
-  {
-    // Turn it back into what version 2 wrote: the tasks table without the affinity columns.
-    sqlite3* db = nullptr;
-    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-    for (const char* sql :
-         {"ALTER TABLE tasks DROP COLUMN done_by", "ALTER TABLE tasks DROP COLUMN prefer",
-          "ALTER TABLE tasks DROP COLUMN prefer_until", "PRAGMA user_version = 2"})
-      ASSERT_EQ(sqlite3_exec(db, sql, nullptr, nullptr, nullptr), SQLITE_OK) << sql;
-    sqlite3_close(db);
-  }
-  auto store = JobStore::Open(path);
-  ASSERT_TRUE(store.ok()) << store.status();
-  auto jobs = *(*store)->ListJobs();
-  ASSERT_EQ(jobs.size(), 1u);
-  auto got = *(*store)->Lease("w1", 2, 10.0, 30.0);
-  ASSERT_EQ(got.size(), 2u) << "the version-2 tasks are still there and leasable";
-  ASSERT_TRUE(*(*store)->Complete(jobs[0].id, 0, "w1", "r"));
-  EXPECT_EQ((*(*store)->TasksRange(jobs[0].id, 0, 1))[0].done_by, "w1");
+}
+
+// Heartbeats renew a lease up to its task deadline and no further: a worker whose task hangs
+// (while its heartbeat thread lives) loses the task, with a reason that says so.
+TEST(JobStore, TaskDeadlineEndsALeaseThatHeartbeatsKeepRenewing) {
+  JobStore::Options o;
+  o.max_attempts = 2;
+  o.task_deadline_seconds = 60;
+  auto store = *JobStore::Open(DbPath("deadline.db"), o);
+  auto job = *store->CreateJob(0, "spec");
+  ASSERT_TRUE(store->AddTasks(job.id, Tiles(1)).ok());
+  auto got = *store->Lease("hung", 1, 10.0, 30.0);
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_DOUBLE_EQ(got[0].lease_deadline, 40.0);
+  EXPECT_EQ(*store->Renew("hung", 35.0, 30.0), 1);  // to 65
+  EXPECT_EQ(*store->Renew("hung", 60.0, 30.0), 1);  // to min(90, 10 + 60) = 70
+  EXPECT_EQ((*store->TasksRange(job.id, 0, 1))[0].lease_deadline, 70.0);
+  EXPECT_EQ(*store->ExpireLeases(69.0), 0);
+  EXPECT_EQ(*store->Renew("hung", 70.5, 30.0), 0) << "past the deadline: not renewed";
+  EXPECT_EQ(*store->ExpireLeases(70.5), 1);
+  auto again = *store->Lease("other", 1, 71.0, 30.0);
+  ASSERT_EQ(again.size(), 1u);
+  EXPECT_EQ(again[0].attempt, 2);
+  // The second attempt hangs too: the job fails, and the error names the deadline.
+  EXPECT_EQ(*store->ExpireLeases(71.0 + 61.0), 1);
+  const JobRecord failed = *store->GetJob(job.id);
+  EXPECT_EQ(failed.state, JobState::kFailed);
+  EXPECT_NE(failed.error.find("other: ran past the task deadline of 60 s"), std::string::npos)
+      << failed.error;
+  // A worker that stops heartbeating is told apart.
+  auto job2 = *store->CreateJob(0, "spec");
+  ASSERT_TRUE(store->AddTasks(job2.id, Tiles(1)).ok());
+  ASSERT_EQ(store->Lease("silent", 1, 200.0, 30.0)->size(), 1u);
+  EXPECT_EQ(*store->ExpireLeases(231.0), 1);
+  ASSERT_EQ(store->Lease("x", 1, 232.0, 30.0)->size(), 1u);
+  EXPECT_EQ(*store->ExpireLeases(263.0), 1);
+  EXPECT_NE(store->GetJob(job2.id)->error.find("x: lease expired (no heartbeat)"),
+            std::string::npos)
+      << store->GetJob(job2.id)->error;
+}
+
+TEST(JobStore, FailJobEndsAnUnfinishedJobAndItsTasksOnly) {
+  auto store = *JobStore::Open(DbPath("failjob.db"));
+  auto job = *store->CreateJob(0, "spec");
+  ASSERT_TRUE(store->AddTasks(job.id, Tiles(3)).ok());
+  ASSERT_EQ(store->Lease("w", 1, 10.0, 30.0)->size(), 1u);
+  ASSERT_TRUE(store->FailJob(job.id, "ran past the job time limit").ok());
+  const JobRecord j = *store->GetJob(job.id);
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_EQ(j.error, "ran past the job time limit");
+  EXPECT_TRUE(store->Lease("w2", 3, 11.0, 30.0)->empty());
+  const std::vector<TaskRecord> tasks = *store->TasksRange(job.id, 0, 3);
+  ASSERT_EQ(tasks.size(), 3u);
+  for (const TaskRecord& t : tasks) EXPECT_EQ(t.state, TaskState::kCancelled);
+  EXPECT_EQ(store->FailJob(job.id, "again").code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(store->GetJob(job.id)->error, "ran past the job time limit");
+  EXPECT_EQ(store->FailJob("job-none", "x").code(), absl::StatusCode::kNotFound);
 }
 
 }  // namespace

@@ -6,6 +6,7 @@
 #include <signal.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <csignal>
@@ -53,6 +54,17 @@ int main(int argc, char** argv) {
   app.add_option("--lease-seconds", o.lease_seconds,
                  "seconds a task lease lasts without a heartbeat (default 30)")
       ->check(CLI::Range(1.0, 3600.0));
+  app.add_option("--task-deadline-seconds", o.task_deadline_seconds,
+                 "a lease ends this long after it began, heartbeats or not (default 1800)")
+      ->check(CLI::Range(1.0, 1e7));
+  double job_hours = 72;
+  app.add_option("--max-job-hours", job_hours,
+                 "a job not ended this long after its submit fails; 0: no limit (default 72)")
+      ->check(CLI::Range(0.0, 1e5));
+  app.add_option("--unserved-job-seconds", o.unserved_job_seconds,
+                 "a bake pinned to a GL renderer no connected baker has fails after this "
+                 "(default 900)")
+      ->check(CLI::Range(1.0, 1e7));
   app.add_option("--max-attempts", o.max_attempts,
                  "leases per task before its job fails (default 3)")
       ->check(CLI::Range(1, 100));
@@ -72,6 +84,11 @@ int main(int argc, char** argv) {
   app.add_option("--max-triangles", o.limits.max_triangles,
                  "largest scene accepted, triangles (default 50 M)")
       ->check(CLI::Range(uint64_t{1}, uint64_t{1} << 40));
+  uint64_t texture_texels = 64ull << 20;
+  app.add_option("--max-texture-texels", texture_texels,
+                 "most texels in all of a scene's textures together (12 bytes each once decoded; "
+                 "default 64 Mi)")
+      ->check(CLI::Range(uint64_t{1}, uint64_t{1} << 34));
   app.add_option("--max-texels", o.max_texels,
                  "most lightmap texels of one job (about 300 bytes of server memory each while "
                  "it bakes; default 8 Mi)")
@@ -102,7 +119,10 @@ int main(int argc, char** argv) {
   }
   rad::SetupLogging("rad-server", log_format);
   o.data_dir = data;
+  o.limits.max_texture_pixels = std::min(o.limits.max_texture_pixels, texture_texels);
+  o.limits.max_scene_texture_pixels = texture_texels;
   o.retention_seconds = retention_hours * 3600;
+  o.max_job_seconds = job_hours * 3600;
   if (tls_cert.empty() != tls_key.empty()) {
     std::fprintf(stderr, "rad-server: --tls-cert and --tls-key go together\n");
     return 1;

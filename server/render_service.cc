@@ -73,6 +73,7 @@ absl::StatusOr<std::unique_ptr<RenderService>> RenderService::Create(const Servi
     spdlog::warn("event=lock_file_unwritable path={}", lock_path);
   JobStore::Options jo;
   jo.max_attempts = o.max_attempts;
+  jo.task_deadline_seconds = o.task_deadline_seconds;
   auto store = JobStore::Open((fs::path(o.data_dir) / "jobs.sqlite").string(), jo);
   if (!store.ok()) return store.status();
   s->store_ = *std::move(store);
@@ -338,7 +339,7 @@ std::string RenderService::MetricsText() {
 
 void RenderService::BackgroundLoop() {
   auto last_retention = std::chrono::steady_clock::now() - std::chrono::hours(1);
-  auto last_expiry = last_retention;
+  auto last_expiry = last_retention, last_limits = last_retention;
   while (!stopping_) {
     const uint64_t seen = board_.Version();
     if (planner_->TakeReschedule()) planner_->Schedule();
@@ -350,12 +351,52 @@ void RenderService::BackgroundLoop() {
         board_.Notify();
       }
     }
+    if (SecondsSince(last_limits) >= 5.0) {
+      last_limits = std::chrono::steady_clock::now();
+      EnforceJobLimits();
+    }
     if (SecondsSince(last_retention) > 60) {
       last_retention = std::chrono::steady_clock::now();
       RunRetention();
     }
     board_.WaitForChange(seen, 1.0);
   }
+}
+
+void RenderService::EnforceJobLimits() {
+  std::lock_guard<std::mutex> lock(limits_mu_);
+  const double now = UnixNow();
+  auto end = [&](const std::string& id, const std::string& why) {
+    if (!store_->FailJob(id, why).ok()) return;  // ended meanwhile
+    spdlog::warn("event=job_failed job={} error=\"{}\"", id, why);
+    board_.Notify();
+  };
+  if (options_.max_job_seconds > 0) {
+    auto jobs = store_->ListJobs();
+    if (jobs.ok())
+      for (const JobRecord& j : *jobs)
+        if (!IsTerminal(j.state) && j.submitted_unix > 0 &&
+            now - j.submitted_unix > options_.max_job_seconds)
+          end(j.id, absl::StrFormat("ran past the job time limit of %g h (rad-server "
+                                    "--max-job-hours)",
+                                    options_.max_job_seconds / 3600));
+  }
+  std::map<std::string, double> still;
+  for (const auto& [job, renderer] : workers_->UnservedPins()) {
+    auto waiting = store_->CountTasks(job, kGatherTask, TaskState::kQueued);
+    if (!waiting.ok() || *waiting == 0) continue;
+    auto it = unserved_since_.find(job);
+    const double since = it == unserved_since_.end() ? now : it->second;
+    if (now - since >= options_.unserved_job_seconds) {
+      end(job,
+          absl::StrCat("no connected baker has the GL renderer \"", renderer,
+                       "\" this job's bake is pinned to (for ", static_cast<int64_t>(now - since),
+                       " s; rad-server --unserved-job-seconds)"));
+      continue;
+    }
+    still[job] = since;
+  }
+  unserved_since_.swap(still);
 }
 
 int RenderService::RunRetention() {

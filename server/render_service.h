@@ -21,6 +21,7 @@
 #include <atomic>
 #include <condition_variable>
 #include <functional>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -42,8 +43,16 @@
 namespace rad {
 
 struct ServiceOptions {
-  std::string data_dir;         // jobs.sqlite, blobs/, jobs/<id>/
-  double lease_seconds = 30;    // a lease without Heartbeat lasts this long, > 0
+  std::string data_dir;       // jobs.sqlite, blobs/, jobs/<id>/
+  double lease_seconds = 30;  // a lease without Heartbeat lasts this long, > 0
+  // A lease ends this long after it began, heartbeats or not (a hung GL call): the task is
+  // another worker's attempt. > 0.
+  double task_deadline_seconds = 1800;
+  // A job not ended this long after its submit fails ("job time limit"); 0: no limit.
+  double max_job_seconds = 72 * 3600;
+  // A job whose bake is pinned to a GL renderer no connected baker has, with gather tasks
+  // waiting, fails after this long. > 0.
+  double unserved_job_seconds = 900;
   int max_attempts = 3;         // leases per task before the job fails, >= 1
   int worker_job_failures = 2;  // a worker failing this many tasks of a job stops getting them
   double retention_seconds = 7 * 86400;  // finished jobs and unreferenced blobs, > 0
@@ -120,6 +129,10 @@ class RenderService {
   std::string MetricsText();
   // Retention now (the background thread runs it every minute). Returns jobs removed.
   int RunRetention();
+  // The server's own limits on unfinished jobs now (the background thread runs it every 5 s):
+  // a job past max_job_seconds fails, and so does one whose bake is pinned to a GL renderer no
+  // connected baker has had for unserved_job_seconds while its gather tasks wait.
+  void EnforceJobLimits();
 
  private:
   explicit RenderService(const ServiceOptions& o) : options_(o) {}
@@ -127,6 +140,8 @@ class RenderService {
   void BackgroundLoop();
 
   ServiceOptions options_;
+  std::mutex limits_mu_;                          // EnforceJobLimits, one at a time
+  std::map<std::string, double> unserved_since_;  // job -> UnixNow(); under limits_mu_
   std::unique_ptr<JobStore> store_;
   std::unique_ptr<BlobStore> blobs_;
   JobProgressBoard board_;

@@ -26,6 +26,7 @@
 #include "rpc/task_codec.h"
 #include "server/grpc_services.h"
 #include "server/retention.h"
+#include "server/service_test_util.h"
 #include "server/web/metrics_http.h"
 #include "testing/noop_jobs.h"
 
@@ -34,35 +35,6 @@ namespace {
 
 namespace fs = std::filesystem;
 namespace pb = radiosity::v1;
-
-std::string DataDir(const std::string& name) {
-  const fs::path d = fs::path(::testing::TempDir()) / "render_service_test" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d.string();
-}
-
-// A closed unit box with an emitting ceiling patch: a valid scene.
-constexpr const char* kMtl = "newmtl w\nKd 0.5 0.5 0.5\nnewmtl l\nKd 0 0 0\nKe 5 5 5\n";
-constexpr const char* kObj =
-    "mtllib m.mtl\nusemtl w\n"
-    "v 0 0 0\nv 1 0 0\nv 1 0 1\nv 0 0 1\nv 0 1 0\nv 1 1 0\nv 1 1 1\nv 0 1 1\n"
-    "f 1 2 3\nf 1 3 4\nf 5 8 7\nf 5 7 6\nf 1 5 6\nf 1 6 2\nf 2 6 7\nf 2 7 3\n"
-    "f 3 7 8\nf 3 8 4\nf 4 8 5\nf 4 5 1\n"
-    "usemtl l\nv 0.4 0.99 0.4\nv 0.6 0.99 0.4\nv 0.6 0.99 0.6\nv 0.4 0.99 0.6\n"
-    "f 9 11 10\nf 9 12 11\n";
-
-pb::SubmitJobRequest Request(RenderService* s) {
-  pb::SubmitJobRequest req;
-  for (auto [name, text] : {std::pair{"room.obj", kObj}, std::pair{"m.mtl", kMtl}}) {
-    pb::SceneFile* f = req.add_files();
-    f->set_name(name);
-    *f->mutable_digest() = ToProto(*s->blobs()->Put(text));
-  }
-  req.set_scene("room.obj");
-  req.mutable_spec()->mutable_bake()->set_texel_size(0.1);
-  return req;
-}
 
 // Submits take turns to load their scenes: with --max-concurrent-submits 1, four clients that
 // submit a 100k-triangle scene (tens of milliseconds to parse) at once are loaded one by one,
@@ -88,30 +60,6 @@ TEST(RenderService, ConcurrentSubmitsLoadTheirScenesInTurn) {
   EXPECT_EQ(accepted.load(), 4);
   EXPECT_EQ(s->SubmitsLoadingPeak(), 1);
   s->Shutdown();
-}
-
-pb::ConnectRequest Baker(const std::string& renderer) {
-  pb::ConnectRequest c;
-  c.set_kind(pb::WORKER_KIND_BAKER);
-  c.set_gl_renderer(renderer);
-  c.set_threads(1);
-  return c;
-}
-
-// Leases until some task comes (the planner adds tasks asynchronously) or ~5 s pass.
-std::vector<pb::Task> LeaseSoon(RenderService* s, const std::string& worker, int n = 1) {
-  for (int i = 0; i < 250; ++i) {
-    auto t = s->workers()->Lease(worker, n);
-    if (t.ok() && !t->empty()) return *t;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return {};
-}
-
-// Waits (up to ~2 s) for the planner to mark a job FAILED.
-void WaitUntilFailed(RenderService* s, const std::string& job_id) {
-  for (int i = 0; i < 100 && s->GetJob(job_id)->state() != pb::JOB_STATE_FAILED; ++i)
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
 }
 
 TEST(RenderService, RejectsBadSubmissionsNamingTheField) {
@@ -166,9 +114,9 @@ TEST(RenderService, PinsABakeToOneGlRendererAndSkipsFailingWorkers) {
   auto s = *RenderService::Create(o);
   s->Start();
   auto job = *s->Submit(Request(s.get()));
-  const std::string a = *s->workers()->Connect(Baker("renderer A"));
-  const std::string b = *s->workers()->Connect(Baker("renderer B"));
-  const std::string a2 = *s->workers()->Connect(Baker("renderer A"));
+  const std::string a = s->workers()->Connect(Baker("renderer A"))->id;
+  const std::string b = s->workers()->Connect(Baker("renderer B"))->id;
+  const std::string a2 = s->workers()->Connect(Baker("renderer A"))->id;
   auto first = LeaseSoon(s.get(), a);
   ASSERT_EQ(first.size(), 1u);
   EXPECT_EQ(first[0].job_id(), job.id());
@@ -206,9 +154,9 @@ TEST(RenderService, RejectsMalformedOrNonFiniteResultsAsFailedAttempts) {
   auto s = *RenderService::Create(o);
   s->Start();
   auto job = *s->Submit(Request(s.get()));
-  const std::string a = *s->workers()->Connect(Baker("r"));
-  const std::string b = *s->workers()->Connect(Baker("r"));
-  const std::string c = *s->workers()->Connect(Baker("r"));
+  const std::string a = s->workers()->Connect(Baker("r"))->id;
+  const std::string b = s->workers()->Connect(Baker("r"))->id;
+  const std::string c = s->workers()->Connect(Baker("r"))->id;
   auto result = [](const pb::Task& t, float h, int extra_points) {
     const size_t n = UnpackPoints(t.gather().points())->size() + extra_points;
     std::vector<GatherValue> v(n);
@@ -241,7 +189,7 @@ TEST(RenderService, RejectsMalformedOrNonFiniteResultsAsFailedAttempts) {
   EXPECT_NE(failed.error().find("result rejected"), std::string::npos) << failed.error();
   // A valid result is recorded.
   auto job2 = *s->Submit(Request(s.get()));
-  const std::string d = *s->workers()->Connect(Baker("r"));
+  const std::string d = s->workers()->Connect(Baker("r"))->id;
   auto t = LeaseSoon(s.get(), d);
   ASSERT_EQ(t.size(), 1u);
   ASSERT_EQ(t[0].job_id(), job2.id());
@@ -283,7 +231,7 @@ TEST(RenderService, HandedBackTasksKeepTheirAttemptsAndDisconnectRequeues) {
   auto s = *RenderService::Create(o);
   s->Start();
   const std::string job = *testing::CreateNoopJob(s.get(), 2, 0);
-  const std::string w = *s->workers()->Connect(Baker("r"));
+  const std::string w = s->workers()->Connect(Baker("r"))->id;
   auto t = *s->workers()->Lease(w, 1);
   ASSERT_EQ(t.size(), 1u);
   ASSERT_TRUE(s->workers()->Fail(w, job, t[0].task_id(), "SIGTERM", true).ok());
@@ -291,7 +239,7 @@ TEST(RenderService, HandedBackTasksKeepTheirAttemptsAndDisconnectRequeues) {
   ASSERT_EQ(t.size(), 2u);
   EXPECT_EQ(t[0].attempt(), 1) << "a hand-back must not use an attempt";
   s->workers()->Disconnect(w);  // the connection dropped: both leases go back at once
-  const std::string w2 = *s->workers()->Connect(Baker("r"));
+  const std::string w2 = s->workers()->Connect(Baker("r"))->id;
   EXPECT_EQ(s->workers()->Lease(w2, 4)->size(), 2u);
   EXPECT_EQ(s->workers()->Lease(w, 1).status().code(), absl::StatusCode::kNotFound);
   s->Shutdown();
@@ -425,7 +373,7 @@ TEST(Metrics, PrometheusTextIsWellFormedAndCounts) {
   auto s = *RenderService::Create(o);
   s->Start();
   const std::string job = *testing::CreateNoopJob(s.get(), 3, 0);
-  const std::string w = *s->workers()->Connect(Baker("r"));
+  const std::string w = s->workers()->Connect(Baker("r"))->id;
   auto t = *s->workers()->Lease(w, 3);
   ASSERT_EQ(t.size(), 3u);
   ASSERT_TRUE(

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <random>
+#include <set>
 
 #include <spdlog/spdlog.h>
 
@@ -23,26 +24,45 @@ absl::Status NotConnected(const std::string& worker_id) {
 
 }  // namespace
 
-absl::StatusOr<std::string> WorkerRegistry::Connect(const pb::ConnectRequest& req) {
+absl::StatusOr<WorkerRegistry::Session> WorkerRegistry::Connect(const pb::ConnectRequest& req) {
   if (req.kind() != pb::WORKER_KIND_BAKER && req.kind() != pb::WORKER_KIND_TRACER)
     return absl::InvalidArgumentError("kind: must be WORKER_KIND_BAKER or WORKER_KIND_TRACER");
   if (req.kind() == pb::WORKER_KIND_BAKER && req.gl_renderer().empty())
     return absl::InvalidArgumentError("gl_renderer: a baker must name its GL renderer");
   if (req.threads() < 1) return absl::InvalidArgumentError("threads: must be >= 1");
+  if (req.version() != options_.version)
+    return absl::FailedPreconditionError(absl::StrCat(
+        "version: the worker is build \"", req.version(), "\", the server \"", options_.version,
+        "\"; run workers of the server's build (a job's bakers must give the same bits)"));
+  Session session;
+  session.secret = RandomHex(16);
+  if (session.secret.empty()) return absl::InternalError("no random bytes for a session secret");
   static thread_local std::mt19937_64 rng{std::random_device{}()};
-  std::string id;
+  std::string& id = session.id;
   {
     std::lock_guard<std::mutex> lock(mu_);
     id = absl::StrCat(req.kind() == pb::WORKER_KIND_BAKER ? "baker-" : "tracer-", ++next_worker_,
                       "-", absl::Hex(rng() & 0xffffff, absl::kZeroPad6));
     Entry& w = workers_[id];
     w.caps = req;
+    w.secret = session.secret;
     w.connected_at = UnixNow();
   }
   spdlog::info("event=worker_connected worker={} host={} renderer=\"{}\" threads={}", id,
                req.hostname(), req.gl_renderer(), req.threads());
   board_->Notify();
-  return id;
+  return session;
+}
+
+absl::Status WorkerRegistry::CheckSession(const std::string& worker_id,
+                                          const std::string& secret) const {
+  std::lock_guard<std::mutex> lock(mu_);
+  auto it = workers_.find(worker_id);
+  if (it == workers_.end()) return NotConnected(worker_id);
+  if (!ConstantTimeEqual(secret, it->second.secret))
+    return absl::PermissionDeniedError(
+        absl::StrCat("session: not the secret of worker ", worker_id, "'s session"));
+  return absl::OkStatus();
 }
 
 void WorkerRegistry::Disconnect(const std::string& worker_id) {
@@ -77,8 +97,8 @@ absl::StatusOr<std::string> WorkerRegistry::PinFor(const std::string& job_id,
 
 absl::StatusOr<std::vector<pb::Task>> WorkerRegistry::Lease(const std::string& worker_id,
                                                             int max_tasks) {
-  if (max_tasks < 1 || max_tasks > 256)
-    return absl::InvalidArgumentError("max_tasks: must be in [1, 256]");
+  if (max_tasks < 1) return absl::InvalidArgumentError("max_tasks: must be >= 1");
+  max_tasks = std::min(max_tasks, kMaxLeaseTasks);
   std::lock_guard<std::mutex> lease_lock(lease_mu_);
   if (stopping_) return std::vector<pb::Task>{};  // nothing new while the server stops
   pb::ConnectRequest caps;
@@ -262,6 +282,17 @@ std::vector<std::string> WorkerRegistry::ActiveOn(const std::string& job_id) con
     if (now - at < 10.0) ids.push_back(w);
   std::sort(ids.begin(), ids.end());
   return ids;
+}
+
+std::vector<std::pair<std::string, std::string>> WorkerRegistry::UnservedPins() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  std::set<std::string> served;
+  for (const auto& [id, w] : workers_)
+    if (w.caps.kind() == pb::WORKER_KIND_BAKER) served.insert(w.caps.gl_renderer());
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& [job, renderer] : pinned_)
+    if (!served.count(renderer)) out.emplace_back(job, renderer);
+  return out;
 }
 
 void WorkerRegistry::RestorePin(const std::string& job_id, const std::string& gl_renderer) {

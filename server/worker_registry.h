@@ -14,6 +14,7 @@
 
 #include "absl/status/statusor.h"
 #include "radiosity/v1/worker.pb.h"
+#include "rpc/auth.h"
 #include "server/job_progress.h"
 #include "server/job_store.h"
 #include "server/metrics.h"
@@ -25,19 +26,29 @@ class WorkerRegistry {
   struct Options {
     double lease_seconds = 30;    // a lease without Heartbeat lasts this long
     int worker_job_failures = 2;  // a worker failing this many tasks of a job stops getting them
+    std::string version = BuildVersion();  // what ConnectRequest.version must be
   };
   WorkerRegistry(JobStore* store, JobProgressBoard* board, ServiceCounters* counters,
                  Options options)
       : store_(store), board_(board), counters_(counters), options_(options) {}
 
-  // Sessions (WorkerService.Connect): a new id, or INVALID_ARGUMENT naming the field.
-  absl::StatusOr<std::string> Connect(const radiosity::v1::ConnectRequest& req);
+  // Sessions (WorkerService.Connect): a new id and its secret (ConnectResponse.session), or
+  // INVALID_ARGUMENT naming the field, FAILED_PRECONDITION for another build's worker.
+  struct Session {
+    std::string id, secret;
+  };
+  absl::StatusOr<Session> Connect(const radiosity::v1::ConnectRequest& req);
+  // OK when `secret` is the session's: NOT_FOUND for a worker that is not connected,
+  // PERMISSION_DENIED for another secret (the WorkerService checks it before every call).
+  absl::Status CheckSession(const std::string& worker_id, const std::string& secret) const;
   // The session ended: its leases go back to the queue at once.
   void Disconnect(const std::string& worker_id);
   // The server is stopping: no more leases, and the sessions that end from now on give their
   // tasks back without using an attempt (a graceful restart costs no task anything).
   void BeginShutdown() { stopping_ = true; }
 
+  // At most this many tasks a lease (a larger max_tasks is clamped to it).
+  static constexpr int kMaxLeaseTasks = 256;
   // NOT_FOUND for a worker that is not connected (every call below).
   absl::StatusOr<std::vector<radiosity::v1::Task>> Lease(const std::string& worker_id,
                                                          int max_tasks);
@@ -53,6 +64,9 @@ class WorkerRegistry {
   int Count(radiosity::v1::WorkerKind kind) const;
   // Workers that leased a task of the job in the last 10 seconds (their ids, in id order).
   std::vector<std::string> ActiveOn(const std::string& job_id) const;
+
+  // Jobs whose bake is pinned to a GL renderer that no connected baker has: (job, renderer).
+  std::vector<std::pair<std::string, std::string>> UnservedPins() const;
 
   // A job's bake pinned to a GL renderer by an earlier server run (resume).
   void RestorePin(const std::string& job_id, const std::string& gl_renderer);
@@ -71,6 +85,7 @@ class WorkerRegistry {
   absl::Status CheckResult(const JobStore::Completion& c);
   struct Entry {
     radiosity::v1::ConnectRequest caps;
+    std::string secret;
     double connected_at = 0;
     int64_t completed = 0;
     int leased = 0;                       // tasks held (as of the last lease / heartbeat)

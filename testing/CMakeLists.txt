@@ -3,3 +3,5 @@
 rad_library(rad_testing SOURCES procedural.cc DEPS rad_scene)
 # Noop jobs for the service's scheduling tests and the dispatch benchmark.
 rad_library(rad_testing_service SOURCES noop_jobs.cc DEPS rad_server)
+# A misbehaving worker (wrong build, wrong session, hung tasks) for tests/hardening_test.sh.
+rad_executable(rad-test-worker SOURCES worker_probe.cc DEPS rad_rpc CLI11::CLI11)

@@ -208,6 +208,7 @@ class GltfReader {
   struct ImageCtx {
     const SceneLimits* limits;
     std::vector<absl::StatusOr<Texture>> decoded;
+    uint64_t texels = 0;  // decoded so far (SceneLimits::max_scene_texture_pixels)
   };
   struct FsCtx {
     std::string dir;
@@ -242,7 +243,7 @@ absl::Status GltfReader::ReadModel() {
           c->decoded.resize(index + 1, absl::UnknownError("image not loaded"));
         c->decoded[index] =
             DecodeTexture(absl::StrCat("glTF images[", index, "]"),
-                          name + (image->uri.empty() ? ext : ""), &data, *c->limits);
+                          name + (image->uri.empty() ? ext : ""), &data, *c->limits, &c->texels);
         if (c->decoded[index].ok()) c->decoded[index]->path = name;
         return true;
       },

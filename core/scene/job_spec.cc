@@ -191,8 +191,9 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
                          tr.has_glossy_rays() ? tr.glossy_rays() : s.trace.glossy_rays, 1, 1024);
       !st.ok())
     return st;
+  // At most 1024: a tile's result (16 bytes a pixel) stays far below a message's 64 MiB.
   if (auto st = IntRange("trace.tile_size", tr.has_tile_size() ? tr.tile_size() : s.trace.tile_size,
-                         1, 4096);
+                         1, 1024);
       !st.ok())
     return st;
 

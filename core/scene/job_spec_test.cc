@@ -67,6 +67,7 @@ TEST(JobSpec, ExplicitZeroIsHonouredAndRangesNameTheField) {
       {R"({"bake": {"transport_memory_mb": -1}})", "transport_memory_mb"},
       {R"({"image": {"width": 0}})", "image.width=0"},
       {R"({"trace": {"glossy_rays": 0}})", "trace.glossy_rays=0"},
+      {R"({"trace": {"tile_size": 1025}})", "trace.tile_size=1025"},
       {R"({"camera": {"vertical_fov_deg": 0}})", "camera.vertical_fov_deg=0"},
       {R"({"camera": {"position": [1, 2]}})", "camera.position"},
       {R"({"camera": {"position": [0, 0, 0], "look_at": [0, 0, 0]}})", "camera.look_at"},

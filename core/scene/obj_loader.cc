@@ -192,6 +192,7 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
     scene->warnings.push_back(absl::StrCat(path, ": ", w));
   }
   const std::set<std::string> pbr_materials = PbrMaterialNames(mtl_reader.texts());
+  uint64_t texture_texels = 0;  // decoded so far (SceneLimits::max_scene_texture_pixels)
   for (const tinyobj::material_t& m : materials) {
     Material mat;
     mat.name = m.name;
@@ -216,7 +217,7 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
           return st;
       const std::string tex_path = (fs::path(dir) / m.diffuse_texname).string();
       auto tex = DecodeTexture(absl::StrCat("map_Kd of material '", m.name, "'"), tex_path, nullptr,
-                               limits);
+                               limits, &texture_texels);
       if (!tex.ok()) return tex.status();
       mat.kd_texture = static_cast<int>(scene->textures.size());
       scene->textures.push_back(*std::move(tex));

@@ -23,6 +23,12 @@ struct SceneLimits {
   double max_abs_coordinate = 1e15;
   // Most texels in one texture. Default 256 Mpixel.
   uint64_t max_texture_pixels = 256ull << 20;
+  // Most texels in all the scene's textures together (each decoded texture counts, and costs
+  // 12 bytes a texel once decoded). Default 1 Gi (12 GiB); rad-server sets its
+  // --max-texture-texels (64 Mi).
+  uint64_t max_scene_texture_pixels = 1ull << 30;
+  // Most channels in a texture image (RGB and alpha use 4). Default 4.
+  int max_texture_channels = 4;
   // Every file the scene references (MTL libraries, textures, glTF buffers and images) must
   // lie inside the scene file's directory: absolute names and ".." are errors. The server
   // and its workers set it (scenes come from clients); local tools allow any reference.

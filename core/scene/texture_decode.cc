@@ -1,5 +1,7 @@
+#include <algorithm>
 #include <cmath>
-#include <filesystem>
+#include <cstring>
+#include <fstream>
 
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
@@ -10,40 +12,75 @@
 namespace rad::scene_internal {
 namespace {
 
-namespace fs = std::filesystem;
-
 float SrgbToLinear(float c) {
   return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+
+// The OpenImageIO format that reads an image starting with `head`, or "" for any other.
+std::string SniffFormat(const unsigned char* head, size_t n) {
+  auto starts = [&](const char* magic, size_t m) {
+    return n >= m && std::memcmp(head, magic, m) == 0;
+  };
+  if (starts("\x89PNG\r\n\x1a\n", 8)) return "png";
+  if (starts("\xff\xd8\xff", 3)) return "jpeg";
+  if (starts("\x76\x2f\x31\x01", 4)) return "openexr";
+  if (starts("#?RADIANCE", 10) || starts("#?RGBE", 6)) return "hdr";
+  return "";
 }
 
 }  // namespace
 
 absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string& path,
                                       const std::vector<unsigned char>* bytes,
-                                      const SceneLimits& limits) {
-  std::unique_ptr<OIIO::ImageInput> in;
-  OIIO::Filesystem::IOMemReader mem(bytes ? bytes->data() : nullptr, bytes ? bytes->size() : 0);
+                                      const SceneLimits& limits, uint64_t* scene_texels) {
+  const std::string where = absl::StrCat("texture ", name, " (", path, ")");
+  unsigned char head[16] = {};
+  size_t head_n = 0;
   if (bytes) {
-    std::string ext = fs::path(path).extension().string();
-    if (ext.empty()) ext = ".png";
-    in = OIIO::ImageInput::open(std::string("memory") + ext, nullptr, &mem);
+    head_n = std::min(bytes->size(), sizeof head);
+    if (head_n) std::memcpy(head, bytes->data(), head_n);
   } else {
     if (auto st = CheckFileSize(path, limits); !st.ok())
       return absl::NotFoundError(absl::StrCat("texture ", name, ": ", st.message()));
-    in = OIIO::ImageInput::open(path);
+    std::ifstream f(path, std::ios::binary);
+    f.read(reinterpret_cast<char*>(head), sizeof head);
+    head_n = static_cast<size_t>(f.gcount());
   }
+  const std::string format = SniffFormat(head, head_n);
+  if (format.empty())
+    return absl::InvalidArgumentError(
+        absl::StrCat(where,
+                     ": not a PNG, JPEG, OpenEXR or Radiance HDR image (the only texture formats "
+                     "read; convert it, e.g. oiiotool IN -o OUT.png)"));
+  std::unique_ptr<OIIO::ImageInput> in = OIIO::ImageInput::create(format);
   if (!in)
+    return absl::InternalError(absl::StrCat(where, ": no ", format, " reader: ", OIIO::geterror()));
+  OIIO::Filesystem::IOMemReader mem(bytes ? bytes->data() : nullptr, bytes ? bytes->size() : 0);
+  if (bytes && (!in->supports("ioproxy") || !in->set_ioproxy(&mem)))
     return absl::InvalidArgumentError(
-        absl::StrCat("texture ", name, " (", path, "): cannot read: ", OIIO::geterror()));
-  const OIIO::ImageSpec& spec = in->spec();
-  if (spec.width <= 0 || spec.height <= 0 ||
-      static_cast<uint64_t>(spec.width) * spec.height > limits.max_texture_pixels)
-    return absl::ResourceExhaustedError(absl::StrCat("texture ", name, ": ", spec.width, "x",
-                                                     spec.height, " is over the texel limit"));
-  std::vector<float> px(static_cast<size_t>(spec.width) * spec.height * spec.nchannels);
-  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, px.data()))
+        absl::StrCat(where, ": embedded ", format, " images cannot be decoded here"));
+  OIIO::ImageSpec spec;
+  if (!in->open(bytes ? std::string("memory") : path, spec))
+    return absl::InvalidArgumentError(absl::StrCat(where, ": cannot read: ", in->geterror()));
+  const uint64_t pixels = static_cast<uint64_t>(std::max(spec.width, 0)) *
+                          static_cast<uint64_t>(std::max(spec.height, 0));
+  if (spec.width <= 0 || spec.height <= 0 || spec.depth > 1)
     return absl::InvalidArgumentError(
-        absl::StrCat("texture ", name, ": decode failed: ", in->geterror()));
+        absl::StrCat(where, ": bad size ", spec.width, "x", spec.height, "x", spec.depth));
+  if (pixels > limits.max_texture_pixels)
+    return absl::ResourceExhaustedError(absl::StrCat(where, ": ", spec.width, "x", spec.height,
+                                                     " is over the limit of ",
+                                                     limits.max_texture_pixels, " texels"));
+  if (spec.nchannels < 1 || spec.nchannels > limits.max_texture_channels)
+    return absl::ResourceExhaustedError(absl::StrCat(
+        where, ": ", spec.nchannels, " channels (at most ", limits.max_texture_channels, ")"));
+  const uint64_t before = scene_texels ? *scene_texels : 0;
+  if (before + pixels > limits.max_scene_texture_pixels)
+    return absl::ResourceExhaustedError(absl::StrCat(where, ": the scene's textures hold ",
+                                                     before + pixels, " texels, over the limit of ",
+                                                     limits.max_scene_texture_pixels));
+  if (scene_texels) *scene_texels = before + pixels;
+
   const bool srgb = spec.format.basetype == OIIO::TypeDesc::UINT8 ||
                     spec.format.basetype == OIIO::TypeDesc::UINT16;
   Texture t;
@@ -51,21 +88,36 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
   t.from_srgb = srgb;
   t.width = spec.width;
   t.height = spec.height;
-  t.texels.resize(static_cast<size_t>(t.width) * t.height);
-  for (size_t i = 0; i < t.texels.size(); ++i) {
-    vec3 c;
-    for (int k = 0; k < 3; ++k) {
-      const float v = px[i * spec.nchannels + std::min(k, spec.nchannels - 1)];
-      c[k] = srgb ? SrgbToLinear(v) : v;
-      if (!std::isfinite(c[k]) || c[k] < 0)
-        return absl::InvalidArgumentError(
-            absl::StrCat("texture ", name, ": non-finite or negative texel"));
-    }
-    t.texels[i] = c;
+  t.texels.resize(pixels);
+  // Strips of whole rows (whole tile rows for tiled EXRs), converted as they come.
+  const int nc = spec.nchannels;
+  const int strip = spec.tile_width > 0 ? std::max(spec.tile_height, 1) : 64;
+  std::vector<float> px(static_cast<size_t>(spec.width) * strip * nc);
+  for (int y0 = 0; y0 < spec.height; y0 += strip) {
+    const int y1 = std::min(y0 + strip, spec.height);
+    const int x0 = spec.x, yb = spec.y + y0, ye = spec.y + y1;
+    const bool ok =
+        spec.tile_width > 0
+            ? in->read_tiles(0, 0, x0, x0 + spec.width, yb, ye, spec.z, spec.z + 1, 0, nc,
+                             OIIO::TypeDesc::FLOAT, px.data())
+            : in->read_scanlines(0, 0, yb, ye, spec.z, 0, nc, OIIO::TypeDesc::FLOAT, px.data());
+    if (!ok)
+      return absl::InvalidArgumentError(absl::StrCat(where, ": decode failed: ", in->geterror()));
+    for (int y = y0; y < y1; ++y)
+      for (int x = 0; x < spec.width; ++x) {
+        const float* p = &px[(static_cast<size_t>(y - y0) * spec.width + x) * nc];
+        vec3 c;
+        for (int k = 0; k < 3; ++k) {
+          const float v = p[std::min(k, nc - 1)];
+          c[k] = srgb ? SrgbToLinear(v) : v;
+          if (!std::isfinite(c[k]) || c[k] < 0)
+            return absl::InvalidArgumentError(
+                absl::StrCat(where, ": non-finite or negative texel at (", x, ", ", y, ")"));
+        }
+        t.texels[static_cast<size_t>(y) * spec.width + x] = c;
+      }
   }
   return t;
 }
-
-// Names of the MTL materials that use the PBR extension (a `Pr` or `Pm` line): tinyobjloader
 
 }  // namespace rad::scene_internal

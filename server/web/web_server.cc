@@ -3,7 +3,6 @@
 #include "server/web/web_server.h"
 
 #include <httplib.h>
-#include <openssl/rand.h>
 
 #include <chrono>
 
@@ -116,10 +115,8 @@ absl::StatusOr<std::unique_ptr<WebServer>> WebServer::Start(RenderService* servi
 }
 
 std::string WebServer::NewSession() {
-  unsigned char bytes[32];
-  if (RAND_bytes(bytes, sizeof(bytes)) != 1) return "";
-  std::string id;
-  for (unsigned char b : bytes) absl::StrAppend(&id, absl::Hex(b, absl::kZeroPad2));
+  std::string id = RandomHex(32);
+  if (id.empty()) return "";
   std::lock_guard<std::mutex> lock(mu_);
   const double now = SteadySeconds();
   for (auto it = sessions_.begin(); it != sessions_.end();)

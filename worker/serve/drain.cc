@@ -11,10 +11,12 @@ namespace rad {
 namespace pb = radiosity::v1;
 
 grpc::Status ReportFailure(pb::WorkerService::Stub* stub, grpc::ClientContext* ctx,
-                           const std::string& worker_id, const std::string& job_id, int64_t task_id,
-                           const std::string& reason, bool handed_back) {
+                           const std::string& worker_id, const std::string& session,
+                           const std::string& job_id, int64_t task_id, const std::string& reason,
+                           bool handed_back) {
   pb::FailTaskRequest req;
   req.set_worker_id(worker_id);
+  req.set_session(session);
   req.set_job_id(job_id);
   req.set_task_id(task_id);
   req.set_reason(reason);
@@ -38,10 +40,12 @@ DrainGuard::~DrainGuard() {
 }
 
 void DrainGuard::Hold(pb::WorkerService::Stub* stub, const std::string& worker_id,
+                      const std::string& session,
                       std::vector<std::pair<std::string, int64_t>> tasks) {
   std::lock_guard<std::mutex> lock(mu_);
   stub_ = stub;
   worker_id_ = worker_id;
+  session_ = session;
   tasks_ = std::move(tasks);
 }
 
@@ -74,7 +78,7 @@ void DrainGuard::Watch() {
     grpc::ClientContext ctx;
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
     const grpc::Status st =
-        ReportFailure(stub_, &ctx, worker_id_, job, task,
+        ReportFailure(stub_, &ctx, worker_id_, session_, job, task,
                       absl::StrCat("worker stopping: still running ", drain_seconds_,
                                    " s after SIGTERM (--drain-seconds)"),
                       /*handed_back=*/true);

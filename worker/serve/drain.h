@@ -26,7 +26,7 @@ class DrainGuard {
 
   // The tasks just leased on the session (`stub`, `worker_id`), being computed.
   void Hold(radiosity::v1::WorkerService::Stub* stub, const std::string& worker_id,
-            std::vector<std::pair<std::string, int64_t>> tasks);
+            const std::string& session, std::vector<std::pair<std::string, int64_t>> tasks);
   // The tasks are computed: the loop reports them now (blocks for good if the watchdog
   // already handed them back: the process is ending).
   void BeginReport();
@@ -41,7 +41,7 @@ class DrainGuard {
   std::mutex mu_;
   std::condition_variable cv_;
   radiosity::v1::WorkerService::Stub* stub_ = nullptr;  // the session the tasks were leased on
-  std::string worker_id_;
+  std::string worker_id_, session_;
   std::vector<std::pair<std::string, int64_t>> tasks_;  // (job, task) being computed
   bool reporting_ = false;    // the loop is reporting them: the watchdog waits
   bool handed_back_ = false;  // the watchdog handed them back: the loop must not report
@@ -52,7 +52,8 @@ class DrainGuard {
 // FailTask for one task: it failed here, or (handed_back) this worker is stopping before it
 // finished, which re-queues it without using an attempt.
 grpc::Status ReportFailure(radiosity::v1::WorkerService::Stub* stub, grpc::ClientContext* ctx,
-                           const std::string& worker_id, const std::string& job_id, int64_t task_id,
-                           const std::string& reason, bool handed_back);
+                           const std::string& worker_id, const std::string& session,
+                           const std::string& job_id, int64_t task_id, const std::string& reason,
+                           bool handed_back);
 
 }  // namespace rad

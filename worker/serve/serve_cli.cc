@@ -91,7 +91,7 @@ int RunServeCommand(ServeCommand* cmd,
   gethostname(host, sizeof(host) - 1);
   o.caps.set_hostname(host);
   o.caps.set_cpu(CpuModel());
-  o.caps.set_version(absl::StrCat(RAD_VERSION, " ", RAD_GIT_COMMIT));
+  o.caps.set_version(BuildVersion());
   auto handler = make_handler(&o.caps);
   if (!handler.ok()) {
     spdlog::error("{}", std::string(handler.status().message()));

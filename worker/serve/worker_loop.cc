@@ -111,17 +111,29 @@ std::vector<TaskRun> RunTasks(const WorkerLoopOptions& o, const pb::LeaseTasksRe
   return runs;
 }
 
-// Reports failures one by one and results in one CompleteTasks call. False when the server
-// did not take the results (the session is broken: reconnect).
+// Results go in CompleteTasks calls of at most this many bytes (the server takes messages of
+// up to 64 MiB; one trace tile is at most 1024² pixels, 16 MiB) and 256 outcomes.
+constexpr size_t kReportBytes = 32u << 20;
+
+// Reports failures one by one and results in CompleteTasks calls split by size. False when the
+// server did not take the results (the session is broken: reconnect).
 bool ReportTasks(const WorkerLoopOptions& o, WorkerSession* session,
                  const pb::LeaseTasksResponse& leased, const std::vector<TaskRun>& runs) {
-  pb::CompleteTasksRequest creq;
-  creq.set_worker_id(session->id());
+  std::vector<pb::CompleteTasksRequest> calls;
+  size_t bytes = 0;
   for (int i = 0; i < leased.tasks_size(); ++i) {
     const pb::Task& t = leased.tasks(i);
     const TaskRun& r = runs[i];
     if (r.result.ok()) {
-      pb::TaskOutcome* out = creq.add_outcomes();
+      const size_t size = r.result->size() + t.job_id().size() + 32;
+      if (calls.empty() || calls.back().outcomes_size() >= 256 || bytes + size > kReportBytes) {
+        calls.emplace_back();
+        calls.back().set_worker_id(session->id());
+        calls.back().set_session(session->secret());
+        bytes = 0;
+      }
+      bytes += size;
+      pb::TaskOutcome* out = calls.back().add_outcomes();
       out->set_job_id(t.job_id());
       out->set_task_id(t.task_id());
       out->set_result(*r.result);
@@ -135,18 +147,20 @@ bool ReportTasks(const WorkerLoopOptions& o, WorkerSession* session,
         t.job_id(), t.task_id(), std::string(r.result.status().message()), o.program, o.server,
         r.file);
     grpc::ClientContext fctx;
-    (void)ReportFailure(session->workers(), &fctx, session->id(), t.job_id(), t.task_id(),
-                        std::string(r.result.status().message()), /*handed_back=*/false);
+    (void)ReportFailure(session->workers(), &fctx, session->id(), session->secret(), t.job_id(),
+                        t.task_id(), std::string(r.result.status().message()),
+                        /*handed_back=*/false);
   }
-  if (creq.outcomes_size() == 0) return true;
-  grpc::ClientContext cctx;
-  cctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
-  pb::CompleteTasksResponse cresp;
-  const grpc::Status cst = session->workers()->CompleteTasks(&cctx, creq, &cresp);
-  if (!cst.ok()) {
-    spdlog::warn("event=complete_failed worker={} error=\"{}\"", session->id(),
-                 cst.error_message());
-    return false;
+  for (const pb::CompleteTasksRequest& creq : calls) {
+    grpc::ClientContext cctx;
+    cctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+    pb::CompleteTasksResponse cresp;
+    const grpc::Status cst = session->workers()->CompleteTasks(&cctx, creq, &cresp);
+    if (!cst.ok()) {
+      spdlog::warn("event=complete_failed worker={} outcomes={} error=\"{}\"", session->id(),
+                   creq.outcomes_size(), cst.error_message());
+      return false;
+    }
   }
   return true;
 }
@@ -163,6 +177,7 @@ void ServeSession(const WorkerLoopOptions& o, WorkerSession* session, TaskHandle
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
     pb::LeaseTasksRequest lreq;
     lreq.set_worker_id(session->id());
+    lreq.set_session(session->secret());
     lreq.set_max_tasks(std::max(1, o.parallel));
     pb::LeaseTasksResponse leased;
     const grpc::Status st = session->workers()->LeaseTasks(&ctx, lreq, &leased);
@@ -177,7 +192,7 @@ void ServeSession(const WorkerLoopOptions& o, WorkerSession* session, TaskHandle
     }
     std::vector<std::pair<std::string, int64_t>> held;
     for (const pb::Task& t : leased.tasks()) held.emplace_back(t.job_id(), t.task_id());
-    drain->Hold(session->workers(), session->id(), std::move(held));
+    drain->Hold(session->workers(), session->id(), session->secret(), std::move(held));
     const std::vector<TaskRun> runs = RunTasks(o, leased, handler, fetch);
     drain->BeginReport();
     const bool reported = ReportTasks(o, session, leased, runs);
@@ -203,7 +218,8 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& o, TaskHandler* handler,
       std::unique_ptr<WorkerSession> session = WorkerSession::Connect(o, stop, &error);
       if (!session) {
         if (error.error_code() == grpc::StatusCode::UNAUTHENTICATED ||
-            error.error_code() == grpc::StatusCode::INVALID_ARGUMENT)
+            error.error_code() == grpc::StatusCode::INVALID_ARGUMENT ||
+            error.error_code() == grpc::StatusCode::FAILED_PRECONDITION)
           spdlog::error("event=connect_refused server={} error=\"{}\"", o.server,
                         error.error_message());
         else

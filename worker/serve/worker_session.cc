@@ -30,6 +30,7 @@ std::unique_ptr<WorkerSession> WorkerSession::Connect(const WorkerLoopOptions& o
     return nullptr;
   }
   s->id_ = first.worker_id();
+  s->secret_ = first.session();
   s->lease_seconds_ = first.lease_seconds() > 0 ? first.lease_seconds() : 30;
   spdlog::info("event=connected server={} worker={} lease_seconds={}", o.server, s->id_,
                s->lease_seconds_);
@@ -69,9 +70,11 @@ void WorkerSession::Heartbeats() {
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
     pb::HeartbeatRequest req;
     req.set_worker_id(id_);
+    req.set_session(secret_);
     pb::HeartbeatResponse resp;
     const grpc::Status st = stubs_.workers->Heartbeat(&ctx, req, &resp);
     if (st.error_code() == grpc::StatusCode::NOT_FOUND ||
+        st.error_code() == grpc::StatusCode::PERMISSION_DENIED ||
         st.error_code() == grpc::StatusCode::UNAVAILABLE)
       alive_ = false;
   }

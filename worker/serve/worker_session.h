@@ -41,6 +41,7 @@ class WorkerSession {
   WorkerSession& operator=(const WorkerSession&) = delete;
 
   const std::string& id() const { return id_; }
+  const std::string& secret() const { return secret_; }  // ConnectResponse.session
   bool alive() const { return alive_; }
   radiosity::v1::WorkerService::Stub* workers() { return stubs_.workers.get(); }
   radiosity::v1::BlobService::Stub* blobs() { return stubs_.blobs.get(); }
@@ -60,7 +61,7 @@ class WorkerSession {
   ServerStubs stubs_;
   grpc::ClientContext connect_ctx_;
   std::unique_ptr<grpc::ClientReader<radiosity::v1::ConnectResponse>> reader_;
-  std::string id_;
+  std::string id_, secret_;
   double lease_seconds_ = 30;
   std::atomic<bool> alive_{true};
   mutable std::mutex mu_;

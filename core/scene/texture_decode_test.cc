@@ -1,0 +1,177 @@
+// DecodeTexture (core/scene/loader_internal.h): the formats it reads (by content, not name),
+// the limits it checks from the header before allocating, and the strip decode's values.
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+
+#include <OpenImageIO/imageio.h>
+#include <gtest/gtest.h>
+#include <zlib.h>
+
+#include "core/scene/loader_internal.h"
+#include "core/util/file_util.h"
+
+namespace rad::scene_internal {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string Dir() {
+  const ::testing::TestInfo* t = ::testing::UnitTest::GetInstance()->current_test_info();
+  const fs::path d = fs::path(::testing::TempDir()) / "rad_texture_decode_test" / t->name();
+  fs::create_directories(d);
+  return d.string();
+}
+
+// A width x height image in `format` (OpenImageIO's name for it) with `nc` channels and float
+// value (x + 2y) / 1000 + c / 10 in channel c, or 8-bit where `format` is png/jpeg/bmp/tga.
+std::string WriteImage(const std::string& name, const std::string& format, int width, int height,
+                       int nc, int tile = 0) {
+  const std::string path = (fs::path(Dir()) / name).string();
+  auto out = OIIO::ImageOutput::create(format);
+  EXPECT_TRUE(out) << format;
+  if (!out) return path;
+  const bool eight = format != "openexr" && format != "hdr";
+  OIIO::ImageSpec spec(width, height, nc, eight ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::FLOAT);
+  if (tile) spec.tile_width = spec.tile_height = tile;
+  std::vector<float> px(static_cast<size_t>(width) * height * nc);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x)
+      for (int c = 0; c < nc; ++c)
+        px[(static_cast<size_t>(y) * width + x) * nc + c] = (x + 2 * y) / 1000.0f + c / 10.0f;
+  EXPECT_TRUE(out->open(path, spec)) << out->geterror();
+  EXPECT_TRUE(out->write_image(OIIO::TypeDesc::FLOAT, px.data())) << out->geterror();
+  EXPECT_TRUE(out->close());
+  return path;
+}
+
+std::vector<unsigned char> Bytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+
+TEST(TextureDecode, ReadsTheFourFormatsByContentFromFilesAndMemory) {
+  for (const std::string format : {"png", "jpeg", "openexr", "hdr"}) {
+    // The name says nothing: the bytes pick the reader.
+    const std::string path = WriteImage("image.dat", format, 8, 4, 3);
+    SceneLimits limits;
+    uint64_t texels = 0;
+    auto file = DecodeTexture("t", path, nullptr, limits, &texels);
+    ASSERT_TRUE(file.ok()) << format << ": " << file.status();
+    EXPECT_EQ(file->width, 8);
+    EXPECT_EQ(file->height, 4);
+    EXPECT_EQ(texels, 32u);
+    const std::vector<unsigned char> bytes = Bytes(path);
+    auto mem = DecodeTexture("t", "embedded.png", &bytes, limits, &texels);
+    ASSERT_TRUE(mem.ok()) << format << " from memory: " << mem.status();
+    EXPECT_EQ(texels, 64u);
+    ASSERT_EQ(mem->texels.size(), file->texels.size());
+    for (size_t i = 0; i < mem->texels.size(); ++i) EXPECT_EQ(mem->texels[i], file->texels[i]);
+    if (format == "openexr") {  // float: linear, exact; texel (7, 3): (7 + 6) / 1000 + c / 10
+      EXPECT_FALSE(file->from_srgb);
+      EXPECT_FLOAT_EQ(file->texels[3 * 8 + 7].g, 0.013f + 0.1f);
+    }
+  }
+}
+
+TEST(TextureDecode, OtherFormatsAreRefusedWhateverTheirName) {
+  for (const std::string format : {"bmp", "targa", "tiff"}) {
+    const std::string path = WriteImage("looks_like.png", format, 4, 4, 3);
+    uint64_t texels = 0;
+    auto t = DecodeTexture("map_Kd of material 'm'", path, nullptr, SceneLimits{}, &texels);
+    ASSERT_FALSE(t.ok()) << format;
+    EXPECT_EQ(t.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(t.status().message().find("not a PNG, JPEG, OpenEXR or Radiance HDR"),
+              std::string::npos)
+        << t.status();
+    EXPECT_NE(t.status().message().find("map_Kd of material 'm'"), std::string::npos);
+    EXPECT_EQ(texels, 0u);
+  }
+}
+
+TEST(TextureDecode, ChannelsAreCapped) {
+  const std::string path = WriteImage("five.exr", "openexr", 4, 4, 5);
+  uint64_t texels = 0;
+  auto t = DecodeTexture("t", path, nullptr, SceneLimits{}, &texels);
+  ASSERT_FALSE(t.ok());
+  EXPECT_EQ(t.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(t.status().message().find("5 channels (at most 4)"), std::string::npos) << t.status();
+  SceneLimits more;
+  more.max_texture_channels = 5;
+  EXPECT_TRUE(DecodeTexture("t", path, nullptr, more, &texels).ok());
+}
+
+TEST(TextureDecode, TheScenesTotalIsCapped) {
+  const std::string path = WriteImage("a.png", "png", 4, 4, 3);
+  SceneLimits limits;
+  limits.max_scene_texture_pixels = 40;
+  uint64_t texels = 0;
+  EXPECT_TRUE(DecodeTexture("first", path, nullptr, limits, &texels).ok());
+  EXPECT_TRUE(DecodeTexture("second", path, nullptr, limits, &texels).ok());
+  auto third = DecodeTexture("third", path, nullptr, limits, &texels);
+  ASSERT_FALSE(third.ok());
+  EXPECT_EQ(third.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(third.status().message().find("the scene's textures hold 48 texels, over the limit "
+                                          "of 40"),
+            std::string::npos)
+      << third.status();
+  EXPECT_EQ(texels, 32u);  // the refused one is not counted
+}
+
+// A PNG whose header claims 16384 x 16384 (1 GiB of 8-bit RGBA; 3 GiB once decoded to float
+// RGB) with one row of pixel data: refused from the header, before anything is allocated.
+TEST(TextureDecode, AHugeHeaderIsRefusedBeforeDecoding) {
+  std::string png("\x89PNG\r\n\x1a\n", 8);
+  auto chunk = [&](const char* type, const std::string& data) {
+    const uint32_t n = static_cast<uint32_t>(data.size());
+    png += {char(n >> 24), char(n >> 16), char(n >> 8), char(n)};
+    const std::string body = std::string(type, 4) + data;
+    png += body;
+    const uint32_t crc =
+        crc32(0, reinterpret_cast<const Bytef*>(body.data()), static_cast<uInt>(body.size()));
+    png += {char(crc >> 24), char(crc >> 16), char(crc >> 8), char(crc)};
+  };
+  const std::string ihdr = {0, 0, 0x40, 0, 0, 0, 0x40, 0, 8, 6, 0, 0, 0};  // 16384², RGBA8
+  chunk("IHDR", ihdr);
+  // One row's worth of (zero) pixel data, compressed: the rest of the image is missing.
+  std::string row(1 + 4 * 16384, '\0'), z(compressBound(row.size()), '\0');
+  uLongf zn = z.size();
+  ASSERT_EQ(compress(reinterpret_cast<Bytef*>(z.data()), &zn,
+                     reinterpret_cast<const Bytef*>(row.data()), row.size()),
+            Z_OK);
+  chunk("IDAT", z.substr(0, zn));
+  chunk("IEND", "");
+  const std::vector<unsigned char> bytes(png.begin(), png.end());
+  SceneLimits limits;
+  limits.max_texture_pixels = 64ull << 20;
+  uint64_t texels = 0;
+  auto t = DecodeTexture("glTF images[0]", "bomb.png", &bytes, limits, &texels);
+  ASSERT_FALSE(t.ok());
+  EXPECT_EQ(t.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(t.status().message().find("16384x16384 is over the limit of 67108864 texels"),
+            std::string::npos)
+      << t.status();
+}
+
+// Strips: a height that is not a multiple of the strip, and a tiled EXR whose tiles do not
+// divide the image, decode to the same values as the image holds.
+TEST(TextureDecode, StripsAndTilesDecodeEveryRow) {
+  const std::string scan = WriteImage("scan.exr", "openexr", 5, 131, 3);
+  const std::string tiled = WriteImage("tiled.exr", "openexr", 37, 45, 4, /*tile=*/16);
+  for (const auto& [path, w, h] : {std::tuple{scan, 5, 131}, std::tuple{tiled, 37, 45}}) {
+    uint64_t texels = 0;
+    auto t = DecodeTexture("t", path, nullptr, SceneLimits{}, &texels);
+    ASSERT_TRUE(t.ok()) << path << ": " << t.status();
+    ASSERT_EQ(t->width, w);
+    ASSERT_EQ(t->height, h);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        for (int c = 0; c < 3; ++c)
+          ASSERT_FLOAT_EQ(t->texels[static_cast<size_t>(y) * w + x][c],
+                          (x + 2 * y) / 1000.0f + c / 10.0f)
+              << path << " (" << x << ", " << y << ") channel " << c;
+  }
+}
+
+}  // namespace
+}  // namespace rad::scene_internal
