@@ -4,6 +4,9 @@
 SHELL := /bin/bash
 BUILD ?= build
 ASAN_BUILD ?= build-asan
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 20
+FUZZ_TARGETS := fuzz_obj fuzz_gltf fuzz_job_spec fuzz_texture fuzz_task
 JOBS ?= $(shell nproc)
 
 # Debian packages the build and tests need (installed with --no-install-recommends).
@@ -13,7 +16,7 @@ DEPS := cmake ninja-build g++ pkg-config git \
   libtinyobjloader-dev libtinygltf-dev libcli11-dev \
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
   libgtest-dev libgmock-dev libembree-dev libtbb-dev \
-  libcpp-httplib-dev nodejs chromium zlib1g-dev
+  libcpp-httplib-dev nodejs chromium zlib1g-dev clang libclang-rt-14-dev
 
 # rad-bench's plot labels use DejaVu Sans.
 BENCH_DEPS := fonts-dejavu-core
@@ -23,7 +26,7 @@ BENCH_DEPS := fonts-dejavu-core
 DEPLOY_DEPS := podman runc fuse-overlayfs slirp4netns uidmap netavark aardvark-dns \
   debootstrap podman-compose curl
 
-.PHONY: deps web-deps bench-deps deploy-deps build test demo bench format clean asan images deploy-smoke k8s-check
+.PHONY: deps web-deps bench-deps deploy-deps build test demo bench format clean asan fuzz images deploy-smoke k8s-check
 
 deps bench-deps deploy-deps: PKGS = $(if $(filter bench-deps,$@),$(BENCH_DEPS),$(if $(filter deploy-deps,$@),$(DEPLOY_DEPS),$(DEPS)))
 deps bench-deps deploy-deps:
@@ -59,8 +62,18 @@ asan: deps
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/trace_tests
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/service_tests
 
-test: build asan
+test: build asan fuzz
 	cd $(BUILD) && ctest --output-on-failure -j 2 --timeout 1200
+
+# The libFuzzer targets (fuzz/, clang, ASan/UBSan) built in $(FUZZ_BUILD) and run
+# FUZZ_SECONDS each (20 in make test; `make fuzz FUZZ_SECONDS=600` for the long runs) on their
+# corpora; any crash, leak, timeout or out-of-memory fails, leaving the input in
+# $(FUZZ_BUILD)/artifacts/.
+fuzz: deps
+	@[ -f $(FUZZ_BUILD)/build.ninja ] || cmake -S . -B $(FUZZ_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+	  -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ -DRAD_FUZZ=ON
+	cmake --build $(FUZZ_BUILD) -j $(JOBS) --target $(FUZZ_TARGETS)
+	fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) $(FUZZ_TARGETS)
 
 # `make demo HTTP=127.0.0.1:8080` also serves the web UI: open the URL it prints to watch the
 # bake pass by pass (it keeps serving after the render until Ctrl-C).
@@ -93,4 +106,4 @@ format:
 	clang-format -i $$(git ls-files '*.h' '*.cc')
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD) out
+	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD) out

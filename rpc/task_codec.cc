@@ -163,6 +163,10 @@ radiosity::v1::TraceTileResult ToProto(const TileResult& r, double seconds) {
 
 absl::StatusOr<TileResult> FromProto(const radiosity::v1::TraceTileResult& m,
                                      const TileRect& rect) {
+  // Tiles are at most 1024 x 1024 (trace.tile_size); anything else is not a tile.
+  if (rect.width < 1 || rect.height < 1 || rect.width > 1024 || rect.height > 1024)
+    return absl::InvalidArgumentError(
+        absl::StrCat("tile ", rect.width, "x", rect.height, " is not in [1, 1024]²"));
   const size_t n = static_cast<size_t>(rect.width) * rect.height;
   if (m.rgb().size() != n * 3 * sizeof(float) || m.variance().size() != n * sizeof(float))
     return absl::InvalidArgumentError(absl::StrCat("tile result at ", rect.x0, ",", rect.y0,

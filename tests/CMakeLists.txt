@@ -30,9 +30,15 @@ add_test(NAME service_integration COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/service_te
 set_tests_properties(service_integration PROPERTIES LABELS "gl;service" TIMEOUT 1200 RUN_SERIAL TRUE)
 
 # Jobs that would take the server down: refused at submit, or failed after N crashed planner
-# starts (real processes, a 4 GiB address-space limit).
+# starts (real processes, a 4 GiB address-space limit); texture bombs; workers that misbehave
+# on purpose (rad-test-worker): another build, a wrong session, a hung task, a vanished renderer.
 add_test(NAME hardening COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hardening_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(hardening PROPERTIES LABELS service TIMEOUT 300)
+
+# 12 jobs while workers and the server are killed and restarted: nothing lost, outputs
+# identical to a clean run, server memory bounded (about 2 minutes).
+add_test(NAME chaos COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/chaos_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(chaos PROPERTIES LABELS service TIMEOUT 900 RUN_SERIAL TRUE)
 
 # The web UI in a real browser (Debian's chromium via playwright-core, software WebGL) and its
 # API with curl: real processes on loopback.
