@@ -13,6 +13,8 @@
 #include <random>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/util/file_util.h"
 
 namespace rad {
 namespace fs = std::filesystem;
@@ -114,16 +116,33 @@ absl::StatusOr<std::unique_ptr<BlobStore::Writer>> BlobStore::StartWrite(const B
     return absl::ResourceExhaustedError(absl::StrCat("digest.size_bytes=", d.size_bytes,
                                                      ": over the upload limit of ",
                                                      options_.max_blob_bytes, " bytes"));
+  if (auto st = CheckFreeSpace(d.size_bytes); !st.ok()) return st;
   std::unique_ptr<Writer> w(new Writer());
   w->store_ = this;
   w->digest_ = d;
+  w->reserved_ = d.size_bytes;
+  reserved_ += d.size_bytes;
   w->temp_path_ = (fs::path(dir_) / "blobs" / "tmp" / (d.sha256 + "." + UniqueSuffix())).string();
   w->fd_ = ::open(w->temp_path_.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (w->fd_ < 0) return absl::InternalError(Errno(w->temp_path_));
   return w;
 }
 
+absl::Status BlobStore::CheckFreeSpace(int64_t bytes) const {
+  if (options_.min_free_bytes <= 0) return absl::OkStatus();
+  auto avail = FreeDiskBytes(dir_);
+  if (!avail.ok()) return avail.status();
+  const int64_t left = *avail - reserved_.load() - bytes;
+  if (left >= options_.min_free_bytes) return absl::OkStatus();
+  return absl::ResourceExhaustedError(absl::StrFormat(
+      "data disk nearly full: %.1f MiB free (%.1f MiB of it promised to uploads in progress); "
+      "%d bytes more would leave less than the %.1f MiB reserve (rad-server --min-free-disk-mb)",
+      *avail / 1048576.0, reserved_.load() / 1048576.0, bytes,
+      options_.min_free_bytes / 1048576.0));
+}
+
 BlobStore::Writer::~Writer() {
+  if (store_) store_->reserved_ -= reserved_;
   if (fd_ >= 0) ::close(fd_);
   if (!done_) ::unlink(temp_path_.c_str());
 }

@@ -6,6 +6,7 @@
 // No gRPC here (server/blob_service.cc serves it). Thread-safe.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -34,6 +35,9 @@ class BlobStore {
  public:
   struct Options {
     int64_t max_blob_bytes = 8ll << 30;  // uploads beyond this are RESOURCE_EXHAUSTED
+    // A write that would leave less than this free on the store's filesystem (counting the
+    // writes in progress) is RESOURCE_EXHAUSTED before it starts; 0: only ENOSPC stops it.
+    int64_t min_free_bytes = 0;
   };
   static absl::StatusOr<std::unique_ptr<BlobStore>> Open(const std::string& dir, Options options);
   static absl::StatusOr<std::unique_ptr<BlobStore>> Open(const std::string& dir) {
@@ -61,10 +65,16 @@ class BlobStore {
     std::string temp_path_;
     int fd_ = -1;
     int64_t written_ = 0;
+    int64_t reserved_ = 0;  // counted in BlobStore::reserved_ until committed or dropped
     Sha256 hash_;
     bool done_ = false;
   };
+  // INVALID_ARGUMENT for a bad digest; RESOURCE_EXHAUSTED over max_blob_bytes or when the
+  // disk would keep less than min_free_bytes.
   absl::StatusOr<std::unique_ptr<Writer>> StartWrite(const BlobDigest& d);
+  // OK, or RESOURCE_EXHAUSTED when writing `bytes` more would leave less than min_free_bytes
+  // on the store's filesystem (uploads in progress count as written). Names the figures.
+  absl::Status CheckFreeSpace(int64_t bytes) const;
 
   // Stores bytes held in memory (tests, small blobs). Put and PutFile of a blob already stored
   // refresh its time (Touch), so retention counts its age from its last use.
@@ -94,6 +104,7 @@ class BlobStore {
   std::string FinalPath(const BlobDigest& d) const;
   std::string dir_;
   Options options_;
+  std::atomic<int64_t> reserved_{0};  // bytes of the writes in progress
 };
 
 }  // namespace rad

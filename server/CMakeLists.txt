@@ -3,6 +3,7 @@
 # planner/), live progress, metrics, retention. No GL; never includes worker/.
 rad_library(rad_server
   SOURCES blob_service.cc job_store.cc job_progress.cc worker_registry.cc metrics.cc retention.cc
+          stream_watchdog.cc
           render_service.cc grpc_services.cc
           planner/planner.cc planner/planner_state.cc planner/task_group.cc planner/analyse.cc
           planner/bake_stage.cc planner/transport_holders.cc planner/trace_stage.cc planner/write_stage.cc

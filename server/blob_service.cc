@@ -5,9 +5,12 @@
 #include <set>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/util/clock.h"
 #include "rpc/auth.h"
 #include "rpc/convert.h"
 #include "rpc/grpc_status.h"
+#include "server/stream_watchdog.h"
 
 namespace rad {
 
@@ -15,7 +18,44 @@ namespace {
 constexpr size_t kChunk = 1 << 20;
 constexpr size_t kMaxUploadChunk = 4 << 20;
 constexpr int kMaxFindDigests = 10000;
+constexpr double kDay = 86400;
+
+// The client a call comes from: its peer address without the port ("ipv4:10.0.0.7",
+// "ipv6:[::1]", "unix:...").
+std::string ClientOf(const grpc::ServerContext& ctx) {
+  const std::string peer = ctx.peer();
+  if (peer.rfind("unix:", 0) == 0) return peer;
+  const size_t colon = peer.rfind(':');
+  return colon == std::string::npos || colon < peer.find(':') + 1 ? peer : peer.substr(0, colon);
+}
+
+// A Read or Write, timed by the watchdog when there is one.
+template <typename F>
+bool Timed(StreamWatchdog* w, grpc::ServerContext* ctx, F&& f) {
+  if (!w) return f();
+  StreamWatchdog::Wait wait(w, ctx);
+  return f();
+}
 }  // namespace
+
+absl::Status BlobServiceImpl::CheckQuota(const std::string& client, int64_t bytes) {
+  std::lock_guard<std::mutex> lock(quota_mu_);
+  auto& q = uploads_[client];
+  const double now = UnixNow();
+  while (!q.empty() && q.front().first < now - kDay) q.pop_front();
+  int64_t used = 0;
+  for (const auto& [t, b] : q) used += b;
+  if (used + bytes <= options_.max_client_bytes_per_day) return absl::OkStatus();
+  return absl::ResourceExhaustedError(absl::StrFormat(
+      "client %s uploaded %.3f GiB in the last 24 h; %d bytes more would pass its quota of "
+      "%.3f GiB (rad-server --max-client-upload-gb)",
+      client, used / 1073741824.0, bytes, options_.max_client_bytes_per_day / 1073741824.0));
+}
+
+void BlobServiceImpl::Charge(const std::string& client, int64_t bytes) {
+  std::lock_guard<std::mutex> lock(quota_mu_);
+  uploads_[client].emplace_back(UnixNow(), bytes);
+}
 
 grpc::Status BlobServiceImpl::FindMissingBlobs(grpc::ServerContext* ctx,
                                                const radiosity::v1::FindMissingBlobsRequest* req,
@@ -54,9 +94,11 @@ grpc::Status BlobServiceImpl::UploadBlob(
     resp->set_already_present(true);
     return grpc::Status::OK;  // the client's remaining writes fail; its Finish() sees OK
   }
+  const std::string client = ClientOf(*ctx);
+  if (auto st = CheckQuota(client, d.size_bytes); !st.ok()) return ToGrpc(st);
   auto w = store_->StartWrite(d);
   if (!w.ok()) return ToGrpc(w.status());
-  while (reader->Read(&msg)) {
+  while (Timed(watchdog_, ctx, [&] { return reader->Read(&msg); })) {
     if (!msg.has_data())
       return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "a second digest in one upload");
     if (msg.data().size() > kMaxUploadChunk)
@@ -65,7 +107,10 @@ grpc::Status BlobServiceImpl::UploadBlob(
           absl::StrCat("data: a message of ", msg.data().size(), " bytes is over 4 MiB"));
     if (auto st = (*w)->Append(msg.data().data(), msg.data().size()); !st.ok()) return ToGrpc(st);
   }
+  if (ctx->IsCancelled())
+    return grpc::Status(grpc::StatusCode::CANCELLED, "upload stalled or cancelled");
   if (auto st = (*w)->Commit(); !st.ok()) return ToGrpc(st);
+  Charge(client, d.size_bytes);
   return grpc::Status::OK;
 }
 
@@ -92,7 +137,8 @@ grpc::Status BlobServiceImpl::DownloadBlob(
     const std::streamsize n = f.gcount();
     if (n <= 0) break;
     msg.set_data(buf.data(), static_cast<size_t>(n));
-    if (!writer->Write(msg)) return grpc::Status(grpc::StatusCode::CANCELLED, "client went away");
+    if (!Timed(watchdog_, ctx, [&] { return writer->Write(msg); }))
+      return grpc::Status(grpc::StatusCode::CANCELLED, "client went away or stalled");
   }
   if (ctx->IsCancelled()) return grpc::Status(grpc::StatusCode::CANCELLED, "cancelled");
   return grpc::Status::OK;

@@ -5,12 +5,15 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <thread>
 
 #include <gtest/gtest.h>
 
+#include "core/util/file_util.h"
 #include "rpc/blob_client.h"
 #include "rpc/convert.h"
 #include "server/blob_service.h"
+#include "server/stream_watchdog.h"
 
 namespace rad {
 namespace {
@@ -251,6 +254,82 @@ TEST_F(BlobServiceTest, ErrorsFollowTheContract) {
     EXPECT_EQ(r->Finish().error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   }
   EXPECT_TRUE(fs::is_empty(fs::path(dir_) / "server" / "blobs" / "tmp"));
+}
+
+// The limits a client cannot get around: a daily upload quota per client, a disk reserve,
+// and uploads that stall on the client cancelled.
+struct LimitedService {
+  std::unique_ptr<BlobStore> store;
+  std::unique_ptr<StreamWatchdog> watchdog;
+  std::unique_ptr<BlobServiceImpl> service;
+  std::unique_ptr<grpc::Server> server;
+  std::unique_ptr<BlobService::Stub> stub;
+  LimitedService(const std::string& dir, BlobStore::Options so, BlobServiceOptions bo,
+                 double stall_seconds) {
+    store = *BlobStore::Open(dir, so);
+    watchdog = std::make_unique<StreamWatchdog>(stall_seconds);
+    service = std::make_unique<BlobServiceImpl>(store.get(), nullptr, bo, watchdog.get());
+    grpc::ServerBuilder b;
+    int port = 0;
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    b.RegisterService(service.get());
+    server = b.BuildAndStart();
+    stub = BlobService::NewStub(grpc::CreateChannel("127.0.0.1:" + std::to_string(port),
+                                                    grpc::InsecureChannelCredentials()));
+  }
+  ~LimitedService() { server->Shutdown(); }
+};
+
+TEST(BlobServiceLimits, EachClientHasADailyUploadQuota) {
+  const std::string dir = TempDir("blob_quota");
+  BlobServiceOptions bo;
+  bo.max_client_bytes_per_day = 100;
+  LimitedService s(dir + "/server", {}, bo, 60);
+  const std::string a = dir + "/a.bin", b = dir + "/b.bin";
+  std::ofstream(a, std::ios::binary) << RandomBytes(60, 1);
+  std::ofstream(b, std::ios::binary) << RandomBytes(60, 2);
+  ASSERT_TRUE(UploadFiles(s.stub.get(), {a}).ok());
+  auto over = UploadFiles(s.stub.get(), {b});
+  ASSERT_FALSE(over.ok());
+  EXPECT_EQ(over.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(over.status().message().find("would pass its quota"), std::string::npos)
+      << over.status();
+  EXPECT_TRUE(UploadFiles(s.stub.get(), {a}).ok()) << "a blob already stored costs nothing";
+}
+
+TEST(BlobServiceLimits, WritesThatWouldEatTheDiskReserveAreRefused) {
+  const std::string dir = TempDir("blob_reserve");
+  const int64_t free_now = *FreeDiskBytes(::testing::TempDir());
+  BlobStore::Options o;
+  o.min_free_bytes = free_now + (1ll << 40);  // more than the disk has: full by the reserve
+  auto store = *BlobStore::Open(dir, o);
+  auto w = store->Put("x");
+  ASSERT_FALSE(w.ok());
+  EXPECT_EQ(w.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(w.status().message().find("data disk nearly full"), std::string::npos) << w.status();
+  EXPECT_FALSE(store->CheckFreeSpace(0).ok());
+  o.min_free_bytes = 1;
+  auto roomy = *BlobStore::Open(dir, o);
+  EXPECT_TRUE(roomy->Put("x").ok());
+  EXPECT_TRUE(roomy->CheckFreeSpace(0).ok());
+}
+
+TEST(BlobServiceLimits, AnUploadThatStallsIsCancelled) {
+  const std::string dir = TempDir("blob_stall");
+  LimitedService s(dir + "/server", {}, {}, 0.3);
+  const std::string bytes = RandomBytes(100, 3);
+  grpc::ClientContext ctx;
+  radiosity::v1::UploadBlobResponse resp;
+  auto writer = s.stub->UploadBlob(&ctx, &resp);
+  radiosity::v1::UploadBlobRequest first;
+  *first.mutable_digest() = ToProto(DigestOf(bytes));
+  ASSERT_TRUE(writer->Write(first));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));  // and sends nothing more
+  const grpc::Status st = writer->Finish();
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::CANCELLED) << st.error_message();
+  EXPECT_EQ(s.watchdog->cancelled(), 1);
+  EXPECT_FALSE(s.store->Contains(DigestOf(bytes)));
+  EXPECT_TRUE(fs::is_empty(fs::path(dir) / "server" / "blobs" / "tmp"));
 }
 
 }  // namespace

@@ -143,6 +143,8 @@ grpc::Status JobServiceImpl::WatchJob(grpc::ServerContext* ctx, const pb::WatchJ
       [&](const pb::Job& j) {
         pb::JobEvent ev;
         *ev.mutable_job() = j;
+        if (!watchdog_) return writer->Write(ev);
+        StreamWatchdog::Wait wait(watchdog_, ctx);
         return writer->Write(ev);
       },
       [&] { return ctx->IsCancelled(); }));
@@ -225,8 +227,12 @@ absl::StatusOr<std::unique_ptr<RpcServer>> RpcServer::Start(RenderService* s,
                                                             std::string* bound) {
   auto out = std::make_unique<RpcServer>();
   out->auth_ = std::move(auth);
-  out->blobs_ = std::make_unique<BlobServiceImpl>(s->blobs(), out->auth_.get());
-  out->jobs_ = std::make_unique<JobServiceImpl>(s, out->auth_.get());
+  out->watchdog_ = std::make_unique<StreamWatchdog>(ep.stream_stall_seconds);
+  BlobServiceImpl::Options bo;
+  bo.max_client_bytes_per_day = ep.max_client_upload_bytes;
+  out->blobs_ =
+      std::make_unique<BlobServiceImpl>(s->blobs(), out->auth_.get(), bo, out->watchdog_.get());
+  out->jobs_ = std::make_unique<JobServiceImpl>(s, out->auth_.get(), out->watchdog_.get());
   out->workers_ = std::make_unique<WorkerServiceImpl>(s, out->auth_.get());
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
@@ -250,6 +256,9 @@ absl::StatusOr<std::unique_ptr<RpcServer>> RpcServer::Start(RenderService* s,
   b.RegisterService(out->workers_.get());
   b.SetMaxReceiveMessageSize(64 << 20);
   b.SetMaxSendMessageSize(64 << 20);
+  grpc::ResourceQuota quota("rad-server");
+  quota.SetMaxThreads(ep.max_threads);
+  b.SetResourceQuota(quota);
   // Dead peers (a worker's host gone without closing its connection) are noticed within
   // about 15 s: keepalive pings every 10 s, 5 s to answer.
   b.AddChannelArgument(GRPC_ARG_KEEPALIVE_TIME_MS, 10000);

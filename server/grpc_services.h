@@ -14,12 +14,14 @@
 #include "rpc/auth.h"
 #include "server/blob_service.h"
 #include "server/render_service.h"
+#include "server/stream_watchdog.h"
 
 namespace rad {
 
 class JobServiceImpl final : public radiosity::v1::JobService::Service {
  public:
-  JobServiceImpl(RenderService* s, const Authorizer* auth) : s_(s), auth_(auth) {}
+  JobServiceImpl(RenderService* s, const Authorizer* auth, StreamWatchdog* watchdog = nullptr)
+      : s_(s), auth_(auth), watchdog_(watchdog) {}
   grpc::Status SubmitJob(grpc::ServerContext*, const radiosity::v1::SubmitJobRequest*,
                          radiosity::v1::Job*) override;
   grpc::Status GetJob(grpc::ServerContext*, const radiosity::v1::GetJobRequest*,
@@ -36,6 +38,7 @@ class JobServiceImpl final : public radiosity::v1::JobService::Service {
  private:
   RenderService* s_;
   const Authorizer* auth_;
+  StreamWatchdog* watchdog_;
 };
 
 class WorkerServiceImpl final : public radiosity::v1::WorkerService::CallbackService {
@@ -69,6 +72,13 @@ class WorkerServiceImpl final : public radiosity::v1::WorkerService::CallbackSer
 struct ServerEndpoints {
   std::string listen;                       // "unix:PATH" or "HOST:PORT" (port 0: any free port)
   std::string tls_cert_file, tls_key_file;  // both or neither
+  // A stream blocked this long on its peer (one Read or Write of an upload, a download, a
+  // WatchJob) is cancelled: silent clients cannot hold threads. Seconds, > 0.
+  double stream_stall_seconds = 60;
+  // Threads the server runs calls on at most (gRPC ResourceQuota); calls beyond them are
+  // RESOURCE_EXHAUSTED. >= 8.
+  int max_threads = 256;
+  int64_t max_client_upload_bytes = 256ll << 30;  // BlobServiceImpl::Options
 };
 
 class RpcServer {
@@ -85,6 +95,7 @@ class RpcServer {
 
  private:
   std::unique_ptr<Authorizer> auth_;
+  std::unique_ptr<StreamWatchdog> watchdog_;
   std::unique_ptr<BlobServiceImpl> blobs_;
   std::unique_ptr<JobServiceImpl> jobs_;
   std::unique_ptr<WorkerServiceImpl> workers_;

@@ -81,6 +81,25 @@ int main(int argc, char** argv) {
   app.add_option("--max-job-input-bytes", o.max_job_input_bytes,
                  "largest sum of a job's files (default 16 GiB)")
       ->check(CLI::Range(int64_t{1}, int64_t{1} << 50));
+  double stall_seconds = 60;
+  app.add_option("--stream-stall-seconds", stall_seconds,
+                 "a stream blocked this long on its peer (upload, download, watch) is cancelled "
+                 "(default 60)")
+      ->check(CLI::Range(0.1, 1e6));
+  int max_threads = 256;
+  app.add_option("--max-rpc-threads", max_threads,
+                 "threads gRPC calls run on at most; more calls are RESOURCE_EXHAUSTED (default "
+                 "256)")
+      ->check(CLI::Range(8, 100000));
+  double min_free_mb = 1024;
+  app.add_option("--min-free-disk-mb", min_free_mb,
+                 "uploads and submits that would leave less free on --data are refused "
+                 "(RESOURCE_EXHAUSTED; default 1024; 0: none)")
+      ->check(CLI::Range(0.0, 1e9));
+  double client_upload_gb = 256;
+  app.add_option("--max-client-upload-gb", client_upload_gb,
+                 "GiB one client (peer address) may upload in 24 h (default 256)")
+      ->check(CLI::Range(0.001, 1e9));
   app.add_option("--max-triangles", o.limits.max_triangles,
                  "largest scene accepted, triangles (default 50 M)")
       ->check(CLI::Range(uint64_t{1}, uint64_t{1} << 40));
@@ -123,6 +142,8 @@ int main(int argc, char** argv) {
   o.limits.max_scene_texture_pixels = texture_texels;
   o.retention_seconds = retention_hours * 3600;
   o.max_job_seconds = job_hours * 3600;
+  o.min_free_disk_bytes = static_cast<int64_t>(min_free_mb * 1048576.0);
+  o.max_client_upload_bytes = static_cast<int64_t>(client_upload_gb * 1073741824.0);
   if (tls_cert.empty() != tls_key.empty()) {
     std::fprintf(stderr, "rad-server: --tls-cert and --tls-key go together\n");
     return 1;
@@ -161,9 +182,10 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::string bound;
-  auto rpc =
-      rad::RpcServer::Start(service->get(), {listen, tls_cert, tls_key},
-                            std::make_unique<rad::Authorizer>(client_token, worker_token), &bound);
+  auto rpc = rad::RpcServer::Start(
+      service->get(),
+      {listen, tls_cert, tls_key, stall_seconds, max_threads, o.max_client_upload_bytes},
+      std::make_unique<rad::Authorizer>(client_token, worker_token), &bound);
   if (!rpc.ok()) {
     std::fprintf(stderr, "rad-server: %s\n", std::string(rpc.status().message()).c_str());
     return 1;

@@ -79,6 +79,7 @@ absl::StatusOr<std::unique_ptr<RenderService>> RenderService::Create(const Servi
   s->store_ = *std::move(store);
   BlobStore::Options bo;
   bo.max_blob_bytes = o.max_upload_bytes;
+  bo.min_free_bytes = o.min_free_disk_bytes;
   auto blobs = BlobStore::Open(o.data_dir, bo);
   if (!blobs.ok()) return blobs.status();
   s->blobs_ = *std::move(blobs);
@@ -143,6 +144,9 @@ void RenderService::Shutdown() {
 absl::StatusOr<pb::Job> RenderService::Submit(const pb::SubmitJobRequest& req) {
   if (auto st = ValidateSubmission(req, SubmitLimits{options_.max_job_input_bytes}); !st.ok())
     return st;
+  // A job writes its state, its lightmaps and its image under --data: none starts on a disk
+  // below the reserve (the jobs already running finish, or fail with ENOSPC named).
+  if (auto st = blobs_->CheckFreeSpace(0); !st.ok()) return st;
   {
     auto jobs = store_->ListJobs();
     if (!jobs.ok()) return jobs.status();

@@ -60,7 +60,12 @@ struct ServiceOptions {
   int max_queued_jobs = 1000;  // Submit beyond it: RESOURCE_EXHAUSTED
   int64_t max_upload_bytes = 8ll << 30;      // one blob
   int64_t max_job_input_bytes = 16ll << 30;  // all files of one job
-  SceneLimits limits;                        // confine_to_directory is always set
+  // Uploads and submits that would leave less than this free on --data's filesystem are
+  // RESOURCE_EXHAUSTED (a full disk must not corrupt what is stored). 0: no reserve.
+  int64_t min_free_disk_bytes = 1ll << 30;
+  // Bytes one client (by peer address) may upload in 24 h; beyond it RESOURCE_EXHAUSTED.
+  int64_t max_client_upload_bytes = 256ll << 30;
+  SceneLimits limits;  // confine_to_directory is always set
   // Most lightmap texels of one job (the server holds the solve: ~300 bytes a texel,
   // docs/service.md "Limits"); Submit refuses specs whose estimate is over it, the atlas
   // enforces it exactly.

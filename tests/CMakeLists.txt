@@ -35,6 +35,10 @@ set_tests_properties(service_integration PROPERTIES LABELS "gl;service" TIMEOUT 
 add_test(NAME hardening COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hardening_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(hardening PROPERTIES LABELS service TIMEOUT 300)
 
+# --data on a small tmpfs filled up: clear errors, nothing stored corrupted, recovery.
+add_test(NAME diskfull COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/diskfull_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
+set_tests_properties(diskfull PROPERTIES LABELS service TIMEOUT 300)
+
 # 12 jobs while workers and the server are killed and restarted: nothing lost, outputs
 # identical to a clean run, server memory bounded (about 2 minutes).
 add_test(NAME chaos COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/chaos_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})

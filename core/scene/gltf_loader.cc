@@ -207,6 +207,7 @@ class GltfReader {
 
   struct ImageCtx {
     const SceneLimits* limits;
+    const tinygltf::Model* model;  // as far as tinygltf has read it (buffers come first)
     std::vector<absl::StatusOr<Texture>> decoded;
     uint64_t texels = 0;  // decoded so far (SceneLimits::max_scene_texture_pixels)
   };
@@ -219,7 +220,7 @@ class GltfReader {
   const SceneLimits& limits_;
   Scene* scene_;
   tinygltf::Model model_;
-  ImageCtx images_{&limits_, {}};
+  ImageCtx images_{&limits_, &model_, {}};
   FsCtx fs_{fs::path(path_).parent_path().string(), ""};
   std::map<std::pair<int, bool>, int> texture_of_image_;
   uint32_t default_material_ = 0;
@@ -234,13 +235,30 @@ absl::Status GltfReader::ReadModel() {
       [](tinygltf::Image* image, const int index, std::string*, std::string*, int, int,
          const unsigned char* bytes, int size, void* user) {
         auto* c = static_cast<ImageCtx*>(user);
+        if (c->decoded.size() <= static_cast<size_t>(index))
+          c->decoded.resize(index + 1, absl::UnknownError("image not loaded"));
+        // tinygltf hands over a bufferView's bytes without checking that the view lies inside
+        // its buffer: check it here, before reading them.
+        if (image->bufferView >= 0) {
+          const auto& views = c->model->bufferViews;
+          const bool inside =
+              static_cast<size_t>(image->bufferView) < views.size() &&
+              views[image->bufferView].buffer >= 0 &&
+              static_cast<size_t>(views[image->bufferView].buffer) < c->model->buffers.size() &&
+              views[image->bufferView].byteOffset + static_cast<uint64_t>(std::max(size, 0)) <=
+                  c->model->buffers[views[image->bufferView].buffer].data.size();
+          if (!inside || size < 0) {
+            c->decoded[index] = absl::InvalidArgumentError(
+                absl::StrCat("glTF images[", index, "]: bufferView ", image->bufferView,
+                             " does not lie inside its buffer"));
+            return true;
+          }
+        }
         std::vector<unsigned char> data(bytes, bytes + size);
         std::string name = image->uri.empty() ? absl::StrCat("images[", index, "]") : image->uri;
         std::string ext = image->mimeType == "image/jpeg" ? ".jpg" : ".png";
         if (!image->uri.empty() && image->uri.rfind("data:", 0) != 0)
           ext = fs::path(image->uri).extension().string();
-        if (c->decoded.size() <= static_cast<size_t>(index))
-          c->decoded.resize(index + 1, absl::UnknownError("image not loaded"));
         c->decoded[index] =
             DecodeTexture(absl::StrCat("glTF images[", index, "]"),
                           name + (image->uri.empty() ? ext : ""), &data, *c->limits, &c->texels);
@@ -269,8 +287,13 @@ absl::Status GltfReader::ReadModel() {
   }
   std::string err, warn;
   const bool binary = absl::AsciiStrToLower(fs::path(path_).extension().string()) == ".glb";
-  const bool ok = binary ? loader.LoadBinaryFromFile(&model_, &err, &warn, path_)
-                         : loader.LoadASCIIFromFile(&model_, &err, &warn, path_);
+  bool ok = false;
+  try {  // tinygltf indexes with .at() in places: a malformed file can throw
+    ok = binary ? loader.LoadBinaryFromFile(&model_, &err, &warn, path_)
+                : loader.LoadASCIIFromFile(&model_, &err, &warn, path_);
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(absl::StrCat(path_, ": malformed glTF (", e.what(), ")"));
+  }
   if (!fs_.error.empty()) return absl::InvalidArgumentError(absl::StrCat(path_, ": ", fs_.error));
   if (!ok || !err.empty()) {
     if (absl::StrContains(err, "File not found") ||

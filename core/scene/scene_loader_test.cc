@@ -304,5 +304,18 @@ TEST_F(SceneLoader, BadGltfInputsNameTheElement) {
               {"garbage.gltf"});
 }
 
+// A GLB whose image's bufferView reaches past the end of its buffer (found by fuzz_gltf:
+// tinygltf passes the view's bytes on unchecked, and copying them read past the buffer).
+TEST_F(SceneLoader, GlbImageViewOutsideItsBufferIsAnError) {
+  auto bytes =
+      ReadFileBytes(std::string(RAD_SOURCE_DIR) + "/fuzz/corpus/fuzz_gltf/regress-bufferview");
+  ASSERT_TRUE(bytes.ok());
+  auto s = LoadScene(Write("view.glb", *bytes));
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(s.status().message().find("bufferView 3 does not lie inside its buffer"),
+            std::string::npos)
+      << s.status();
+}
+
 }  // namespace
 }  // namespace rad

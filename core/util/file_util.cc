@@ -1,5 +1,9 @@
 #include "core/util/file_util.h"
 
+#include <sys/statvfs.h>
+
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <iterator>
 
@@ -19,6 +23,13 @@ absl::Status WriteFileBytes(const std::string& path, const std::string& bytes) {
   f.close();
   if (!f) return absl::InternalError(absl::StrCat(path, ": cannot write"));
   return absl::OkStatus();
+}
+
+absl::StatusOr<int64_t> FreeDiskBytes(const std::string& path) {
+  struct statvfs v;
+  if (::statvfs(path.c_str(), &v) != 0)
+    return absl::InternalError(absl::StrCat(path, ": statvfs: ", std::strerror(errno)));
+  return static_cast<int64_t>(v.f_bavail) * static_cast<int64_t>(v.f_frsize);
 }
 
 }  // namespace rad

@@ -11,5 +11,8 @@ namespace rad {
 absl::StatusOr<std::string> ReadFileBytes(const std::string& path);
 // Writes `bytes` as the whole file (created or truncated); INTERNAL "<path>: cannot write".
 absl::Status WriteFileBytes(const std::string& path, const std::string& bytes);
+// Bytes an unprivileged process may still write on the filesystem holding `path` (statvfs
+// f_bavail); INTERNAL if it cannot be asked.
+absl::StatusOr<int64_t> FreeDiskBytes(const std::string& path);
 
 }  // namespace rad
