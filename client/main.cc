@@ -39,6 +39,7 @@ namespace {
 
 struct Global {
   std::string server, token_file, tls_ca, tls_name;
+  bool insecure = false;
   bool json = false;
   bool quiet = false;
 };
@@ -74,6 +75,10 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> Channel(const Global& g) {
     if (!pem.ok()) return pem.status();
     ca = *pem;
   }
+  if (auto st =
+          rad::CheckTokenTransport(g.server, !token.empty(), !ca.empty(), g.insecure, "--tls-ca");
+      !st.ok())
+    return st;
   return rad::MakeChannel(g.server, token, ca, g.tls_name);
 }
 
@@ -308,6 +313,8 @@ int main(int argc, char** argv) {
         ->envname("RAD_TOKEN_FILE");
     c->add_option("--tls-ca", g.tls_ca, "PEM CA certificate: TLS, verify the server with it");
     c->add_option("--tls-name", g.tls_name, "server name to verify (default: from --server)");
+    c->add_flag("--insecure", g.insecure,
+                "send the token to a non-loopback server without TLS (it can be read on the way)");
     c->add_flag("--json", g.json, "machine-readable output (protobuf JSON)");
   };
   std::string scene, spec_path, out, job_id;

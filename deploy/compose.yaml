@@ -22,6 +22,9 @@ services:
     command: ["--listen", "0.0.0.0:7000", "--data", "/var/lib/rad",
               "--client-token-file", "/run/secrets/client-token",
               "--worker-token-file", "/run/secrets/worker-token",
+              # The tokens cross the compose network in plaintext (no TLS here), which
+              # --insecure allows. For TLS: --tls-cert/--tls-key here, --tls-ca for the workers.
+              "--insecure",
               "--metrics", "0.0.0.0:9100", "--log-format", "json"]
     ports:
       - "127.0.0.1:${RAD_PORT:-7000}:7000"
@@ -37,7 +40,7 @@ services:
   baker:
     image: localhost/rad-baker:${RAD_TAG:-latest}
     # Reconnects with backoff until the server answers, so start order does not matter.
-    command: ["--server", "server:7000", "--token-file", "/run/secrets/worker-token",
+    command: ["--server", "server:7000", "--token-file", "/run/secrets/worker-token", "--insecure",
               "--cache-dir", "/var/cache/rad", "--drain-seconds", "30", "--log-format", "json"]
     depends_on: [server]
     secrets:
@@ -49,7 +52,7 @@ services:
 
   tracer:
     image: localhost/rad-tracer:${RAD_TAG:-latest}
-    command: ["--server", "server:7000", "--token-file", "/run/secrets/worker-token",
+    command: ["--server", "server:7000", "--token-file", "/run/secrets/worker-token", "--insecure",
               "--cache-dir", "/var/cache/rad", "--drain-seconds", "30", "--log-format", "json"]
     # The tracer computes one tile per core of its CPU limit (cgroup quota, rounded up).
     cpus: ${RAD_TRACER_CPUS:-2}

@@ -99,6 +99,16 @@ absl::StatusOr<std::string> ReadTokenFile(const std::string& path) {
   return token;
 }
 
+absl::Status CheckTokenTransport(const std::string& address, bool has_token, bool tls,
+                                 bool insecure, const std::string& tls_flags) {
+  if (!has_token || tls || insecure || IsLocalAddress(address)) return absl::OkStatus();
+  return absl::FailedPreconditionError(
+      absl::StrCat(address,
+                   " is not a loopback address or Unix socket: the token would cross "
+                   "the network in plaintext; give ",
+                   tls_flags, " (TLS), or --insecure"));
+}
+
 bool IsLocalAddress(const std::string& a) {
   if (absl::StartsWith(a, "unix:")) return true;
   // HOST:PORT or [IPV6]:PORT; the host must be "localhost" or a loopback IP literal (a name

@@ -45,6 +45,13 @@ inline std::string BuildVersion() { return RAD_VERSION " " RAD_GIT_COMMIT; }
 // 127.0.0.0/8 or ::1. Host names (127.evil.example) are not loopback.
 bool IsLocalAddress(const std::string& address);
 
+// Tokens never cross a network in plaintext: OK when there is no token, the address is local
+// (IsLocalAddress), TLS is on, or `insecure` (the user's explicit --insecure); else
+// FAILED_PRECONDITION naming `address` and the flags that fix it (`tls_flags`: the TLS
+// options of the program asking, e.g. "--tls-cert/--tls-key" or "--tls-ca").
+absl::Status CheckTokenTransport(const std::string& address, bool has_token, bool tls,
+                                 bool insecure, const std::string& tls_flags);
+
 // The PEM text of a --tls-ca file: NOT_FOUND when it cannot be read, INVALID_ARGUMENT when it
 // holds no certificate (never a silent fall-back to the system's roots).
 absl::StatusOr<std::string> ReadCaFile(const std::string& path);

@@ -48,7 +48,8 @@ int main(int argc, char** argv) {
                  "file whose first line is the token clients must send");
   app.add_option("--worker-token-file", worker_token_file,
                  "file whose first line is the token workers must send");
-  app.add_flag("--insecure", insecure, "allow listening on a non-loopback address without tokens");
+  app.add_flag("--insecure", insecure,
+               "allow a non-loopback address without tokens, or with tokens but without TLS");
   app.add_option("--tls-cert", tls_cert, "PEM certificate chain: serve TLS (with --tls-key)");
   app.add_option("--tls-key", tls_key, "PEM private key of --tls-cert");
   app.add_option("--lease-seconds", o.lease_seconds,
@@ -164,6 +165,12 @@ int main(int argc, char** argv) {
                  "rad-server: %s is not a loopback address or Unix socket: give "
                  "--client-token-file and --worker-token-file (or --insecure to serve anyone)\n",
                  listen.c_str());
+    return 1;
+  }
+  if (auto st = rad::CheckTokenTransport(listen, !client_token.empty() || !worker_token.empty(),
+                                         !tls_cert.empty(), insecure, "--tls-cert/--tls-key");
+      !st.ok()) {
+    std::fprintf(stderr, "rad-server: %s\n", std::string(st.message()).c_str());
     return 1;
   }
   const bool http_local = http.empty() || rad::IsLocalAddress(http);

@@ -12,7 +12,9 @@
 # - workers (rad-test-worker speaks WorkerService directly): another build is refused at
 #   Connect, a wrong session secret cannot lease, a worker that heartbeats but never finishes
 #   loses its task at --task-deadline-seconds, and a bake pinned to a renderer no connected
-#   baker has fails after --unserved-job-seconds.
+#   baker has fails after --unserved-job-seconds;
+# - tokens never cross a network in plaintext: the server, rad and the workers refuse a
+#   non-loopback address with a token but no TLS, unless --insecure.
 # Usage: hardening_test.sh BUILD_BIN_DIR SOURCE_DIR
 set -u
 bin="$1"
@@ -132,6 +134,29 @@ check "the ghost baker leased a task" grep -q "lease code=0 ok=1 tasks=1" "$tmp/
 expect 1 "no connected baker has the GL renderer .ghost renderer. this job's bake is pinned to" -- \
   "$bin/rad" watch "$job" --server "$addr"
 check "the server is alive" kill -0 "$server_pid"
+kill "$server_pid"
+wait "$server_pid" 2>/dev/null
+
+# --- Tokens never cross a network in plaintext without --insecure ---
+head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n' >"$tmp/c.token"
+head -c 24 /dev/urandom | od -An -tx1 | tr -d ' \n' >"$tmp/w.token"
+expect 1 "0.0.0.0:0 is not a loopback address or Unix socket: the token would cross the network in plaintext; give --tls-cert/--tls-key (TLS), or --insecure" -- \
+  "$bin/rad-server" --listen 0.0.0.0:0 --data "$tmp/d6" --client-token-file "$tmp/c.token" \
+  --worker-token-file "$tmp/w.token"
+# (rad: exit 2, its code for connection options that cannot work.)
+expect 2 "192.0.2.1:7000 is not a loopback address .* give --tls-ca (TLS), or --insecure" -- \
+  "$bin/rad" list --server 192.0.2.1:7000 --token-file "$tmp/c.token"
+expect 1 "192.0.2.1:7000 is not a loopback address .* give --tls-ca (TLS), or --insecure" -- \
+  "$bin/rad-tracer" serve --server 192.0.2.1:7000 --token-file "$tmp/w.token"
+# With --insecure the server starts (and a loopback client needs no flag).
+rm -f "$tmp/ready"
+"$bin/rad-server" --listen 0.0.0.0:0 --data "$tmp/d6" --client-token-file "$tmp/c.token" \
+  --worker-token-file "$tmp/w.token" --insecure --ready-file "$tmp/ready" >>"$tmp/server.log" 2>&1 &
+server_pid=$!
+pids+=("$server_pid")
+for _ in $(seq 1 200); do [ -s "$tmp/ready" ] && break; sleep 0.05; done
+check "with --insecure the server serves; a loopback client sends its token without TLS" \
+  "$bin/rad" list --server "127.0.0.1:$(sed 's/.*://' "$tmp/ready")" --token-file "$tmp/c.token"
 kill "$server_pid"
 wait "$server_pid" 2>/dev/null
 

@@ -28,6 +28,63 @@ std::string SniffFormat(const unsigned char* head, size_t n) {
   return "";
 }
 
+// OpenEXR allocates from its header (line offset tables, chunk counts) while it opens a file,
+// before the size can be checked: every header's dataWindow and chunkCount are checked here
+// first, from the bytes. Returns the largest dataWindow's texel count, or an error for a
+// header that is malformed or does not end within `head`.
+absl::StatusOr<uint64_t> ExrHeaderTexels(const std::string& head, const std::string& where) {
+  auto bad = [&](const char* why) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(where, ": malformed OpenEXR header (", why, ")"));
+  };
+  if (head.size() < 8) return bad("too short");
+  const uint32_t flags = static_cast<uint8_t>(head[5]) | static_cast<uint8_t>(head[6]) << 8 |
+                         static_cast<uint8_t>(head[7]) << 16;
+  const bool multipart = flags & 0x1000;
+  size_t pos = 8;
+  auto cstr = [&](std::string* out) {
+    const size_t end = head.find('\0', pos);
+    if (end == std::string::npos || end - pos > 255) return false;
+    *out = head.substr(pos, end - pos);
+    pos = end + 1;
+    return true;
+  };
+  auto i32 = [&](size_t at) {
+    uint32_t v = 0;
+    std::memcpy(&v, head.data() + at, 4);
+    return static_cast<int32_t>(v);
+  };
+  uint64_t most = 0;
+  for (int part = 0;; ++part) {
+    bool window = false;
+    while (true) {
+      std::string name, type;
+      if (!cstr(&name)) return bad("an attribute name");
+      if (name.empty()) break;  // the end of this header
+      if (!cstr(&type) || pos + 4 > head.size()) return bad("an attribute type");
+      const int32_t size = i32(pos);
+      pos += 4;
+      if (size < 0 || pos + static_cast<size_t>(size) > head.size()) return bad("a size");
+      if (name == "dataWindow") {
+        if (type != "box2i" || size != 16) return bad("dataWindow");
+        const int64_t w = int64_t{i32(pos + 8)} - i32(pos) + 1,
+                      h = int64_t{i32(pos + 12)} - i32(pos + 4) + 1;
+        if (w < 1 || h < 1) return bad("an empty dataWindow");
+        most = std::max(most, static_cast<uint64_t>(w) * static_cast<uint64_t>(h));
+        window = true;
+      } else if (name == "chunkCount") {
+        if (size != 4 || i32(pos) < 0) return bad("chunkCount");
+        most = std::max(most, static_cast<uint64_t>(i32(pos)));
+      }
+      pos += static_cast<size_t>(size);
+    }
+    if (!window) return bad("no dataWindow");
+    if (!multipart || part >= 63) break;
+    if (pos < head.size() && head[pos] == '\0') break;  // the empty header after the last part
+  }
+  return most;
+}
+
 }  // namespace
 
 absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string& path,
@@ -47,6 +104,25 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
     head_n = static_cast<size_t>(f.gcount());
   }
   const std::string format = SniffFormat(head, head_n);
+  if (format == "openexr") {
+    // The header (at most the first 1 MiB) checked before OpenEXR allocates from it.
+    std::string exr;
+    if (bytes) {
+      exr.assign(reinterpret_cast<const char*>(bytes->data()),
+                 std::min<size_t>(bytes->size(), 1 << 20));
+    } else {
+      std::ifstream f(path, std::ios::binary);
+      exr.resize(1 << 20);
+      f.read(exr.data(), static_cast<std::streamsize>(exr.size()));
+      exr.resize(static_cast<size_t>(f.gcount()));
+    }
+    auto texels = ExrHeaderTexels(exr, where);
+    if (!texels.ok()) return texels.status();
+    if (*texels > limits.max_texture_pixels)
+      return absl::ResourceExhaustedError(absl::StrCat(where, ": its OpenEXR header asks for ",
+                                                       *texels, " texels, over the limit of ",
+                                                       limits.max_texture_pixels));
+  }
   if (format.empty())
     return absl::InvalidArgumentError(
         absl::StrCat(where,

@@ -153,6 +153,30 @@ TEST(TextureDecode, AHugeHeaderIsRefusedBeforeDecoding) {
       << t.status();
 }
 
+// An OpenEXR header whose dataWindow claims 100000 x 100000 texels: OpenEXR would allocate
+// from it while opening (found by fuzz_texture: 2.2 GB for a 500-byte file); refused first.
+TEST(TextureDecode, AHugeExrHeaderIsRefusedBeforeOpenExrSeesIt) {
+  std::string exr = *ReadFileBytes(WriteImage("small.exr", "openexr", 4, 4, 3));
+  const std::string key("dataWindow\0box2i\0", 17);
+  const size_t at = exr.find(key);
+  ASSERT_NE(at, std::string::npos);
+  const int32_t box[4] = {0, 0, 99999, 99999};
+  std::memcpy(exr.data() + at + key.size() + 4, box, sizeof box);
+  const std::vector<unsigned char> bytes(exr.begin(), exr.end());
+  uint64_t texels = 0;
+  auto t = DecodeTexture("t", "bomb.exr", &bytes, SceneLimits{}, &texels);
+  ASSERT_FALSE(t.ok());
+  EXPECT_EQ(t.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(t.status().message().find("its OpenEXR header asks for 10000000000 texels"),
+            std::string::npos)
+      << t.status();
+  // Cut inside its attributes: malformed, refused.
+  const std::vector<unsigned char> cut(exr.begin(), exr.begin() + at + 5);
+  auto c = DecodeTexture("t", "cut.exr", &cut, SceneLimits{}, &texels);
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("malformed OpenEXR header"), std::string::npos) << c.status();
+}
+
 // Strips: a height that is not a multiple of the strip, and a tiled EXR whose tiles do not
 // divide the image, decode to the same values as the image holds.
 TEST(TextureDecode, StripsAndTilesDecodeEveryRow) {

@@ -30,6 +30,8 @@ void AddConnection(CLI::App* c, ServeCommand* cmd) {
       ->envname("RAD_WORKER_TOKEN_FILE");
   c->add_option("--tls-ca", o.ca_file, "PEM CA certificate: connect with TLS, verify the server");
   c->add_option("--tls-name", o.tls_name, "server name to verify (default: from --server)");
+  c->add_flag("--insecure", cmd->insecure,
+              "send the token to a non-loopback server without TLS (it can be read on the way)");
   c->add_option("--cache-dir", o.cache_dir,
                 "blob cache and work directory, one process per directory (default: "
                 "$XDG_CACHE_HOME or /tmp, /PROGRAM-UID-PID)");
@@ -81,6 +83,12 @@ int RunServeCommand(ServeCommand* cmd,
       return 1;
     }
     o.ca_pem = *pem;
+  }
+  if (auto st = CheckTokenTransport(o.server, !o.token.empty(), !o.ca_pem.empty(), cmd->insecure,
+                                    "--tls-ca");
+      !st.ok()) {
+    spdlog::error("{}", std::string(st.message()));
+    return 1;
   }
   if (o.cache_dir.empty()) {
     const char* xdg = std::getenv("XDG_CACHE_HOME");

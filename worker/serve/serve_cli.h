@@ -17,6 +17,7 @@ namespace rad {
 struct ServeCommand {
   WorkerLoopOptions options;
   std::string token_file, task_file, log_format = "text";
+  bool insecure = false;  // --insecure: a token to a non-loopback server without TLS
   CLI::App* serve = nullptr;
   CLI::App* run_task = nullptr;
 };

@@ -58,6 +58,7 @@ spec:
             - --data=/var/lib/rad
             - --client-token-file=/etc/rad/tokens/client-token
             - --worker-token-file=/etc/rad/tokens/worker-token
+            - --insecure  # tokens cross the pod network in plaintext (docs/deploy.md, "TLS")
             - --metrics=0.0.0.0:9100
             - --shutdown-grace-seconds=5
             - --log-format=json
