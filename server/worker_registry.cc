@@ -32,7 +32,8 @@ absl::StatusOr<WorkerRegistry::Session> WorkerRegistry::Connect(const pb::Connec
   if (req.threads() < 1) return absl::InvalidArgumentError("threads: must be >= 1");
   if (req.version() != options_.version)
     return absl::FailedPreconditionError(absl::StrCat(
-        "version: the worker is build \"", req.version(), "\", the server \"", options_.version,
+        "version: the worker's build is \"", req.version(), "\", the server's \"",
+        options_.version,
         "\"; run workers of the server's build (a job's bakers must give the same bits)"));
   Session session;
   session.secret = RandomHex(16);
