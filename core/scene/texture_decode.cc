@@ -28,10 +28,17 @@ std::string SniffFormat(const unsigned char* head, size_t n) {
   return "";
 }
 
+// A texture's longest side (the offset tables OpenEXR allocates while opening grow with the
+// rows and tiles; no GPU takes textures this large anyway).
+constexpr int64_t kMaxSide = 65536;
+// Most chunks (scanline blocks or tiles of the first level) an OpenEXR file may have: 8 MB of
+// offset table.
+constexpr int64_t kMaxExrChunks = 1 << 20;
+
 // OpenEXR allocates from its header (line offset tables, chunk counts) while it opens a file,
-// before the size can be checked: every header's dataWindow and chunkCount are checked here
-// first, from the bytes. Returns the largest dataWindow's texel count, or an error for a
-// header that is malformed or does not end within `head`.
+// before the size can be checked: every header's dataWindow, tiles and chunkCount are checked
+// here first, from the bytes. Returns the largest dataWindow's texel count, or an error for a
+// header that is malformed, too large for its tables, or does not end within `head`.
 absl::StatusOr<uint64_t> ExrHeaderTexels(const std::string& head, const std::string& where) {
   auto bad = [&](const char* why) {
     return absl::InvalidArgumentError(
@@ -57,6 +64,7 @@ absl::StatusOr<uint64_t> ExrHeaderTexels(const std::string& head, const std::str
   uint64_t most = 0;
   for (int part = 0;; ++part) {
     bool window = false;
+    int64_t w = 0, h = 0, tile_x = 0, tile_y = 0;
     while (true) {
       std::string name, type;
       if (!cstr(&name)) return bad("an attribute name");
@@ -67,18 +75,25 @@ absl::StatusOr<uint64_t> ExrHeaderTexels(const std::string& head, const std::str
       if (size < 0 || pos + static_cast<size_t>(size) > head.size()) return bad("a size");
       if (name == "dataWindow") {
         if (type != "box2i" || size != 16) return bad("dataWindow");
-        const int64_t w = int64_t{i32(pos + 8)} - i32(pos) + 1,
-                      h = int64_t{i32(pos + 12)} - i32(pos + 4) + 1;
+        w = int64_t{i32(pos + 8)} - i32(pos) + 1;
+        h = int64_t{i32(pos + 12)} - i32(pos + 4) + 1;
         if (w < 1 || h < 1) return bad("an empty dataWindow");
+        if (w > kMaxSide || h > kMaxSide) return bad("a side over 65536");
         most = std::max(most, static_cast<uint64_t>(w) * static_cast<uint64_t>(h));
         window = true;
+      } else if (name == "tiles") {
+        if (type != "tiledesc" || size != 9) return bad("tiles");
+        tile_x = static_cast<uint32_t>(i32(pos));
+        tile_y = static_cast<uint32_t>(i32(pos + 4));
+        if (tile_x < 1 || tile_y < 1) return bad("an empty tile");
       } else if (name == "chunkCount") {
-        if (size != 4 || i32(pos) < 0) return bad("chunkCount");
-        most = std::max(most, static_cast<uint64_t>(i32(pos)));
+        if (size != 4 || i32(pos) < 0 || i32(pos) > kMaxExrChunks) return bad("chunkCount");
       }
       pos += static_cast<size_t>(size);
     }
     if (!window) return bad("no dataWindow");
+    if (tile_x > 0 && ((w + tile_x - 1) / tile_x) * ((h + tile_y - 1) / tile_y) > kMaxExrChunks)
+      return bad("more than 2^20 tiles");
     if (!multipart || part >= 63) break;
     if (pos < head.size() && head[pos] == '\0') break;  // the empty header after the last part
   }
@@ -143,6 +158,9 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
   if (spec.width <= 0 || spec.height <= 0 || spec.depth > 1)
     return absl::InvalidArgumentError(
         absl::StrCat(where, ": bad size ", spec.width, "x", spec.height, "x", spec.depth));
+  if (spec.width > kMaxSide || spec.height > kMaxSide)
+    return absl::ResourceExhaustedError(
+        absl::StrCat(where, ": ", spec.width, "x", spec.height, ": a side is over 65536 texels"));
   if (pixels > limits.max_texture_pixels)
     return absl::ResourceExhaustedError(absl::StrCat(where, ": ", spec.width, "x", spec.height,
                                                      " is over the limit of ",

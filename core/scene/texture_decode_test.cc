@@ -153,23 +153,40 @@ TEST(TextureDecode, AHugeHeaderIsRefusedBeforeDecoding) {
       << t.status();
 }
 
-// An OpenEXR header whose dataWindow claims 100000 x 100000 texels: OpenEXR would allocate
-// from it while opening (found by fuzz_texture: 2.2 GB for a 500-byte file); refused first.
+// An OpenEXR header whose dataWindow claims 60000 x 60000 texels: OpenEXR would allocate from
+// it while opening (found by fuzz_texture: 2.2 GB for a 500-byte file); refused first. So are
+// a side over 65536 and tiles so small that their offset table would be the bomb.
 TEST(TextureDecode, AHugeExrHeaderIsRefusedBeforeOpenExrSeesIt) {
   std::string exr = *ReadFileBytes(WriteImage("small.exr", "openexr", 4, 4, 3));
   const std::string key("dataWindow\0box2i\0", 17);
   const size_t at = exr.find(key);
   ASSERT_NE(at, std::string::npos);
-  const int32_t box[4] = {0, 0, 99999, 99999};
-  std::memcpy(exr.data() + at + key.size() + 4, box, sizeof box);
-  const std::vector<unsigned char> bytes(exr.begin(), exr.end());
+  auto with_box = [&](const std::string& file, size_t key_at, std::vector<int32_t> box) {
+    std::string out = file;
+    std::memcpy(out.data() + key_at + key.size() + 4, box.data(), 16);
+    return std::vector<unsigned char>(out.begin(), out.end());
+  };
   uint64_t texels = 0;
+  const auto bytes = with_box(exr, at, {0, 0, 59999, 59999});
   auto t = DecodeTexture("t", "bomb.exr", &bytes, SceneLimits{}, &texels);
   ASSERT_FALSE(t.ok());
   EXPECT_EQ(t.status().code(), absl::StatusCode::kResourceExhausted);
-  EXPECT_NE(t.status().message().find("its OpenEXR header asks for 10000000000 texels"),
+  EXPECT_NE(t.status().message().find("its OpenEXR header asks for 3600000000 texels"),
             std::string::npos)
       << t.status();
+  const auto wide = with_box(exr, at, {0, 0, 70000, 0});
+  auto w = DecodeTexture("t", "wide.exr", &wide, SceneLimits{}, &texels);
+  EXPECT_NE(w.status().message().find("a side over 65536"), std::string::npos) << w.status();
+  // A tiled file with 1 x 1 tiles over 4096 x 4096: 16 Mi tiles (a 128 MB offset table).
+  std::string tiled = *ReadFileBytes(WriteImage("tiled.exr", "openexr", 32, 32, 3, 16));
+  const std::string tkey("tiles\0tiledesc\0", 15);
+  const size_t tat = tiled.find(tkey);
+  ASSERT_NE(tat, std::string::npos);
+  const uint32_t one[2] = {1, 1};
+  std::memcpy(tiled.data() + tat + tkey.size() + 4, one, sizeof one);
+  const auto tiles = with_box(tiled, tiled.find(key), {0, 0, 4095, 4095});
+  auto tt = DecodeTexture("t", "tiles.exr", &tiles, SceneLimits{}, &texels);
+  EXPECT_NE(tt.status().message().find("more than 2^20 tiles"), std::string::npos) << tt.status();
   // Cut inside its attributes: malformed, refused.
   const std::vector<unsigned char> cut(exr.begin(), exr.begin() + at + 5);
   auto c = DecodeTexture("t", "cut.exr", &cut, SceneLimits{}, &texels);
