@@ -22,8 +22,10 @@ DEPS := cmake ninja-build g++ pkg-config git \
 BENCH_DEPS := fonts-dejavu-core
 
 # Containers (deploy/): podman with runc, netavark + aardvark-dns (service names resolve in a
-# compose network), debootstrap for the base image, podman-compose; curl for /metrics.
-DEPLOY_DEPS := podman runc fuse-overlayfs slirp4netns uidmap netavark aardvark-dns \
+# compose network) and iptables (netavark's firewall driver; without it the first image build
+# fails with "netavark: No such file or directory"), debootstrap for the base image,
+# podman-compose; curl for /metrics.
+DEPLOY_DEPS := podman runc fuse-overlayfs slirp4netns uidmap netavark aardvark-dns iptables \
   debootstrap podman-compose curl
 
 .PHONY: deps web-deps bench-deps deploy-deps build test demo bench format clean asan fuzz images deploy-smoke k8s-check
