@@ -230,9 +230,23 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
     const auto& mesh = shape.mesh;
     for (size_t f = 0; f < mesh.num_face_vertices.size(); ++f) {
       RAD_CHECK_EQ(static_cast<int>(mesh.num_face_vertices[f]), 3);
+      if (mesh.indices.size() < 3 * (f + 1))
+        return absl::InvalidArgumentError(absl::StrCat(path, ": a face without its indices"));
       bool has_normals = true;
       for (int k = 0; k < 3; ++k) {
         const tinyobj::index_t idx = mesh.indices[3 * f + k];
+        // The prescan checked the f lines as written; this checks them as tinyobjloader read
+        // them (it parses malformed ones, such as "4/", its own way).
+        const auto bad = [](int i, size_t n, size_t per) {
+          return i >= 0 && static_cast<size_t>(i) * per + per > n;
+        };
+        if (idx.vertex_index < 0 || bad(idx.vertex_index, attrib.vertices.size(), 3) ||
+            bad(idx.normal_index, attrib.normals.size(), 3) ||
+            bad(idx.texcoord_index, attrib.texcoords.size(), 2))
+          return absl::InvalidArgumentError(
+              absl::StrCat(path, ": a face of shape '", shape.name,
+                           "' has an index out of range (v ", idx.vertex_index + 1, ", vt ",
+                           idx.texcoord_index + 1, ", vn ", idx.normal_index + 1, ")"));
         scene->positions.emplace_back(attrib.vertices[3 * idx.vertex_index],
                                       attrib.vertices[3 * idx.vertex_index + 1],
                                       attrib.vertices[3 * idx.vertex_index + 2]);
@@ -255,7 +269,9 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
       if (!has_normals) {
         for (int k = 0; k < 3; ++k) scene->normals[scene->normals.size() - 3 + k] = vec3(0.0f);
       }
-      const int mid = mesh.material_ids.empty() ? -1 : mesh.material_ids[f];
+      const int mid = f < mesh.material_ids.size() ? mesh.material_ids[f] : -1;
+      if (mid >= static_cast<int>(materials.size()))
+        return absl::InvalidArgumentError(absl::StrCat(path, ": a face with material ", mid));
       if (mid < 0) used_default = true;
       scene->material.push_back(mid < 0 ? default_material : static_cast<uint32_t>(mid));
     }

@@ -304,6 +304,15 @@ TEST_F(SceneLoader, BadGltfInputsNameTheElement) {
               {"garbage.gltf"});
 }
 
+// "4/ 5": the prescan reads a vertex 4 and a vertex 5, tinyobjloader vertex 4 with texture
+// coordinate 5 of none (found by fuzz_obj: read out of bounds). Checked as tinyobjloader
+// read it.
+TEST_F(SceneLoader, IndicesAreCheckedAsTinyobjloaderReadsThem) {
+  ExpectError(
+      Write("slash.obj", Obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 5 2 0\nf 1 2 3 4/ 5\n")),
+      absl::StatusCode::kInvalidArgument, {"slash.obj", "index out of range", "vt 5"});
+}
+
 // A GLB whose image's bufferView reaches past the end of its buffer (found by fuzz_gltf:
 // tinygltf passes the view's bytes on unchecked, and copying them read past the buffer).
 TEST_F(SceneLoader, GlbImageViewOutsideItsBufferIsAnError) {
