@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Chaos (issue 15; docs/service.md "Determinism, retries, resume"): 12 small jobs on 4 bakers
-# and 2 tracers while, every 1.5-3 s, a random worker is SIGKILLed or SIGTERMed and restarted,
+# and 2 tracers while, every 2-3 s, a random worker is SIGKILLed or SIGTERMed and restarted,
 # and the server is SIGKILLed twice and SIGTERMed once (each time restarted on the same data
 # directory and port). Every job must end succeeded with outputs bit-identical to a clean run
 # of the same spec (one baker, one tracer, nothing killed), no task may use up its attempts,
