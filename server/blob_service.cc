@@ -29,13 +29,6 @@ std::string ClientOf(const grpc::ServerContext& ctx) {
   return colon == std::string::npos || colon < peer.find(':') + 1 ? peer : peer.substr(0, colon);
 }
 
-// A Read or Write, timed by the watchdog when there is one.
-template <typename F>
-bool Timed(StreamWatchdog* w, grpc::ServerContext* ctx, F&& f) {
-  if (!w) return f();
-  StreamWatchdog::Wait wait(w, ctx);
-  return f();
-}
 }  // namespace
 
 absl::Status BlobServiceImpl::CheckQuota(const std::string& client, int64_t bytes) {

@@ -143,9 +143,7 @@ grpc::Status JobServiceImpl::WatchJob(grpc::ServerContext* ctx, const pb::WatchJ
       [&](const pb::Job& j) {
         pb::JobEvent ev;
         *ev.mutable_job() = j;
-        if (!watchdog_) return writer->Write(ev);
-        StreamWatchdog::Wait wait(watchdog_, ctx);
-        return writer->Write(ev);
+        return Timed(watchdog_, ctx, [&] { return writer->Write(ev); });
       },
       [&] { return ctx->IsCancelled(); }));
 }

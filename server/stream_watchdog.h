@@ -56,4 +56,12 @@ class StreamWatchdog {
   std::thread thread_;
 };
 
+// Runs f (one Read or Write on ctx's stream) under a Wait of `w`; without a watchdog, just f.
+template <typename F>
+bool Timed(StreamWatchdog* w, grpc::ServerContextBase* ctx, F&& f) {
+  if (!w) return f();
+  StreamWatchdog::Wait wait(w, ctx);
+  return f();
+}
+
 }  // namespace rad
