@@ -1,11 +1,13 @@
 // Whole bakes on llvmpipe against closed forms (docs/references.md): the white furnace, the inside
 // of a sphere, parallel plates, the Cornell box's direct light; stability at extreme scales,
 // emissions and albedos; slivers; sharding; adaptive sampling.
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 
 #include <gtest/gtest.h>
 
+#include "core/bake/direct_light.h"
 #include "core/bake/probes.h"
 #include "core/scene/scene_loader.h"
 #include "testing/gl_fixture.h"
@@ -101,7 +103,35 @@ TEST(Furnace, ExtremeScalesAndEmission) {
   }
 }
 
-TEST(Sphere, InteriorIrradianceIsUniform) {
+// Form factor from point p (normal n) to the emitting triangles of `s`, by Monte Carlo over
+// their areas (cos * cos / (pi r^2), a fixed pseudo-random sequence): an oracle independent of
+// AnalyticDirectLight's closed form. Relative standard error ~1e-4 at texel sample points.
+double MonteCarloEmitterFormFactor(const Scene& s, const dvec3& p, const dvec3& n) {
+  uint64_t state = 0x9e3779b97f4a7c15ull;
+  auto uniform = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  double total = 0;
+  for (size_t t = 0; t < s.TriangleCount(); ++t) {
+    if (!s.materials[s.material[t]].Emissive()) continue;
+    const dvec3 a = s.positions[3 * t], b = s.positions[3 * t + 1], c = s.positions[3 * t + 2];
+    const dvec3 cr = glm::cross(b - a, c - a), nq = glm::normalize(cr);  // faces the centre
+    constexpr int kSamples = 20000;
+    double sum = 0;
+    for (int k = 0; k < kSamples; ++k) {
+      double u = uniform(), v = uniform();
+      if (u + v > 1) u = 1 - u, v = 1 - v;
+      const dvec3 d = a + u * (b - a) + v * (c - a) - p;
+      const double r2 = glm::dot(d, d), r = std::sqrt(r2);
+      sum += std::max(0.0, glm::dot(d, n) / r) * std::max(0.0, -glm::dot(d, nq) / r) / (kPi * r2);
+    }
+    total += 0.5 * glm::length(cr) * sum / kSamples;
+  }
+  return total;
+}
+
+TEST(Sphere, InteriorIrradianceIsTheFacetsDirectLightPlusUniformBounce) {
   RAD_REQUIRE_GL();
   // 30 degree cap, Le = 1, rho = 0.5: H = (A_e/A) Le / (1 - rho) = 0.133975 for a true sphere.
   // For the faceted sphere the closed form uses its own areas (same identity).
@@ -111,21 +141,33 @@ TEST(Sphere, InteriorIrradianceIsUniform) {
     area += s.Area(t);
     if (s.materials[s.material[t]].Emissive()) cap_area += s.Area(t);
   }
-  const double exact = cap_area / area / (1 - 0.5);
+  const double uniform = cap_area / area, exact = uniform / (1 - 0.5);
   Baked k = Bake(s, Settings(0.08, 32, 40, 1e-5));
   ExpectAllFinite(k.result);
   // Area-weighted mean: each triangle's area shared among its texels by coverage (charts are
   // planar projections, so raw coverage under-counts tilted facets by up to 1 - cos 10deg).
   std::vector<double> cov(s.TriangleCount(), 0.0);
   for (const Texel& t : k.atlas.texels) cov[t.triangle] += t.coverage;
-  double mean = 0, wsum = 0, lo = 1e30, hi = 0, far_lo = 1e30, far_hi = 0;
+  // Pointwise, flat facets are not a sphere. From the cap's rim the cap is seen within 15
+  // degrees of the horizon, so the facet normals' tilt against the sphere's (up to 3.75
+  // degrees) changes a point's direct light by tens of percent: the exact direct term D(x) of
+  // the faceted cap ranges over 0.78..1.26 x the sphere's uniform A_e/A. The bounce is
+  // uniform to first order (every point sees the whole closed surface, whose outgoing
+  // radiance rho H is nearly uniform), so each texel must read D(x) + rho * exact.
+  const AnalyticDirectLight direct(s, 4096);
+  ASSERT_TRUE(direct.enabled());
+  double mean = 0, wsum = 0, worst = 0, far_lo = 1e30, far_hi = 0;
+  size_t d_lo = 0, d_hi = 0;
+  std::vector<double> d(k.atlas.texels.size());
   for (size_t i = 0; i < k.atlas.texels.size(); ++i) {
     const Texel& t = k.atlas.texels[i];
     const double h = k.result.h[i].r, w = t.coverage * s.Area(t.triangle) / cov[t.triangle];
     mean += w * h;
     wsum += w;
-    lo = std::min(lo, h);
-    hi = std::max(hi, h);
+    d[i] = direct.At({t.position, t.normal}).r;
+    if (d[i] < d[d_lo]) d_lo = i;
+    if (d[i] > d[d_hi]) d_hi = i;
+    worst = std::max(worst, std::fabs(h - (d[i] + 0.5 * exact)) / exact);
     if (t.position.y < -0.5f) {
       far_lo = std::min(far_lo, h);
       far_hi = std::max(far_hi, h);
@@ -133,20 +175,25 @@ TEST(Sphere, InteriorIrradianceIsUniform) {
   }
   mean /= wsum;
   std::printf(
-      "sphere: exact=%.6f (true sphere 0.133975) mean=%.6f min=%.6f max=%.6f (y<-0.5: %.6f..%.6f) "
-      "passes=%zu\n",
-      exact, mean, lo, hi, far_lo, far_hi, k.result.passes.size());
+      "sphere: exact=%.6f (true sphere 0.133975) mean=%.6f, direct %.4f..%.4f x uniform, "
+      "max |H - (D + rho exact)| = %.4f exact, y<-0.5: %.6f..%.6f, passes=%zu\n",
+      exact, mean, d[d_lo] / uniform, d[d_hi] / uniform, worst, far_lo, far_hi,
+      k.result.passes.size());
   // Closed-scene identity: the area mean is exact for any closed shape of uniform albedo.
   // Measured -0.45% (texel sample points vs area weights on 10-degree charts).
   EXPECT_NEAR(mean, exact, 0.01 * exact);
   EXPECT_NEAR(exact, 0.133975, 0.02 * 0.133975);
-  // Pointwise, flat facets are not a sphere: by exact form factors, a point at a facet corner
-  // next to the cap receives up to 25% more direct light than the sphere's uniform value.
-  // Far from the cap the facets' effect is under 1.5% (by the same computation).
-  // Texels of the cap's last ring with little coverage read down to -11% (not explained by
-  // the facets: an open question, docs/accuracy.md).
-  EXPECT_GT(lo, exact * 0.85);
-  EXPECT_LT(hi, exact * 1.25);
+  // Measured 0.20%..0.35% (all below: the bounce is 0.45% low, as the mean).
+  EXPECT_LT(worst, 0.01);
+  // The direct term's reference is the closed form; check it against Monte Carlo at the
+  // texels where the facets move it most (the cap's rim and the wall beside it).
+  for (size_t i : {d_lo, d_hi}) {
+    const Texel& t = k.atlas.texels[i];
+    const double mc = MonteCarloEmitterFormFactor(s, dvec3(t.position), dvec3(t.normal));
+    EXPECT_NEAR(d[i], mc, 2e-3 * mc) << "texel " << i;
+  }
+  EXPECT_LT(d[d_lo], 0.85 * uniform);  // the effect this test explains is there
+  EXPECT_GT(d[d_hi], 1.15 * uniform);
   EXPECT_GT(far_lo, exact * 0.97);
   EXPECT_LT(far_hi, exact * 1.03);
 }
