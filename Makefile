@@ -9,14 +9,17 @@ FUZZ_SECONDS ?= 20
 FUZZ_TARGETS := fuzz_obj fuzz_gltf fuzz_job_spec fuzz_texture fuzz_task
 JOBS ?= $(shell nproc)
 
-# Debian packages the build and tests need (installed with --no-install-recommends).
+# Debian packages the build and tests need (installed with --no-install-recommends); python3,
+# openssl, curl and procps are for the test scripts (JSON checks, test certificates, /metrics,
+# pgrep). Checked from a bare Debian 12 root (debootstrap --variant=minbase) plus make and git.
 DEPS := cmake ninja-build g++ pkg-config git \
   libgrpc++-dev protobuf-compiler-grpc libssl-dev libsqlite3-dev libprotobuf-dev protobuf-compiler libabsl-dev \
   libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
   libtinyobjloader-dev libtinygltf-dev libcli11-dev \
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
   libgtest-dev libgmock-dev libembree-dev libtbb-dev \
-  libcpp-httplib-dev nodejs chromium zlib1g-dev clang libclang-rt-14-dev
+  libcpp-httplib-dev nodejs chromium zlib1g-dev clang libclang-rt-14-dev \
+  python3 openssl curl procps
 
 # rad-bench's plot labels use DejaVu Sans.
 BENCH_DEPS := fonts-dejavu-core

@@ -49,8 +49,9 @@ set_tests_properties(chaos PROPERTIES LABELS service TIMEOUT 900 RUN_SERIAL TRUE
 add_test(NAME web_ui COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/web_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(web_ui PROPERTIES LABELS "gl;service;web" TIMEOUT 900 RUN_SERIAL TRUE)
 
-# deploy/k8s rendered with kubectl kustomize and validated offline (schemas, unknown fields, the
-# binaries' options, probes, grace periods, metrics); exit 77 = skipped without kubectl/node.
+# deploy/k8s rendered (render.mjs, and kubectl kustomize where one is installed: they must agree)
+# and validated offline (schemas, unknown fields, the binaries' options, probes, grace periods,
+# metrics). Needs node, npm and curl (make deps); never skipped.
 add_test(NAME k8s_manifests COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/k8s_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
-set_tests_properties(k8s_manifests PROPERTIES LABELS deploy TIMEOUT 600 SKIP_RETURN_CODE 77)
+set_tests_properties(k8s_manifests PROPERTIES LABELS deploy TIMEOUT 600)
 endif()

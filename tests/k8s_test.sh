@@ -1,18 +1,28 @@
 #!/usr/bin/env bash
-# deploy/k8s offline: `kubectl kustomize` renders the base, both overlays and the base with
-# components/hpa; every object is checked against the Kubernetes/KEDA schemas, for unknown
+# deploy/k8s offline: the base, both overlays and the base with components/hpa are rendered;
+# every object is checked against the Kubernetes/KEDA schemas, for unknown
 # fields, and against the project's contracts (deploy/k8s/validate/validate.mjs, with the real
 # binaries' --help and a real rad-server's /metrics). Then 15 broken copies (a wrong type, an
 # unknown field, a misspelt option, a short grace period, a wrong health service, metrics that
 # do not exist, a GPU baker without a GPU, a missing Secret key, two autoscalers, ...) must
 # each be rejected with the right message.
-# Usage: k8s_test.sh BUILD_BIN_DIR SOURCE_DIR       Exit 77 (skipped) without kubectl/node/npm.
+# Rendering: deploy/k8s/validate/render.mjs (node), the kustomize features the manifests use;
+# where a kubectl with kustomize >= 4 (components) is installed, also `kubectl kustomize`, and
+# the two renderings must agree (Debian 12 has only kubectl 1.20, so `make deps` does not
+# install one, and the test does not need it).
+# Usage: k8s_test.sh BUILD_BIN_DIR SOURCE_DIR       Fails without node/npm/curl (make deps).
 set -u
 bin="$1"
 src="$2"
-for tool in kubectl node npm curl; do
-  command -v "$tool" >/dev/null || { echo "SKIP: $tool is not installed (needed to render and validate deploy/k8s)"; exit 77; }
+for tool in node npm curl; do
+  command -v "$tool" >/dev/null || { echo "FAIL: $tool is not installed (make deps installs it)"; exit 1; }
 done
+kubectl_ok=0
+if command -v kubectl >/dev/null; then
+  kv=$(kubectl version --client 2>/dev/null | sed -n 's/^Kustomize Version: v\([0-9]*\)\..*/\1/p')
+  [ -n "$kv" ] && [ "$kv" -ge 4 ] && kubectl_ok=1
+fi
+[ $kubectl_ok = 1 ] || echo "note: no kubectl with kustomize >= 4 here: rendering with render.mjs only"
 tmp=$(mktemp -d)
 server_pid=""
 cleanup() {
@@ -39,14 +49,24 @@ rm -rf "$tmp/k8s/validate" "$tmp/k8s/base/secrets"
 mkdir -p "$tmp/k8s/overlays/hpa"
 printf 'apiVersion: kustomize.config.k8s.io/v1beta1\nkind: Kustomization\nresources: [../../base]\ncomponents: [../../components/hpa]\n' \
   >"$tmp/k8s/overlays/hpa/kustomization.yaml"
+render() { node "$val/render.mjs" "$@"; }
 for set in base overlays/cpu overlays/gpu overlays/hpa; do
   name=$(basename "$set")
-  check "kubectl kustomize $set" bash -c "kubectl kustomize '$tmp/k8s/$set' > '$tmp/$name.yaml'"
+  check "render $set" bash -c "node '$val/render.mjs' '$tmp/k8s/$set' > '$tmp/$name.yaml'"
+  if [ $kubectl_ok = 1 ]; then
+    check "kubectl kustomize $set" bash -c "kubectl kustomize '$tmp/k8s/$set' > '$tmp/$name.kubectl.yaml'"
+    check "render.mjs and kubectl kustomize agree on $set" render --compare "$tmp/$name.kubectl.yaml" "$tmp/$name.yaml"
+  fi
 done
 rm -rf "$tmp/k8s/base/secrets"
-kubectl kustomize "$tmp/k8s/base" >"$tmp/nosecrets.out" 2>&1
+render "$tmp/k8s/base" >"$tmp/nosecrets.out" 2>&1
 rc=$?
-check "without the token files kustomize fails, naming the file" bash -c "[ $rc != 0 ] && grep -q 'client.token' '$tmp/nosecrets.out'"
+check "without the token files rendering fails, naming the file" bash -c "[ $rc != 0 ] && grep -q 'client.token' '$tmp/nosecrets.out'"
+if [ $kubectl_ok = 1 ]; then
+  kubectl kustomize "$tmp/k8s/base" >"$tmp/nosecrets.out" 2>&1
+  rc=$?
+  check "without the token files kubectl kustomize fails, naming the file" bash -c "[ $rc != 0 ] && grep -q 'client.token' '$tmp/nosecrets.out'"
+fi
 
 # What rad-server really exports.
 "$bin/rad-server" --listen 127.0.0.1:0 --data "$tmp/data" --metrics 127.0.0.1:0 >"$tmp/server.log" 2>&1 &
@@ -99,7 +119,7 @@ mkdir -p "$tmp/k8s/overlays/both"
 printf 'apiVersion: kustomize.config.k8s.io/v1beta1\nkind: Kustomization\nresources: [../../base]\ncomponents: [../../components/keda, ../../components/hpa]\n' \
   >"$tmp/k8s/overlays/both/kustomization.yaml"
 "$src/deploy/make-tokens.sh" "$tmp/k8s/base/secrets" >/dev/null
-kubectl kustomize "$tmp/k8s/overlays/both" >"$tmp/both.yaml" 2>&1
+render "$tmp/k8s/overlays/both" >"$tmp/both.yaml" 2>&1
 names+=("both")
 sets+=("both=$tmp/both.yaml")
 whats+=("KEDA and an HPA on the same Deployment")
