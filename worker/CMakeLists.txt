@@ -20,3 +20,6 @@ if(RAD_BUILD_GL)
   rad_library(rad_bake_task SOURCES bake/bake_task.cc DEPS rad_bake rad_worker_serve rad_rpc_tasks)
   rad_executable(rad-baker SOURCES bake/main.cc DEPS rad_bake_task CLI11::CLI11)
 endif()
+
+# The serve loop's pure parts (no server, no GL).
+rad_gtest(worker_tests LABELS service SOURCES serve/worker_loop_test.cc DEPS rad_worker_serve)

@@ -111,32 +111,45 @@ std::vector<TaskRun> RunTasks(const WorkerLoopOptions& o, const pb::LeaseTasksRe
   return runs;
 }
 
-// Results go in CompleteTasks calls of at most this many bytes (the server takes messages of
-// up to 64 MiB; one trace tile is at most 1024² pixels, 16 MiB) and 256 outcomes.
-constexpr size_t kReportBytes = 32u << 20;
+}  // namespace
+
+std::vector<pb::CompleteTasksRequest> PackCompletions(std::vector<pb::TaskOutcome> outcomes,
+                                                      const std::string& worker_id,
+                                                      const std::string& session, size_t max_bytes,
+                                                      int max_outcomes) {
+  std::vector<pb::CompleteTasksRequest> calls;
+  size_t bytes = 0;
+  for (pb::TaskOutcome& o : outcomes) {
+    // The outcome's bytes in the request: its own plus the field's tag and length (<= 11).
+    const size_t size = o.ByteSizeLong() + 11;
+    if (calls.empty() || calls.back().outcomes_size() >= max_outcomes ||
+        (calls.back().outcomes_size() > 0 && bytes + size > max_bytes)) {
+      calls.emplace_back();
+      calls.back().set_worker_id(worker_id);
+      calls.back().set_session(session);
+      bytes = calls.back().ByteSizeLong();
+    }
+    bytes += size;
+    *calls.back().add_outcomes() = std::move(o);
+  }
+  return calls;
+}
+
+namespace {
 
 // Reports failures one by one and results in CompleteTasks calls split by size. False when the
 // server did not take the results (the session is broken: reconnect).
 bool ReportTasks(const WorkerLoopOptions& o, WorkerSession* session,
                  const pb::LeaseTasksResponse& leased, const std::vector<TaskRun>& runs) {
-  std::vector<pb::CompleteTasksRequest> calls;
-  size_t bytes = 0;
+  std::vector<pb::TaskOutcome> done;
   for (int i = 0; i < leased.tasks_size(); ++i) {
     const pb::Task& t = leased.tasks(i);
     const TaskRun& r = runs[i];
     if (r.result.ok()) {
-      const size_t size = r.result->size() + t.job_id().size() + 32;
-      if (calls.empty() || calls.back().outcomes_size() >= 256 || bytes + size > kReportBytes) {
-        calls.emplace_back();
-        calls.back().set_worker_id(session->id());
-        calls.back().set_session(session->secret());
-        bytes = 0;
-      }
-      bytes += size;
-      pb::TaskOutcome* out = calls.back().add_outcomes();
-      out->set_job_id(t.job_id());
-      out->set_task_id(t.task_id());
-      out->set_result(*r.result);
+      pb::TaskOutcome& out = done.emplace_back();
+      out.set_job_id(t.job_id());
+      out.set_task_id(t.task_id());
+      out.set_result(*r.result);
       spdlog::info("event=task_done job={} task={} attempt={} seconds={:.3f}", t.job_id(),
                    t.task_id(), t.attempt(), r.seconds);
       continue;
@@ -151,6 +164,8 @@ bool ReportTasks(const WorkerLoopOptions& o, WorkerSession* session,
                         t.task_id(), std::string(r.result.status().message()),
                         /*handed_back=*/false);
   }
+  const std::vector<pb::CompleteTasksRequest> calls =
+      PackCompletions(std::move(done), session->id(), session->secret());
   for (const pb::CompleteTasksRequest& creq : calls) {
     grpc::ClientContext cctx;
     cctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));

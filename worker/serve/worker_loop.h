@@ -11,6 +11,7 @@
 #include <atomic>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "cas/blob_store.h"
@@ -58,6 +59,16 @@ absl::Status RunWorkerLoop(const WorkerLoopOptions& options, TaskHandler* handle
 absl::Status MaterializeFiles(
     const google::protobuf::RepeatedPtrField<radiosity::v1::SceneFile>& files,
     const BlobFetcher& fetch, const std::string& dir);
+
+// Results go to the server in CompleteTasks calls of at most max_bytes serialized bytes
+// (the server takes messages of up to 64 MiB; a trace tile's result is at most 1024² pixels,
+// 16 MiB) and max_outcomes outcomes, in order; an outcome over max_bytes goes alone.
+constexpr size_t kMaxCompletionBytes = 32u << 20;
+constexpr int kMaxCompletionOutcomes = 256;
+std::vector<radiosity::v1::CompleteTasksRequest> PackCompletions(
+    std::vector<radiosity::v1::TaskOutcome> outcomes, const std::string& worker_id,
+    const std::string& session, size_t max_bytes = kMaxCompletionBytes,
+    int max_outcomes = kMaxCompletionOutcomes);
 
 // `<program> run-task --server ADDR --task FILE`: runs one saved task alone (fetching its
 // blobs), prints a summary of the result. For reproducing a failure.
