@@ -16,7 +16,7 @@ DEPS := cmake ninja-build g++ pkg-config git \
   libgrpc++-dev protobuf-compiler-grpc libssl-dev libsqlite3-dev libprotobuf-dev protobuf-compiler libabsl-dev \
   libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
   libtinyobjloader-dev libtinygltf-dev libcli11-dev \
-  libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri \
+  libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri \
   libgtest-dev libgmock-dev libembree-dev libtbb-dev \
   libcpp-httplib-dev nodejs chromium zlib1g-dev clang libclang-rt-14-dev \
   python3 openssl curl procps
