@@ -33,13 +33,6 @@ if(RAD_FUZZ)
   set(RAD_BUILD_GL OFF)
 endif()
 
-# Version and commit go into every report.
-execute_process(COMMAND git rev-parse --short=12 HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE RAD_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT RAD_GIT_COMMIT)
-  set(RAD_GIT_COMMIT "unknown")
-endif()
-
 find_package(Protobuf REQUIRED)            # MODULE mode: Debian ships no config package
 find_package(gRPC CONFIG REQUIRED)
 find_package(OpenSSL REQUIRED)             # SHA-256 (core/util/sha256.h)

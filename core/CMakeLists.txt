@@ -1,9 +1,18 @@
 # core/: no GL, no gRPC. Four libraries, each using only those before it:
 # util < scene < bake, trace (bake and trace do not know each other).
+# The commit the binaries are built from: cmake/BuildInfo.cmake at every build (one source
+# file, rewritten only when the commit changes; core/util/build_info.h).
+set(RAD_BUILD_INFO ${CMAKE_BINARY_DIR}/generated/build_info.cc)
+add_custom_target(rad_build_info
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${RAD_BUILD_INFO}
+          -P ${PROJECT_SOURCE_DIR}/cmake/BuildInfo.cmake
+  BYPRODUCTS ${RAD_BUILD_INFO} COMMENT "" VERBATIM)
 rad_library(rad_util
   SOURCES util/crash.cc util/file_util.cc util/logging.cc util/sysinfo.cc util/sha256.cc
+          ${RAD_BUILD_INFO}
   DEPS OpenSSL::Crypto absl::status absl::statusor absl::strings glm::glm spdlog::spdlog)
-target_compile_definitions(rad_util PUBLIC RAD_VERSION="${PROJECT_VERSION}" RAD_GIT_COMMIT="${RAD_GIT_COMMIT}")
+add_dependencies(rad_util rad_build_info)
+target_compile_definitions(rad_util PUBLIC RAD_VERSION="${PROJECT_VERSION}")
 
 rad_library(rad_scene
   SOURCES scene/scene.cc scene/scene_loader.cc scene/obj_loader.cc scene/gltf_loader.cc

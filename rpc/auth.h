@@ -10,6 +10,7 @@
 #include <grpcpp/grpcpp.h>
 
 #include "absl/status/statusor.h"
+#include "core/util/build_info.h"  // BuildVersion(): workers must be the server's build
 
 namespace rad {
 
@@ -36,9 +37,6 @@ bool ConstantTimeEqual(const std::string& a, const std::string& b);
 // `bytes` bytes from OpenSSL's RAND_bytes as lower-case hex (2 * bytes digits), "" if the
 // generator fails (callers refuse to go on without a secret).
 std::string RandomHex(int bytes);
-
-// This build, "VERSION COMMIT": workers must be the server's build (ConnectRequest.version).
-inline std::string BuildVersion() { return RAD_VERSION " " RAD_GIT_COMMIT; }
 
 // Whether a listen address is a Unix socket or a loopback address (tokens optional there):
 // "unix:PATH", or HOST:PORT / [HOST]:PORT whose host is "localhost", an IPv4 literal in

@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "core/bake/baked_scene.h"
 #include "core/bake/lightmap.h"
+#include "core/util/build_info.h"
 
 namespace rad {
 namespace {
@@ -22,7 +23,7 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
   const Atlas& atlas = *in.atlas;
   const SolveResult& solve = *in.solve;
   json report;
-  report["project"] = {{"name", "radiosity"}, {"version", RAD_VERSION}, {"commit", RAD_GIT_COMMIT}};
+  report["project"] = {{"name", "radiosity"}, {"version", RAD_VERSION}, {"commit", GitCommit()}};
   report["scene"] = {{"path", in.scene_label},
                      {"triangles", s.TriangleCount()},
                      {"materials", s.materials.size()},

@@ -4,6 +4,7 @@
 #include <cstring>
 #include <type_traits>
 
+#include "core/util/build_info.h"
 #include "core/util/check.h"
 #include "core/util/sha256.h"
 
@@ -330,8 +331,7 @@ std::string TransportKey(const Scene& scene, const Atlas& atlas, const BakeSetti
     put_i64(static_cast<int64_t>(v.size()));
     if (!v.empty()) put(v.data(), v.size() * sizeof(v[0]));
   };
-  const std::string version =
-      std::string("rad transport 1\n") + RAD_VERSION + "\n" + RAD_GIT_COMMIT;
+  const std::string version = std::string("rad transport 1\n") + RAD_VERSION + "\n" + GitCommit();
   put(version.data(), version.size());
   put_i64(bake.hemicube_resolution);
   put_vector(scene.positions);

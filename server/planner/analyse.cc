@@ -9,6 +9,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_replace.h"
 #include "core/scene/scene_files.h"
+#include "core/util/build_info.h"
 #include "rpc/convert.h"
 #include "server/planner/planner_state.h"
 #include "server/planner/stage.h"
@@ -78,7 +79,7 @@ std::string BakeKey(const pb::SubmitJobRequest& req, const JobSettings& settings
   for (const auto& [name, d] : files) list.push_back({name, d.sha256, d.size_bytes});
   const nlohmann::json all = SettingsToJson(settings);
   const std::string key_text =
-      absl::StrCat(RAD_VERSION, "\n", RAD_GIT_COMMIT, "\n", req.scene(), "\n", list.dump(), "\n",
+      absl::StrCat(RAD_VERSION, "\n", GitCommit(), "\n", req.scene(), "\n", list.dump(), "\n",
                    all["bake"].dump(), "\n", all.value("probes", nlohmann::json::array()).dump());
   Sha256 h;
   h.Update(key_text.data(), key_text.size());

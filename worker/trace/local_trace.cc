@@ -12,6 +12,7 @@
 #include "core/bake/bake_report.h"
 #include "core/scene/image_io.h"
 #include "core/scene/scene_loader.h"
+#include "core/util/build_info.h"
 #include "core/util/clock.h"
 #include "core/util/sysinfo.h"
 
@@ -98,7 +99,7 @@ absl::Status RunLocalTrace(const LocalTraceJob& job) {
                os.max_depth_reached, os.memory_bytes / 1e6, os.build_seconds);
 
   nlohmann::json report;
-  report["project"] = {{"name", "radiosity"}, {"version", RAD_VERSION}, {"commit", RAD_GIT_COMMIT}};
+  report["project"] = {{"name", "radiosity"}, {"version", RAD_VERSION}, {"commit", GitCommit()}};
   report["command"] = job.command_line;
   report["bake"] = {
       {"dir", job.baked_dir},
