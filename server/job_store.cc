@@ -528,6 +528,20 @@ absl::StatusOr<std::vector<JobRecord>> JobStore::ListJobs() {
   return out;
 }
 
+absl::StatusOr<std::vector<std::string>> JobStore::UnfinishedJobsSubmittedBefore(double unix_time) {
+  std::lock_guard<std::mutex> lock(mu_);
+  Stmt q(db_,
+         "SELECT id FROM jobs WHERE state IN (?, ?) AND submitted > 0 AND submitted < ? "
+         "ORDER BY seq");
+  q.Bind(1, static_cast<int64_t>(JobState::kQueued))
+      .Bind(2, static_cast<int64_t>(JobState::kRunning))
+      .Bind(3, unix_time);
+  std::vector<std::string> out;
+  while (q.Step()) out.push_back(q.Blob(0));
+  if (auto st = q.status(); !st.ok()) return st;
+  return out;
+}
+
 absl::StatusOr<std::vector<TaskRecord>> JobStore::Tasks(const std::string& job_id) {
   return TasksRange(job_id, 0, int64_t{1} << 62);
 }

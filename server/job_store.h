@@ -148,6 +148,9 @@ class JobStore {
 
   absl::StatusOr<JobRecord> GetJob(const std::string& job_id);
   absl::StatusOr<std::vector<JobRecord>> ListJobs();
+  // Ids of the queued or running jobs submitted before `unix_time` (the job time limit; one
+  // query over the jobs table, none of ListJobs' per-job task counts).
+  absl::StatusOr<std::vector<std::string>> UnfinishedJobsSubmittedBefore(double unix_time);
   absl::StatusOr<std::vector<TaskRecord>> Tasks(const std::string& job_id);
   // Tasks first_id .. first_id + count - 1 of a job (those that exist), in id order.
   absl::StatusOr<std::vector<TaskRecord>> TasksRange(const std::string& job_id, int64_t first_id,

@@ -290,5 +290,18 @@ TEST(JobStore, FailJobEndsAnUnfinishedJobAndItsTasksOnly) {
   EXPECT_EQ(store->FailJob("job-none", "x").code(), absl::StatusCode::kNotFound);
 }
 
+TEST(JobStore, UnfinishedJobsSubmittedBeforeListsOnlyOldUnfinishedJobs) {
+  auto store = *JobStore::Open(DbPath("old_jobs.db"));
+  const auto a = *store->CreateJob(0, "spec");  // submitted now (wall clock)
+  const auto b = *store->CreateJob(0, "spec");
+  const auto c = *store->CreateJob(0, "spec");
+  ASSERT_TRUE(store->SetJobState(b.id, JobState::kRunning, "").ok());
+  ASSERT_TRUE(store->SetJobState(c.id, JobState::kSucceeded, "").ok());
+  const double t = store->GetJob(a.id)->submitted_unix;
+  ASSERT_GT(t, 0);
+  EXPECT_TRUE(store->UnfinishedJobsSubmittedBefore(t - 1)->empty());
+  EXPECT_EQ(*store->UnfinishedJobsSubmittedBefore(t + 60), (std::vector<std::string>{a.id, b.id}));
+}
+
 }  // namespace
 }  // namespace rad

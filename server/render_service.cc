@@ -376,14 +376,12 @@ void RenderService::EnforceJobLimits() {
     board_.Notify();
   };
   if (options_.max_job_seconds > 0) {
-    auto jobs = store_->ListJobs();
+    auto jobs = store_->UnfinishedJobsSubmittedBefore(now - options_.max_job_seconds);
     if (jobs.ok())
-      for (const JobRecord& j : *jobs)
-        if (!IsTerminal(j.state) && j.submitted_unix > 0 &&
-            now - j.submitted_unix > options_.max_job_seconds)
-          end(j.id, absl::StrFormat("ran past the job time limit of %g h (rad-server "
-                                    "--max-job-hours)",
-                                    options_.max_job_seconds / 3600));
+      for (const std::string& id : *jobs)
+        end(id, absl::StrFormat("ran past the job time limit of %g h (rad-server "
+                                "--max-job-hours)",
+                                options_.max_job_seconds / 3600));
   }
   std::map<std::string, double> still;
   for (const auto& [job, renderer] : workers_->UnservedPins()) {
