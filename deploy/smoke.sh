@@ -1,12 +1,12 @@
 #!/usr/bin/env bash
 # The compose stack end to end (`make deploy-smoke`): builds the images (deploy/images.sh),
 # starts deploy/compose.yaml (server + 2 bakers + 1 tracer, tokens, a data volume) under a
-# private project name and free ports, runs a Cornell box job through it with the host's `rad`,
-# checks the image against a local bake + render of the same spec (bit for bit), scales the
-# bakers to 3, scrapes /metrics, restarts the server container (job kept, workers back), bakes
-# in the baker image with a read-only root filesystem, stops every container with SIGTERM
-# (exit status 0 expected) and tears everything down (containers, network, volume), also on
-# failure.
+# private project name and free ports, runs a Cornell box job through it with the host's `rad`
+# over TLS (the certificate from make-tokens.sh; plaintext is refused), checks the image
+# against a local bake + render of the same spec (bit for bit), scales the bakers to 3,
+# scrapes /metrics, restarts the server container (job kept, workers back), bakes in the baker
+# image with a read-only root filesystem, stops every container with SIGTERM (exit status 0
+# expected) and tears everything down (containers, network, volume), also on failure.
 #
 #   deploy/smoke.sh [--no-build] [--keep]     --keep: leave the stack up, skip the SIGTERM
 #                                             checks (prints how to remove it)
@@ -75,11 +75,14 @@ echo "smoke.sh: starting project $project (gRPC 127.0.0.1:$RAD_PORT, metrics 127
 compose up -d >"$tmp/up.log" 2>&1 || { cat "$tmp/up.log"; die "podman-compose up failed"; }
 server="127.0.0.1:$RAD_PORT"
 token="$RAD_SECRETS_DIR/client.token"
-workers() { "$bin/rad" workers --server "$server" --token-file "$token" 2>/dev/null; }
+ca="$RAD_SECRETS_DIR/tls.crt"  # the server's self-signed certificate (make-tokens.sh)
+workers() { "$bin/rad" workers --server "$server" --token-file "$token" --tls-ca "$ca" 2>/dev/null; }
 for _ in $(seq 1 120); do [ "$(workers | wc -l)" -ge 3 ] && break; sleep 0.5; done
 check "3 workers registered (2 bakers, 1 tracer)" test "$(workers | wc -l)" = 3
+check "the API is TLS: a client without the certificate cannot connect" bash -c \
+  "! '$bin/rad' workers --server '$server' --token-file '$token' --insecure"
 check "the tracer uses its container's CPU limit (1 core), not the host's cores" bash -c \
-  "'$bin/rad' workers --json --server '$server' --token-file '$token' | grep -q '\"kind\": *\"WORKER_KIND_TRACER\".*\"threads\": *1[,}]'"
+  "'$bin/rad' workers --json --server '$server' --token-file '$token' --tls-ca '$ca' | grep -q '\"kind\": *\"WORKER_KIND_TRACER\".*\"threads\": *1[,}]'"
 
 # Meanwhile, the reference on the host: the same spec baked and rendered locally.
 "$bin/rad-baker" bake "$scene" --spec "$spec" --out "$tmp/local" >"$tmp/local.log" 2>&1 &&
@@ -87,10 +90,10 @@ check "the tracer uses its container's CPU limit (1 core), not the host's cores"
     --out "$tmp/local/render" >>"$tmp/local.log" 2>&1 &
 ref=$!
 
-id=$("$bin/rad" submit "$scene" --spec "$spec" --server "$server" --token-file "$token" 2>"$tmp/submit.err" | tail -1)
+id=$("$bin/rad" submit "$scene" --spec "$spec" --server "$server" --token-file "$token" --tls-ca "$ca" 2>"$tmp/submit.err" | tail -1)
 [ -n "$id" ] || { cat "$tmp/submit.err"; die "rad submit failed"; }
-check "job $id succeeded (rad watch)" "$bin/rad" watch "$id" --server "$server" --token-file "$token"
-check "rad fetch" "$bin/rad" fetch "$id" --server "$server" --token-file "$token" --out "$tmp/job"
+check "job $id succeeded (rad watch)" "$bin/rad" watch "$id" --server "$server" --token-file "$token" --tls-ca "$ca"
+check "rad fetch" "$bin/rad" fetch "$id" --server "$server" --token-file "$token" --tls-ca "$ca" --out "$tmp/job"
 wait "$ref" || { cat "$tmp/local.log"; die "the local reference bake failed"; }
 check "container image == local bake + render, bit for bit" idiff -fail 0 -warn 0 "$tmp/local/render/image.exr" "$tmp/job/image.exr"
 check "container lightmap == local lightmap, bit for bit" idiff -fail 0 -warn 0 "$tmp/local/lightmaps/page_000.exr" "$tmp/job/lightmaps/page_000.exr"
@@ -118,7 +121,7 @@ podman restart -t 20 "$server_ctr" >/dev/null
 for _ in $(seq 1 120); do [ "$(workers | wc -l)" -ge 4 ] && break; sleep 0.5; done
 check "after a server restart all 4 workers are back" test "$(workers | wc -l)" = 4
 check "after a server restart the job's image is still there" bash -c \
-  "'$bin/rad' fetch '$id' --server '$server' --token-file '$token' --out '$tmp/job2' && idiff -fail 0 -warn 0 '$tmp/job/image.exr' '$tmp/job2/image.exr'"
+  "'$bin/rad' fetch '$id' --server '$server' --token-file '$token' --tls-ca '$ca' --out '$tmp/job2' && idiff -fail 0 -warn 0 '$tmp/job/image.exr' '$tmp/job2/image.exr'"
 
 # The Kubernetes pods run with a read-only root filesystem (only /tmp, the cache and the data
 # volume writable): a bake in the baker image under the same constraint writes nothing else.

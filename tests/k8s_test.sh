@@ -2,7 +2,7 @@
 # deploy/k8s offline: the base, both overlays and the base with components/hpa are rendered;
 # every object is checked against the Kubernetes/KEDA schemas, for unknown
 # fields, and against the project's contracts (deploy/k8s/validate/validate.mjs, with the real
-# binaries' --help and a real rad-server's /metrics). Then 15 broken copies (a wrong type, an
+# binaries' --help and a real rad-server's /metrics). Then 19 broken copies (a wrong type, an
 # unknown field, a misspelt option, a short grace period, a wrong health service, metrics that
 # do not exist, a GPU baker without a GPU, a missing Secret key, two autoscalers, ...) must
 # each be rejected with the right message.
@@ -107,6 +107,10 @@ broken "an argument naming an undefined variable" '0,/--drain-seconds=60/s//--dr
 broken "a grace period shorter than the drain" 's/terminationGracePeriodSeconds: 75/terminationGracePeriodSeconds: 30/' "pods are killed before"
 broken "readiness on the wrong health service" '0,/service: radiosity.v1.Worker/s//service: radiosity.v1.Workers/' 'expected "radiosity.v1.Worker"'
 broken "liveness on another port" '0,/port: 7001/s//port: 7002/' "the health service listens on 7001"
+broken "a worker that does not verify the TLS server" '0,/--tls-ca=/{/--tls-ca=/d}' "the worker needs --tls-ca"
+broken "a worker sending its token in plaintext" '0,/--tls-ca=\/etc\/rad\/tokens\/tls-cert/s//--insecure/' "--insecure although rad-server serves TLS"
+broken "the server's probe on another path" '0,/path: \/healthz/s//path: \/health/' "rad-server answers /healthz"
+broken "a TLS key file the Secret lacks" 's/--tls-key=\/etc\/rad\/tokens\/tls-key/--tls-key=\/etc\/rad\/tokens\/tls_key/' "no key for it in Secret"
 broken "autoscaling on a metric that does not exist" 's/sum(rad_tasks{kind="gather"})/sum(rad_task{kind="gather"})/' "rad_task, which rad-server does not export"
 broken "autoscaling on a stage that does not exist" 's/kind="gather"/kind="gathers"/' 'never exports'
 broken "a GPU baker without a GPU" '/nvidia.com\/gpu: "1"/d' "must limit nvidia.com/gpu"

@@ -16,12 +16,16 @@ resources:
   - tracer.yaml
   - disruption-budgets.yaml
 # The tokens: client.token for `rad`, worker.token for the workers (first line, >= 16
-# characters). The name gets a content hash, so rotating a token rolls every pod.
+# characters); tls.crt and tls.key: rad-server's TLS certificate, which the workers (and `rad`)
+# verify it with. The name gets a content hash, so rotating a token or the certificate rolls
+# every pod.
 secretGenerator:
   - name: rad-tokens
     files:
       - client-token=secrets/client.token
       - worker-token=secrets/worker.token
+      - tls-cert=secrets/tls.crt
+      - tls-key=secrets/tls.key
 # Where the images are: replace with your registry (kustomize edit set image ...).
 images:
   - name: rad-server

@@ -58,24 +58,26 @@ spec:
             - --data=/var/lib/rad
             - --client-token-file=/etc/rad/tokens/client-token
             - --worker-token-file=/etc/rad/tokens/worker-token
-            - --insecure  # tokens cross the pod network in plaintext (docs/deploy.md, "TLS")
+            - --tls-cert=/etc/rad/tokens/tls-cert
+            - --tls-key=/etc/rad/tokens/tls-key
             - --metrics=0.0.0.0:9100
             - --shutdown-grace-seconds=5
             - --log-format=json
           ports:
             - {name: grpc, containerPort: 7000}
             - {name: metrics, containerPort: 9100}
-          # The standard gRPC health service ("" = the whole server), open without a token.
+          # GET /healthz on the metrics port (plain HTTP; kubelet's gRPC probes cannot speak
+          # TLS): it answers once the gRPC API is serving, until the server stops.
           startupProbe:
-            grpc: {port: 7000}
+            httpGet: {path: /healthz, port: metrics}
             periodSeconds: 2
             failureThreshold: 150
           livenessProbe:
-            grpc: {port: 7000}
+            httpGet: {path: /healthz, port: metrics}
             periodSeconds: 10
             failureThreshold: 3
           readinessProbe:
-            grpc: {port: 7000}
+            httpGet: {path: /healthz, port: metrics}
             periodSeconds: 5
           resources:
             requests: {cpu: 500m, memory: 512Mi}

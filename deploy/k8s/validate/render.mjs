@@ -219,6 +219,7 @@ function compare(fileA, fileB) {
   };
   const a = load(fileA), b = load(fileB);
   const diffs = [];
+  for (const [f, m] of [[fileA, a], [fileB, b]]) if (m.size === 0) diffs.push(`${f}: no objects`);
   const walk = (x, y, where) => {
     if (isMap(x) && isMap(y)) {
       for (const k of new Set([...Object.keys(x), ...Object.keys(y)])) walk(x[k], y[k], `${where}.${k}`);

@@ -1,10 +1,12 @@
-// Offline checks of rendered manifests (`kubectl kustomize` output), no cluster needed:
+// Offline checks of rendered manifests (render.mjs or `kubectl kustomize` output), no cluster needed:
 //  1. every object against its Kubernetes (or KEDA) JSON schema (kubernetes-models: types,
 //     required fields, formats);
 //  2. unknown fields (the schemas allow them): every object type-checked by the TypeScript
 //     compiler against the models' interfaces, whose excess-property check names the field;
 //  3. the project's contracts: container args are options the binary accepts (its --help),
-//     probes hit the port --health-listen/--listen opens and the right health service,
+//     probes hit the port --health-listen opens and the right health service (rad-server's:
+//     /healthz on its --metrics port), TLS files come from the Secret and workers verify a TLS
+//     server with --tls-ca,
 //     termination grace covers --drain-seconds, Services/PDBs/ScaledObjects/HPAs select what
 //     exists (and one autoscaler per Deployment), token files come from the Secret, autoscaling queries name metrics rad-server
 //     really exports, and a GPU overlay really asks for a GPU.
@@ -85,6 +87,7 @@ for (const { name: set, file } of inputs) {
     if (d.errors.length) report(set, null, `YAML: ${d.errors[0].message}`);
     return d.toJS();
   }).filter(Boolean);
+  if (docs.length === 0) report(set, null, "no objects (did rendering fail?)");
 
   // 1. Schemas. 2. Collect a TypeScript check of each object.
   const imports = [];
@@ -154,11 +157,23 @@ for (const { name: set, file } of inputs) {
           report(set, w, `${c.name}: ${what} asks for health service "${probe.grpc.service || ""}", expected "${service}"`);
       };
       const portOf = (addr) => Number((addr || "").split(":").pop());
+      // rad-server's probes: GET /healthz on the --metrics port (gRPC probes cannot do TLS).
+      const httpCheck = (probe, what, port) => {
+        if (!probe?.httpGet) return report(set, w, `${c.name}: ${what} is not an HTTP probe of /healthz`);
+        const p = probe.httpGet.port;
+        const num = typeof p === "string" ? [...ports].find(([, n]) => n === p)?.[0] : p;
+        if (num !== port)
+          report(set, w, `${c.name}: ${what} probes port ${p}, --metrics listens on ${port}`);
+        if (probe.httpGet.path !== "/healthz")
+          report(set, w, `${c.name}: ${what} probes ${probe.httpGet.path}, rad-server answers /healthz`);
+      };
       if (role === "rad-server") {
         const port = portOf(flag(c, "--listen"));
         if (!ports.has(port)) report(set, w, `${c.name}: --listen port ${port} is not a containerPort`);
-        probeCheck(c.livenessProbe, "livenessProbe", port, "");
-        probeCheck(c.readinessProbe, "readinessProbe", port, "");
+        const mport = portOf(flag(c, "--metrics"));
+        if (!ports.has(mport)) report(set, w, `${c.name}: --metrics port ${mport} is not a containerPort`);
+        for (const p of ["startupProbe", "livenessProbe", "readinessProbe"])
+          if (c[p] || p !== "startupProbe") httpCheck(c[p], p, mport);
         const g = Number(flag(c, "--shutdown-grace-seconds") ?? 5);
         if (grace < g + 5) report(set, w, `terminationGracePeriodSeconds ${grace} < --shutdown-grace-seconds ${g} + 5`);
       } else {
@@ -186,8 +201,9 @@ for (const { name: set, file } of inputs) {
           if (flag(c, "--gpu") === undefined) report(set, w, `${c.name}: a GPU baker needs --gpu`);
         }
       }
-      // Token files: a file under a mount of a Secret volume that has that key.
-      for (const opt of ["--token-file", "--client-token-file", "--worker-token-file"]) {
+      // Token and TLS files: a file under a mount of a Secret volume that has that key.
+      for (const opt of ["--token-file", "--client-token-file", "--worker-token-file",
+        "--tls-cert", "--tls-key", "--tls-ca"]) {
         const f = flag(c, opt);
         if (f === undefined) continue;
         const m = (c.volumeMounts || []).find((vm) => f.startsWith(`${vm.mountPath}/`));
@@ -209,6 +225,28 @@ for (const { name: set, file } of inputs) {
       for (const vm of c.volumeMounts || [])
         if (!volumes[vm.name]) report(set, w, `${c.name}: volumeMount ${vm.name} has no volume`);
     }
+  }
+  // TLS: workers verify a TLS server (--tls-ca); without TLS every program carrying a token
+  // off loopback needs --insecure, or it refuses to start.
+  const containers = workloads.flatMap((w) =>
+    (w.spec?.template?.spec?.containers || []).map((c) => [w, c, imageRole(c.image || "")]));
+  const server = containers.find(([, , r]) => r === "rad-server");
+  const serverTls = server && flag(server[1], "--tls-cert") !== undefined;
+  for (const [w, c, role] of containers) {
+    if (!role) continue;
+    if (serverTls && flag(c, "--insecure") !== undefined)
+      report(set, w, `${c.name}: --insecure although rad-server serves TLS`);
+    if (role === "rad-server") {
+      if (!serverTls && flag(c, "--insecure") === undefined)
+        report(set, w, `${c.name}: tokens without TLS: needs --tls-cert/--tls-key (or --insecure)`);
+      continue;
+    }
+    if (serverTls && flag(c, "--tls-ca") === undefined)
+      report(set, w, `${c.name}: rad-server serves TLS: the worker needs --tls-ca to verify it`);
+    if (server && !serverTls && flag(c, "--tls-ca") !== undefined)
+      report(set, w, `${c.name}: --tls-ca but rad-server serves no TLS`);
+    if (!serverTls && flag(c, "--insecure") === undefined)
+      report(set, w, `${c.name}: a token without TLS: needs --tls-ca (or --insecure)`);
   }
   for (const s of services) {
     const pods = workloads.filter((w) => matches(s.spec.selector, w.spec.template.metadata.labels));

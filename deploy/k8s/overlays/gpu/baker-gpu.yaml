@@ -23,7 +23,7 @@ spec:
           args:
             - --server=rad-server:7000
             - --token-file=/etc/rad/tokens/worker-token
-            - --insecure  # the token crosses the pod network in plaintext (docs/deploy.md, "TLS")
+            - --tls-ca=/etc/rad/tokens/tls-cert
             - --cache-dir=/var/cache/rad
             - --cache-bytes=4294967296
             - --health-listen=0.0.0.0:7001
