@@ -1,5 +1,6 @@
 // glTF 2.0 (.gltf with external or embedded buffers, .glb) through tinygltf: materials
-// (metallic-roughness, KHR_materials_ior/specular/emissive_strength), the node hierarchy
+// (metallic-roughness, KHR_materials_ior/specular/emissive_strength, KHR_texture_transform on
+// the base colour), the node hierarchy
 // with its transforms, triangle primitives, TEXCOORD_1 lightmap UVs and the lightmap pages of
 // rad-baker's own output. Every element is validated; errors name it
 // ("meshes[2].primitives[0].indices[7]").
@@ -16,6 +17,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "core/scene/gltf_texture_transform.h"
 #include "core/scene/loader_internal.h"
 
 namespace rad::scene_internal {
@@ -223,6 +225,7 @@ class GltfReader {
   ImageCtx images_{&limits_, &model_, {}};
   FsCtx fs_{fs::path(path_).parent_path().string(), ""};
   std::map<std::pair<int, bool>, int> texture_of_image_;
+  std::vector<UvTransform> uv_transform_;  // per material: its base colour's, on TEXCOORD_0
   uint32_t default_material_ = 0;
   bool used_default_ = false;
   bool any_uv1_ = false, all_uv1_ = true;
@@ -376,6 +379,31 @@ absl::Status GltfReader::ReadMaterials() {
         TextureFor(pbr.baseColorTexture.index, absl::StrCat("materials[", i, "].baseColorTexture"));
     if (!tex.ok()) return tex.status();
     m.kd_texture = *tex;
+    // The scene has one uv set: the base colour's transform (else the metallic-roughness
+    // texture's) moves TEXCOORD_0 for every texture of the material (said when they differ).
+    const std::string base =
+        absl::StrCat("materials[", i, "].pbrMetallicRoughness.baseColorTexture");
+    auto xf = ReadTextureTransform(pbr.baseColorTexture.extensions, base);
+    auto mr_xf = ReadTextureTransform(
+        pbr.metallicRoughnessTexture.extensions,
+        absl::StrCat("materials[", i, "].pbrMetallicRoughness.metallicRoughnessTexture"));
+    for (const auto* st : {&xf, &mr_xf})
+      if (!st->ok())
+        return absl::InvalidArgumentError(absl::StrCat(path_, ": ", st->status().message()));
+    if (m.kd_texture >= 0 && m.mr_texture >= 0 && mr_xf->m != xf->m)
+      scene_->warnings.push_back(absl::StrCat(
+          path_, ": materials[", i, "]: the metallic-roughness texture's KHR_texture_transform ",
+          "differs from the base colour's, whose transform both use"));
+    for (const auto& [info, t, name] :
+         {std::tuple{&pbr.baseColorTexture, &*xf, "baseColorTexture"},
+          std::tuple{&pbr.metallicRoughnessTexture, &*mr_xf, "metallicRoughnessTexture"}}) {
+      const int tc = t->tex_coord >= 0 ? t->tex_coord : info->texCoord;
+      if (info->index >= 0 && tc != 0)
+        scene_->warnings.push_back(absl::StrCat(path_, ": materials[", i, "].", name,
+                                                " uses TEXCOORD_", tc,
+                                                "; textures are read with TEXCOORD_0"));
+    }
+    uv_transform_.push_back(m.kd_texture >= 0 ? *xf : m.mr_texture >= 0 ? *mr_xf : UvTransform());
     scene_->materials.push_back(m);
   }
   return absl::OkStatus();
@@ -482,6 +510,7 @@ absl::Status GltfReader::ReadPrimitive(const tinygltf::Primitive& prim, const st
     page = prim.extras.Get("lightmap_page").GetNumberAsInt();
   any_page_ |= page >= 0;
   all_pages_ &= page >= 0;
+  const UvTransform* xf = mid >= 0 && !uv_transform_[mid].identity ? &uv_transform_[mid] : nullptr;
   const glm::dmat3 normal_m = glm::transpose(glm::inverse(glm::dmat3(world)));
   const bool flip = glm::determinant(glm::dmat3(world)) < 0;
   for (auto tri : tris) {
@@ -510,7 +539,7 @@ absl::Status GltfReader::ReadPrimitive(const tinygltf::Primitive& prim, const st
       scene_->normals.push_back(n);
       float uv[2] = {0, 0};
       if (tc0) ReadAccessor(model_, *tc0, vi, 2, uv);
-      scene_->uv0.emplace_back(uv[0], uv[1]);
+      scene_->uv0.push_back(xf ? xf->Apply(vec2(uv[0], uv[1])) : vec2(uv[0], uv[1]));
       if (tc1) {
         ReadAccessor(model_, *tc1, vi, 2, uv);
         scene_->uv1.emplace_back(uv[0], uv[1]);

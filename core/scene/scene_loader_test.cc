@@ -259,6 +259,69 @@ TEST_F(SceneLoader, GltfBaseColorTextureIsDecodedOnce) {
   ExpectError(Write("missingtex.gltf", missing), absl::StatusCode::kNotFound, {"gone.png"});
 }
 
+// A textured triangle with TEXCOORD_0 (0,0) (1,0) (1,1); `tex_info` is the baseColorTexture
+// object's text.
+std::string TexturedGltf(const std::string& tex_info) {
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 1, 1, 0}, uv[6] = {0, 0, 1, 0, 1, 1};
+  const uint16_t idx[4] = {0, 1, 2, 0};
+  std::string bin(reinterpret_cast<const char*>(pos), 36);
+  bin.append(reinterpret_cast<const char*>(uv), 24);
+  bin.append(reinterpret_cast<const char*>(idx), 8);
+  return R"({"asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "nodes": [{"mesh": 0}],
+    "meshes": [{"primitives": [{"attributes": {"POSITION": 0, "TEXCOORD_0": 1}, "indices": 2, "material": 0}]}],
+    "images": [{"uri": "tex.png"}], "textures": [{"source": 0}],
+    "materials": [{"pbrMetallicRoughness": {"baseColorTexture": )" +
+         tex_info + R"(}}],
+    "buffers": [{"byteLength": 68, "uri": "data:application/octet-stream;base64,)" +
+         Base64(bin) + R"("}],
+    "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 36}, {"buffer": 0, "byteOffset": 36, "byteLength": 24},
+                    {"buffer": 0, "byteOffset": 60, "byteLength": 6}],
+    "accessors": [{"bufferView": 0, "componentType": 5126, "count": 3, "type": "VEC3", "min": [0,0,0], "max": [1,1,0]},
+                  {"bufferView": 1, "componentType": 5126, "count": 3, "type": "VEC2"},
+                  {"bufferView": 2, "componentType": 5123, "count": 3, "type": "SCALAR"}]})";
+}
+
+// KHR_texture_transform against the two examples of the extension's specification: "only the
+// lower left quadrant of the source image, rotated clockwise 90 degrees" (offset [0, 1],
+// rotation pi/2, scale [0.5, 0.5]) and "inverts the T axis" (offset [0, 1], scale [1, -1]).
+TEST_F(SceneLoader, GltfTextureTransformMatchesTheExtensionsExamples) {
+  WriteGreyPng("tex.png", 2);
+  auto plain = LoadScene(Write("plain_uv.gltf", TexturedGltf(R"({"index": 0})")));
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_EQ(plain->uv0[2], vec2(1, 1));
+  auto quad = LoadScene(Write("quadrant.gltf", TexturedGltf(R"({"index": 0, "extensions":
+      {"KHR_texture_transform": {"offset": [0, 1], "rotation": 1.57079632679, "scale": [0.5, 0.5]}}})")));
+  ASSERT_TRUE(quad.ok()) << quad.status();
+  // uv (0,0) (1,0) (1,1) land at the quadrant's corners (0,1) (0,0.5) (0.5,0.5) (v down):
+  // u in [0, 0.5], v in [0.5, 1] is the lower left quarter.
+  const vec2 want[3] = {{0, 1}, {0, 0.5f}, {0.5f, 0.5f}};
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(quad->uv0[k].x, want[k].x, 1e-6f) << k;
+    EXPECT_NEAR(quad->uv0[k].y, want[k].y, 1e-6f) << k;
+  }
+  auto flip = LoadScene(Write("flip.gltf", TexturedGltf(R"({"index": 0, "extensions":
+      {"KHR_texture_transform": {"offset": [0, 1], "scale": [1, -1]}}})")));
+  ASSERT_TRUE(flip.ok()) << flip.status();
+  EXPECT_EQ(flip->uv0[1], vec2(1, 1));  // (1, 0) -> (1, 1 - 0)
+  EXPECT_EQ(flip->uv0[2], vec2(1, 0));
+  // Bad fields name themselves; another uv set is a warning (textures use TEXCOORD_0).
+  ExpectError(Write("badrot.gltf", TexturedGltf(R"({"index": 0, "extensions":
+                  {"KHR_texture_transform": {"rotation": "a quarter"}}})")),
+              absl::StatusCode::kInvalidArgument,
+              {"materials[0].pbrMetallicRoughness.baseColorTexture.extensions."
+               "KHR_texture_transform.rotation: must be a finite number"});
+  ExpectError(Write("badscale.gltf", TexturedGltf(R"({"index": 0, "extensions":
+                  {"KHR_texture_transform": {"scale": [1]}}})")),
+              absl::StatusCode::kInvalidArgument,
+              {"KHR_texture_transform.scale: must be 2 numbers"});
+  auto tc1 = LoadScene(Write("tc1.gltf", TexturedGltf(R"({"index": 0, "extensions":
+      {"KHR_texture_transform": {"texCoord": 1}}})")));
+  ASSERT_TRUE(tc1.ok()) << tc1.status();
+  ASSERT_EQ(tc1->warnings.size(), 1u);
+  EXPECT_NE(tc1->warnings[0].find("baseColorTexture uses TEXCOORD_1"), std::string::npos)
+      << tc1->warnings[0];
+}
+
 // metallicRoughnessTexture is data: the same 8-bit image read as colour is sRGB-decoded, read
 // as metallic-roughness it is not. KHR_materials_specular scales the dielectric F0.
 TEST_F(SceneLoader, GltfMetallicRoughnessTextureAndSpecular) {
