@@ -52,6 +52,24 @@ std::string ToJson(const google::protobuf::Message& m) {
   return out;
 }
 
+// The warnings of a fetched job's report.json (the scene loader's, and the image's `view`:
+// mostly background or back faces), on stderr: a black or empty image says why.
+void PrintReportWarnings(const std::string& dir, const char* what) {
+  std::ifstream in(std::filesystem::path(dir) / "report.json");
+  const nlohmann::json r = nlohmann::json::parse(in, nullptr, /*allow_exceptions=*/false);
+  if (!r.is_object()) return;
+  auto print = [&](const nlohmann::json& list) {
+    if (!list.is_array()) return;
+    for (const auto& w : list)
+      if (w.is_string())
+        std::fprintf(stderr, "rad %s: warning: %s\n", what, w.get<std::string>().c_str());
+  };
+  if (r.contains("warnings")) print(r["warnings"]);
+  if (r.contains("image") && r["image"].is_object() && r["image"].contains("view") &&
+      r["image"]["view"].is_object() && r["image"]["view"].contains("warnings"))
+    print(r["image"]["view"]["warnings"]);
+}
+
 int Fail(const absl::Status& st, const char* what) {
   std::fprintf(stderr, "rad%s%s: %s\n", *what ? " " : "", what, std::string(st.message()).c_str());
   if (st.code() == absl::StatusCode::kUnavailable ||
@@ -283,6 +301,7 @@ int Render(const Global& g, const std::string& scene, const pb::JobSpec& spec,
     code = Fail(st, "render");
   } else {
     if (g.json) std::printf("%s\n", ToJson(*final_job).c_str());
+    PrintReportWarnings(out, "render");
     std::fprintf(stderr, "rad render: wrote %s/image.exr, image.png, lightmaps/, report.json\n",
                  out.c_str());
   }
@@ -408,6 +427,7 @@ int main(int argc, char** argv) {
   }
   if (fetch->parsed()) {
     if (auto st = client.Fetch(job_id, out); !st.ok()) return Fail(st, "fetch");
+    PrintReportWarnings(out, "fetch");
     return 0;
   }
   if (list->parsed()) {

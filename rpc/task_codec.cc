@@ -129,6 +129,7 @@ radiosity::v1::TraceStatsMessage ToProto(const TraceStats& s) {
   m.set_mirror_bounces(s.mirror_bounces);
   m.set_depth_limited(s.depth_limited);
   m.set_non_finite_samples(s.non_finite_samples);
+  m.set_primary_back_faces(s.primary_back_faces);
   return m;
 }
 
@@ -146,6 +147,7 @@ TraceStats FromProto(const radiosity::v1::TraceStatsMessage& m) {
   s.mirror_bounces = m.mirror_bounces();
   s.depth_limited = m.depth_limited();
   s.non_finite_samples = m.non_finite_samples();
+  s.primary_back_faces = m.primary_back_faces();
   return s;
 }
 

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # rad-tracer from the command line on a quick bake: outputs, report fields, clear errors
-# (exit 1) for bad bake directories, specs and tiles; usage errors exit 2.
+# (exit 1) for bad bake directories, specs and tiles; usage errors exit 2. Views that see
+# mostly background or back faces are warned about (rad-tracer's log, report.json, rad render).
 # Usage: tracer_cli_test.sh BUILD_BIN_DIR SOURCE_DIR
 set -u
 baker="$1/rad-baker"
@@ -45,4 +46,21 @@ printf '{"image": {"width": 16, "height": 16, "samples_per_pixel": 1}, "bake": {
 "$baker" bake "$src/scenes/cornell_box/cornell_box.obj" --spec "$tmp/d.json" --out "$tmp/dbake" >/dev/null 2>&1 || { echo "FAIL: bake 2"; exit 1; }
 expect 0 "rendered" -- "$tracer" render --baked "$tmp/dbake" --out "$tmp/d"
 grep -q "no glossy or specular material" "$tmp/d/report.json" || { echo "FAIL: no skip reason"; fail=1; }
+# What the camera sees. The box (mm) is open towards -z, its back wall at z = 559.2: the
+# default view (from -z) sees the inside; from +z the back wall's outside (back faces, black);
+# looking away from the box, nothing.
+view() { python3 -c "import json,sys; v=json.load(open(sys.argv[1]))['view']; print(v['background_fraction'], v['back_face_fraction'], len(v['warnings']))" "$1"; }
+read -r bg bf nw < <(view "$tmp/d/report.json")
+check "default view: the inside of the box, no warning (background $bg, back faces $bf)" \
+  python3 -c "import sys; sys.exit(not ($bg < 0.9 and $bf < 0.01 and $nw == 0))"
+printf '{"camera": {"position": [278, 273, 1500], "look_at": [278, 273, 0]}}' > "$tmp/behind.json"
+expect 0 "shows back faces" -- "$tracer" render --baked "$tmp/dbake" --spec "$tmp/behind.json" --out "$tmp/behind"
+read -r bg bf nw < <(view "$tmp/behind/report.json")
+check "from behind the back wall: back faces $bf >= 0.5, one warning in report.json" \
+  python3 -c "import sys; sys.exit(not ($bf >= 0.5 and $nw == 1))"
+printf '{"camera": {"position": [278, 273, -800], "look_at": [278, 273, -2000]}}' > "$tmp/away.json"
+expect 0 "100% of the image is background" -- "$tracer" render --baked "$tmp/dbake" --spec "$tmp/away.json" --out "$tmp/away"
+# rad render says it too (from the job's report.json).
+printf '{"image": {"width": 16, "height": 16, "samples_per_pixel": 1}, "bake": {"texel_size": 40, "hemicube_resolution": 16, "max_passes": 2}, "camera": {"position": [278, 273, 1500], "look_at": [278, 273, 0]}}' > "$tmp/rbehind.json"
+expect 0 "rad render: warning: .*shows back faces" -- "$1/rad" render "$src/scenes/cornell_box/cornell_box.obj" --spec "$tmp/rbehind.json" --out "$tmp/rr" --quiet
 exit $fail

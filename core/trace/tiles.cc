@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "absl/strings/str_format.h"
 #include "core/util/check.h"
 
 namespace rad {
@@ -19,6 +20,28 @@ nlohmann::json StatsJson(const TraceStats& s) {
 
 }  // namespace
 
+nlohmann::json ViewJson(const TraceStats& stats, const JobSettings& s) {
+  const double n = std::max<int64_t>(stats.samples, 1);
+  const double background = stats.background_samples / n, back = stats.primary_back_faces / n;
+  nlohmann::json warnings = nlohmann::json::array();
+  const std::string camera = absl::StrFormat(
+      "camera at [%g, %g, %g] looking at [%g, %g, %g]", s.camera.position.x, s.camera.position.y,
+      s.camera.position.z, s.camera.look_at.x, s.camera.look_at.y, s.camera.look_at.z);
+  if (background >= kMostlyBackground)
+    warnings.push_back(absl::StrFormat(
+        "%.0f%% of the image is background: the %s may not see the scene (set camera.position "
+        "and camera.look_at in the spec)",
+        100 * background, camera));
+  if (back >= kMostlyBackFaces)
+    warnings.push_back(absl::StrFormat(
+        "%.0f%% of the image shows back faces (black): the %s may stand behind a wall or "
+        "outside a closed room, or the faces' winding is reversed (set camera.position and "
+        "camera.look_at in the spec)",
+        100 * back, camera));
+  return {
+      {"background_fraction", background}, {"back_face_fraction", back}, {"warnings", warnings}};
+}
+
 void TraceStats::Add(const TraceStats& o) {
   samples += o.samples;
   reflection_rays += o.reflection_rays;
@@ -32,6 +55,7 @@ void TraceStats::Add(const TraceStats& o) {
   mirror_bounces += o.mirror_bounces;
   depth_limited += o.depth_limited;
   non_finite_samples += o.non_finite_samples;
+  primary_back_faces += o.primary_back_faces;
 }
 
 std::vector<TileRect> PlanTiles(int width, int height, int tile_size) {
@@ -118,6 +142,7 @@ nlohmann::json TraceResultsJson(const TraceStats& stats, const JobSettings& s, b
     skipped["reflection_rays"] = "trace.max_depth is 0: no reflection rays";
   if (!has_emitters) skipped["highlights"] = "no emitters: no highlight samples";
   out["skipped"] = skipped;
+  out["view"] = ViewJson(stats, s);
   const ImageError err = EstimateImageError(rgb, variance);
   if (s.image.samples_per_pixel > 1) {
     out["estimated_error"] = {{"rmse", err.rmse},

@@ -30,6 +30,7 @@ struct TraceStats {
   int64_t mirror_bounces = 0;
   int64_t depth_limited = 0;       // specular hits at trace.max_depth (not reflected further)
   int64_t non_finite_samples = 0;  // samples that were NaN/Inf and dropped (should stay 0)
+  int64_t primary_back_faces = 0;  // camera samples whose first hit is a back face
   void Add(const TraceStats& o);
   // Every ray actually shot: primary rays outside background tiles, reflection and shadow rays.
   int64_t RaysTraced() const { return samples - untraced_samples + reflection_rays + shadow_rays; }
@@ -70,8 +71,15 @@ struct ImageError {
 };
 ImageError EstimateImageError(const std::vector<vec3>& rgb, const std::vector<float>& variance);
 
-// The image stage's report sections "rays", "skipped" and "estimated_error"
+// What the camera sees (report.json `view`): the fractions of camera samples that hit nothing
+// and that hit a back face first, and a warning for each that reaches its threshold (the image
+// is then mostly empty or black, usually a camera outside the scene or behind a wall).
+constexpr double kMostlyBackground = 0.9, kMostlyBackFaces = 0.5;
+nlohmann::json ViewJson(const TraceStats& stats, const JobSettings& settings);
+
+// The image stage's report sections "rays", "skipped", "view" and "estimated_error"
 // (docs/report.md), from the stats and pixels of all tiles.
+
 nlohmann::json TraceResultsJson(const TraceStats& stats, const JobSettings& settings,
                                 bool has_specular, bool has_emitters, const std::vector<vec3>& rgb,
                                 const std::vector<float>& variance, double render_seconds);

@@ -2,6 +2,8 @@
 // per tile on the tracers, the tiles pasted together here and the image written.
 #include <filesystem>
 
+#include <spdlog/spdlog.h>
+
 #include "absl/strings/str_cat.h"
 #include "core/scene/image_io.h"
 #include "core/util/clock.h"
@@ -76,6 +78,8 @@ absl::Status RunTraceStage(const StageEnv& env, JobPlan* plan, const std::string
   nlohmann::json trace =
       TraceResultsJson(image.stats, settings, plan->specular, plan->bake.scene.HasEmitters(),
                        image.rgb, image.variance, trace_seconds);
+  for (const auto& w : trace["view"]["warnings"])
+    spdlog::warn("event=view_warning job={} warning=\"{}\"", plan->job_id, w.get<std::string>());
   trace["settings"] = TraceSettingsJson(settings);
   trace["timing"] = {{"trace_seconds", trace_seconds}, {"worker_seconds", worker_seconds}};
   trace["tiles"] = tiles.size();

@@ -160,6 +160,8 @@ absl::Status RunLocalTrace(const LocalTraceJob& job) {
         TraceResultsJson(stats, s, tracer.has_specular(), tracer.emitter_triangles() > 0,
                          img.pixels, variance, render_s);
     for (const auto& [k, v] : results.items()) report[k] = v;
+    for (const auto& w : results["view"]["warnings"])
+      spdlog::warn("event=view_warning warning=\"{}\"", w.get<std::string>());
     const int64_t rays = results["rays"]["traced_total"].get<int64_t>();
     const double rel_err = results["estimated_error"]["mean_relative_stderr"].is_number()
                                ? results["estimated_error"]["mean_relative_stderr"].get<double>()

@@ -234,6 +234,7 @@ vec3 Tracer::Trace(const Ray& ray, int depth, bool branched, Rng& rng, TraceStat
   }
   if (!hit.front) {
     ++stats.back_face_hits;
+    if (depth == 0) ++stats.primary_back_faces;
     return vec3(0.0f);
   }
   const uint32_t tri = hit.triangle;
