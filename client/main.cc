@@ -1,6 +1,6 @@
 // rad: the thin client of the render service (docs/cli.md).
-//   rad render SCENE [--spec SPEC.json] --out DIR [--workers N] [--http HOST:PORT]  (embedded)
-//   rad submit SCENE [--spec SPEC.json] [--priority P]            (prints the job id last)
+//   rad render SCENE [--spec SPEC.json] [--camera NAME] --out DIR [--workers N] [--http HOST:PORT]
+//   rad submit SCENE [--spec SPEC.json] [--camera NAME] [--priority P]  (prints the job id last)
 //   rad watch JOB        exit 0 succeeded, 1 failed, 3 cancelled, 2 usage/connection error
 //   rad fetch JOB --out DIR
 //   rad list | rad cancel JOB | rad workers
@@ -336,7 +336,7 @@ int main(int argc, char** argv) {
                 "send the token to a non-loopback server without TLS (it can be read on the way)");
     c->add_flag("--json", g.json, "machine-readable output (protobuf JSON)");
   };
-  std::string scene, spec_path, out, job_id;
+  std::string scene, spec_path, out, job_id, camera;
   int workers = 1, priority = 0;
   bool keep_temp = false;
   auto* render = app.add_subcommand(
@@ -344,6 +344,9 @@ int main(int argc, char** argv) {
   render->add_option("SCENE", scene, "scene file (.obj, .gltf, .glb)")->required();
   render->add_option("--spec", spec_path, "job spec JSON (radiosity.v1.JobSpec)");
   render->add_option("--out", out, "output directory")->required();
+  render->add_option("--camera", camera,
+                     "a camera of the scene file by name (the spec's camera.name; default: its "
+                     "first camera)");
   render
       ->add_option("--workers", workers,
                    "local bakers and tracers to start, N of each (default 1: one GL device; the "
@@ -360,6 +363,9 @@ int main(int argc, char** argv) {
   connection(submit);
   submit->add_option("SCENE", scene, "scene file (.obj, .gltf, .glb)")->required();
   submit->add_option("--spec", spec_path, "job spec JSON (radiosity.v1.JobSpec)");
+  submit->add_option("--camera", camera,
+                     "a camera of the scene file by name (the spec's camera.name; default: its "
+                     "first camera)");
   submit->add_option("--priority", priority, "higher runs first, in [-1000, 1000] (default 0)")
       ->check(CLI::Range(-1000, 1000));
   auto* watch = app.add_subcommand("watch", "show a job's progress until it ends");
@@ -388,6 +394,7 @@ int main(int argc, char** argv) {
     if (!s.ok()) return Fail(s.status(), "");
     spec = *s;
   }
+  if (!camera.empty()) spec.mutable_camera()->set_name(camera);
   if (render->parsed()) {
     if (!http.empty() && !rad::IsLocalAddress(http)) {
       std::fprintf(stderr,

@@ -63,4 +63,30 @@ expect 0 "100% of the image is background" -- "$tracer" render --baked "$tmp/dba
 # rad render says it too (from the job's report.json).
 printf '{"image": {"width": 16, "height": 16, "samples_per_pixel": 1}, "bake": {"texel_size": 40, "hemicube_resolution": 16, "max_passes": 2}, "camera": {"position": [278, 273, 1500], "look_at": [278, 273, 0]}}' > "$tmp/rbehind.json"
 expect 0 "rad render: warning: .*shows back faces" -- "$1/rad" render "$src/scenes/cornell_box/cornell_box.obj" --spec "$tmp/rbehind.json" --out "$tmp/rr" --quiet
+# The file's own cameras (glTF): the box as glTF (the bake's scene.gltf) with two cameras,
+# "front" (the official Cornell camera: z = -800 looking +z) and "behind" (z = 1500 looking -z).
+cp -r "$tmp/dbake" "$tmp/camscene"
+python3 - "$tmp/camscene/scene.gltf" <<'PY'
+import json, sys
+d = json.load(open(sys.argv[1]))
+d.pop("extras", None)
+n = len(d["nodes"])
+d["nodes"] += [{"camera": 0, "translation": [278, 273, -800], "rotation": [0, 1, 0, 0]},
+               {"camera": 1, "translation": [278, 273, 1500]}]
+d["scenes"][0]["nodes"] += [n, n + 1]
+d["cameras"] = [{"name": n, "type": "perspective", "perspective": {"yfov": 0.686, "znear": 1}}
+                for n in ("front", "behind")]
+json.dump(d, open(sys.argv[1], "w"))
+PY
+expect 0 "done out=" -- "$baker" bake "$tmp/camscene/scene.gltf" --spec "$tmp/d.json" --out "$tmp/cb"
+check "the bake uses the file's first camera" python3 -c "
+import json, sys; c = json.load(open('$tmp/cb/report.json'))['settings']['camera']
+sys.exit(not (c['name'] == 'front' and c['position'] == [278, 273, -800] and abs(c['vertical_fov_deg'] - 39.305) < 0.01))"
+expect 0 "rendered" -- "$tracer" render --baked "$tmp/cb" --out "$tmp/cr"
+read -r bg bf nw < <(view "$tmp/cr/report.json")
+check "the file's camera sees the inside of the box (background $bg, back faces $bf)" \
+  python3 -c "import sys; sys.exit(not ($bg < 0.5 and $bf < 0.01 and $nw == 0))"
+printf '{"camera": {"name": "behind"}}' > "$tmp/named.json"
+expect 0 "shows back faces" -- "$tracer" render --baked "$tmp/cb" --spec "$tmp/named.json" --out "$tmp/cn"
+expect 1 'no camera "side" (it has "front", "behind")' -- "$1/rad" render "$tmp/camscene/scene.gltf" --camera side --out "$tmp/rx" --quiet
 exit $fail

@@ -128,8 +128,25 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
   doc["bufferViews"] = views;
   doc["accessors"] = accessors;
   doc["meshes"] = json::array({{{"name", "baked"}, {"primitives", primitives}}});
-  doc["nodes"] = json::array({{{"mesh", 0}}});
-  doc["scenes"] = json::array({{{"nodes", {0}}}});
+  // The scene's cameras, each a node whose matrix holds the camera's axes (glTF cameras look
+  // along their -Z with +Y up) and position, so a job naming one can trace this bake.
+  json nodes = json::array({{{"mesh", 0}}}), roots = json::array({0}), cameras = json::array();
+  for (const SceneCamera& c : scene.cameras) {
+    const glm::dvec3 right = glm::normalize(glm::cross(c.forward, c.up));
+    const glm::dvec3 back = -c.forward;
+    roots.push_back(nodes.size());
+    nodes.push_back({{"camera", cameras.size()},
+                     {"matrix",
+                      {right.x, right.y, right.z, 0, c.up.x, c.up.y, c.up.z, 0, back.x, back.y,
+                       back.z, 0, c.position.x, c.position.y, c.position.z, 1}}});
+    cameras.push_back(
+        {{"name", c.name},
+         {"type", "perspective"},
+         {"perspective", {{"yfov", c.vertical_fov_deg * kPi / 180.0}, {"znear", 1e-3}}}});
+  }
+  doc["nodes"] = nodes;
+  doc["scenes"] = json::array({{{"nodes", roots}}});
+  if (!cameras.empty()) doc["cameras"] = cameras;
   doc["scene"] = 0;
   doc["materials"] = materials;
   if (!images.empty()) {

@@ -79,5 +79,34 @@ TEST(Materials, MtlClassicAndPbrExtension) {
   }
 }
 
+// The scene's cameras survive rad-baker's glTF (so an image stage can name one).
+TEST(BakedScene, CamerasRoundTrip) {
+  const std::string obj = Write("cam.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  auto s = LoadScene(obj);
+  ASSERT_TRUE(s.ok()) << s.status();
+  SceneCamera c;
+  c.name = "tilted";
+  c.position = dvec3(1, 2, 3);
+  c.forward = glm::normalize(dvec3(-1, -1, -2));
+  c.up = glm::normalize(glm::cross(glm::cross(c.forward, dvec3(0, 1, 0)), c.forward));
+  c.vertical_fov_deg = 50;
+  s->cameras = {c};
+  AtlasOptions ao;
+  ao.texel_size = 0.1;
+  auto atlas = BuildAtlas(*s, ao);
+  ASSERT_TRUE(atlas.ok());
+  const std::string dir = Dir() + "/baked_cameras";
+  ASSERT_TRUE(WriteBakedGltf(*s, *atlas, {"page_000.exr"}, dir).ok());
+  auto back = LoadScene(dir + "/scene.gltf");
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->cameras.size(), 1u);
+  const SceneCamera& b = back->cameras[0];
+  EXPECT_EQ(b.name, "tilted");
+  EXPECT_NEAR(glm::distance(b.position, c.position), 0, 1e-12);
+  EXPECT_NEAR(glm::distance(b.forward, c.forward), 0, 1e-12);
+  EXPECT_NEAR(glm::distance(b.up, c.up), 0, 1e-12);
+  EXPECT_NEAR(b.vertical_fov_deg, 50, 1e-9);
+}
+
 }  // namespace
 }  // namespace rad

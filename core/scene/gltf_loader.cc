@@ -1,8 +1,9 @@
 // glTF 2.0 (.gltf with external or embedded buffers, .glb) through tinygltf: materials
 // (metallic-roughness, KHR_materials_ior/specular/emissive_strength, KHR_texture_transform on
 // the base colour), the node hierarchy
-// with its transforms, triangle primitives, TEXCOORD_1 lightmap UVs and the lightmap pages of
-// rad-baker's own output. Every element is validated; errors name it
+// with its transforms, perspective cameras (gltf_camera.h), triangle primitives, TEXCOORD_1
+// lightmap UVs and the lightmap pages of rad-baker's own output. Every element is validated; errors
+// name it
 // ("meshes[2].primitives[0].indices[7]").
 #include <array>
 #include <cmath>
@@ -17,6 +18,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "core/scene/gltf_camera.h"
 #include "core/scene/gltf_texture_transform.h"
 #include "core/scene/loader_internal.h"
 
@@ -415,6 +417,11 @@ absl::Status GltfReader::VisitNode(int node_index, const glm::dmat4& parent, int
         absl::StrCat(path_, ": nodes[", node_index, "] is invalid or the hierarchy is cyclic"));
   const tinygltf::Node& node = model_.nodes[node_index];
   const glm::dmat4 world = parent * NodeTransform(node);
+  if (node.camera >= 0) {
+    auto cam = CameraOfNode(model_, node_index, world, path_, &scene_->warnings);
+    if (!cam.ok()) return cam.status();
+    if (cam->has_value()) scene_->cameras.push_back(**cam);
+  }
   if (node.mesh >= 0) {
     if (node.mesh >= static_cast<int>(model_.meshes.size()))
       return absl::InvalidArgumentError(

@@ -66,7 +66,8 @@ absl::StatusOr<JobSpec> ReadJobSpecFile(const std::string& path) {
   return ParseJobSpecJson(ss.str(), path);
 }
 
-absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& bounds) {
+absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& bounds,
+                                           const std::vector<SceneCamera>& cameras) {
   JobSettings s;
   const double diag = bounds.Diagonal();
   // Bake.
@@ -120,20 +121,47 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
   }
   if (b.has_extrapolate()) bk.extrapolate = b.extrapolate();
 
-  // Camera: default looks at the box centre from -z far enough to see it all.
+  // Camera: the scene's (named, else its first), else one that looks at the box centre from
+  // -z far enough to see it all; the spec's fields override either field by field.
   const auto& c = spec.camera();
   CameraSettings& cam = s.camera;
+  const dvec3 centre(bounds.Empty() ? vec3(0.0f) : bounds.Center());
+  const SceneCamera* base = cameras.empty() ? nullptr : &cameras.front();
+  if (!c.name().empty()) {
+    base = nullptr;
+    for (const SceneCamera& sc : cameras)
+      if (sc.name == c.name()) base = &sc;
+    if (base == nullptr) {
+      std::string have;
+      for (const SceneCamera& sc : cameras)
+        absl::StrAppend(&have, have.empty() ? "" : ", ", "\"", sc.name, "\"");
+      return absl::InvalidArgumentError(
+          absl::StrCat("camera.name: the scene has no camera \"", c.name(), "\" (",
+                       cameras.empty() ? "it has none" : absl::StrCat("it has ", have), ")"));
+    }
+  }
+  if (base != nullptr) {
+    cam.name = base->name;
+    cam.vertical_fov_deg = base->vertical_fov_deg;
+  }
   if (c.has_vertical_fov_deg()) cam.vertical_fov_deg = c.vertical_fov_deg();
   if (!(cam.vertical_fov_deg > 0 && cam.vertical_fov_deg < 180))
     return FieldError("camera.vertical_fov_deg", cam.vertical_fov_deg, "must be in (0, 180)");
-  const dvec3 centre(bounds.Empty() ? vec3(0.0f) : bounds.Center());
   const double half_fov = 0.5 * cam.vertical_fov_deg * kPi / 180.0;
-  const dvec3 default_pos = centre - dvec3(0, 0, (0.5 * diag) / std::tan(half_fov) + 0.5 * diag);
+  dvec3 default_pos = centre - dvec3(0, 0, (0.5 * diag) / std::tan(half_fov) + 0.5 * diag);
+  dvec3 default_look = centre, default_up(0, 1, 0);
+  if (base != nullptr) {
+    // Looked-at point: along the view, as far as the box centre is (only its direction counts).
+    default_pos = base->position;
+    const double along = glm::dot(centre - base->position, base->forward);
+    default_look = base->position + base->forward * (along > 0 ? along : std::max(diag, 1.0));
+    default_up = base->up;
+  }
   auto pos = Vec3Field(c.position(), "camera.position", default_pos);
   if (!pos.ok()) return pos.status();
-  auto look = Vec3Field(c.look_at(), "camera.look_at", centre);
+  auto look = Vec3Field(c.look_at(), "camera.look_at", default_look);
   if (!look.ok()) return look.status();
-  auto up = Vec3Field(c.up(), "camera.up", dvec3(0, 1, 0));
+  auto up = Vec3Field(c.up(), "camera.up", default_up);
   if (!up.ok()) return up.status();
   cam.position = *pos;
   cam.look_at = *look;
@@ -222,6 +250,12 @@ absl::StatusOr<JobSpec> TraceSpecFromBake(const nlohmann::json& baked, const Job
   json merged = json::object();
   for (const char* key : {"camera", "image", "trace", "seed"})
     if (baked.contains(key)) merged[key] = baked[key];
+  // The bake's camera as resolved (its position etc.), not by name.
+  std::string baked_camera;
+  if (merged.contains("camera") && merged["camera"].is_object()) {
+    baked_camera = merged["camera"].value("name", "");
+    merged["camera"].erase("name");
+  }
   if (user != nullptr) {
     std::string text;
     google::protobuf::util::JsonPrintOptions opt;
@@ -247,7 +281,18 @@ absl::StatusOr<JobSpec> TraceSpecFromBake(const nlohmann::json& baked, const Job
                            "; a finished bake cannot change (bake again with rad-baker)"));
       }
     }
-    for (const char* key : {"camera", "image", "trace"}) {
+    // Another camera the user names replaces the bake's: its fields come from the baked
+    // scene's cameras (rad-baker writes them into scene.gltf), then the user's own fields. The
+    // bake's own camera named again keeps the bake's resolved values.
+    json user_camera = u.value("camera", json::object());
+    const std::string named = user_camera.value("name", "");
+    if (named == baked_camera) user_camera.erase("name");
+    if (!named.empty() && named != baked_camera) merged.erase("camera");
+    if (!user_camera.empty()) {
+      if (!merged.contains("camera")) merged["camera"] = json::object();
+      for (const auto& [field, value] : user_camera.items()) merged["camera"][field] = value;
+    }
+    for (const char* key : {"image", "trace"}) {
       if (!u.contains(key)) continue;
       if (!merged.contains(key)) merged[key] = json::object();
       for (const auto& [field, value] : u[key].items()) merged[key][field] = value;
@@ -265,7 +310,8 @@ nlohmann::json SettingsToJson(const JobSettings& s) {
     probes.push_back({{"position", v3(p.position)}, {"normal", v3(p.normal)}});
   return {
       {"camera",
-       {{"position", v3(s.camera.position)},
+       {{"name", s.camera.name},
+        {"position", v3(s.camera.position)},
         {"look_at", v3(s.camera.look_at)},
         {"up", v3(s.camera.up)},
         {"vertical_fov_deg", s.camera.vertical_fov_deg}}},

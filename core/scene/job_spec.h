@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/status/statusor.h"
+#include "core/scene/scene.h"
 #include "core/util/math.h"
 #include "radiosity/v1/job_spec.pb.h"
 
@@ -31,6 +32,7 @@ struct BakeSettings {
 };
 
 struct CameraSettings {
+  std::string name;  // the scene camera used as the base ("" for none)
   dvec3 position{0.0}, look_at{0.0}, up{0.0, 1.0, 0.0};
   double vertical_fov_deg = 39.3077;
 };
@@ -64,9 +66,11 @@ absl::StatusOr<radiosity::v1::JobSpec> ParseJobSpecJson(const std::string& json,
                                                         const std::string& source);
 absl::StatusOr<radiosity::v1::JobSpec> ReadJobSpecFile(const std::string& path);
 
-// Applies defaults (some relative to the scene's bounds) and validates every field.
+// Applies defaults (some relative to the scene's bounds, the camera from the scene's cameras:
+// the one camera.name names, else the first) and validates every field.
 absl::StatusOr<JobSettings> ResolveJobSpec(const radiosity::v1::JobSpec& spec,
-                                           const Aabb& scene_bounds);
+                                           const Aabb& scene_bounds,
+                                           const std::vector<SceneCamera>& scene_cameras = {});
 
 // The spec of an image stage that renders a finished bake: the bake's settings (report.json
 // `settings`) with the user spec's camera, image, trace and seed fields laid over them,

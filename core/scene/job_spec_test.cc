@@ -12,6 +12,10 @@ Aabb UnitBox(float size) {
   return b;
 }
 
+radiosity::v1::JobSpec JobSpecOf(const std::string& json) {
+  return *ParseJobSpecJson(json, "spec");
+}
+
 absl::StatusOr<JobSettings> Resolve(const std::string& json, float size = 1) {
   auto spec = ParseJobSpecJson(json, "spec.json");
   if (!spec.ok()) return spec.status();
@@ -103,6 +107,69 @@ TEST(JobSpec, SettingsRoundTripThroughTheReport) {
   // The report's settings are themselves a valid spec.
   auto again = ParseJobSpecJson(j.dump(), "report");
   ASSERT_TRUE(again.ok()) << again.status();
+}
+
+// The scene's cameras: the first by default, another by camera.name; the spec's own fields
+// override the chosen camera's field by field; a name the scene lacks lists those it has.
+TEST(JobSpec, CameraComesFromTheSceneByNameAndTheSpecOverridesIt) {
+  std::vector<SceneCamera> cams(2);
+  cams[0].name = "front";
+  cams[0].position = dvec3(0.5, 0.5, -3);
+  cams[0].forward = dvec3(0, 0, 1);
+  cams[0].vertical_fov_deg = 30;
+  cams[1].name = "top";
+  cams[1].position = dvec3(0.5, 4, 0.5);
+  cams[1].forward = dvec3(0, -1, 0);
+  cams[1].up = dvec3(0, 0, 1);
+  cams[1].vertical_fov_deg = 60;
+  auto resolve = [&](const std::string& json) {
+    auto spec = ParseJobSpecJson(json, "spec.json");
+    EXPECT_TRUE(spec.ok()) << spec.status();
+    return ResolveJobSpec(*spec, UnitBox(1), cams);
+  };
+  auto first = resolve("{}");
+  ASSERT_TRUE(first.ok()) << first.status();
+  EXPECT_EQ(first->camera.name, "front");
+  EXPECT_EQ(first->camera.position, dvec3(0.5, 0.5, -3));
+  EXPECT_EQ(first->camera.look_at, dvec3(0.5, 0.5, 0.5));  // along the view, as far as the centre
+  EXPECT_EQ(first->camera.vertical_fov_deg, 30);
+  auto top = resolve(R"({"camera": {"name": "top", "vertical_fov_deg": 45}})");
+  ASSERT_TRUE(top.ok()) << top.status();
+  EXPECT_EQ(top->camera.position, dvec3(0.5, 4, 0.5));
+  EXPECT_EQ(top->camera.up, dvec3(0, 0, 1));
+  EXPECT_EQ(top->camera.vertical_fov_deg, 45);
+  auto moved = resolve(R"({"camera": {"position": [0.5, 0.5, -9]}})");
+  ASSERT_TRUE(moved.ok());
+  EXPECT_EQ(moved->camera.position, dvec3(0.5, 0.5, -9));
+  EXPECT_EQ(moved->camera.vertical_fov_deg, 30);  // the rest still the file's camera
+  auto unknown = resolve(R"({"camera": {"name": "side"}})");
+  EXPECT_EQ(unknown.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(unknown.status().message().find(
+                R"(camera.name: the scene has no camera "side" (it has "front", "top"))"),
+            std::string::npos)
+      << unknown.status();
+  // Without scene cameras: the default view, and a name is an error.
+  auto spec = ParseJobSpecJson(R"({"camera": {"name": "front"}})", "spec.json");
+  EXPECT_NE(ResolveJobSpec(*spec, UnitBox(1)).status().message().find("(it has none)"),
+            std::string::npos);
+  EXPECT_EQ(ResolveJobSpec(JobSpecOf("{}"), UnitBox(1))->camera.name, "");
+  // The image stage of a bake keeps the bake's resolved camera, also when it is named again;
+  // another name drops it (resolved from the baked scene's cameras).
+  const nlohmann::json baked = SettingsToJson(*top);
+  const radiosity::v1::JobSpec name_top = JobSpecOf(R"({"camera": {"name": "top"}})"),
+                               name_front = JobSpecOf(R"({"camera": {"name": "front"}})");
+  auto same = TraceSpecFromBake(baked, &name_top, "b");
+  ASSERT_TRUE(same.ok()) << same.status();
+  EXPECT_EQ(same->camera().name(), "");
+  EXPECT_EQ(same->camera().position_size(), 3);
+  auto other = TraceSpecFromBake(baked, &name_front, "b");
+  ASSERT_TRUE(other.ok()) << other.status();
+  EXPECT_EQ(other->camera().name(), "front");
+  EXPECT_EQ(other->camera().position_size(), 0);
+  auto plain = TraceSpecFromBake(baked, nullptr, "b");
+  ASSERT_TRUE(plain.ok());
+  EXPECT_EQ(plain->camera().name(), "");
+  EXPECT_EQ(plain->camera().vertical_fov_deg(), 45);
 }
 
 }  // namespace

@@ -41,6 +41,16 @@ struct Material {
   bool Emissive() const { return ke.r > 0 || ke.g > 0 || ke.b > 0; }
 };
 
+// A camera of the scene file (glTF perspective camera nodes): where the file is meant to be
+// seen from. A job spec's `camera.name` picks one; by default a scene's first camera is used.
+struct SceneCamera {
+  std::string name;  // glTF camera name, else its node's, else "cameras[i]"
+  dvec3 position{0.0};
+  dvec3 forward{0.0, 0.0, -1.0};  // unit: the view direction
+  dvec3 up{0.0, 1.0, 0.0};        // unit, perpendicular to forward
+  double vertical_fov_deg = 39.3077;
+};
+
 struct Scene {
   std::string source_path;
   // 3 entries per triangle, corners in counter-clockwise order seen from the front face.
@@ -56,6 +66,7 @@ struct Scene {
   // page files (absolute paths); empty for other scenes.
   std::vector<uint32_t> lightmap_page;
   std::vector<std::string> lightmap_files;
+  std::vector<SceneCamera> cameras;  // in node order (depth first from the scene's roots)
   std::vector<std::string> warnings;
   int64_t degenerate_dropped = 0;
 

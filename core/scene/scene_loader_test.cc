@@ -322,6 +322,54 @@ TEST_F(SceneLoader, GltfTextureTransformMatchesTheExtensionsExamples) {
       << tc1->warnings[0];
 }
 
+// glTF cameras: a node's origin is the eye, its -Z the view, +Y up (glTF's convention); the
+// node's transform (with its parents') places it; yfov is radians.
+TEST_F(SceneLoader, GltfCamerasComeFromTheirNodes) {
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint16_t idx[3] = {0, 1, 2};
+  std::string doc = Gltf(pos, idx);
+  auto put = [&](const std::string& from, const std::string& to) {
+    ASSERT_NE(doc.find(from), std::string::npos) << from;
+    doc.replace(doc.find(from), from.size(), to);
+  };
+  put(R"("scenes": [{"nodes": [0]}],)", R"("scenes": [{"nodes": [0, 1, 2, 4]}],
+      "cameras": [{"name": "front", "type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.1}},
+                  {"type": "perspective", "perspective": {"yfov": 1.0, "znear": 0.1}},
+                  {"type": "orthographic", "orthographic": {"xmag": 1, "ymag": 1, "znear": 0, "zfar": 1}}],)");
+  // Node 1: camera 0 at (0, 1, 5), looking down -z. Node 2 (named "rig", translated by x = 10)
+  // holds node 3: camera 1 turned 90 degrees about +y (so it looks along -x). Node 4: ortho.
+  put(R"("nodes": [{"mesh": 0 }],)",
+      R"("nodes": [{"mesh": 0 }, {"camera": 0, "translation": [0, 1, 5]},
+      {"name": "rig", "translation": [10, 0, 0], "children": [3]},
+      {"name": "side", "camera": 1, "rotation": [0, 0.70710678118654752, 0, 0.70710678118654752]},
+      {"camera": 2}],)");
+  auto s = LoadScene(Write("cameras.gltf", doc));
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_EQ(s->cameras.size(), 2u);
+  const SceneCamera& a = s->cameras[0];
+  EXPECT_EQ(a.name, "front");
+  EXPECT_EQ(a.position, dvec3(0, 1, 5));
+  EXPECT_NEAR(glm::distance(a.forward, dvec3(0, 0, -1)), 0, 1e-12);
+  EXPECT_NEAR(glm::distance(a.up, dvec3(0, 1, 0)), 0, 1e-12);
+  EXPECT_NEAR(a.vertical_fov_deg, 0.5 * 180 / kPi, 1e-9);
+  const SceneCamera& b = s->cameras[1];
+  EXPECT_EQ(b.name, "side");  // no camera name: the node's
+  EXPECT_NEAR(glm::distance(b.position, dvec3(10, 0, 0)), 0, 1e-12);
+  EXPECT_NEAR(glm::distance(b.forward, dvec3(-1, 0, 0)), 0, 1e-12);
+  EXPECT_NEAR(b.vertical_fov_deg, 180 / kPi, 1e-9);
+  ASSERT_EQ(s->warnings.size(), 1u);
+  EXPECT_NE(s->warnings[0].find("cameras[2] is orthographic"), std::string::npos) << s->warnings[0];
+  // A yfov outside (0, pi) and a missing camera are errors naming the element.
+  std::string bad = doc;
+  bad.replace(bad.find(R"("yfov": 1.0)"), 11, R"("yfov": 4.0)");
+  ExpectError(Write("badfov.gltf", bad), absl::StatusCode::kInvalidArgument,
+              {"cameras[1].perspective.yfov = 4: must be in (0, pi)"});
+  std::string missing = doc;
+  missing.replace(missing.find(R"({"camera": 2})"), 13, R"({"camera": 7})");
+  ExpectError(Write("nocam.gltf", missing), absl::StatusCode::kInvalidArgument,
+              {"nodes[4].camera 7 does not exist"});
+}
+
 // metallicRoughnessTexture is data: the same 8-bit image read as colour is sRGB-decoded, read
 // as metallic-roughness it is not. KHR_materials_specular scales the dielectric F0.
 TEST_F(SceneLoader, GltfMetallicRoughnessTextureAndSpecular) {
