@@ -15,7 +15,7 @@ add_dependencies(rad_util rad_build_info)
 target_compile_definitions(rad_util PUBLIC RAD_VERSION="${PROJECT_VERSION}")
 
 rad_library(rad_scene
-  SOURCES scene/scene.cc scene/scene_loader.cc scene/obj_loader.cc scene/gltf_loader.cc scene/gltf_texture_transform.cc scene/gltf_camera.cc
+  SOURCES scene/scene.cc scene/scene_loader.cc scene/obj_loader.cc scene/gltf_loader.cc scene/gltf_texture_transform.cc scene/gltf_camera.cc scene/default_view.cc
           scene/texture_decode.cc scene/scene_files.cc scene/image_io.cc
           scene/job_spec.cc
   DEPS rad_util rad_proto nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO
@@ -38,7 +38,7 @@ set_source_files_properties(trace/octree_avx2.cc PROPERTIES COMPILE_OPTIONS "-O3
 # Unit tests next to the code (no GL): also built with ASan/UBSan by `make test`.
 rad_gtest(core_tests LABELS core
   SOURCES util/check_test.cc util/sysinfo_test.cc
-          scene/job_spec_test.cc scene/scene_loader_test.cc scene/texture_decode_test.cc
+          scene/job_spec_test.cc scene/scene_loader_test.cc scene/texture_decode_test.cc scene/default_view_test.cc
           bake/atlas_test.cc bake/baked_scene_test.cc bake/hemicube_test.cc bake/lightmap_test.cc bake/transport_test.cc
           bake/radiosity_solver_test.cc
           trace/brdf_test.cc

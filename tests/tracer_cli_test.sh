@@ -63,6 +63,19 @@ expect 0 "100% of the image is background" -- "$tracer" render --baked "$tmp/dba
 # rad render says it too (from the job's report.json).
 printf '{"image": {"width": 16, "height": 16, "samples_per_pixel": 1}, "bake": {"texel_size": 40, "hemicube_resolution": 16, "max_passes": 2}, "camera": {"position": [278, 273, 1500], "look_at": [278, 273, 0]}}' > "$tmp/rbehind.json"
 expect 0 "rad render: warning: .*shows back faces" -- "$1/rad" render "$src/scenes/cornell_box/cornell_box.obj" --spec "$tmp/rbehind.json" --out "$tmp/rr" --quiet
+# Without cameras: the default view looks through the opening, also for the box mirrored in z
+# (open towards +z, as Morgan McGuire's CornellBox-Original.obj), which a fixed view from -z
+# would see from behind.
+mkdir -p "$tmp/mirror"
+cp "$src/scenes/cornell_box/cornell_box.mtl" "$tmp/mirror/"
+awk '$1 == "v" { print "v", $2, $3, -$4; next }
+     $1 == "f" { printf "f"; for (i = NF; i > 1; --i) printf " %s", $i; print ""; next }
+     { print }' "$src/scenes/cornell_box/cornell_box.obj" >"$tmp/mirror/box.obj"
+"$baker" bake "$tmp/mirror/box.obj" --spec "$tmp/d.json" --out "$tmp/mb" >/dev/null 2>&1 || { echo "FAIL: mirrored bake"; fail=1; }
+expect 0 "rendered" -- "$tracer" render --baked "$tmp/mb" --out "$tmp/mr"
+read -r bg bf nw < <(view "$tmp/mr/report.json")
+check "the mirrored box's default view sees its inside (background $bg, back faces $bf)" \
+  python3 -c "import sys; sys.exit(not ($bg < 0.9 and $bf < 0.01 and $nw == 0))"
 # The file's own cameras (glTF): the box as glTF (the bake's scene.gltf) with two cameras,
 # "front" (the official Cornell camera: z = -800 looking +z) and "behind" (z = 1500 looking -z).
 cp -r "$tmp/dbake" "$tmp/camscene"

@@ -17,7 +17,7 @@ absl::StatusOr<PreparedBake> LoadBakeInputs(const std::string& scene_path,
   if (!scene.ok()) return scene.status();
   out.scene = *std::move(scene);
   out.load_seconds = SecondsSince(t0);
-  auto settings = ResolveJobSpec(spec, out.scene.bounds, out.scene.cameras);
+  auto settings = ResolveJobSpec(spec, out.scene.bounds, out.scene.cameras, &out.scene);
   if (!settings.ok()) return settings.status();
   out.settings = *std::move(settings);
   return out;

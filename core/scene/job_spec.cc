@@ -7,6 +7,7 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "absl/strings/str_cat.h"
+#include "core/scene/default_view.h"
 
 namespace rad {
 namespace {
@@ -67,7 +68,8 @@ absl::StatusOr<JobSpec> ReadJobSpecFile(const std::string& path) {
 }
 
 absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& bounds,
-                                           const std::vector<SceneCamera>& cameras) {
+                                           const std::vector<SceneCamera>& cameras,
+                                           const Scene* scene) {
   JobSettings s;
   const double diag = bounds.Diagonal();
   // Bake.
@@ -121,8 +123,8 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
   }
   if (b.has_extrapolate()) bk.extrapolate = b.extrapolate();
 
-  // Camera: the scene's (named, else its first), else one that looks at the box centre from
-  // -z far enough to see it all; the spec's fields override either field by field.
+  // Camera: the scene's (named, else its first), else the default view (default_view.h) far
+  // enough to see the whole box; the spec's fields override either field by field.
   const auto& c = spec.camera();
   CameraSettings& cam = s.camera;
   const dvec3 centre(bounds.Empty() ? vec3(0.0f) : bounds.Center());
@@ -148,8 +150,11 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
   if (!(cam.vertical_fov_deg > 0 && cam.vertical_fov_deg < 180))
     return FieldError("camera.vertical_fov_deg", cam.vertical_fov_deg, "must be in (0, 180)");
   const double half_fov = 0.5 * cam.vertical_fov_deg * kPi / 180.0;
-  dvec3 default_pos = centre - dvec3(0, 0, (0.5 * diag) / std::tan(half_fov) + 0.5 * diag);
-  dvec3 default_look = centre, default_up(0, 1, 0);
+  const DefaultView view = scene != nullptr ? ChooseDefaultView(*scene) : DefaultView();
+  const double distance = (0.5 * diag) / std::tan(half_fov) + 0.5 * diag;
+  dvec3 default_pos = view.inside ? centre : centre - view.direction * distance;
+  dvec3 default_look = view.inside ? centre + view.direction * std::max(diag, 1e-6) : centre;
+  dvec3 default_up = view.up;
   if (base != nullptr) {
     // Looked-at point: along the view, as far as the box centre is (only its direction counts).
     default_pos = base->position;

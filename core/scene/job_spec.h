@@ -67,10 +67,12 @@ absl::StatusOr<radiosity::v1::JobSpec> ParseJobSpecJson(const std::string& json,
 absl::StatusOr<radiosity::v1::JobSpec> ReadJobSpecFile(const std::string& path);
 
 // Applies defaults (some relative to the scene's bounds, the camera from the scene's cameras:
-// the one camera.name names, else the first) and validates every field.
+// the one camera.name names, else the first; without cameras the default view of `scene`,
+// default_view.h, or from -z when it is null) and validates every field.
 absl::StatusOr<JobSettings> ResolveJobSpec(const radiosity::v1::JobSpec& spec,
                                            const Aabb& scene_bounds,
-                                           const std::vector<SceneCamera>& scene_cameras = {});
+                                           const std::vector<SceneCamera>& scene_cameras = {},
+                                           const Scene* scene = nullptr);
 
 // The spec of an image stage that renders a finished bake: the bake's settings (report.json
 // `settings`) with the user spec's camera, image, trace and seed fields laid over them,

@@ -72,7 +72,7 @@ absl::StatusOr<LoadedBake> LoadBake(const std::string& baked_dir, const std::str
         absl::StrCat((dir / "scene.gltf").string(), ": names no lightmaps (not a rad-baker bake)"));
   auto lightmap = ReadLightmapExr(scene->lightmap_files);
   if (!lightmap.ok()) return lightmap.status();
-  auto settings = ResolveJobSpec(*spec, scene->bounds, scene->cameras);
+  auto settings = ResolveJobSpec(*spec, scene->bounds, scene->cameras, &*scene);
   if (!settings.ok()) return settings.status();
   OctreeOptions oo;
   oo.max_depth = settings->trace.octree_max_depth;
