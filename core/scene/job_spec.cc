@@ -150,7 +150,8 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
   if (!(cam.vertical_fov_deg > 0 && cam.vertical_fov_deg < 180))
     return FieldError("camera.vertical_fov_deg", cam.vertical_fov_deg, "must be in (0, 180)");
   const double half_fov = 0.5 * cam.vertical_fov_deg * kPi / 180.0;
-  const DefaultView view = scene != nullptr ? ChooseDefaultView(*scene) : DefaultView();
+  const DefaultView view =
+      base == nullptr && scene != nullptr ? ChooseDefaultView(*scene) : DefaultView();
   const double distance = (0.5 * diag) / std::tan(half_fov) + 0.5 * diag;
   dvec3 default_pos = view.inside ? centre : centre - view.direction * distance;
   dvec3 default_look = view.inside ? centre + view.direction * std::max(diag, 1e-6) : centre;
