@@ -19,6 +19,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
 #include "core/scene/gltf_camera.h"
+#include "core/scene/gltf_notices.h"
 #include "core/scene/gltf_texture_transform.h"
 #include "core/scene/loader_internal.h"
 
@@ -174,6 +175,7 @@ class GltfReader {
     if (auto st = ReadModel(); !st.ok()) return st;
     if (auto st = CheckImages(); !st.ok()) return st;
     if (auto st = ReadMaterials(); !st.ok()) return st;
+    WarnUnsupported(model_, path_, &scene_->warnings);
     default_material_ = static_cast<uint32_t>(scene_->materials.size());
     std::vector<int> roots;
     if (model_.defaultScene >= 0 && model_.defaultScene < static_cast<int>(model_.scenes.size())) {

@@ -370,6 +370,39 @@ TEST_F(SceneLoader, GltfCamerasComeFromTheirNodes) {
               {"nodes[4].camera 7 does not exist"});
 }
 
+// What a file asks for that is not done yet is said, naming it (a scene lit only by a glTF
+// point light bakes black: the warning says why).
+TEST_F(SceneLoader, GltfLightsAlphaAndDoubleSidedAreWarnedAbout) {
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint16_t idx[3] = {0, 1, 2};
+  std::string doc = Gltf(pos, idx);
+  auto put = [&](const std::string& from, const std::string& to) {
+    ASSERT_NE(doc.find(from), std::string::npos) << from;
+    doc.replace(doc.find(from), from.size(), to);
+  };
+  put(R"("extensionsUsed": ["KHR_materials_emissive_strength"],)",
+      R"("extensionsUsed": ["KHR_materials_emissive_strength", "KHR_lights_punctual"],
+      "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 100},
+          {"type": "spot", "spot": {}}, {"type": "point"}]}},)");
+  put(R"("emissiveFactor": [1, 0.5, 0],)",
+      R"("name": "leaves", "alphaMode": "MASK", "doubleSided": true, "emissiveFactor": [1, 0.5, 0],)");
+  auto s = LoadScene(Write("unsupported.gltf", doc));
+  ASSERT_TRUE(s.ok()) << s.status();
+  std::string all;
+  for (const std::string& w : s->warnings) all += w + "\n";
+  EXPECT_NE(all.find("KHR_lights_punctual.lights (2 point, 1 spot) are not supported yet and were "
+                     "ignored"),
+            std::string::npos)
+      << all;
+  EXPECT_NE(all.find("alphaMode is not supported yet, drawn opaque: leaves (MASK)"),
+            std::string::npos)
+      << all;
+  EXPECT_NE(all.find("doubleSided is not supported yet"), std::string::npos) << all;
+  auto plain = LoadScene(Write("plain_warn.gltf", Gltf(pos, idx)));
+  ASSERT_TRUE(plain.ok());
+  EXPECT_TRUE(plain->warnings.empty());
+}
+
 // metallicRoughnessTexture is data: the same 8-bit image read as colour is sRGB-decoded, read
 // as metallic-roughness it is not. KHR_materials_specular scales the dielectric F0.
 TEST_F(SceneLoader, GltfMetallicRoughnessTextureAndSpecular) {
