@@ -222,6 +222,10 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
       mat.kd_texture = static_cast<int>(scene->textures.size());
       scene->textures.push_back(*std::move(tex));
     }
+    if (!m.alpha_texname.empty() || m.dissolve < 1.0f)
+      scene->warnings.push_back(absl::StrCat(
+          path, ": material '", m.name, "': ", m.alpha_texname.empty() ? "d < 1" : "map_d",
+          " (transparency, alpha masks) is not supported yet, drawn opaque"));
     scene->materials.push_back(mat);
   }
   const uint32_t default_material = static_cast<uint32_t>(scene->materials.size());

@@ -171,6 +171,21 @@ TEST_F(SceneLoader, ResourceLimits) {
   ExpectError(path, absl::StatusCode::kResourceExhausted, {"triangles"}, tris);
 }
 
+TEST_F(SceneLoader, ObjTransparencyIsWarnedAbout) {
+  Write("alpha.mtl",
+        "newmtl leaf\nKd 0.2 0.6 0.2\nmap_d leaf_mask.png\nnewmtl glass\nKd 1 1 1\nd 0.3\n");
+  auto s = LoadScene(Write("alpha.obj",
+                           "mtllib alpha.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"
+                           "usemtl leaf\nf 1 2 3\nusemtl glass\nf 1 3 2\n"));
+  ASSERT_TRUE(s.ok()) << s.status();
+  ASSERT_EQ(s->warnings.size(), 2u);
+  EXPECT_NE(s->warnings[0].find("material 'leaf': map_d (transparency, alpha masks) is not "
+                                "supported yet, drawn opaque"),
+            std::string::npos)
+      << s->warnings[0];
+  EXPECT_NE(s->warnings[1].find("material 'glass': d < 1"), std::string::npos) << s->warnings[1];
+}
+
 TEST_F(SceneLoader, TexturesAreDecodedFromSrgb) {
   WriteGreyPng("grey.png", 4);
   Write("grey.mtl", "newmtl g\nKd 1 1 1\nmap_Kd grey.png\n");
