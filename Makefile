@@ -11,7 +11,9 @@ JOBS ?= $(shell nproc)
 
 # Debian packages the build and tests need (installed with --no-install-recommends); python3,
 # openssl, curl and procps are for the test scripts (JSON checks, test certificates, /metrics,
-# pgrep). Checked from a bare Debian 12 root (debootstrap --variant=minbase) plus make and git.
+# pgrep); llvm-14 for llvm-symbolizer (the sanitizers' stacks, which fuzz/lsan.supp matches
+# by function name). Checked from a bare Debian 12 root (debootstrap --variant=minbase) plus
+# make and git.
 DEPS := cmake ninja-build g++ pkg-config git \
   libgrpc++-dev protobuf-compiler-grpc libssl-dev libsqlite3-dev libprotobuf-dev protobuf-compiler libabsl-dev \
   libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
@@ -19,7 +21,7 @@ DEPS := cmake ninja-build g++ pkg-config git \
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri \
   libgtest-dev libgmock-dev libembree-dev libtbb-dev \
   libcpp-httplib-dev nodejs chromium zlib1g-dev clang libclang-rt-14-dev \
-  python3 openssl curl procps
+  python3 openssl curl procps llvm-14
 
 # rad-bench's plot labels use DejaVu Sans.
 BENCH_DEPS := fonts-dejavu-core

@@ -12,6 +12,10 @@ build="$1"
 seconds="$2"
 shift 2
 src="$(cd "$(dirname "$0")" && pwd)"
+# The leak suppressions (lsan.supp) name functions: stacks must be symbolized.
+symbolizer=$(command -v llvm-symbolizer || command -v llvm-symbolizer-14 || ls /usr/lib/llvm-14/bin/llvm-symbolizer 2>/dev/null)
+[ -n "$symbolizer" ] || { echo "FAIL: fuzz: no llvm-symbolizer (make deps installs llvm-14); lsan.supp needs symbolized stacks"; exit 1; }
+export ASAN_SYMBOLIZER_PATH="$symbolizer"
 mkdir -p "$build/artifacts"
 fail=0
 for t in "$@"; do
