@@ -1,9 +1,8 @@
 // glTF 2.0 (.gltf with external or embedded buffers, .glb) through tinygltf: materials
 // (metallic-roughness, KHR_materials_ior/specular/emissive_strength, KHR_texture_transform on
-// the base colour), the node hierarchy
-// with its transforms, perspective cameras (gltf_camera.h), triangle primitives, TEXCOORD_1
-// lightmap UVs and the lightmap pages of rad-baker's own output. Every element is validated; errors
-// name it
+// the base colour), the node hierarchy with its transforms, perspective cameras
+// (gltf_camera.h), triangle primitives, TEXCOORD_1 lightmap UVs and the lightmap pages of
+// rad-baker's own output. Every element is validated; errors name it
 // ("meshes[2].primitives[0].indices[7]").
 #include <array>
 #include <cmath>
@@ -385,9 +384,9 @@ absl::Status GltfReader::ReadMaterials() {
     m.kd_texture = *tex;
     // The scene has one uv set: the base colour's transform (else the metallic-roughness
     // texture's) moves TEXCOORD_0 for every texture of the material (said when they differ).
-    const std::string base =
-        absl::StrCat("materials[", i, "].pbrMetallicRoughness.baseColorTexture");
-    auto xf = ReadTextureTransform(pbr.baseColorTexture.extensions, base);
+    auto xf = ReadTextureTransform(
+        pbr.baseColorTexture.extensions,
+        absl::StrCat("materials[", i, "].pbrMetallicRoughness.baseColorTexture"));
     auto mr_xf = ReadTextureTransform(
         pbr.metallicRoughnessTexture.extensions,
         absl::StrCat("materials[", i, "].pbrMetallicRoughness.metallicRoughnessTexture"));
@@ -519,7 +518,8 @@ absl::Status GltfReader::ReadPrimitive(const tinygltf::Primitive& prim, const st
     page = prim.extras.Get("lightmap_page").GetNumberAsInt();
   any_page_ |= page >= 0;
   all_pages_ &= page >= 0;
-  const UvTransform* xf = mid >= 0 && !uv_transform_[mid].identity ? &uv_transform_[mid] : nullptr;
+  const UvTransform* xf =
+      mid >= 0 && !uv_transform_[mid].Identity() ? &uv_transform_[mid] : nullptr;
   const glm::dmat3 normal_m = glm::transpose(glm::inverse(glm::dmat3(world)));
   const bool flip = glm::determinant(glm::dmat3(world)) < 0;
   for (auto tri : tris) {

@@ -71,7 +71,6 @@ absl::StatusOr<UvTransform> ReadTextureTransform(const tinygltf::ExtensionMap& e
   const glm::dmat3 rotate(c, -s, 0, s, c, 0, 0, 0, 1);
   const glm::dmat3 scaling(scale.x, 0, 0, 0, scale.y, 0, 0, 0, 1);
   t.m = translate * rotate * scaling;
-  t.identity = t.m == glm::dmat3(1.0);
   return t;
 }
 

@@ -14,9 +14,10 @@
 namespace rad::scene_internal {
 
 struct UvTransform {
-  glm::dmat3 m{1.0};     // column-major, acting on (u, v, 1)
-  bool identity = true;  // no extension (or one that changes nothing)
-  int tex_coord = -1;    // the extension's texCoord override, -1 when absent
+  glm::dmat3 m{1.0};   // column-major, acting on (u, v, 1)
+  int tex_coord = -1;  // the extension's texCoord override, -1 when absent
+  // No extension, or one that changes nothing.
+  bool Identity() const { return m == glm::dmat3(1.0); }
   vec2 Apply(const vec2& uv) const {
     const glm::dvec3 r = m * glm::dvec3(uv.x, uv.y, 1.0);
     return vec2(static_cast<float>(r.x), static_cast<float>(r.y));

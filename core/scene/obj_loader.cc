@@ -230,6 +230,11 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
   }
   const uint32_t default_material = static_cast<uint32_t>(scene->materials.size());
   bool used_default = false;
+  // The prescan checked the f lines as written; `bad` checks them as tinyobjloader read them
+  // (it parses malformed ones, such as "4/", its own way): index i of n values, per a vertex.
+  const auto bad = [](int i, size_t n, size_t per) {
+    return i >= 0 && static_cast<size_t>(i) * per + per > n;
+  };
   for (const tinyobj::shape_t& shape : shapes) {
     const auto& mesh = shape.mesh;
     for (size_t f = 0; f < mesh.num_face_vertices.size(); ++f) {
@@ -239,11 +244,6 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
       bool has_normals = true;
       for (int k = 0; k < 3; ++k) {
         const tinyobj::index_t idx = mesh.indices[3 * f + k];
-        // The prescan checked the f lines as written; this checks them as tinyobjloader read
-        // them (it parses malformed ones, such as "4/", its own way).
-        const auto bad = [](int i, size_t n, size_t per) {
-          return i >= 0 && static_cast<size_t>(i) * per + per > n;
-        };
         if (idx.vertex_index < 0 || bad(idx.vertex_index, attrib.vertices.size(), 3) ||
             bad(idx.normal_index, attrib.normals.size(), 3) ||
             bad(idx.texcoord_index, attrib.texcoords.size(), 2))

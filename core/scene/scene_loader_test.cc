@@ -236,6 +236,13 @@ std::string Gltf(const float pos[9], const uint16_t idx[3], const std::string& e
                   {"bufferView": 1, "componentType": 5123, "count": 3, "type": "SCALAR"}]})";
 }
 
+// Replaces the first `from` in *doc (which must hold it) by `to`.
+void Edit(std::string* doc, const std::string& from, const std::string& to) {
+  const size_t at = doc->find(from);
+  ASSERT_NE(at, std::string::npos) << from;
+  doc->replace(at, from.size(), to);
+}
+
 TEST_F(SceneLoader, GltfTransformsMaterialsAndEmissiveStrength) {
   const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const uint16_t idx[3] = {0, 1, 2};
@@ -343,18 +350,14 @@ TEST_F(SceneLoader, GltfCamerasComeFromTheirNodes) {
   const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const uint16_t idx[3] = {0, 1, 2};
   std::string doc = Gltf(pos, idx);
-  auto put = [&](const std::string& from, const std::string& to) {
-    ASSERT_NE(doc.find(from), std::string::npos) << from;
-    doc.replace(doc.find(from), from.size(), to);
-  };
-  put(R"("scenes": [{"nodes": [0]}],)", R"("scenes": [{"nodes": [0, 1, 2, 4]}],
+  Edit(&doc, R"("scenes": [{"nodes": [0]}],)", R"("scenes": [{"nodes": [0, 1, 2, 4]}],
       "cameras": [{"name": "front", "type": "perspective", "perspective": {"yfov": 0.5, "znear": 0.1}},
                   {"type": "perspective", "perspective": {"yfov": 1.0, "znear": 0.1}},
                   {"type": "orthographic", "orthographic": {"xmag": 1, "ymag": 1, "znear": 0, "zfar": 1}}],)");
   // Node 1: camera 0 at (0, 1, 5), looking down -z. Node 2 (named "rig", translated by x = 10)
   // holds node 3: camera 1 turned 90 degrees about +y (so it looks along -x). Node 4: ortho.
-  put(R"("nodes": [{"mesh": 0 }],)",
-      R"("nodes": [{"mesh": 0 }, {"camera": 0, "translation": [0, 1, 5]},
+  Edit(&doc, R"("nodes": [{"mesh": 0 }],)",
+       R"("nodes": [{"mesh": 0 }, {"camera": 0, "translation": [0, 1, 5]},
       {"name": "rig", "translation": [10, 0, 0], "children": [3]},
       {"name": "side", "camera": 1, "rotation": [0, 0.70710678118654752, 0, 0.70710678118654752]},
       {"camera": 2}],)");
@@ -391,15 +394,12 @@ TEST_F(SceneLoader, GltfLightsAlphaAndDoubleSidedAreWarnedAbout) {
   const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const uint16_t idx[3] = {0, 1, 2};
   std::string doc = Gltf(pos, idx);
-  auto put = [&](const std::string& from, const std::string& to) {
-    ASSERT_NE(doc.find(from), std::string::npos) << from;
-    doc.replace(doc.find(from), from.size(), to);
-  };
-  put(R"("extensionsUsed": ["KHR_materials_emissive_strength"],)",
-      R"("extensionsUsed": ["KHR_materials_emissive_strength", "KHR_lights_punctual"],
+  Edit(&doc, R"("extensionsUsed": ["KHR_materials_emissive_strength"],)",
+       R"("extensionsUsed": ["KHR_materials_emissive_strength", "KHR_lights_punctual"],
       "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 100},
           {"type": "spot", "spot": {}}, {"type": "point"}]}},)");
-  put(R"("emissiveFactor": [1, 0.5, 0],)",
+  Edit(
+      &doc, R"("emissiveFactor": [1, 0.5, 0],)",
       R"("name": "leaves", "alphaMode": "MASK", "doubleSided": true, "emissiveFactor": [1, 0.5, 0],)");
   auto s = LoadScene(Write("unsupported.gltf", doc));
   ASSERT_TRUE(s.ok()) << s.status();
