@@ -85,6 +85,19 @@ double ClipSquareTriangle(double x, double y, const dvec2& a, const dvec2& b, co
   return 0.5 * std::fabs(area2);
 }
 
+namespace {
+
+// Whether p lies in the triangle abc (edges included), in texel space.
+bool InTriangle(const dvec2& p, const dvec2& a, const dvec2& b, const dvec2& c) {
+  auto side = [](const dvec2& o, const dvec2& u, const dvec2& v) {
+    return (u.x - o.x) * (v.y - o.y) - (u.y - o.y) * (v.x - o.x);
+  };
+  const double d0 = side(a, b, p), d1 = side(b, c, p), d2 = side(c, a, p);
+  return (d0 >= 0 && d1 >= 0 && d2 >= 0) || (d0 <= 0 && d1 <= 0 && d2 <= 0);
+}
+
+}  // namespace
+
 absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options) {
   RAD_CHECK_GT(options.texel_size, 0.0);
   const size_t ntri = scene.TriangleCount();
@@ -241,13 +254,18 @@ absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options
     }
   }
 
-  // 3. Texels: each owned by the triangle covering most of it; sample at that part's centroid.
+  // 3. Texels: each owned by the triangle covering most of it; sample at that part's centroid,
+  // or at the texel's centre where a triangle of the same chart holds the centre (texels on an
+  // edge inside a chart: the bilinear lookup assumes values at texel centres, so a centroid
+  // shifted off the centre shows as a seam along the edge wherever the light has a gradient).
   const size_t page_texels = static_cast<size_t>(atlas.page_width) * atlas.page_height;
   struct Best {
     double area = 0, coverage = 0;
     uint32_t tri = 0, chart = 0;
     dvec2 centroid{0.0};
     int claims = 0;
+    int64_t centre_tri = -1;  // a triangle holding the texel's centre, of chart centre_chart
+    uint32_t centre_chart = 0;
   };
   std::vector<Best> best(page_texels * atlas.page_count);
   for (size_t ci = 0; ci < charts.size(); ++ci) {
@@ -279,6 +297,10 @@ absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options
             bt.chart = static_cast<uint32_t>(ci);
             bt.centroid = cen;
           }
+          if (bt.centre_tri < 0 && InTriangle(dvec2(x + 0.5, y + 0.5), c[0], c[1], c[2])) {
+            bt.centre_tri = tri;
+            bt.centre_chart = static_cast<uint32_t>(ci);
+          }
         }
       }
     }
@@ -288,9 +310,13 @@ absl::StatusOr<Atlas> BuildAtlas(const Scene& scene, const AtlasOptions& options
     for (int y = 0; y < atlas.page_height; ++y) {
       for (int x = 0; x < atlas.page_width; ++x) {
         const size_t idx = page * page_texels + static_cast<size_t>(y) * atlas.page_width + x;
-        const Best& bt = best[idx];
+        Best& bt = best[idx];
         if (bt.area <= 0) continue;
         if (bt.claims > 0) ++atlas.overlapping_texels;
+        if (bt.centre_tri >= 0 && bt.centre_chart == bt.chart) {
+          bt.tri = static_cast<uint32_t>(bt.centre_tri);
+          bt.centroid = dvec2(x + 0.5, y + 0.5);
+        }
         // Barycentrics of the centroid in the owning triangle's texel-space corners.
         const ChartBuild& ch = charts[bt.chart];
         const size_t k =
