@@ -60,6 +60,17 @@ absl::StatusOr<pb::Job> RadClient::Submit(const std::string& scene_path, const p
                                           int priority) {
   auto files = SceneFiles(scene_path);
   if (!files.ok()) return files.status();
+  // The sky's map travels with the scene (named relative to the scene's directory).
+  if (const std::string& map = spec.environment().map(); !map.empty()) {
+    if (auto st = ValidateSceneFileName(map, "environment.map"); !st.ok()) return st;
+    const std::string path = (std::filesystem::path(scene_path).parent_path() / map).string();
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec))
+      return absl::NotFoundError(absl::StrCat("environment.map '", map, "': no such file ", path));
+    bool listed = false;
+    for (const SceneFileRef& f : *files) listed |= f.name == map;
+    if (!listed) files->push_back({map, path});
+  }
   std::vector<std::string> paths;
   for (const SceneFileRef& f : *files) paths.push_back(f.path);
   auto blob_stub = pb::BlobService::NewStub(channel_);

@@ -15,7 +15,7 @@ add_dependencies(rad_util rad_build_info)
 target_compile_definitions(rad_util PUBLIC RAD_VERSION="${PROJECT_VERSION}")
 
 rad_library(rad_scene
-  SOURCES scene/scene.cc scene/scene_loader.cc scene/obj_loader.cc scene/gltf_loader.cc scene/gltf_texture_transform.cc scene/gltf_camera.cc scene/gltf_notices.cc scene/default_view.cc
+  SOURCES scene/scene.cc scene/scene_loader.cc scene/obj_loader.cc scene/gltf_loader.cc scene/gltf_texture_transform.cc scene/gltf_camera.cc scene/gltf_lights.cc scene/light.cc scene/environment.cc scene/gltf_baked.cc scene/gltf_alpha.cc scene/default_view.cc
           scene/texture_decode.cc scene/scene_files.cc scene/image_io.cc
           scene/job_spec.cc
   DEPS rad_util rad_proto nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO

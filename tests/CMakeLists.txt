@@ -19,6 +19,9 @@ rad_gtest(gl_bake_test SOURCES gl_bake_test.cc DEPS rad_bake rad_testing LABELS 
 rad_gtest(gl_transport_test SOURCES gl_transport_test.cc DEPS rad_bake rad_testing LABELS gl TIMEOUT 900)
 # Bake + trace end to end against the Cycles glossy reference.
 rad_gtest(gl_trace_test SOURCES gl_trace_test.cc DEPS rad_bake rad_tracer rad_testing LABELS gl TIMEOUT 900)
+rad_gtest(gl_lights_test SOURCES gl_lights_test.cc DEPS rad_testing_scenes LABELS gl TIMEOUT 900)
+rad_gtest(gl_sky_test SOURCES gl_sky_test.cc DEPS rad_testing_scenes LABELS gl TIMEOUT 900)
+rad_gtest(gl_masks_test SOURCES gl_masks_test.cc DEPS rad_testing_scenes LABELS gl TIMEOUT 900)
 
 add_test(NAME rad_baker_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(rad_baker_cli PROPERTIES LABELS gl TIMEOUT 300)

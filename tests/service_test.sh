@@ -4,8 +4,9 @@
 # with 1 or 3 workers; a worker killed with SIGKILL mid-bake and the server killed with
 # SIGKILL mid-job and restarted change nothing; cancel; two concurrent jobs; the bake cache;
 # a relight (the same scene with another light colour reuses the bakers' transport rows and
-# equals a local bake of the edited scene); a graceful server restart costs no attempt; bad input rejected at submit while the server keeps
-# serving; tokens; TLS (an unreadable --tls-ca is an error); one server per data directory.
+# equals a local bake of the edited scene); a sky map uploaded with the scene (service ==
+# local); a graceful server restart costs no attempt; bad input (a missing or corrupt sky map
+# too) rejected at submit while the server keeps serving; tokens; TLS (an unreadable --tls-ca is an error); one server per data directory.
 # Usage: service_test.sh BUILD_BIN_DIR SOURCE_DIR
 set -u
 bin="$1"
@@ -186,6 +187,17 @@ check "a cancelled job's watch exits 3" test $? = 3
 expect 1 "already ended" -- "$bin/rad" cancel "$idc" --server "$addr"
 expect 1 "FAILED_PRECONDITION\|only a succeeded job" -- "$bin/rad" fetch "$idc" --server "$addr" --out "$tmp/jc"
 
+# --- A sky map travels with the scene (rad submit uploads it) and lights the box through its
+# opening; the service's lightmap equals a local bake's, bit for bit.
+mkdir -p "$tmp/sky"
+cp "$src/scenes/cornell_box/cornell_box.obj" "$src/scenes/cornell_box/cornell_box.mtl" "$tmp/sky/"
+oiiotool --pattern constant:color=0.5,0.7,1.0 16x8 3 -d float -o "$tmp/sky/sky.exr"
+printf '{"bake": {"texel_size": 40, "hemicube_resolution": 16}, "image": {"width": 32, "height": 32, "samples_per_pixel": 1}, "environment": {"map": "sky.exr", "scale": 2}}' > "$tmp/sky.json"
+"$bin/rad-baker" bake "$tmp/sky/cornell_box.obj" --spec "$tmp/sky.json" --out "$tmp/sky_local" >/dev/null 2>&1
+run_job sky jsky "$tmp/sky/cornell_box.obj" >/dev/null
+check "sky map: uploaded with the scene, service lightmap == local, bit for bit" same_image "$tmp/sky_local/lightmaps/page_000.exr" "$tmp/jsky/lightmaps/page_000.exr"
+check "sky map: named in the report's settings" grep -q '"map": "sky.exr"' "$tmp/jsky/report.json"
+
 # --- Bad input at submit: a clear error, nothing queued, the server keeps serving.
 printf 'newmtl w\nKd 0.5 0.5 0.5\nnewmtl l\nKd 0 0 0\nKe 1 1 1\n' > "$tmp/m.mtl"
 printf 'mtllib m.mtl\nusemtl w\nv 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n' > "$tmp/nan.obj"
@@ -203,6 +215,11 @@ expect 1 "outside the scene's directory" -- "$bin/rad" submit "$tmp/sub/escape.o
 expect 1 "no such file" -- "$bin/rad" submit "$tmp/absent.obj" --server "$addr"
 expect 1 "texel_sise" -- "$bin/rad" submit "$scene" --spec "$tmp/unknown.json" --server "$addr"
 expect 1 "bake.texel_size=-1" -- "$bin/rad" submit "$scene" --spec "$tmp/negative.json" --server "$addr"
+printf '{"environment": {"map": "absent.exr"}}' > "$tmp/nosky.json"
+printf 'not an image' > "$tmp/sky/corrupt.exr"
+printf '{"environment": {"map": "corrupt.exr"}}' > "$tmp/badsky.json"
+expect 1 "environment.map 'absent.exr': no such file" -- "$bin/rad" submit "$tmp/sky/cornell_box.obj" --spec "$tmp/nosky.json" --server "$addr"
+expect 1 "environment.map 'corrupt.exr'" -- "$bin/rad" submit "$tmp/sky/cornell_box.obj" --spec "$tmp/badsky.json" --server "$addr"
 expect 2 "not in range" -- "$bin/rad" submit "$scene" --priority 5000 --server "$addr"
 expect 2 "does not exist" -- "$bin/rad" watch job-999-000000 --server "$addr"
 check "nothing was queued by bad input" test "$("$bin/rad" list --server "$addr" | wc -l)" = "$before"

@@ -20,6 +20,7 @@ absl::StatusOr<PreparedBake> LoadBakeInputs(const std::string& scene_path,
   auto settings = ResolveJobSpec(spec, out.scene.bounds, out.scene.cameras, &out.scene);
   if (!settings.ok()) return settings.status();
   out.settings = *std::move(settings);
+  if (auto st = LoadEnvironment(out.settings.environment, limits, &out.scene); !st.ok()) return st;
   return out;
 }
 

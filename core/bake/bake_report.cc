@@ -85,12 +85,13 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
                          {"octree_chunks_culled", in.renderer.chunks_culled}};
   json skipped = json::array();
   if (solve.stop_reason == "no_emitters")
-    skipped.push_back({{"what", "gather"},
-                       {"reason", "no emitting material in the scene: lightmaps are zero"},
-                       {"count", atlas.texels.size()}});
+    skipped.push_back(
+        {{"what", "gather"},
+         {"reason", "no emitting material and no light in the scene: lightmaps are zero"},
+         {"count", atlas.texels.size()}});
   if (solve.stop_reason == "no_emitter_reachable")
     skipped.push_back({{"what", "passes after 1"},
-                       {"reason", "no texel sees an emitter"},
+                       {"reason", "no texel sees an emitter or a light"},
                        {"count", in.settings->bake.max_passes - 1}});
   int64_t conv = 0, inside = 0;
   for (const PassStats& p : solve.passes) {

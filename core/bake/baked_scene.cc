@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "core/scene/image_io.h"
 
 namespace rad {
 
@@ -29,18 +30,22 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
   for (size_t i = 0; i < scene.textures.size(); ++i) {
     const Texture& t = scene.textures[i];
     const std::string name = absl::StrCat("textures/texture_", i, ".png");
-    std::vector<unsigned char> px(static_cast<size_t>(t.width) * t.height * 3);
-    for (size_t k = 0; k < t.texels.size(); ++k)
+    // RGB, or RGBA where the texture has an alpha channel (masks: linear alpha, as PNG's).
+    const int nc = t.alpha.empty() ? 3 : 4;
+    std::vector<unsigned char> px(static_cast<size_t>(t.width) * t.height * nc);
+    for (size_t k = 0; k < t.texels.size(); ++k) {
       for (int c = 0; c < 3; ++c) {
         const float v = std::clamp(t.texels[k][c], 0.0f, 1.0f);
         const float s = t.linear          ? v  // data (metallic-roughness): no transfer function
                         : v <= 0.0031308f ? 12.92f * v
                                           : 1.055f * std::pow(v, 1 / 2.4f) - 0.055f;
-        px[3 * k + c] = static_cast<unsigned char>(std::lround(s * 255.0f));
+        px[nc * k + c] = static_cast<unsigned char>(std::lround(s * 255.0f));
       }
+      if (nc == 4) px[4 * k + 3] = static_cast<unsigned char>(std::lround(t.alpha[k] * 255.0f));
+    }
     const std::string path = (fs::path(dir) / name).string();
     auto out = OIIO::ImageOutput::create(path);
-    if (!out || !out->open(path, OIIO::ImageSpec(t.width, t.height, 3, OIIO::TypeDesc::UINT8)) ||
+    if (!out || !out->open(path, OIIO::ImageSpec(t.width, t.height, nc, OIIO::TypeDesc::UINT8)) ||
         !out->write_image(OIIO::TypeDesc::UINT8, px.data()) || !out->close())
       return absl::InternalError(absl::StrCat(path, ": cannot write"));
     images.push_back({{"uri", name}});
@@ -49,7 +54,7 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
   for (const Material& m : scene.materials) {
     json jm = {{"name", m.name},
                {"pbrMetallicRoughness",
-                {{"baseColorFactor", {m.kd.r, m.kd.g, m.kd.b, 1.0}},
+                {{"baseColorFactor", {m.kd.r, m.kd.g, m.kd.b, m.alpha_factor}},
                  {"metallicFactor", m.metallic},
                  {"roughnessFactor", m.roughness}}}};
     if (m.kd_texture >= 0)
@@ -74,6 +79,18 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
       if (s > 1) ext["KHR_materials_emissive_strength"] = {{"emissiveStrength", s}};
     }
     if (!ext.empty()) jm["extensions"] = ext;
+    // Alpha masks; an MTL map_d (its own texture, not the base colour's) as an extra. Both
+    // sides are already triangles of their own: said, so a load does not mirror them again.
+    if (m.Masked()) {
+      jm["alphaMode"] = "MASK";
+      jm["alphaCutoff"] = m.alpha_cutoff;
+      if (m.alpha_texture >= 0 && m.alpha_texture != m.kd_texture)
+        jm["extras"]["rad_alpha_texture"] = m.alpha_texture;
+    }
+    if (m.double_sided) {
+      jm["doubleSided"] = true;
+      jm["extras"]["double_sided_copies"] = true;
+    }
     materials.push_back(jm);
   }
   // Group triangles by (page, material).
@@ -144,6 +161,32 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
          {"type", "perspective"},
          {"perspective", {{"yfov", c.vertical_fov_deg * kPi / 180.0}, {"znear", 1e-3}}}});
   }
+  // The punctual lights, each a node whose -Z is the light's direction (KHR_lights_punctual),
+  // so the tracer adds their highlights.
+  json lights = json::array();
+  for (const PunctualLight& l : scene.lights) {
+    const glm::dvec3 back = -l.direction;
+    const glm::dvec3 side = std::fabs(back.y) < 0.9 ? glm::dvec3(0, 1, 0) : glm::dvec3(1, 0, 0);
+    const glm::dvec3 right = glm::normalize(glm::cross(side, back));
+    const glm::dvec3 up = glm::cross(back, right);
+    roots.push_back(nodes.size());
+    nodes.push_back({{"extensions", {{"KHR_lights_punctual", {{"light", lights.size()}}}}},
+                     {"matrix",
+                      {right.x, right.y, right.z, 0, up.x, up.y, up.z, 0, back.x, back.y, back.z, 0,
+                       l.position.x, l.position.y, l.position.z, 1}}});
+    json jl = {{"name", l.name},
+               {"type", l.TypeName()},
+               {"color", {l.color.r, l.color.g, l.color.b}},
+               {"intensity", l.intensity}};
+    if (l.range > 0) jl["range"] = l.range;
+    if (l.type == PunctualLight::Type::kSpot)
+      jl["spot"] = {{"innerConeAngle", l.inner_cone}, {"outerConeAngle", l.outer_cone}};
+    lights.push_back(jl);
+  }
+  if (!lights.empty()) {
+    doc["extensionsUsed"].push_back("KHR_lights_punctual");
+    doc["extensions"] = {{"KHR_lights_punctual", {{"lights", lights}}}};
+  }
   doc["nodes"] = nodes;
   doc["scenes"] = json::array({{{"nodes", roots}}});
   if (!cameras.empty()) doc["cameras"] = cameras;
@@ -158,6 +201,16 @@ absl::Status WriteBakedGltf(const Scene& scene, const Atlas& atlas,
                    {"lightmaps", json::array()}};
   for (const std::string& f : lightmap_files)
     doc["extras"]["lightmaps"].push_back(absl::StrCat("lightmaps/", f));
+  // The sky the lightmaps were baked with (the map copied next to scene.gltf, float EXR).
+  const Environment& env = scene.environment;
+  if (env.kind == Environment::Kind::kUniform) {
+    doc["extras"]["environment"] = {{"radiance", {env.radiance.r, env.radiance.g, env.radiance.b}},
+                                    {"scale", env.scale}};
+  } else if (env.kind == Environment::Kind::kMap && env.map) {
+    const RgbImage img{env.map->width, env.map->height, env.map->texels};
+    if (auto st = WriteExr((fs::path(dir) / "environment.exr").string(), img); !st.ok()) return st;
+    doc["extras"]["environment"] = {{"map", "environment.exr"}, {"scale", env.scale}};
+  }
   std::ofstream bf(fs::path(dir) / "scene.bin", std::ios::binary);
   bf.write(bin.data(), static_cast<std::streamsize>(bin.size()));
   std::ofstream gf(fs::path(dir) / "scene.gltf");

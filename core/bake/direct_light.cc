@@ -15,15 +15,23 @@ AnalyticDirectLight::AnalyticDirectLight(const Scene& scene, int max_emitters) {
                          scene.material[t]});
   }
   enabled_ = static_cast<int>(emitters_.size()) <= max_emitters;
+  lights_ = scene.lights;
 }
 
 bool AnalyticDirectLight::Evaluate(const std::vector<GatherPoint>& points,
                                    std::vector<vec3>* out) const {
   // Cost: points x emitter triangles clipped polygons; skipped where that is too much work.
-  if (!enabled_ || emitters_.empty() || static_cast<double>(points.size()) * emitters_.size() > 2e9)
-    return false;
+  const bool emitters = enabled_ && !emitters_.empty() &&
+                        static_cast<double>(points.size()) * emitters_.size() <= 2e9;
+  if (!emitters && lights_.empty()) return false;
   out->resize(points.size());
-  for (size_t i = 0; i < points.size(); ++i) (*out)[i] = At(points[i]);
+  for (size_t i = 0; i < points.size(); ++i) {
+    const GatherPoint& p = points[i];
+    const vec3 e = emitters ? At(p) : vec3(0.0f);
+    (*out)[i] = lights_.empty()
+                    ? e
+                    : vec3(dvec3(e) + UnshadowedH(lights_, dvec3(p.position), dvec3(p.normal)));
+  }
   return true;
 }
 

@@ -3,7 +3,9 @@
 // clipped to the receiver's hemisphere, in double (docs/references.md). Used by the GL gatherer
 // (to replace the hemicube's aliased view of small emitters) and by the radiosity solve's
 // adaptive sampling (core/bake/radiosity_solver.h), on the server as in a local bake, so both
-// compute the same values. CPU only; thread-safe after construction.
+// compute the same values. Evaluate adds the scene's punctual lights, unshadowed
+// (core/scene/light.h): the smooth part adaptive sampling subtracts before interpolating.
+// CPU only; thread-safe after construction.
 #pragma once
 
 #include <vector>
@@ -26,8 +28,9 @@ class AnalyticDirectLight {
   // it), in emitter order; At(p) is the sum of Ke x these.
   void FormFactors(const GatherPoint& p, std::vector<double>* out) const;
   uint32_t emitter_material(int i) const { return emitters_[i].material; }
-  // Gatherer::UnoccludedDirect: false (and nothing computed) when disabled, without emitters
-  // or when points x emitters exceeds 2e9.
+  // Gatherer::UnoccludedDirect: At(p) (where enabled, with emitters and points x emitters
+  // under 2e9) plus every punctual light's unshadowed H; false (nothing computed) when
+  // neither applies.
   bool Evaluate(const std::vector<GatherPoint>& points, std::vector<vec3>* out) const;
 
  private:
@@ -38,6 +41,7 @@ class AnalyticDirectLight {
   };
   static double FormFactor(const Emitter& e, const dvec3& p, const dvec3& n);
   std::vector<Emitter> emitters_;
+  std::vector<PunctualLight> lights_;
   bool enabled_ = false;
 };
 

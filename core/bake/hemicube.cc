@@ -100,6 +100,21 @@ HemicubeWeights MakeHemicubeWeights(int n) {
   return out;
 }
 
+vec3 HemicubePixelDirection(const std::array<HemicubeFace, 5>& faces, int n, size_t pixel) {
+  const int w = 3 * n;
+  const int x = static_cast<int>(pixel % w), y = static_cast<int>(pixel / w);
+  const float step = 2.0f / static_cast<float>(n);
+  if (x < n) {
+    const HemicubeFace& f = faces[0];
+    return f.forward + ((x + 0.5f) * step - 1) * f.right + ((y + 0.5f) * step - 1) * f.up;
+  }
+  // Side face k at (n + (k / 2) n, (k % 2) n / 2), as the weight map.
+  const int bx = (x - n) / n, by = y / (n / 2);
+  const HemicubeFace& f = faces[1 + 2 * bx + by];
+  const int i = x - n - bx * n, j = y - by * (n / 2);
+  return f.forward + ((i + 0.5f) * step - 1) * f.right + ((j + 0.5f) * step) * f.up;
+}
+
 TriangleChunks BuildTriangleChunks(const Scene& scene, int chunk_triangles, int group_chunks) {
   RAD_CHECK_GT(chunk_triangles, 0);
   RAD_CHECK_GT(group_chunks, 0);

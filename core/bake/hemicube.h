@@ -48,6 +48,10 @@ struct HemicubeWeights {
 };
 HemicubeWeights MakeHemicubeWeights(int n);
 
+// The direction (not normalised) a pixel of that 3N x N layout looks along, pixel index
+// y * 3N + x with y = 0 the bottom row (as the weight map and GL's readback).
+vec3 HemicubePixelDirection(const std::array<HemicubeFace, 5>& faces, int n, size_t pixel);
+
 // Triangles sorted by the Morton code of their centroids (10 bits per axis over the scene's
 // bounds), cut into chunks of `chunk_triangles` with bounding boxes, and the chunks into
 // groups of `group_chunks`, so a face can cull a group, then its chunks.

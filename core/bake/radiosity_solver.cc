@@ -52,7 +52,7 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
   res.valid.assign(n, 1);
   std::vector<vec3> d_prev(n, vec3(0.0f)), d_prev2(n, vec3(0.0f));  // d_{k-1}, d_{k-2}
   res.lightmap = BuildLightmap(atlas, res.h, res.valid);            // zero: what pass 1 draws with
-  if (!scene.HasEmitters()) {
+  if (!scene.HasLightSources()) {
     res.stop_reason = "no_emitters";
     return res;
   }

@@ -21,6 +21,7 @@ void TransportRowBuilder::Clear() {
   for (const EmitterSums& e : emitter_sums_) emitter_slot_[e.material] = -1;
   emitter_sums_.clear();
   backface_ = 0;
+  sky_ = dvec3(0.0);
 }
 
 TransportRowBuilder::EmitterSums& TransportRowBuilder::Emitter(int material) {
@@ -141,6 +142,7 @@ TransportRowView TransportRowBuilder::Finish() {
   v.emitters = emitters_.data();
   v.emitter_count = static_cast<uint32_t>(emitters_.size());
   v.backface = static_cast<float>(backface_);
+  v.sky = vec3(sky_);
   return v;
 }
 
@@ -161,6 +163,7 @@ TransportMaterials TransportMaterials::Of(const Scene& scene) {
     m.kd.push_back(mat.kd);
     m.ke.push_back(mat.ke);
   }
+  m.sky = scene.environment.Factor();
   return m;
 }
 
@@ -178,12 +181,13 @@ void TransportRow::Assign(const TransportRowView& v) {
   rgb_entries.assign(v.rgb_entries, v.rgb_entries + rgb);
   emitters.assign(v.emitters, v.emitters + v.emitter_count);
   backface = v.backface;
+  sky = v.sky;
 }
 
 TransportRowView TransportRow::view() const {
   return {
       segments.data(), static_cast<uint32_t>(segments.size()), entries.data(), rgb_entries.data(),
-      emitters.data(), static_cast<uint32_t>(emitters.size()), backface};
+      emitters.data(), static_cast<uint32_t>(emitters.size()), backface,       sky};
 }
 
 vec3 TransportDirect(const TransportRowView& row, const TransportMaterials& m) {
@@ -231,7 +235,9 @@ GatherValue ApplyTransport(const TransportRowView& row, const Lightmap& lm,
   }
   const vec3 direct = TransportDirect(row, m);
   GatherValue v;
-  for (int c = 0; c < 3; ++c) v.h[c] = static_cast<float>(h[c] + direct[c]);
+  for (int c = 0; c < 3; ++c)
+    v.h[c] = static_cast<float>(h[c] + direct[c] +
+                                static_cast<double>(row.sky[c]) * static_cast<double>(m.sky[c]));
   v.backface = row.backface;
   return v;
 }
@@ -295,6 +301,7 @@ bool TransportStore::Reserve(uint32_t id, const TransportRowView& row) {
   r.emitters = emitters_.Reserve(row.emitter_count);
   r.emitter_count = row.emitter_count;
   r.backface = row.backface;
+  r.sky = row.sky;
   bytes_ += cost;
   entry_count_ += static_cast<int64_t>(scalar + rgb);
   ++row_count_;
@@ -348,14 +355,27 @@ std::string TransportKey(const Scene& scene, const Atlas& atlas, const BakeSetti
   put_vector(atlas.triangle_page);
   put_i64(static_cast<int64_t>(scene.materials.size()));
   for (const Material& m : scene.materials) {
-    const uint8_t flags[3] = {m.Emissive(), m.kd == vec3(0.0f), m.kd_texture >= 0};
+    const uint8_t flags[4] = {m.Emissive(), m.kd == vec3(0.0f), m.kd_texture >= 0, m.double_sided};
     put(flags, sizeof flags);
+    // An alpha mask decides what the hemicubes see through.
+    const float mask[2] = {m.alpha_cutoff, m.alpha_factor};
+    put(mask, sizeof mask);
+    if (m.Masked() && m.alpha_texture >= 0) put_vector(scene.textures[m.alpha_texture].alpha);
     if (m.kd_texture < 0) continue;
     const Texture& t = scene.textures[m.kd_texture];
     put(&m.kd, sizeof m.kd);
     put_i64(t.width);
     put_i64(t.height);
     put_vector(t.texels);
+  }
+  // A map's texels are in the rows' sky sums; a uniform sky's radiance is not (factor only).
+  const Environment& env = scene.environment;
+  const bool map = env.kind == Environment::Kind::kMap && env.map != nullptr;
+  put_i64(map ? 1 : 0);
+  if (map) {
+    put_i64(env.map->width);
+    put_i64(env.map->height);
+    put_vector(env.map->texels);
   }
   return h.HexDigest();
 }

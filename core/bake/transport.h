@@ -13,7 +13,10 @@
 // material's Ke. A row depends only on the geometry, the atlas, the hemicube settings and
 // which materials emit, are black or are textured (TransportKey), never on the pass nor on
 // Kd and Ke: applying it gives the same bits on any worker, any thread, any sharding, and a
-// scene whose untextured Kd or whose Ke changed reuses it (relight).
+// scene whose untextured Kd or whose Ke changed reuses it (relight). The sky (pixels that see
+// no geometry) is the row's `sky`: the sum of weight x the sky's basis in each pixel's
+// direction (the map's texel, or 1 for a uniform sky; core/scene/environment.h), which the
+// sky's factor (uniform radiance or map scale) multiplies when the row is applied.
 // No GL: the GL gatherer (worker/bake/gl_capture.cc) fills the builder from its item buffer.
 #pragma once
 
@@ -56,9 +59,11 @@ struct TransportEmitter {  // 16 bytes
   float unoccluded = 0;   // the same with the emitters drawn alone (0: not drawn)
 };
 
-// The materials a row is applied with: the Kd of each segment, the Ke of each emitter.
+// The materials a row is applied with: the Kd of each segment, the Ke of each emitter, the
+// sky's factor.
 struct TransportMaterials {
   std::vector<vec3> kd, ke;  // by material index
+  vec3 sky{0.0f};            // Environment::Factor()
   static TransportMaterials Of(const Scene& scene);
 };
 
@@ -71,6 +76,7 @@ struct TransportRowView {
   const TransportEmitter* emitters = nullptr;      // by material index
   uint32_t emitter_count = 0;
   float backface = 0;  // cosine-weighted fraction of the hemisphere showing back faces
+  vec3 sky{0.0f};      // sum over the pixels that see no geometry of weight x sky basis
 };
 
 // A row that owns its arrays (rows in flight between building and keeping).
@@ -80,6 +86,7 @@ struct TransportRow {
   std::vector<TransportRgbEntry> rgb_entries;
   std::vector<TransportEmitter> emitters;
   float backface = 0;
+  vec3 sky{0.0f};
   static TransportRow CopyOf(const TransportRowView& v);
   // Becomes a copy of v, reusing this row's capacity.
   void Assign(const TransportRowView& v);
@@ -102,6 +109,8 @@ class TransportRowBuilder {
   void AddRgbSample(int page, vec2 uv, const dvec3& w);
   // A pixel showing a back face.
   void AddBackface(double w) { backface_ += w; }
+  // A pixel that sees no geometry: weight x the sky's basis in its direction.
+  void AddSky(const dvec3& w) { sky_ += w; }
   // A pixel on emitting material `material`, with the scene drawn (visible) or the emitters
   // alone (unoccluded).
   void AddEmitterPixel(int material, double w, bool unoccluded);
@@ -137,6 +146,7 @@ class TransportRowBuilder {
   std::vector<int32_t> emitter_slot_;  // per material: its index in emitter_sums_, or -1
   std::vector<EmitterSums> emitter_sums_;
   double backface_ = 0;
+  dvec3 sky_{0.0};
   std::vector<TransportEmitter> emitters_;
   std::vector<TransportSegment> segments_;
   std::vector<TransportEntry> entries_;
@@ -193,8 +203,10 @@ class TransportStore {
     TransportEmitter* emitters = nullptr;
     uint32_t segment_count = 0, emitter_count = 0;
     float backface = 0;
+    vec3 sky{0.0f};
     TransportRowView view() const {
-      return {segments, segment_count, entries, rgb_entries, emitters, emitter_count, backface};
+      return {segments, segment_count, entries,  rgb_entries,
+              emitters, emitter_count, backface, sky};
     }
   };
   // Blocks that never move (no reallocation copies as rows arrive), uninitialised until
@@ -220,8 +232,10 @@ class TransportStore {
 // re-solve without rendering (relight). It covers the geometry (positions, normals, texture
 // and lightmap coordinates, the material of every triangle), the atlas, the hemicube
 // resolution, the materials' count and, per material, whether it emits, whether its Kd is
-// black and whether it is textured (a textured material's Kd and texture are in it too: their
-// albedo is folded into the row's RGB weights), and the program's version. Not in it: the Kd
+// black, whether it is textured (a textured material's Kd and texture are in it too: their
+// albedo is folded into the row's RGB weights) and its alpha mask and sides, an environment
+// map's texels (folded into the
+// rows' sky), and the program's version. Not in it: the Kd
 // of untextured materials, every Ke, and the settings that change which texels are gathered
 // or how often but not what a hemicube sees (tolerance, passes, adaptive sampling, batch
 // size, transport memory).

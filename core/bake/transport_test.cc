@@ -139,8 +139,8 @@ TEST(Transport, StoreKeepsRowsWithinTheBudgetAndAppliesThemExactly) {
             static_cast<int64_t>(2 * sizeof(TransportSegment) + 4 * 8 + 4 * 16 + 16));
   const TransportMaterials m = ThreeMaterials(vec3(0.5f, 0.25f, 0.125f), vec3(2.0f));
   const int64_t base = TransportStore(10, 1 << 20, m).bytes();  // the per-texel index
-  // Room for two rows (their entries, segments, emitters and 48-byte index records).
-  TransportStore store(10, base + 2 * (TransportStore::RowBytes(row.view()) + 48), m);
+  // Room for two rows (their entries, segments, emitters, sky and 64-byte index records).
+  TransportStore store(10, base + 2 * (TransportStore::RowBytes(row.view()) + 64), m);
   EXPECT_FALSE(store.Has(3));
   ASSERT_TRUE(store.Add(3, row.view()));
   ASSERT_TRUE(store.Add(7, row.view()));
@@ -193,7 +193,7 @@ TEST(Transport, ReservedRowsFilledOutOfOrderOnThreadsApplyAsAddedOnes) {
   // Room for rows 0..3 only: Reserve decides in order, whatever order the fills come in.
   const TransportMaterials m = ThreeMaterials(vec3(0.5f, 0.25f, 0.125f), vec3(1.0f));
   int64_t need = TransportStore(6, 1 << 20, m).bytes();
-  for (int r = 0; r < 4; ++r) need += TransportStore::RowBytes(rows[r].view()) + 48;
+  for (int r = 0; r < 4; ++r) need += TransportStore::RowBytes(rows[r].view()) + 64;
   TransportStore added(6, need, m), reserved(6, need, m);
   for (int r = 0; r < 6; ++r) {
     const bool a = added.Add(r, rows[r].view());

@@ -17,8 +17,10 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/strip.h"
+#include "core/scene/gltf_alpha.h"
+#include "core/scene/gltf_baked.h"
 #include "core/scene/gltf_camera.h"
-#include "core/scene/gltf_notices.h"
+#include "core/scene/gltf_lights.h"
 #include "core/scene/gltf_texture_transform.h"
 #include "core/scene/loader_internal.h"
 
@@ -174,7 +176,7 @@ class GltfReader {
     if (auto st = ReadModel(); !st.ok()) return st;
     if (auto st = CheckImages(); !st.ok()) return st;
     if (auto st = ReadMaterials(); !st.ok()) return st;
-    WarnUnsupported(model_, path_, &scene_->warnings);
+    if (auto st = CheckLights(model_, path_); !st.ok()) return st;
     default_material_ = static_cast<uint32_t>(scene_->materials.size());
     std::vector<int> roots;
     if (model_.defaultScene >= 0 && model_.defaultScene < static_cast<int>(model_.scenes.size())) {
@@ -223,6 +225,7 @@ class GltfReader {
 
   const std::string& path_;
   const SceneLimits& limits_;
+  std::vector<bool> mirror_;  // per material: double-sided, its triangles to be mirrored
   Scene* scene_;
   tinygltf::Model model_;
   ImageCtx images_{&limits_, &model_, {}};
@@ -342,8 +345,7 @@ absl::StatusOr<int> GltfReader::TextureFor(int texture_index, const std::string&
     Texture t = *images_.decoded[src];
     if (linear && t.linear == false && t.from_srgb)
       for (vec3& c : t.texels)
-        for (int k = 0; k < 3; ++k)
-          c[k] = c[k] <= 0.0031308f ? 12.92f * c[k] : 1.055f * std::pow(c[k], 1 / 2.4f) - 0.055f;
+        for (int k = 0; k < 3; ++k) c[k] = LinearToSrgb(c[k]);
     t.linear = linear;
     scene_->textures.push_back(std::move(t));
   }
@@ -407,6 +409,17 @@ absl::Status GltfReader::ReadMaterials() {
                                                 "; textures are read with TEXCOORD_0"));
     }
     uv_transform_.push_back(m.kd_texture >= 0 ? *xf : m.mr_texture >= 0 ? *mr_xf : UvTransform());
+    bool copies = false;
+    ReadAlphaAndSides(gm, i, path_, &m, &copies, &scene_->warnings);
+    // rad-baker's scene.gltf: an MTL map_d's mask as its own texture.
+    if (m.Masked() && gm.extras.IsObject() && gm.extras.Has("rad_alpha_texture")) {
+      const tinygltf::Value& v = gm.extras.Get("rad_alpha_texture");
+      auto at = TextureFor(v.IsInt() ? v.GetNumberAsInt() : -2,
+                           absl::StrCat("materials[", i, "].extras.rad_alpha_texture"), true);
+      if (!at.ok()) return at.status();
+      m.alpha_texture = *at;
+    }
+    mirror_.push_back(copies);
     scene_->materials.push_back(m);
   }
   return absl::OkStatus();
@@ -423,6 +436,9 @@ absl::Status GltfReader::VisitNode(int node_index, const glm::dmat4& parent, int
     if (!cam.ok()) return cam.status();
     if (cam->has_value()) scene_->cameras.push_back(**cam);
   }
+  auto light = LightOfNode(model_, node_index, world, path_);
+  if (!light.ok()) return light.status();
+  if (light->has_value()) scene_->lights.push_back(**light);
   if (node.mesh >= 0) {
     if (node.mesh >= static_cast<int>(model_.meshes.size()))
       return absl::InvalidArgumentError(
@@ -573,26 +589,16 @@ absl::Status GltfReader::Finish() {
           path_, ": TEXCOORD_1 is on some primitives only; building a new lightmap atlas"));
     scene_->uv1.clear();
   }
+  MirrorTwoSided(mirror_, path_, scene_);  // drops file lightmap coordinates if it copies
+  if (scene_->TriangleCount() > limits_.max_triangles)
+    return absl::ResourceExhaustedError(
+        absl::StrCat(path_, ": more than ", limits_.max_triangles,
+                     " triangles with the double-sided materials' mirrored copies"));
   if (!any_page_ || !all_pages_ || scene_->uv1.empty()) {
     scene_->lightmap_page.clear();
     return absl::OkStatus();
   }
-  if (!model_.extras.IsObject() || !model_.extras.Has("lightmaps") ||
-      !model_.extras.Get("lightmaps").IsArray())
-    return absl::OkStatus();
-  const tinygltf::Value& files = model_.extras.Get("lightmaps");
-  for (size_t i = 0; i < files.ArrayLen(); ++i) {
-    if (!files.Get(static_cast<int>(i)).IsString())
-      return absl::InvalidArgumentError(
-          absl::StrCat(path_, ": extras.lightmaps[", i, "] is not a string"));
-    const std::string f = files.Get(static_cast<int>(i)).Get<std::string>();
-    // Lightmap files are relative names inside the bake directory, never absolute paths.
-    if (f.empty() || fs::path(f).is_absolute() || absl::StrContains(f, ".."))
-      return absl::InvalidArgumentError(
-          absl::StrCat(path_, ": extras.lightmaps[", i, "] = '", f, "' is not a relative name"));
-    scene_->lightmap_files.push_back((fs::path(path_).parent_path() / f).string());
-  }
-  return absl::OkStatus();
+  return ReadBakedExtras(model_, path_, limits_, scene_);
 }
 
 }  // namespace

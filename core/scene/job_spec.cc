@@ -8,6 +8,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/scene/default_view.h"
+#include "core/scene/scene_files.h"
 
 namespace rad {
 namespace {
@@ -243,6 +244,30 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
       return absl::InvalidArgumentError(name + ".normal: must be 3 numbers, not all zero");
     s.probes.push_back({*p, glm::normalize(*n)});
   }
+  if (spec.has_environment()) {
+    const auto& e = spec.environment();
+    EnvironmentSettings& env = s.environment;
+    env.scale = e.has_scale() ? e.scale() : 1.0;
+    if (!(std::isfinite(env.scale) && env.scale >= 0))
+      return FieldError("environment.scale", env.scale, "must be a finite number >= 0");
+    if (e.radiance_size() > 0 && !e.map().empty())
+      return absl::InvalidArgumentError(
+          "environment: radiance and map are exclusive (a uniform sky or a map)");
+    if (e.radiance_size() > 0) {
+      auto r = Vec3Field(e.radiance(), "environment.radiance", dvec3(0.0));
+      if (!r.ok()) return r.status();
+      for (int k = 0; k < 3; ++k)
+        if ((*r)[k] < 0)
+          return FieldError(absl::StrCat("environment.radiance[", k, "]"), (*r)[k],
+                            "must be >= 0 (cd/m²)");
+      env.kind = EnvironmentSettings::Kind::kUniform;
+      env.radiance = vec3(*r);
+    } else if (!e.map().empty()) {
+      if (auto st = ValidateSceneFileName(e.map(), "environment.map"); !st.ok()) return st;
+      env.kind = EnvironmentSettings::Kind::kMap;
+      env.map = e.map();
+    }
+  }
   s.seed = spec.seed();
   s.bake_only = spec.bake_only();
   return s;
@@ -272,17 +297,27 @@ absl::StatusOr<JobSpec> TraceSpecFromBake(const nlohmann::json& baked, const Job
     if (u.contains("probes"))
       return absl::InvalidArgumentError(
           "probes: belong to the bake (rad-baker bake --spec), not to the image stage");
-    if (u.contains("bake")) {
-      const json& have = baked.contains("bake") ? baked["bake"] : json::object();
-      for (const auto& [field, value] : u["bake"].items()) {
-        const bool same = have.contains(field) &&
-                          (value.is_number() && have[field].is_number()
-                               ? std::fabs(value.get<double>() - have[field].get<double>()) <=
-                                     1e-9 * std::fabs(have[field].get<double>())
-                               : value == have[field]);
-        if (!same)
+    // The bake's settings and its sky may be repeated (a service job's spec has them), not
+    // changed: a field that differs from the bake's is an error.
+    auto same_number = [](const json& a, const json& b) {
+      return a.is_number() && b.is_number()
+                 ? std::fabs(a.get<double>() - b.get<double>()) <= 1e-9 * std::fabs(b.get<double>())
+                 : a == b;
+    };
+    auto same_value = [&](const json& a, const json& b) {
+      if (!a.is_array() || !b.is_array()) return same_number(a, b);
+      if (a.size() != b.size()) return false;
+      for (size_t k = 0; k < a.size(); ++k)
+        if (!same_number(a[k], b[k])) return false;
+      return true;
+    };
+    for (const char* part : {"bake", "environment"}) {
+      if (!u.contains(part)) continue;
+      const json& have = baked.contains(part) ? baked[part] : json::object();
+      for (const auto& [field, value] : u[part].items()) {
+        if (!have.contains(field) || !same_value(value, have[field]))
           return absl::InvalidArgumentError(
-              absl::StrCat("bake.", field, "=", value.dump(), ": the bake in ", source, " used ",
+              absl::StrCat(part, ".", field, "=", value.dump(), ": the bake in ", source, " used ",
                            have.contains(field) ? have[field].dump() : "its default",
                            "; a finished bake cannot change (bake again with rad-baker)"));
       }
@@ -307,6 +342,24 @@ absl::StatusOr<JobSpec> TraceSpecFromBake(const nlohmann::json& baked, const Job
   }
   return ParseJobSpecJson(merged.dump(), source);
 }
+
+namespace {
+
+// As the spec writes it: {} (none), {radiance, scale} or {map, scale}.
+nlohmann::json EnvironmentJson(const EnvironmentSettings& e) {
+  using nlohmann::json;
+  switch (e.kind) {
+    case EnvironmentSettings::Kind::kNone:
+      return json::object();
+    case EnvironmentSettings::Kind::kUniform:
+      return {{"radiance", {e.radiance.r, e.radiance.g, e.radiance.b}}, {"scale", e.scale}};
+    case EnvironmentSettings::Kind::kMap:
+      return {{"map", e.map}, {"scale", e.scale}};
+  }
+  return json::object();
+}
+
+}  // namespace
 
 nlohmann::json SettingsToJson(const JobSettings& s) {
   using nlohmann::json;
@@ -343,6 +396,7 @@ nlohmann::json SettingsToJson(const JobSettings& s) {
         {"octree_max_depth", s.trace.octree_max_depth},
         {"octree_leaf_size", s.trace.octree_leaf_size}}},
       {"probes", probes},
+      {"environment", EnvironmentJson(s.environment)},
       {"seed", s.seed},
       {"bake_only", s.bake_only},
   };

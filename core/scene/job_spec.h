@@ -52,6 +52,7 @@ struct ProbeSpec {
 
 struct JobSettings {
   BakeSettings bake;
+  EnvironmentSettings environment;  // core/scene/environment.h
   CameraSettings camera;
   ImageSettings image;
   TraceSettings trace;

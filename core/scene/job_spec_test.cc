@@ -96,6 +96,53 @@ TEST(JobSpec, ExplicitZeroIsHonouredAndRangesNameTheField) {
   EXPECT_EQ(Resolve("{}")->bake.transport_memory_mb, 4096);
 }
 
+// The sky: a uniform radiance or a map, exclusive; bad values name the field; the image
+// stage of a finished bake cannot bring another.
+TEST(JobSpec, EnvironmentIsARadianceOrAMap) {
+  auto none = Resolve("{}");
+  ASSERT_TRUE(none.ok());
+  EXPECT_EQ(none->environment.kind, EnvironmentSettings::Kind::kNone);
+  auto uniform = Resolve(R"({"environment": {"radiance": [1, 2, 3], "scale": 0.5}})");
+  ASSERT_TRUE(uniform.ok()) << uniform.status();
+  EXPECT_EQ(uniform->environment.kind, EnvironmentSettings::Kind::kUniform);
+  EXPECT_EQ(uniform->environment.radiance, vec3(1, 2, 3));
+  EXPECT_EQ(uniform->environment.scale, 0.5);
+  auto map = Resolve(R"({"environment": {"map": "sky/studio.exr"}})");
+  ASSERT_TRUE(map.ok()) << map.status();
+  EXPECT_EQ(map->environment.kind, EnvironmentSettings::Kind::kMap);
+  EXPECT_EQ(map->environment.map, "sky/studio.exr");
+  EXPECT_EQ(map->environment.scale, 1);
+  EXPECT_EQ(SettingsToJson(*map)["environment"]["map"], "sky/studio.exr");
+  const std::pair<const char*, const char*> bad[] = {
+      {R"({"environment": {"radiance": [1, -2, 3]}})", "environment.radiance[1]=-2: must be >= 0"},
+      {R"({"environment": {"radiance": [1, 2]}})", "environment.radiance: needs exactly 3 numbers"},
+      {R"({"environment": {"radiance": [1, 1, 1], "map": "a.exr"}})",
+       "environment: radiance and map are exclusive"},
+      {R"({"environment": {"map": "../outside.exr"}})", "environment.map"},
+      {R"({"environment": {"map": "/abs.exr"}})", "environment.map"},
+      {R"({"environment": {"radiance": [1, 1, 1], "scale": -1}})",
+       "environment.scale=-1: must be a finite number >= 0"},
+      {R"({"environment": {"radiance": [1, 1, 1], "colour": 2}})", "colour"},
+  };
+  for (const auto& [json, message] : bad) {
+    auto r = Resolve(json);
+    ASSERT_FALSE(r.ok()) << json;
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << r.status();
+    EXPECT_NE(r.status().message().find(message), std::string::npos) << r.status();
+  }
+  // The image stage of a bake may repeat its sky (a service job's spec does), not change it.
+  const radiosity::v1::JobSpec same =
+      JobSpecOf(R"({"environment": {"radiance": [1, 2, 3], "scale": 0.5}})");
+  EXPECT_TRUE(TraceSpecFromBake(SettingsToJson(*uniform), &same, "bake/report.json").ok());
+  const radiosity::v1::JobSpec other = JobSpecOf(R"({"environment": {"radiance": [1, 1, 1]}})");
+  auto trace = TraceSpecFromBake(SettingsToJson(*uniform), &other, "bake/report.json");
+  ASSERT_FALSE(trace.ok());
+  EXPECT_NE(trace.status().message().find("environment.radiance=[1,1,1]: the bake in "
+                                          "bake/report.json used [1.0,2.0,3.0]"),
+            std::string::npos)
+      << trace.status();
+}
+
 TEST(JobSpec, SettingsRoundTripThroughTheReport) {
   auto s = Resolve(
       R"({"bake": {"texel_size": 4}, "seed": 7, "probes": [{"position": [1,2,3], "normal": [0,2,0]}]})");

@@ -26,6 +26,10 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
                                       const std::vector<unsigned char>* bytes,
                                       const SceneLimits& limits, uint64_t* scene_texels);
 
+// The sRGB encoding of a linear value (undoes the decoding of 8/16-bit images for data
+// textures: metallic-roughness, MTL map_d).
+float LinearToSrgb(float c);
+
 // The formats (obj_loader.cc, gltf_loader.cc): triangles, materials and textures appended to
 // *scene; LoadScene then drops degenerate triangles and checks materials.
 absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* scene);

@@ -222,10 +222,29 @@ absl::Status LoadObj(const std::string& path, const SceneLimits& limits, Scene* 
       mat.kd_texture = static_cast<int>(scene->textures.size());
       scene->textures.push_back(*std::move(tex));
     }
-    if (!m.alpha_texname.empty() || m.dissolve < 1.0f)
+    if (!m.alpha_texname.empty()) {
+      // map_d: an alpha mask at 0.5, from the image's alpha channel, else its first channel
+      // (data: an 8/16-bit file's values as stored, not sRGB-decoded).
+      const std::string what = absl::StrCat("map_d of material '", m.name, "'");
+      if (limits.confine_to_directory)
+        if (auto st = CheckConfined(dir, m.alpha_texname, what); !st.ok()) return st;
+      auto tex = DecodeTexture(what, (fs::path(dir) / m.alpha_texname).string(), nullptr, limits,
+                               &texture_texels);
+      if (!tex.ok()) return tex.status();
+      if (tex->alpha.empty()) {
+        tex->alpha.resize(tex->texels.size());
+        for (size_t i = 0; i < tex->texels.size(); ++i)
+          tex->alpha[i] = std::clamp(
+              tex->from_srgb ? LinearToSrgb(tex->texels[i].r) : tex->texels[i].r, 0.0f, 1.0f);
+      }
+      mat.alpha_cutoff = 0.5f;
+      mat.alpha_texture = static_cast<int>(scene->textures.size());
+      scene->textures.push_back(*std::move(tex));
+    } else if (m.dissolve < 1.0f) {
       scene->warnings.push_back(absl::StrCat(
-          path, ": material '", m.name, "': ", m.alpha_texname.empty() ? "d < 1" : "map_d",
-          " (transparency, alpha masks) is not supported yet, drawn opaque"));
+          path, ": material '", m.name,
+          "': d < 1 (uniform transparency) is not supported, drawn opaque (map_d masks are)"));
+    }
     scene->materials.push_back(mat);
   }
   const uint32_t default_material = static_cast<uint32_t>(scene->materials.size());

@@ -18,6 +18,42 @@ vec3 Texture::Sample(vec2 uv) const {
          ty * ((1 - tx) * at(x0, y1) + tx * at(x1, y1));
 }
 
+float Texture::SampleAlpha(vec2 uv) const {
+  if (alpha.empty() || width == 0 || height == 0) return 1.0f;
+  const float x = uv.x * static_cast<float>(width) - 0.5f;
+  const float y = uv.y * static_cast<float>(height) - 0.5f;
+  const float fx = std::floor(x), fy = std::floor(y);
+  const float tx = x - fx, ty = y - fy;
+  auto wrap = [](long i, int n) { return static_cast<int>(((i % n) + n) % n); };
+  const int x0 = wrap(static_cast<long>(fx), width), x1 = wrap(static_cast<long>(fx) + 1, width);
+  const int y0 = wrap(static_cast<long>(fy), height), y1 = wrap(static_cast<long>(fy) + 1, height);
+  auto at = [&](int xx, int yy) { return alpha[static_cast<size_t>(yy) * width + xx]; };
+  return (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x1, y0)) +
+         ty * ((1 - tx) * at(x0, y1) + tx * at(x1, y1));
+}
+
+bool Scene::IsHole(size_t t, float b1, float b2) const {
+  const Material& m = materials[material[t]];
+  if (!m.Masked()) return false;
+  float a = m.alpha_factor;
+  if (m.alpha_texture >= 0) {
+    const vec2 uv = (1 - b1 - b2) * uv0[3 * t] + b1 * uv0[3 * t + 1] + b2 * uv0[3 * t + 2];
+    a *= textures[m.alpha_texture].SampleAlpha(uv);
+  }
+  return a < m.alpha_cutoff;
+}
+
+bool Scene::SeenAt(size_t t, float b1, float b2, bool front) const {
+  if (!front && materials[material[t]].double_sided) return false;
+  return !IsHole(t, b1, b2);
+}
+
+bool Scene::HasMasksOrTwoSides() const {
+  for (const Material& m : materials)
+    if (m.Masked() || m.double_sided) return true;
+  return false;
+}
+
 vec3 Scene::GeometricNormal(size_t t) const {
   const dvec3 a(positions[3 * t]), b(positions[3 * t + 1]), c(positions[3 * t + 2]);
   return vec3(glm::normalize(glm::cross(b - a, c - a)));
@@ -39,6 +75,12 @@ bool Scene::HasEmitters() const {
   for (uint32_t m : material)
     if (materials[m].Emissive()) return true;
   return false;
+}
+
+bool Scene::HasLightSources() const {
+  for (const PunctualLight& l : lights)
+    if (l.intensity > 0 && (l.color.r > 0 || l.color.g > 0 || l.color.b > 0)) return true;
+  return environment.Active() || HasEmitters();
 }
 
 vec3 Scene::MaxAlbedo() const {

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "core/scene/environment.h"
+#include "core/scene/light.h"
 #include "core/util/math.h"
 
 namespace rad {
@@ -22,8 +24,11 @@ struct Texture {
   // sRGB transfer function.
   bool linear = false;
   bool from_srgb = false;  // decoded from an 8/16-bit (sRGB-encoded) file
+  // The alpha channel (linear, in [0, 1]); empty: the image has none (opaque).
+  std::vector<float> alpha;
   // Bilinear, wrapping (GL_REPEAT), uv in texture space (u right, v down).
   vec3 Sample(vec2 uv) const;
+  float SampleAlpha(vec2 uv) const;  // as Sample; 1 without an alpha channel
 };
 
 struct Material {
@@ -37,6 +42,16 @@ struct Material {
   float roughness = 1.0f;  // perceptual roughness in [0, 1] (alpha = roughness^2)
   float metallic = 0.0f;   // in [0, 1]; F0 = mix(ks, base colour, metallic)
   int mr_texture = -1;     // glTF metallicRoughnessTexture (G: roughness, B: metallic factors)
+  // Alpha mask (glTF alphaMode MASK, and BLEND read as MASK at 0.5; MTL map_d): a point whose
+  // alpha = alpha_factor x (alpha_texture's alpha there, or 1) is under alpha_cutoff is a hole
+  // for the hemicube, the octree and the tracer. alpha_cutoff < 0: opaque.
+  float alpha_cutoff = -1.0f;
+  float alpha_factor = 1.0f;  // glTF baseColorFactor's alpha
+  int alpha_texture = -1;     // a texture with an alpha channel (glTF: the base colour's)
+  // Both sides face outwards (glTF doubleSided): each triangle has a mirrored copy (opposite
+  // winding, its own lightmap texels), and a back face of either is not seen (the copy is).
+  bool double_sided = false;
+  bool Masked() const { return alpha_cutoff >= 0; }
   bool Specular() const { return metallic > 0 || ks.r > 0 || ks.g > 0 || ks.b > 0; }
   bool Emissive() const { return ke.r > 0 || ke.g > 0 || ke.b > 0; }
 };
@@ -67,6 +82,11 @@ struct Scene {
   std::vector<uint32_t> lightmap_page;
   std::vector<std::string> lightmap_files;
   std::vector<SceneCamera> cameras;  // in node order (depth first from the scene's roots)
+  // glTF KHR_lights_punctual lights, placed by their nodes, in node order (a light that two
+  // nodes reference is there twice).
+  std::vector<PunctualLight> lights;
+  // The sky (job spec `environment`, set by LoadEnvironment; a baked scene carries its bake's).
+  Environment environment;
   std::vector<std::string> warnings;
   int64_t degenerate_dropped = 0;
 
@@ -75,7 +95,19 @@ struct Scene {
   double Area(size_t t) const;
   // Diffuse albedo at a corner-interpolated point (barycentrics b1, b2), texture applied.
   vec3 Albedo(size_t t, float b1, float b2) const;
-  bool HasEmitters() const;
+  // Whether the point (barycentrics b1, b2) of triangle t is a hole of an alpha mask.
+  bool IsHole(size_t t, float b1, float b2) const;
+  // Whether a ray hit there (front or back face) is a surface at all: not a hole, not the
+  // back of a double-sided triangle (its mirrored copy is hit instead). For the octree's
+  // hit filter.
+  bool SeenAt(size_t t, float b1, float b2, bool front) const;
+  // Some material has an alpha mask or two sides (the tracer and the baker's shadow rays
+  // then filter their hits).
+  bool HasMasksOrTwoSides() const;
+  bool HasEmitters() const;  // emissive triangles
+  // Anything that sends light: emissive triangles, punctual lights with some intensity, or
+  // the sky.
+  bool HasLightSources() const;
   // Largest albedo channel over all materials and texels, per channel: the bound on how fast
   // diffuse bounces decay (used by the convergence estimate).
   vec3 MaxAlbedo() const;

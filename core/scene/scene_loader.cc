@@ -1,6 +1,7 @@
 #include "core/scene/scene_loader.h"
 
 #include <filesystem>
+#include <memory>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -128,6 +129,40 @@ absl::StatusOr<Scene> LoadScene(const std::string& path, const SceneLimits& limi
   if (!st.ok()) return st;
   if (auto fs_st = Finalize(limits, &scene); !fs_st.ok()) return fs_st;
   return scene;
+}
+
+absl::Status LoadEnvironment(const EnvironmentSettings& settings, const SceneLimits& limits,
+                             Scene* scene) {
+  Environment& env = scene->environment;
+  env = Environment();
+  env.scale = settings.scale;
+  switch (settings.kind) {
+    case EnvironmentSettings::Kind::kNone:
+      return absl::OkStatus();
+    case EnvironmentSettings::Kind::kUniform:
+      env.kind = Environment::Kind::kUniform;
+      env.radiance = settings.radiance;
+      return absl::OkStatus();
+    case EnvironmentSettings::Kind::kMap:
+      break;
+  }
+  const std::string dir = fs::path(scene->source_path).parent_path().string();
+  const std::string what = absl::StrCat("environment.map '", settings.map, "'");
+  if (limits.confine_to_directory)
+    if (auto st = CheckConfined(dir, settings.map, "environment.map"); !st.ok()) return st;
+  const std::string path = (fs::path(dir) / settings.map).string();
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec))
+    return absl::NotFoundError(absl::StrCat(what, ": no such file ", path));
+  if (auto st = scene_internal::CheckFileSize(path, limits); !st.ok()) return st;
+  uint64_t texels = 0;
+  for (const Texture& t : scene->textures) texels += static_cast<uint64_t>(t.width) * t.height;
+  auto tex = scene_internal::DecodeTexture(what, path, nullptr, limits, &texels);
+  if (!tex.ok()) return tex.status();
+  env.kind = Environment::Kind::kMap;
+  env.map_name = settings.map;
+  env.map = std::make_shared<const Texture>(*std::move(tex));
+  return absl::OkStatus();
 }
 
 }  // namespace rad

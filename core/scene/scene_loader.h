@@ -42,4 +42,12 @@ absl::Status CheckConfined(const std::string& dir, const std::string& ref, const
 
 absl::StatusOr<Scene> LoadScene(const std::string& path, const SceneLimits& limits = {});
 
+// The spec's sky into scene->environment: a uniform radiance, or the map file named relative
+// to the scene file's directory (confined as every reference is under
+// limits.confine_to_directory), decoded under the scene's texture limits. Errors name
+// `environment.map` and the file (missing: NOT_FOUND; not an image this project reads, or
+// over a limit: INVALID_ARGUMENT / RESOURCE_EXHAUSTED).
+absl::Status LoadEnvironment(const EnvironmentSettings& settings, const SceneLimits& limits,
+                             Scene* scene);
+
 }  // namespace rad

@@ -8,6 +8,7 @@
 #include <OpenImageIO/imageio.h>
 #include <gtest/gtest.h>
 
+#include "core/scene/image_io.h"
 #include "core/util/file_util.h"
 
 namespace rad {
@@ -171,19 +172,30 @@ TEST_F(SceneLoader, ResourceLimits) {
   ExpectError(path, absl::StatusCode::kResourceExhausted, {"triangles"}, tris);
 }
 
-TEST_F(SceneLoader, ObjTransparencyIsWarnedAbout) {
+// MTL map_d: a mask at 0.5 from the image's first channel as stored (a grey 8-bit value of 128
+// is 0.502: opaque; 100 is 0.39: a hole); a uniform d < 1 is warned about (drawn opaque).
+TEST_F(SceneLoader, ObjMapDIsAnAlphaMask) {
+  for (const auto& [name, value] : {std::pair{"opaque.png", 128}, std::pair{"hole.png", 100}}) {
+    const std::string png = (fs::path(Dir()) / name).string();
+    std::vector<unsigned char> px(4, static_cast<unsigned char>(value));
+    auto out = OIIO::ImageOutput::create(png);
+    ASSERT_TRUE(out && out->open(png, OIIO::ImageSpec(2, 2, 1, OIIO::TypeDesc::UINT8)));
+    ASSERT_TRUE(out->write_image(OIIO::TypeDesc::UINT8, px.data()) && out->close());
+  }
   Write("alpha.mtl",
-        "newmtl leaf\nKd 0.2 0.6 0.2\nmap_d leaf_mask.png\nnewmtl glass\nKd 1 1 1\nd 0.3\n");
+        "newmtl leaf\nKd 0.2 0.6 0.2\nmap_d opaque.png\nnewmtl gap\nKd 0.2 0.6 0.2\nmap_d "
+        "hole.png\nnewmtl glass\nKd 1 1 1\nd 0.3\n");
   auto s = LoadScene(Write("alpha.obj",
-                           "mtllib alpha.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\n"
-                           "usemtl leaf\nf 1 2 3\nusemtl glass\nf 1 3 2\n"));
+                           "mtllib alpha.mtl\nv 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 1\n"
+                           "usemtl leaf\nf 1/1 2/2 3/3\nusemtl gap\nf 1/1 3/3 2/2\n"
+                           "usemtl glass\nf 1/1 2/2 3/3\n"));
   ASSERT_TRUE(s.ok()) << s.status();
-  ASSERT_EQ(s->warnings.size(), 2u);
-  EXPECT_NE(s->warnings[0].find("material 'leaf': map_d (transparency, alpha masks) is not "
-                                "supported yet, drawn opaque"),
-            std::string::npos)
-      << s->warnings[0];
-  EXPECT_NE(s->warnings[1].find("material 'glass': d < 1"), std::string::npos) << s->warnings[1];
+  ASSERT_EQ(s->warnings.size(), 1u);
+  EXPECT_NE(s->warnings[0].find("material 'glass': d < 1"), std::string::npos) << s->warnings[0];
+  EXPECT_TRUE(s->materials[s->material[0]].Masked());
+  EXPECT_FALSE(s->IsHole(0, 0.3f, 0.3f));
+  EXPECT_TRUE(s->IsHole(1, 0.3f, 0.3f));
+  EXPECT_FALSE(s->IsHole(2, 0.3f, 0.3f));  // glass: opaque
 }
 
 TEST_F(SceneLoader, TexturesAreDecodedFromSrgb) {
@@ -388,34 +400,174 @@ TEST_F(SceneLoader, GltfCamerasComeFromTheirNodes) {
               {"nodes[4].camera 7 does not exist"});
 }
 
-// What a file asks for that is not done yet is said, naming it (a scene lit only by a glTF
-// point light bakes black: the warning says why).
-TEST_F(SceneLoader, GltfLightsAlphaAndDoubleSidedAreWarnedAbout) {
+// alphaMode and doubleSided: MASK keeps its cutoff and the base colour texture as the mask,
+// BLEND is MASK at 0.5 with a warning, a double-sided material's triangles are mirrored.
+TEST_F(SceneLoader, GltfAlphaModesAndDoubleSided) {
+  const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  const uint16_t idx[3] = {0, 1, 2};
+  std::string doc = Gltf(pos, idx);
+  Edit(&doc, R"("emissiveFactor": [1, 0.5, 0],)",
+       R"("name": "leaves", "alphaMode": "MASK", "alphaCutoff": 0.3, "doubleSided": true,
+          "emissiveFactor": [1, 0.5, 0],)");
+  auto s = LoadScene(Write("masked.gltf", doc));
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_TRUE(s->warnings.empty()) << s->warnings[0];
+  ASSERT_EQ(s->TriangleCount(), 2u);  // the triangle and its mirrored copy
+  const Material& m = s->materials[s->material[0]];
+  EXPECT_FLOAT_EQ(m.alpha_cutoff, 0.3f);
+  EXPECT_FLOAT_EQ(m.alpha_factor, 1.0f);
+  EXPECT_TRUE(m.double_sided);
+  EXPECT_EQ(s->material[1], s->material[0]);
+  EXPECT_NEAR(s->GeometricNormal(0).z, 1.0f, 1e-6f);
+  EXPECT_NEAR(s->GeometricNormal(1).z, -1.0f, 1e-6f);
+  EXPECT_EQ(s->positions[4], s->positions[2]);  // corners 1 and 2 swapped
+  // The back of either copy is not a surface; the front of both is.
+  EXPECT_FALSE(s->SeenAt(0, 0.2f, 0.2f, false));
+  EXPECT_TRUE(s->SeenAt(1, 0.2f, 0.2f, true));
+  // Untextured: alpha is the factor's; under the cutoff every point is a hole.
+  std::string faint = doc;
+  Edit(&faint, R"("baseColorFactor": [0.5, 0.25, 0.125, 1])",
+       R"("baseColorFactor": [0.5, 0.25, 0.125, 0.2])");
+  auto f = LoadScene(Write("faint.gltf", faint));
+  ASSERT_TRUE(f.ok()) << f.status();
+  EXPECT_TRUE(f->IsHole(0, 0.2f, 0.2f));
+  std::string blend = doc;
+  Edit(&blend, R"("alphaMode": "MASK", "alphaCutoff": 0.3, "doubleSided": true,)",
+       R"("alphaMode": "BLEND",)");
+  auto b = LoadScene(Write("blend.gltf", blend));
+  ASSERT_TRUE(b.ok()) << b.status();
+  EXPECT_EQ(b->TriangleCount(), 1u);
+  EXPECT_FLOAT_EQ(b->materials[b->material[0]].alpha_cutoff, 0.5f);
+  ASSERT_EQ(b->warnings.size(), 1u);
+  EXPECT_NE(b->warnings[0].find("alphaMode BLEND is read as MASK at 0.5"), std::string::npos)
+      << b->warnings[0];
+  auto plain = LoadScene(Write("plain_warn.gltf", Gltf(pos, idx)));
+  ASSERT_TRUE(plain.ok());
+  EXPECT_TRUE(plain->warnings.empty());
+  EXPECT_FALSE(plain->HasMasksOrTwoSides());
+}
+
+// KHR_lights_punctual: the file's lights placed by the nodes that reference them (origin,
+// -Z; the node's scale does not matter), the extension's defaults, and bad values as errors
+// naming the element.
+TEST_F(SceneLoader, GltfPunctualLightsComeFromTheirNodes) {
   const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
   const uint16_t idx[3] = {0, 1, 2};
   std::string doc = Gltf(pos, idx);
   Edit(&doc, R"("extensionsUsed": ["KHR_materials_emissive_strength"],)",
        R"("extensionsUsed": ["KHR_materials_emissive_strength", "KHR_lights_punctual"],
-      "extensions": {"KHR_lights_punctual": {"lights": [{"type": "point", "intensity": 100},
-          {"type": "spot", "spot": {}}, {"type": "point"}]}},)");
-  Edit(
-      &doc, R"("emissiveFactor": [1, 0.5, 0],)",
-      R"("name": "leaves", "alphaMode": "MASK", "doubleSided": true, "emissiveFactor": [1, 0.5, 0],)");
-  auto s = LoadScene(Write("unsupported.gltf", doc));
+      "extensions": {"KHR_lights_punctual": {"lights": [
+          {"name": "bulb", "type": "point", "intensity": 100, "color": [1, 0.5, 0.25], "range": 7},
+          {"type": "spot", "spot": {"innerConeAngle": 0.2, "outerConeAngle": 0.5}},
+          {"type": "directional", "intensity": 3}]}},)");
+  Edit(&doc, R"("scenes": [{"nodes": [0]}],)", R"("scenes": [{"nodes": [0, 1, 2]}],)");
+  // Node 1: the point light at (1, 2, 3), scaled (no effect). Node 2, translated by x = 10 and
+  // turned 90 degrees about +x, holds node 3 (the spot) and node 4 (the sun).
+  Edit(&doc, R"("nodes": [{"mesh": 0 }],)",
+       R"("nodes": [{"mesh": 0 },
+      {"translation": [1, 2, 3], "scale": [5, 5, 5], "extensions": {"KHR_lights_punctual": {"light": 0}}},
+      {"translation": [10, 0, 0], "rotation": [0.70710678118654752, 0, 0, 0.70710678118654752],
+       "children": [3, 4]},
+      {"extensions": {"KHR_lights_punctual": {"light": 1}}},
+      {"extensions": {"KHR_lights_punctual": {"light": 2}}}],)");
+  auto s = LoadScene(Write("lights.gltf", doc));
   ASSERT_TRUE(s.ok()) << s.status();
-  std::string all;
-  for (const std::string& w : s->warnings) all += w + "\n";
-  EXPECT_NE(all.find("KHR_lights_punctual.lights (2 point, 1 spot) are not supported yet and were "
-                     "ignored"),
-            std::string::npos)
-      << all;
-  EXPECT_NE(all.find("alphaMode is not supported yet, drawn opaque: leaves (MASK)"),
-            std::string::npos)
-      << all;
-  EXPECT_NE(all.find("doubleSided is not supported yet"), std::string::npos) << all;
-  auto plain = LoadScene(Write("plain_warn.gltf", Gltf(pos, idx)));
-  ASSERT_TRUE(plain.ok());
-  EXPECT_TRUE(plain->warnings.empty());
+  EXPECT_TRUE(s->warnings.empty()) << s->warnings[0];
+  ASSERT_EQ(s->lights.size(), 3u);
+  const PunctualLight& point = s->lights[0];
+  EXPECT_EQ(point.type, PunctualLight::Type::kPoint);
+  EXPECT_EQ(point.name, "bulb");
+  EXPECT_EQ(point.position, dvec3(1, 2, 3));
+  EXPECT_EQ(point.color, vec3(1, 0.5f, 0.25f));
+  EXPECT_EQ(point.intensity, 100);
+  EXPECT_EQ(point.range, 7);
+  const PunctualLight& spot = s->lights[1];
+  EXPECT_EQ(spot.type, PunctualLight::Type::kSpot);
+  EXPECT_EQ(spot.name, "lights[1]");
+  EXPECT_NEAR(glm::distance(spot.position, dvec3(10, 0, 0)), 0, 1e-12);
+  // A quarter turn about +x takes -Z to +y.
+  EXPECT_NEAR(glm::distance(spot.direction, dvec3(0, 1, 0)), 0, 1e-12);
+  EXPECT_EQ(spot.intensity, 1);  // the extension's default
+  EXPECT_EQ(spot.color, vec3(1));
+  EXPECT_EQ(spot.inner_cone, 0.2);
+  EXPECT_EQ(spot.outer_cone, 0.5);
+  EXPECT_EQ(s->lights[2].type, PunctualLight::Type::kDirectional);
+  EXPECT_EQ(s->lights[2].intensity, 3);
+  EXPECT_TRUE(s->HasLightSources());
+
+  struct Bad {
+    const char* from;
+    const char* to;
+    const char* message;
+  };
+  const Bad bad[] = {
+      {R"("intensity": 100)", R"("intensity": -1)",
+       "extensions.KHR_lights_punctual.lights[0].intensity = -1: must be a finite number >= 0"},
+      {R"("intensity": 100)", R"("intensity": 1e999)",
+       ""},  // not a JSON number tinygltf reads: the parse fails, whatever the message
+      {R"("innerConeAngle": 0.2)", R"("innerConeAngle": 0.6)",
+       "lights[1].spot.innerConeAngle = 0.6: must be in [0, outerConeAngle = 0.5)"},
+      {R"("outerConeAngle": 0.5)", R"("outerConeAngle": 2)",
+       "lights[1].spot.outerConeAngle = 2: must be in (0, pi/2]"},
+      {R"("color": [1, 0.5, 0.25])", R"("color": [1, -0.5, 0.25])",
+       "lights[0].color: must be 3 finite numbers >= 0"},
+      {R"("range": 7)", R"("range": -7)", "lights[0].range = -7: must be a finite number > 0"},
+      {R"("type": "directional")", R"("type": "area")", R"(lights[2].type "area")"},
+      {R"({"light": 2})", R"({"light": 3})",
+       "nodes[4].extensions.KHR_lights_punctual.light: not the index of one of the file's 3"},
+  };
+  for (const Bad& b : bad) {
+    std::string edited = doc;
+    Edit(&edited, b.from, b.to);
+    auto r = LoadScene(Write("bad_light.gltf", edited));
+    ASSERT_FALSE(r.ok()) << b.to;
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << r.status();
+    EXPECT_NE(r.status().message().find(b.message), std::string::npos) << r.status();
+  }
+}
+
+// The sky's map: read next to the scene (float EXR, linear), missing or corrupt files are
+// errors naming environment.map, and a scene from a client cannot name one outside its
+// directory.
+TEST_F(SceneLoader, EnvironmentMapLoadsNextToTheScene) {
+  auto scene = LoadScene(Write("tri.obj", Obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")));
+  ASSERT_TRUE(scene.ok()) << scene.status();
+  const std::string exr = (fs::path(Dir()) / "sky.exr").string();
+  RgbImage img{4, 2, std::vector<vec3>(8, vec3(0.25f, 0.5f, 2.0f))};
+  img.pixels[0] = vec3(8.0f);
+  ASSERT_TRUE(WriteExr(exr, img).ok());
+  EnvironmentSettings e;
+  e.kind = EnvironmentSettings::Kind::kMap;
+  e.map = "sky.exr";
+  e.scale = 3;
+  ASSERT_TRUE(LoadEnvironment(e, {}, &*scene).ok());
+  ASSERT_TRUE(scene->environment.map);
+  EXPECT_EQ(scene->environment.map->width, 4);
+  EXPECT_EQ(scene->environment.map->texels[0], vec3(8.0f));  // float: not sRGB-decoded
+  EXPECT_EQ(scene->environment.Factor(), vec3(3.0f));
+  EXPECT_TRUE(scene->HasLightSources());
+  // Straight down reads the bottom row (no blending with the top row's 8).
+  EXPECT_EQ(scene->environment.Basis(vec3(0, -1, 0)), vec3(0.25f, 0.5f, 2.0f));
+
+  e.map = "missing.exr";
+  auto missing = LoadEnvironment(e, {}, &*scene);
+  EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound) << missing;
+  EXPECT_NE(missing.message().find("environment.map 'missing.exr'"), std::string::npos) << missing;
+  Write("corrupt.exr", "v\x2f\x31\x01 this is not an image");
+  e.map = "corrupt.exr";
+  auto corrupt = LoadEnvironment(e, {}, &*scene);
+  EXPECT_FALSE(corrupt.ok());
+  EXPECT_NE(corrupt.message().find("environment.map 'corrupt.exr'"), std::string::npos) << corrupt;
+  SceneLimits confined;
+  confined.confine_to_directory = true;
+  e.map = "../sky.exr";
+  auto outside = LoadEnvironment(e, confined, &*scene);
+  EXPECT_EQ(outside.code(), absl::StatusCode::kInvalidArgument) << outside;
+  EnvironmentSettings uniform;
+  uniform.kind = EnvironmentSettings::Kind::kUniform;
+  uniform.radiance = vec3(0, 0, 0);
+  ASSERT_TRUE(LoadEnvironment(uniform, {}, &*scene).ok());
+  EXPECT_FALSE(scene->environment.Active());  // a black sky sends nothing
 }
 
 // metallicRoughnessTexture is data: the same 8-bit image read as colour is sRGB-decoded, read

@@ -185,6 +185,10 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
   t.texels.resize(pixels);
   // Strips of whole rows (whole tile rows for tiled EXRs), converted as they come.
   const int nc = spec.nchannels;
+  // Grey (1), grey + alpha (2), RGB (3), RGBA (4); alpha is linear in every format.
+  const int colour_channels = nc >= 3 ? 3 : 1;
+  const bool has_alpha = nc == 2 || nc == 4;
+  if (has_alpha) t.alpha.resize(pixels);
   const int strip = spec.tile_width > 0 ? std::max(spec.tile_height, 1) : 64;
   std::vector<float> px(static_cast<size_t>(spec.width) * strip * nc);
   for (int y0 = 0; y0 < spec.height; y0 += strip) {
@@ -200,9 +204,11 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
     for (int y = y0; y < y1; ++y)
       for (int x = 0; x < spec.width; ++x) {
         const float* p = &px[(static_cast<size_t>(y - y0) * spec.width + x) * nc];
+        if (has_alpha)
+          t.alpha[static_cast<size_t>(y) * spec.width + x] = std::clamp(p[nc - 1], 0.0f, 1.0f);
         vec3 c;
         for (int k = 0; k < 3; ++k) {
-          const float v = p[std::min(k, nc - 1)];
+          const float v = p[colour_channels == 3 ? k : 0];
           c[k] = srgb ? SrgbToLinear(v) : v;
           if (!std::isfinite(c[k]) || c[k] < 0)
             return absl::InvalidArgumentError(
@@ -212,6 +218,10 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
       }
   }
   return t;
+}
+
+float LinearToSrgb(float c) {
+  return c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1 / 2.4f) - 0.055f;
 }
 
 }  // namespace rad::scene_internal

@@ -366,7 +366,7 @@ bool Octree::LocateLeaf(const vec3& p, Cell* cell) const {
 }
 
 Octree::View Octree::view() const {
-  return View{nodes_.data(), leaves_.data(), tris_.data(), root_, root_box_};
+  return View{nodes_.data(), leaves_.data(), tris_.data(), root_, root_box_, filter_};
 }
 
 namespace octree_avx2 {

@@ -51,6 +51,14 @@ struct OctreeStats {
   double build_seconds = 0;
 };
 
+// Which ray hits count: after the watertight test finds a hit, accept(ctx, triangle, b1, b2,
+// front) may reject it (an alpha mask's hole, the back of a double-sided triangle), and the
+// ray goes on as if the triangle were not there. Must be thread-safe and pure.
+struct HitFilter {
+  bool (*accept)(const void* ctx, uint32_t triangle, float b1, float b2, bool front) = nullptr;
+  const void* ctx = nullptr;
+};
+
 class Octree {
  public:
   // Builds over scene.positions (3 corners per triangle). Uses `threads` threads for the
@@ -58,6 +66,9 @@ class Octree {
   static Octree Build(const std::vector<vec3>& positions, const OctreeOptions& options,
                       int threads = 0);
 
+  // Hits the filter rejects are not hits (set before any query; ctx must outlive the octree's
+  // use). Default: every hit counts.
+  void SetHitFilter(const HitFilter& filter) { filter_ = filter; }
   // Closest hit with t in (0, ray.tmax).
   Hit Intersect(const Ray& ray) const;
   // Whether anything is hit with t in (0, ray.tmax).
@@ -103,6 +114,7 @@ class Octree {
     const LeafTriangle* tris;
     int32_t root;
     Aabb root_box;
+    HitFilter filter;
   };
   View view() const;
   static constexpr int32_t kEmpty = INT32_MIN;
@@ -115,6 +127,7 @@ class Octree {
   Aabb root_box_;            // the triangles' bounds
   Aabb root_cell_;           // the root cube
   std::vector<Cell> cells_;  // per leaf (debug view, stats)
+  HitFilter filter_;
   OctreeStats stats_;
   friend class OctreeBuilder;
 };

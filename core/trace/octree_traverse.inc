@@ -156,6 +156,9 @@ bool Traverse(const Octree::View& view, const Ray& ray, Hit* hit) {
           const vec3 p2(tp.v[2][0][lane], tp.v[2][1][lane], tp.v[2][2][lane]);
           Hit h;
           if (IntersectTriangle(org, wr, p0, p1, p2, best, &h)) {
+            if (view.filter.accept != nullptr &&
+                !view.filter.accept(view.filter.ctx, tp.id[lane], h.b1, h.b2, h.front))
+              continue;
             if constexpr (kAnyHit) return true;
             best = h.t;
             h.triangle = tp.id[lane];

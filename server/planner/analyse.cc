@@ -80,7 +80,8 @@ std::string BakeKey(const pb::SubmitJobRequest& req, const JobSettings& settings
   const nlohmann::json all = SettingsToJson(settings);
   const std::string key_text =
       absl::StrCat(RAD_VERSION, "\n", GitCommit(), "\n", req.scene(), "\n", list.dump(), "\n",
-                   all["bake"].dump(), "\n", all.value("probes", nlohmann::json::array()).dump());
+                   all["bake"].dump(), "\n", all.value("probes", nlohmann::json::array()).dump(),
+                   "\n", all.value("environment", nlohmann::json::object()).dump());
   Sha256 h;
   h.Update(key_text.data(), key_text.size());
   return h.HexDigest();
@@ -105,8 +106,8 @@ absl::Status AnalyseJob(const StageEnv& env, JobPlan* plan) {
   plan->bake = *std::move(inputs);
 
   const Scene& scene = plan->bake.scene;
-  if (!scene.HasEmitters())
-    plan->skipped.push_back("no emitters: no gathering, lightmaps are zero");
+  if (!scene.HasLightSources())
+    plan->skipped.push_back("no emitters or lights: no gathering, lightmaps are zero");
   for (const Material& m : scene.materials) plan->specular |= m.Specular() && !m.Emissive();
   if (!plan->specular)
     plan->skipped.push_back("no glossy or specular material: no reflection rays");

@@ -33,11 +33,13 @@ void main() { vUv = uv; vUv1 = uv1; gl_Position = projectionMatrix * modelViewMa
 const fragmentShader = `
 precision highp float;
 uniform vec3 kd, ke; uniform bool hasKdMap; uniform sampler2D kdMap, lightmap; uniform float exposure;
+uniform float alphaFactor, alphaCutoff;  // alpha masks (cutoff < 0: opaque), as the baker's
 in vec2 vUv; in vec2 vUv1; out vec4 outColor;
 vec3 srgb(vec3 c) { return mix(12.92 * c, 1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, step(vec3(0.0031308), c)); }
 void main() {
-  vec3 albedo = kd;
-  if (hasKdMap) albedo *= texture(kdMap, vUv).rgb;
+  vec4 tex = hasKdMap ? texture(kdMap, vUv) : vec4(1.0);
+  if (alphaCutoff >= 0.0 && alphaFactor * tex.a < alphaCutoff) discard;
+  vec3 albedo = kd * tex.rgb;
   // Lightmap rows are stored top row first; the EXR decoder puts the bottom row at t = 0.
   vec3 H = texture(lightmap, vec2(vUv1.x, 1.0 - vUv1.y)).rgb;
   vec3 L = albedo * H + (gl_FrontFacing ? ke : vec3(0.0));
@@ -51,11 +53,15 @@ let lightmapNames = [];    // glTF extras.lightmaps: "lightmaps/page_000.exr", .
 
 function lightmapMaterial(src, page) {
   const ke = src.emissive ? src.emissive.clone().multiplyScalar(src.emissiveIntensity ?? 1) : new THREE.Color(0, 0, 0);
+  // Double-sided materials come as mirrored copies (docs/materials.md): front faces only, so
+  // the two coplanar sides do not fight; every other surface shows its back (black) as well.
+  const copies = !!src.userData?.double_sided_copies;
   const m = new THREE.RawShaderMaterial({
-    glslVersion: THREE.GLSL3, vertexShader, fragmentShader, side: THREE.DoubleSide,
+    glslVersion: THREE.GLSL3, vertexShader, fragmentShader, side: copies ? THREE.FrontSide : THREE.DoubleSide,
     uniforms: {
       kd: { value: src.color ? src.color.clone() : new THREE.Color(1, 1, 1) }, ke: { value: ke },
       hasKdMap: { value: !!src.map }, kdMap: { value: src.map || black }, lightmap: { value: black }, exposure,
+      alphaFactor: { value: src.opacity ?? 1 }, alphaCutoff: { value: src.alphaTest > 0 ? src.alphaTest : -1 },
     },
   });
   pageMaterials.push({ material: m, page });

@@ -42,10 +42,18 @@ void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& poi
   const uint32_t* code = b.code.data() + static_cast<size_t>(k) * per * (emitter_half_ ? 2 : 1);
   const float* uv = b.uv.data() + static_cast<size_t>(k) * per * 2;
   const float* alb = textured_ ? b.albedo.data() + static_cast<size_t>(k) * per * 4 : nullptr;
+  const bool map = env_.kind == Environment::Kind::kMap;
+  std::array<HemicubeFace, 5> faces;
+  if (map) faces = HemicubeFaces(point.normal);
   for (size_t p = 0; p < per; ++p) {
     const uint32_t c = code[p];
-    if (c == 0) continue;  // nothing
     const double w = weights_[p] / weight_sum_;
+    if (c == 0) {  // no geometry: the sky
+      builder->AddSky(
+          map ? w * dvec3(env_.Basis(glm::normalize(HemicubePixelDirection(faces, n, p))))
+              : dvec3(w));
+      continue;
+    }
     if (c == kBackFace) {
       builder->AddBackface(w);
       continue;
@@ -155,8 +163,20 @@ absl::Status GlGatherer::Relight(const Scene& scene) {
           "relight: textured material ", m, " '", mat.name, "' changed its Kd (in its rows)"));
   }
   // Same emitting triangles (the geometry and the emissive set are unchanged), new Ke.
+  const Environment& env = scene.environment;
+  if ((env.kind == Environment::Kind::kMap) != (env_.kind == Environment::Kind::kMap) ||
+      (env_.map && env.map && env_.map->texels != env.map->texels))
+    return absl::FailedPreconditionError("relight: the environment map changed (in the rows)");
   direct_ = std::make_unique<AnalyticDirectLight>(scene, opt_.max_analytic_emitters);
+  env_ = env;
   store_->SetMaterials(TransportMaterials::Of(scene));
+  if (scene.lights.empty()) {
+    lights_.reset();
+  } else if (lights_) {
+    lights_->SetLights(scene.lights);
+  } else {
+    lights_ = PunctualDirect::Create(scene, atlas_texels_);
+  }
   return absl::OkStatus();
 }
 

@@ -144,7 +144,9 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
     glClearNamedFramebufferuiv(fbo, GL_COLOR, 1, nothing);
   } else {
     const float zero[4] = {0, 0, 0, 0};
-    glClearNamedFramebufferfv(fbo, GL_COLOR, 0, zero);
+    const vec3 sky = env_.Factor();  // uniform (a map needs capture mode)
+    const float background[4] = {sky.r, sky.g, sky.b, 0};
+    glClearNamedFramebufferfv(fbo, GL_COLOR, 0, background);
     glClearNamedFramebufferfv(fbo, GL_COLOR, 1, zero);
   }
   glEnable(GL_SCISSOR_TEST);
@@ -188,6 +190,10 @@ absl::Status GlGatherer::Gather(const std::vector<GatherPoint>& points,
   if (!st.ok()) return st;
   if (GLenum e = glGetError(); e != GL_NO_ERROR)
     return absl::InternalError(absl::StrCat("GL error 0x", absl::Hex(e), " while gathering"));
+  if (lights_) {
+    lights_->Add(points, out);
+    stats_.light_shadow_rays = lights_->shadow_rays();
+  }
   return absl::OkStatus();
 }
 

@@ -17,14 +17,18 @@
 //   RGBA32F targets; a compute shader multiplies by the Lambert-and-perspective weight map
 //   (normalised in double so the float weights sum to 1 within 1e-7; the residual is divided
 //   out in double) and sums each hemicube in double.
-// Back faces are counted (the inside of geometry) and bring no light.
+// Back faces are counted (the inside of geometry) and bring no light. Pixels that see no
+// geometry see the sky (core/scene/environment.h): in capture, the row's sky sum of weight x
+// the sky's basis in the pixel's direction; in shade mode, the background cleared to a
+// uniform sky's radiance (an environment map needs transport rows).
 // Depth: reversed Z with an infinite far plane and a float depth buffer; the near plane and the
 // offset of the eye along the normal are fixed fractions of the scene's diagonal, so the
 // 0.1 mm light gap of the Cornell box is resolved at any scale.
 // Culling: triangles are sorted in Morton order into chunks of 128 with bounding boxes; a face
 // draws only the chunks that touch its frustum. The hemicube's geometry (faces, projections,
 // culling test, weight map, chunks) is GL-free math in core/bake/hemicube.h.
-// Direct light: exact emitter form factors x the hemicube's visibility of the emitters.
+// Direct light: exact emitter form factors x the hemicube's visibility of the emitters, plus
+// the punctual lights' direct term with shadow rays (worker/bake/punctual_direct.h).
 // Thread-safety: one thread (the one whose EGL context is current).
 #pragma once
 
@@ -42,6 +46,7 @@
 #include "core/scene/job_spec.h"
 #include "core/scene/scene.h"
 #include "worker/bake/gl_objects.h"
+#include "worker/bake/punctual_direct.h"
 
 namespace rad {
 
@@ -87,8 +92,9 @@ struct GlGathererStats {
   // cores build the rows of the previous one), of the GL thread's draws and readbacks, and
   // of the row building (reductions, rows, keeping).
   double capture_seconds = 0, capture_gl_seconds = 0, capture_row_seconds = 0;
-  bool analytic_direct = false;  // whether the analytic direct term was in use
-  bool transport = false;        // whether transport rows were in use (off for >= 256 pages)
+  bool analytic_direct = false;   // whether the analytic direct term was in use
+  bool transport = false;         // whether transport rows were in use (off for >= 256 pages)
+  int64_t light_shadow_rays = 0;  // towards punctual lights (visibility is kept per texel)
 };
 
 class GlGatherer final : public Gatherer {
@@ -109,7 +115,8 @@ class GlGatherer final : public Gatherer {
   // materials, its TransportKey unchanged (untextured Kd and any Ke may differ). Kept rows
   // apply with the new Kd and Ke from now on and captures use them; the direct term follows
   // the new Ke. Nothing is rendered or uploaded (the capture draws codes, not colours; the
-  // albedo of textured materials is in the key). FAILED_PRECONDITION without transport, when
+  // albedo of textured materials is in the key). The punctual lights become the scene's (their
+  // kept visibility is reused where they did not move). FAILED_PRECONDITION without transport, when
   // a material changed whether it emits, is black or is textured, or a textured one its Kd.
   absl::Status Relight(const Scene& scene);
 
@@ -159,6 +166,8 @@ class GlGatherer final : public Gatherer {
   float offset_ = 0, near_ = 0;
   TriangleChunks chunks_;  // Morton-ordered triangles in culling chunks (core/bake/hemicube.h)
   std::unique_ptr<AnalyticDirectLight> direct_;
+  std::unique_ptr<PunctualDirect> lights_;     // null without punctual lights
+  Environment env_;                            // the sky: rows' sky sums, shade mode's clear
   int emitter_first_ = 0, emitter_count_ = 0;  // vertex range of the emitter-only pass
   // The emitters alone are drawn (the upper half of each layer): there are emitters and the
   // analytic direct term is in use. Decides the draw list and the capture's readback layout.

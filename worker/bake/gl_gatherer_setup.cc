@@ -105,6 +105,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
       std::clamp(options.batch_size > 0 ? options.batch_size : DefaultBatchSize(n), 1, max_layers);
   g->direct_ = std::make_unique<AnalyticDirectLight>(scene, options.max_analytic_emitters);
   g->stats_.analytic_direct = options.analytic_direct && g->direct_->enabled();
+  g->lights_ = PunctualDirect::Create(scene, atlas.texels.size());
   g->UploadGeometry(scene, atlas);
   g->emitter_half_ = g->emitter_count_ > 0 && g->stats_.analytic_direct;
   g->UploadMaterials(scene);
@@ -112,6 +113,12 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   // The capture's code packs page and material in 32 bits (1 + page + 256 * material).
   g->transport_ = options.transport && atlas.page_count < 256 && scene.materials.size() < (1 << 23);
   g->stats_.transport = g->transport_;
+  g->env_ = scene.environment;
+  if (g->env_.kind == Environment::Kind::kMap && !g->transport_)
+    return absl::InvalidArgumentError(absl::StrCat(
+        "environment.map needs transport rows (bake.transport_memory_mb > 0 and fewer than 256 "
+        "lightmap pages; this bake has ",
+        atlas.page_count, " pages, transport ", options.transport ? "on" : "off", ")"));
   if (g->transport_) {
     g->atlas_texels_ = atlas.texels.size();
     g->store_ = std::make_unique<TransportStore>(
@@ -206,6 +213,14 @@ void GlGatherer::UploadMaterials(const Scene& scene) {
   for (const Material& m : scene.materials) {
     mats.emplace_back(m.kd, m.kd_texture >= 0 ? static_cast<float>(m.kd_texture) : -1.0f);
     mats.emplace_back(m.ke, 0.0f);
+    // The cutoff on the texture's alpha alone: alpha_factor x a < cutoff <=> a < cutoff /
+    // alpha_factor (2: a hole everywhere).
+    const float cutoff = !m.Masked()             ? -1.0f
+                         : m.alpha_factor > 0.0f ? m.alpha_cutoff / m.alpha_factor
+                                                 : 2.0f;
+    mats.emplace_back(
+        m.Masked() && m.alpha_texture >= 0 ? static_cast<float>(m.alpha_texture) : -1.0f, cutoff,
+        m.double_sided ? 1.0f : 0.0f, 0.0f);
   }
   material_ssbo_ = gl::CreateBuffer();
   glNamedBufferStorage(material_ssbo_.get(), static_cast<GLsizeiptr>(mats.size() * sizeof(vec4)),
@@ -221,7 +236,8 @@ void GlGatherer::UploadMaterials(const Scene& scene) {
     for (int y = 0; y < ts; ++y)
       for (int x = 0; x < ts; ++x)
         px[static_cast<size_t>(y) * ts + x] =
-            vec4(scene.textures[l].Sample(vec2((x + 0.5f) / ts, (y + 0.5f) / ts)), 1.0f);
+            vec4(scene.textures[l].Sample(vec2((x + 0.5f) / ts, (y + 0.5f) / ts)),
+                 scene.textures[l].SampleAlpha(vec2((x + 0.5f) / ts, (y + 0.5f) / ts)));
     glTextureSubImage3D(tex, 0, 0, 0, l, ts, ts, 1, GL_RGBA, GL_FLOAT, px.data());
   }
   if (scene.textures.empty())

@@ -46,14 +46,27 @@ in vec2 v_uv0;
 in vec3 v_lm;
 flat in int v_material;
 flat in int v_emitters_only;
-layout(std430, binding = 0) readonly buffer Materials { vec4 materials[]; };  // kd+layer, ke
+// Per material: kd + texture layer, ke, (alpha layer, alpha cutoff, double-sided, 0).
+layout(std430, binding = 0) readonly buffer Materials { vec4 materials[]; };
 layout(binding = 0) uniform sampler2DArray u_albedo;
 // Kd, times the albedo texture where the material has one.
 vec3 Albedo() {
-  vec4 kd = materials[2 * v_material];
+  vec4 kd = materials[3 * v_material];
   vec3 albedo = kd.rgb;
   if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv0, kd.w)).rgb;
   return albedo;
+}
+// Not a surface here: a hole of an alpha mask (the texture's alpha, unfiltered by mipmaps,
+// under the cutoff, which
+// has the material's alpha factor divided out: 2 when the factor makes every point a hole),
+// or the back of a double-sided triangle (its mirrored copy is the surface there).
+bool Discarded() {
+  vec4 a = materials[3 * v_material + 2];
+  if (a.z > 0.0 && !gl_FrontFacing) return true;
+  if (a.y < 0.0) return false;
+  // The base level: averaged (mipmapped) alpha under grazing views would close the holes.
+  float alpha = a.x >= 0.0 ? textureLod(u_albedo, vec3(v_uv0, a.x), 0.0).a : 1.0;
+  return alpha < a.y;
 }
 )";
 
@@ -63,12 +76,13 @@ layout(binding = 1) uniform sampler2DArray u_h;
 layout(location = 0) out vec4 o_reflected;
 layout(location = 1) out vec4 o_emitted;
 void main() {
+  if (Discarded()) discard;
   if (!gl_FrontFacing) {           // the inside of geometry: no light, counted
     o_reflected = vec4(0.0, 0.0, 0.0, 1.0);
     o_emitted = vec4(0.0);
     return;
   }
-  o_emitted = vec4(materials[2 * v_material + 1].rgb, 0.0);
+  o_emitted = vec4(materials[3 * v_material + 1].rgb, 0.0);
   if (v_emitters_only != 0) {
     o_reflected = vec4(0.0);
     return;
@@ -86,6 +100,7 @@ layout(location = 0) out vec2 o_uv;
 layout(location = 1) out uint o_code;
 layout(location = 2) out vec4 o_albedo;
 void main() {
+  if (Discarded()) discard;
   o_uv = v_lm.xy;
   o_albedo = vec4(0.0);
   if (!gl_FrontFacing) {

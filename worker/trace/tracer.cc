@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "core/trace/light_rays.h"
 #include "core/util/check.h"
 #include "core/util/sysinfo.h"
 
@@ -127,6 +128,13 @@ vec3 ToLocal(const vec3& v, const vec3& t, const vec3& b, const vec3& n) {
 // ---------------------------------------------------------------------------------------------
 // Set-up
 
+namespace {
+// The octree's hit filter: alpha masks' holes and the backs of double-sided triangles.
+bool SceneSeenAt(const void* scene, uint32_t tri, float b1, float b2, bool front) {
+  return static_cast<const Scene*>(scene)->SeenAt(tri, b1, b2, front);
+}
+}  // namespace
+
 absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lightmap,
                                                        const JobSettings& settings,
                                                        const OctreeOptions& octree,
@@ -146,6 +154,7 @@ absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lig
   t->normals_.resize(n);
   for (size_t i = 0; i < n; ++i) t->normals_[i] = scene.GeometricNormal(i);
   t->scene_scale_ = std::max({glm::length(scene.bounds.lo), glm::length(scene.bounds.hi), 1e-30f});
+  t->sky_ = scene.environment.Active();
   for (const Material& m : scene.materials) t->has_specular_ |= m.Specular() && !m.Emissive();
   // Emitter sampling by power.
   double total = 0;
@@ -171,6 +180,7 @@ absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lig
   t->octree_ = Octree::Build(scene.positions, octree, build_threads);
   if (t->has_specular_) SpecularAlbedo(vec3(0.04f), 0.5f, 0.5f);  // tabulate now, not in a tile
   t->scene_ = std::move(scene);
+  if (t->scene_.HasMasksOrTwoSides()) t->octree_.SetHitFilter(HitFilter{&SceneSeenAt, &t->scene_});
   t->lightmap_ = std::move(lightmap);
   return t;
 }
@@ -230,7 +240,7 @@ vec3 Tracer::Trace(const Ray& ray, int depth, bool branched, Rng& rng, TraceStat
   const Hit hit = octree_.Intersect(ray);
   if (!hit.Valid()) {
     if (depth == 0) ++stats.background_samples;
-    return vec3(0.0f);
+    return sky_ ? scene_.environment.Radiance(glm::normalize(ray.dir)) : vec3(0.0f);
   }
   if (!hit.front) {
     ++stats.back_face_hits;
@@ -340,6 +350,22 @@ vec3 Tracer::Trace(const Ray& ray, int depth, bool branched, Rng& rng, TraceStat
     }
     radiance += acc_l / static_cast<float>(n);
   }
+
+  // Punctual lights: a highlight from a direction with no extent, which no sampled ray can
+  // hit, so it is added here once per light with one shadow ray (their diffuse light is in
+  // the lightmap).
+  for (const PunctualLight& l : scene_.lights) {
+    const LightArrival a = ArriveAt(l, dvec3(p));
+    if (a.normal_illuminance == dvec3(0.0)) continue;
+    const vec3 wi(a.to_light);
+    if (glm::dot(wi, ng) <= 0) continue;
+    const vec3 wi_l = ToLocal(wi, tb, bb, ns);
+    if (wi_l.z <= 0) continue;
+    const vec3 f = SpecularBrdf(wo_l, wi_l, bsdf.alpha, bsdf.f0);
+    if (f == vec3(0.0f)) continue;
+    ++stats.shadow_rays;
+    if (LightVisible(octree_, l, a, origin)) radiance += f * wi_l.z * vec3(a.normal_illuminance);
+  }
   return radiance;
 }
 
@@ -350,9 +376,11 @@ TileResult Tracer::RenderTile(const TileRect& tile) const {
   out.rgb.assign(pixels, vec3(0.0f));
   out.variance.assign(pixels, 0.0f);
   const int spp = settings_.image.samples_per_pixel;
-  // Fast path: a tile outside the scene's projected bounds sees only background.
+  // Fast path: a tile outside the scene's projected bounds sees only background (black, or a
+  // uniform sky; a sky map is traced, so every pixel reads the map the same way).
   float bx0, by0, bx1, by1;
-  if (camera_.ProjectBox(octree_.bounds(), &bx0, &by0, &bx1, &by1) &&
+  const bool uniform_background = scene_.environment.kind != Environment::Kind::kMap || !sky_;
+  if (uniform_background && camera_.ProjectBox(octree_.bounds(), &bx0, &by0, &bx1, &by1) &&
       (static_cast<float>(tile.x0) > bx1 + 1 ||
        static_cast<float>(tile.x0 + tile.width) < bx0 - 1 ||
        static_cast<float>(tile.y0) > by1 + 1 ||
@@ -361,6 +389,7 @@ TileResult Tracer::RenderTile(const TileRect& tile) const {
     out.stats.samples += static_cast<int64_t>(pixels) * spp;
     out.stats.background_samples += static_cast<int64_t>(pixels) * spp;
     out.stats.untraced_samples += static_cast<int64_t>(pixels) * spp;
+    if (sky_) out.rgb.assign(pixels, scene_.environment.Factor());
     return out;
   }
   std::vector<vec2> jitter;

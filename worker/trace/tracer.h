@@ -5,7 +5,10 @@
 // surface through diffuse bounces only (L D* D); the tracer adds camera paths through
 // specular/glossy reflections (E (S|G)^k) that end on an emitter (its emission, combined
 // with area-sampled highlights by multiple importance sampling) or on a lightmapped diffuse
-// surface (its Kd * H). Nothing is counted twice.
+// surface (its Kd * H), and, at glossy hits, the highlights of the punctual lights (one shadow
+// ray each: a delta direction no sampled ray can hit; their diffuse light is in the
+// lightmap). Rays that hit nothing see the sky (Scene::environment), primary rays as the
+// image background. Nothing is counted twice.
 //
 // Determinism: every pixel draws from its own random stream seeded by (seed, x, y), so a
 // tile is a pure function of (scene, lightmaps, settings, tile) and the image is
@@ -78,6 +81,7 @@ class Tracer {
   Octree octree_;
   PinholeCamera camera_;
   std::vector<vec3> normals_;  // geometric, per triangle
+  bool sky_ = false;           // the scene's environment sends light
   float scene_scale_ = 1.0f;
   bool has_specular_ = false;
   // Emitters: triangles sampled by power (area x luminance of Ke).
