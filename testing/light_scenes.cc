@@ -207,6 +207,14 @@ double PolygonFormFactor(const dvec3& p, const dvec3& n, const std::vector<dvec3
   return std::fabs(f) / (2 * kPi);
 }
 
+std::function<double(const dvec3&)> PointLightOnFloor(const dvec3& light, double intensity) {
+  return [=](const dvec3& p) {
+    const dvec3 d = light - p;
+    const double d2 = glm::dot(d, d);
+    return intensity * (d.y / std::sqrt(d2)) / d2 / kPi;
+  };
+}
+
 void WriteRgbaPng(const std::string& path, int width, int height,
                   const std::vector<unsigned char>& rgba) {
   auto out = OIIO::ImageOutput::create(path);

@@ -86,6 +86,9 @@ void ExpectPixels(const Result& r, double scale, const std::function<double(cons
 // Lambert's contour integral, F = 1/(2 pi) sum_edges angle_i (n . unit(R_i x R_i+1)).
 double PolygonFormFactor(const dvec3& p, const dvec3& n, const std::vector<dvec3>& poly);
 
+// H = I cos(theta) / (pi d²) of a point light of intensity I at `light` on a floor facing +y.
+std::function<double(const dvec3&)> PointLightOnFloor(const dvec3& light, double intensity);
+
 // An 8-bit RGBA PNG (row-major from the top row, 4 bytes a pixel).
 void WriteRgbaPng(const std::string& path, int width, int height,
                   const std::vector<unsigned char>& rgba);

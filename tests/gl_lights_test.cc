@@ -17,17 +17,10 @@
 #include "testing/gl_fixture.h"
 #include "testing/light_scenes.h"
 
-namespace rad {
+namespace rad::testing {
 namespace {
 
 using json = nlohmann::json;
-using testing::BakeAndTrace;
-using testing::ExpectPixels;
-using testing::ExpectTexels;
-using testing::Horizontal;
-using testing::kScales;
-using testing::LightScene;
-using testing::Result;
 
 TEST(PunctualLights, PointLightOverAFloorGivesICosThetaOverDSquared) {
   RAD_REQUIRE_GL();
@@ -42,12 +35,7 @@ TEST(PunctualLights, PointLightOverAFloorGivesICosThetaOverDSquared) {
     const double intensity = 10 * scale * scale * brightness;
     s.light = {{"type", "point"}, {"intensity", intensity}, {"color", {1, 1, 1}}};
     s.light_position = {0.2, 0.5, -0.1};
-    const dvec3 l = s.light_position * scale;
-    auto h = [&](const dvec3& p) {
-      const dvec3 d = l - p;
-      const double d2 = glm::dot(d, d);
-      return intensity * (d.y / std::sqrt(d2)) / d2 / kPi;
-    };
+    const auto h = PointLightOnFloor(s.light_position * scale, intensity);
     Result r = BakeAndTrace(s, "point", {{0.2, 0, -0.1}, {-0.5, 0, 0.5}});
     const double peak = intensity / (0.25 * scale * scale) / kPi;
     EXPECT_GT(ExpectTexels(r, h, peak), 1500);
@@ -189,4 +177,4 @@ TEST(PunctualLights, PointLightHighlightOnMetalMatchesGgxAtItsPeak) {
 }
 
 }  // namespace
-}  // namespace rad
+}  // namespace rad::testing

@@ -16,18 +16,10 @@
 #include "testing/gl_fixture.h"
 #include "testing/light_scenes.h"
 
-namespace rad {
+namespace rad::testing {
 namespace {
 
 using json = nlohmann::json;
-using testing::BakeAndTrace;
-using testing::ExpectPixels;
-using testing::ExpectTexels;
-using testing::Horizontal;
-using testing::kScales;
-using testing::LightScene;
-using testing::PolygonFormFactor;
-using testing::Result;
 
 constexpr double kOccY = 0.3, kOccHalf = 0.2;
 
@@ -48,7 +40,7 @@ LightScene MaskedOccluder(double scale) {
   s.write_files = [](const std::string& dir) {
     std::vector<unsigned char> px(16 * 4, 255);
     for (int row = 0; row < 8; ++row) px[4 * row + 3] = 0;
-    testing::WriteRgbaPng(dir + "/mask.png", 1, 16, px);
+    WriteRgbaPng(dir + "/mask.png", 1, 16, px);
   };
   return s;
 }
@@ -131,12 +123,7 @@ TEST(DoubleSided, TheMirroredSideIsLitAndSeen) {
     const double intensity = 10 * scale * scale;
     s.light = {{"type", "point"}, {"intensity", intensity}};
     s.light_position = {0.2, 0.5, -0.1};
-    const dvec3 light = s.light_position * scale;
-    auto h = [&](const dvec3& p) {
-      const dvec3 d = light - p;
-      const double d2 = glm::dot(d, d);
-      return intensity * (d.y / std::sqrt(d2)) / d2 / kPi;
-    };
+    const auto h = PointLightOnFloor(s.light_position * scale, intensity);
     Result r = BakeAndTrace(s, "two_sided", {});
     // Two triangles in the file, four in the scene (the copies face up).
     EXPECT_EQ(r.bake.bake.scene.TriangleCount(), 4u);
@@ -155,4 +142,4 @@ TEST(DoubleSided, TheMirroredSideIsLitAndSeen) {
 }
 
 }  // namespace
-}  // namespace rad
+}  // namespace rad::testing

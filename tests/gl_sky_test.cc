@@ -11,18 +11,10 @@
 #include "testing/gl_fixture.h"
 #include "testing/light_scenes.h"
 
-namespace rad {
+namespace rad::testing {
 namespace {
 
 using json = nlohmann::json;
-using testing::BakeAndTrace;
-using testing::ExpectPixels;
-using testing::ExpectTexels;
-using testing::Horizontal;
-using testing::kScales;
-using testing::LightScene;
-using testing::PolygonFormFactor;
-using testing::Result;
 
 // A uniform sky of radiance L: an open floor sees all of it (H = L); beside a black wall the
 // floor sees H = L (1 - F_wall); the tracer's pixels read Kd x H.
@@ -132,4 +124,4 @@ TEST(Sky, EquirectangularMapIsOrientedAsDocumented) {
 }
 
 }  // namespace
-}  // namespace rad
+}  // namespace rad::testing

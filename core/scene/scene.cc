@@ -4,8 +4,12 @@
 
 namespace rad {
 
-vec3 Texture::Sample(vec2 uv) const {
-  if (width == 0 || height == 0) return vec3(1.0f);
+namespace {
+
+// Bilinear lookup of at(x, y) over a width x height grid, wrapping (GL_REPEAT), uv in texture
+// space (u right, v down).
+template <typename T, typename At>
+T Bilinear(int width, int height, vec2 uv, At at) {
   const float x = uv.x * static_cast<float>(width) - 0.5f;
   const float y = uv.y * static_cast<float>(height) - 0.5f;
   const float fx = std::floor(x), fy = std::floor(y);
@@ -13,23 +17,22 @@ vec3 Texture::Sample(vec2 uv) const {
   auto wrap = [](long i, int n) { return static_cast<int>(((i % n) + n) % n); };
   const int x0 = wrap(static_cast<long>(fx), width), x1 = wrap(static_cast<long>(fx) + 1, width);
   const int y0 = wrap(static_cast<long>(fy), height), y1 = wrap(static_cast<long>(fy) + 1, height);
-  auto at = [&](int xx, int yy) { return texels[static_cast<size_t>(yy) * width + xx]; };
   return (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x1, y0)) +
          ty * ((1 - tx) * at(x0, y1) + tx * at(x1, y1));
 }
 
+}  // namespace
+
+vec3 Texture::Sample(vec2 uv) const {
+  if (width == 0 || height == 0) return vec3(1.0f);
+  return Bilinear<vec3>(width, height, uv,
+                        [&](int x, int y) { return texels[static_cast<size_t>(y) * width + x]; });
+}
+
 float Texture::SampleAlpha(vec2 uv) const {
   if (alpha.empty() || width == 0 || height == 0) return 1.0f;
-  const float x = uv.x * static_cast<float>(width) - 0.5f;
-  const float y = uv.y * static_cast<float>(height) - 0.5f;
-  const float fx = std::floor(x), fy = std::floor(y);
-  const float tx = x - fx, ty = y - fy;
-  auto wrap = [](long i, int n) { return static_cast<int>(((i % n) + n) % n); };
-  const int x0 = wrap(static_cast<long>(fx), width), x1 = wrap(static_cast<long>(fx) + 1, width);
-  const int y0 = wrap(static_cast<long>(fy), height), y1 = wrap(static_cast<long>(fy) + 1, height);
-  auto at = [&](int xx, int yy) { return alpha[static_cast<size_t>(yy) * width + xx]; };
-  return (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x1, y0)) +
-         ty * ((1 - tx) * at(x0, y1) + tx * at(x1, y1));
+  return Bilinear<float>(width, height, uv,
+                         [&](int x, int y) { return alpha[static_cast<size_t>(y) * width + x]; });
 }
 
 bool Scene::IsHole(size_t t, float b1, float b2) const {
