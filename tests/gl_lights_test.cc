@@ -39,6 +39,8 @@ TEST(PunctualLights, PointLightOverAFloorGivesICosThetaOverDSquared) {
     Result r = BakeAndTrace(s, "point", {{0.2, 0, -0.1}, {-0.5, 0, 0.5}});
     const double peak = intensity / (0.25 * scale * scale) / kPi;
     EXPECT_GT(ExpectTexels(r, h, peak), 1500);
+    EXPECT_EQ(r.bake.report["scene"]["lights"]["point"], 1);
+    EXPECT_EQ(r.bake.report["scene"]["emissive_triangles"], 0);
     ASSERT_EQ(r.bake.probes.size(), 2u);
     for (const ProbeResult& p : r.bake.probes) {
       const double want = kPi * h(dvec3(p.surface_point));

@@ -33,6 +33,7 @@ TEST(Sky, UniformSkyOverAnOpenFloorAndBesideABlackWall) {
     EXPECT_NEAR(r.bake.probes[0].irradiance.g, kPi * sky, 1e-3 * kPi * sky);
     ExpectPixels(r, scale, flat, 0.5, sky, 0.002);
     EXPECT_NE(r.bake.solve.stop_reason, "no_emitters");
+    EXPECT_EQ(r.bake.report["scene"]["environment"], "uniform");
 
     // The wall at x = 1: 0 <= y <= 1, |z| <= 1, facing the floor (-x), black.
     LightScene walled = open;

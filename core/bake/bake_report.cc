@@ -32,6 +32,20 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
                      {"bounds_min", V3(s.bounds.lo)},
                      {"bounds_max", V3(s.bounds.hi)},
                      {"lightmap_uvs", s.uv1.empty() ? "atlas" : "TEXCOORD_1"}};
+  // What lights the scene besides emissive surfaces.
+  json lights = {{"point", 0}, {"spot", 0}, {"directional", 0}};
+  for (const PunctualLight& l : s.lights)
+    lights[l.TypeName()] = lights[l.TypeName()].get<int>() + 1;
+  const char* sky = s.environment.kind == Environment::Kind::kMap       ? "map"
+                    : s.environment.kind == Environment::Kind::kUniform ? "uniform"
+                                                                        : "none";
+  report["scene"]["lights"] = lights;
+  report["scene"]["environment"] = sky;
+  report["scene"]["emissive_triangles"] = [&] {
+    int64_t n = 0;
+    for (uint32_t m : s.material) n += s.materials[m].Emissive();
+    return n;
+  }();
   report["settings"] = SettingsToJson(*in.settings);
   report["atlas"] = {
       {"pages", atlas.page_count},        {"page_width", atlas.page_width},
