@@ -9,7 +9,8 @@
 
 namespace rad {
 
-// Whether nothing lies between `origin` and the light (a = ArriveAt(light, origin-ish point)).
+// Whether nothing lies between `origin` (offset from a surface point p) and the light; `a` is
+// ArriveAt(light, p).
 inline bool LightVisible(const Octree& octree, const PunctualLight& light, const LightArrival& a,
                          const vec3& origin) {
   if (light.type == PunctualLight::Type::kDirectional)
