@@ -27,22 +27,7 @@ vec3 Environment::Factor() const {
 
 vec3 Environment::Basis(const vec3& d) const {
   if (kind != Kind::kMap || map == nullptr) return vec3(1.0f);
-  return SampleEquirect(*map, EquirectUv(d));
-}
-
-vec3 SampleEquirect(const Texture& t, vec2 uv) {
-  if (t.width == 0 || t.height == 0) return vec3(0.0f);
-  const float x = uv.x * static_cast<float>(t.width) - 0.5f;
-  const float y = std::clamp(uv.y * static_cast<float>(t.height) - 0.5f, 0.0f,
-                             static_cast<float>(t.height - 1));
-  const float fx = std::floor(x), fy = std::floor(y);
-  const float tx = x - fx, ty = y - fy;
-  const int x0 = static_cast<int>(((static_cast<long>(fx) % t.width) + t.width) % t.width);
-  const int x1 = (x0 + 1) % t.width;
-  const int y0 = static_cast<int>(fy), y1 = std::min(y0 + 1, t.height - 1);
-  auto at = [&](int xx, int yy) { return t.texels[static_cast<size_t>(yy) * t.width + xx]; };
-  return (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x1, y0)) +
-         ty * ((1 - tx) * at(x0, y1) + tx * at(x1, y1));
+  return map->SampleClampedV(EquirectUv(d));
 }
 
 vec2 EquirectUv(const vec3& d) {

@@ -46,8 +46,5 @@ struct Environment {
 
 // The equirectangular texture coordinates of a unit direction (above).
 vec2 EquirectUv(const vec3& unit_direction);
-// Bilinear lookup at `uv`, wrapping in u and clamped in v (the poles do not blend with each
-// other).
-vec3 SampleEquirect(const Texture& map, vec2 uv);
 
 }  // namespace rad

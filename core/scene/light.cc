@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 
 namespace rad {
 
@@ -36,16 +35,15 @@ LightArrival ArriveAt(const PunctualLight& light, const dvec3& p) {
   const dvec3 color(light.color);
   if (light.type == PunctualLight::Type::kDirectional) {
     a.to_light = -light.direction;
-    a.distance = std::numeric_limits<double>::infinity();
     a.normal_illuminance = color * light.intensity;
     return a;
   }
   const dvec3 d = light.position - p;
   const double d2 = glm::dot(d, d);
   if (!(d2 > 0)) return a;  // at the light itself: nothing defined, nothing sent
-  a.distance = std::sqrt(d2);
-  a.to_light = d / a.distance;
-  double k = light.intensity * RangeWindow(light.range, a.distance) / d2;
+  const double distance = std::sqrt(d2);
+  a.to_light = d / distance;
+  double k = light.intensity * RangeWindow(light.range, distance) / d2;
   if (light.type == PunctualLight::Type::kSpot)
     k *= SpotFalloff(std::cos(light.inner_cone), std::cos(light.outer_cone),
                      glm::dot(light.direction, -a.to_light));

@@ -31,7 +31,6 @@ struct PunctualLight {
 // What a light sends to a point, unshadowed.
 struct LightArrival {
   dvec3 to_light{0.0};  // unit direction from the point towards the light
-  double distance = 0;  // to the light; +inf for a directional light
   // Illuminance on a plane facing the light (lux), per channel: color x intensity x (spot
   // cone) x (range window) / d² (point, spot) or color x intensity (directional). Zero outside
   // a spot's cone or beyond the range.

@@ -1,22 +1,25 @@
 #include "core/scene/scene.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace rad {
 
 namespace {
 
-// Bilinear lookup of at(x, y) over a width x height grid, wrapping (GL_REPEAT), uv in texture
-// space (u right, v down).
+// Bilinear lookup of at(x, y) over a width x height grid, uv in texture space (u right,
+// v down): u wraps (GL_REPEAT), v wraps too or, with clamp_v, stops at the first and last rows.
 template <typename T, typename At>
-T Bilinear(int width, int height, vec2 uv, At at) {
+T Bilinear(int width, int height, vec2 uv, bool clamp_v, At at) {
   const float x = uv.x * static_cast<float>(width) - 0.5f;
-  const float y = uv.y * static_cast<float>(height) - 0.5f;
+  float y = uv.y * static_cast<float>(height) - 0.5f;
+  if (clamp_v) y = std::clamp(y, 0.0f, static_cast<float>(height - 1));
   const float fx = std::floor(x), fy = std::floor(y);
   const float tx = x - fx, ty = y - fy;
   auto wrap = [](long i, int n) { return static_cast<int>(((i % n) + n) % n); };
   const int x0 = wrap(static_cast<long>(fx), width), x1 = wrap(static_cast<long>(fx) + 1, width);
-  const int y0 = wrap(static_cast<long>(fy), height), y1 = wrap(static_cast<long>(fy) + 1, height);
+  const int y0 = wrap(static_cast<long>(fy), height);
+  const int y1 = clamp_v ? std::min(y0 + 1, height - 1) : wrap(static_cast<long>(fy) + 1, height);
   return (1 - ty) * ((1 - tx) * at(x0, y0) + tx * at(x1, y0)) +
          ty * ((1 - tx) * at(x0, y1) + tx * at(x1, y1));
 }
@@ -25,13 +28,19 @@ T Bilinear(int width, int height, vec2 uv, At at) {
 
 vec3 Texture::Sample(vec2 uv) const {
   if (width == 0 || height == 0) return vec3(1.0f);
-  return Bilinear<vec3>(width, height, uv,
+  return Bilinear<vec3>(width, height, uv, false,
+                        [&](int x, int y) { return texels[static_cast<size_t>(y) * width + x]; });
+}
+
+vec3 Texture::SampleClampedV(vec2 uv) const {
+  if (width == 0 || height == 0) return vec3(0.0f);
+  return Bilinear<vec3>(width, height, uv, true,
                         [&](int x, int y) { return texels[static_cast<size_t>(y) * width + x]; });
 }
 
 float Texture::SampleAlpha(vec2 uv) const {
   if (alpha.empty() || width == 0 || height == 0) return 1.0f;
-  return Bilinear<float>(width, height, uv,
+  return Bilinear<float>(width, height, uv, false,
                          [&](int x, int y) { return alpha[static_cast<size_t>(y) * width + x]; });
 }
 

@@ -29,6 +29,9 @@ struct Texture {
   // Bilinear, wrapping (GL_REPEAT), uv in texture space (u right, v down).
   vec3 Sample(vec2 uv) const;
   float SampleAlpha(vec2 uv) const;  // as Sample; 1 without an alpha channel
+  // As Sample, but clamped in v (latitude-longitude maps: the poles do not blend with each
+  // other); 0 for an empty texture.
+  vec3 SampleClampedV(vec2 uv) const;
 };
 
 struct Material {

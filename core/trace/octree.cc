@@ -365,6 +365,13 @@ bool Octree::LocateLeaf(const vec3& p, Cell* cell) const {
   return true;
 }
 
+HitFilter SceneHitFilter(const Scene& scene) {
+  return HitFilter{[](const void* s, uint32_t tri, float b1, float b2, bool front) {
+                     return static_cast<const Scene*>(s)->SeenAt(tri, b1, b2, front);
+                   },
+                   &scene};
+}
+
 Octree::View Octree::view() const {
   return View{nodes_.data(), leaves_.data(), tris_.data(), root_, root_box_, filter_};
 }

@@ -59,6 +59,10 @@ struct HitFilter {
   const void* ctx = nullptr;
 };
 
+// The filter of a scene's surfaces (Scene::SeenAt: alpha masks' holes and the backs of
+// double-sided triangles are not hits); `scene` must outlive the octree's use.
+HitFilter SceneHitFilter(const Scene& scene);
+
 class Octree {
  public:
   // Builds over scene.positions (3 corners per triangle). Uses `threads` threads for the

@@ -3,6 +3,7 @@
 // Shared by the octree, the brute-force reference in tests and the tracer.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -87,7 +88,14 @@ inline bool IntersectTriangle(const vec3& org, const WatertightRay& w, const vec
 // coordinate is near 0 (under scene_scale / 32) ulps vanish and an absolute offset of
 // scene_scale / 65536 takes over. scene_scale is the scene's largest |coordinate| (the
 // paper's constants are the case scene_scale = 1; a 1 mm object needs a smaller one).
-inline vec3 OffsetRayOrigin(const vec3& p, const vec3& n, float scene_scale = 1.0f) {
+inline vec3 OffsetRayOrigin(const vec3& p, const vec3& n, float scene_scale = 1.0f);
+
+// OffsetRayOrigin's scene_scale for a scene with these bounds: its largest |coordinate|.
+inline float SceneScale(const Aabb& bounds) {
+  return std::max({glm::length(bounds.lo), glm::length(bounds.hi), 1e-30f});
+}
+
+inline vec3 OffsetRayOrigin(const vec3& p, const vec3& n, float scene_scale) {
   const float kOrigin = scene_scale / 32.0f, kFloatScale = scene_scale / 65536.0f;
   constexpr float kIntScale = 256.0f;
   vec3 out;

@@ -24,14 +24,9 @@ std::unique_ptr<PunctualDirect> PunctualDirect::Create(const Scene& scene, size_
       a.height = t.height;
       a.alpha = t.alpha;
     }
-    d->octree_.SetHitFilter(
-        HitFilter{[](const void* s, uint32_t tri, float b1, float b2, bool front) {
-                    return static_cast<const Scene*>(s)->SeenAt(tri, b1, b2, front);
-                  },
-                  &d->masks_});
+    d->octree_.SetHitFilter(SceneHitFilter(d->masks_));
   }
-  // As the tracer's: the offset of a ray's origin scales with the scene's coordinates.
-  d->scene_scale_ = std::max({glm::length(scene.bounds.lo), glm::length(scene.bounds.hi), 1e-30f});
+  d->scene_scale_ = SceneScale(scene.bounds);
   d->atlas_texels_ = atlas_texels;
   d->memo_bytes_ = memo_bytes;
   d->SetLights(scene.lights);

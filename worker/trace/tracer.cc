@@ -128,13 +128,6 @@ vec3 ToLocal(const vec3& v, const vec3& t, const vec3& b, const vec3& n) {
 // ---------------------------------------------------------------------------------------------
 // Set-up
 
-namespace {
-// The octree's hit filter: alpha masks' holes and the backs of double-sided triangles.
-bool SceneSeenAt(const void* scene, uint32_t tri, float b1, float b2, bool front) {
-  return static_cast<const Scene*>(scene)->SeenAt(tri, b1, b2, front);
-}
-}  // namespace
-
 absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lightmap,
                                                        const JobSettings& settings,
                                                        const OctreeOptions& octree,
@@ -153,7 +146,7 @@ absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lig
   t->camera_ = PinholeCamera::Make(settings.camera, settings.image);
   t->normals_.resize(n);
   for (size_t i = 0; i < n; ++i) t->normals_[i] = scene.GeometricNormal(i);
-  t->scene_scale_ = std::max({glm::length(scene.bounds.lo), glm::length(scene.bounds.hi), 1e-30f});
+  t->scene_scale_ = SceneScale(scene.bounds);
   t->sky_ = scene.environment.Active();
   for (const Material& m : scene.materials) t->has_specular_ |= m.Specular() && !m.Emissive();
   // Emitter sampling by power.
@@ -180,7 +173,7 @@ absl::StatusOr<std::unique_ptr<Tracer>> Tracer::Create(Scene scene, Lightmap lig
   t->octree_ = Octree::Build(scene.positions, octree, build_threads);
   if (t->has_specular_) SpecularAlbedo(vec3(0.04f), 0.5f, 0.5f);  // tabulate now, not in a tile
   t->scene_ = std::move(scene);
-  if (t->scene_.HasMasksOrTwoSides()) t->octree_.SetHitFilter(HitFilter{&SceneSeenAt, &t->scene_});
+  if (t->scene_.HasMasksOrTwoSides()) t->octree_.SetHitFilter(SceneHitFilter(t->scene_));
   t->lightmap_ = std::move(lightmap);
   return t;
 }
