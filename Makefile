@@ -17,7 +17,7 @@ JOBS ?= $(shell nproc)
 DEPS := cmake ninja-build g++ pkg-config git \
   libgrpc++-dev protobuf-compiler-grpc libssl-dev libsqlite3-dev libprotobuf-dev protobuf-compiler libabsl-dev \
   libopenimageio-dev openimageio-tools libspdlog-dev libglm-dev nlohmann-json3-dev \
-  libtinyobjloader-dev libtinygltf-dev libcli11-dev \
+  libtinyobjloader-dev libtinygltf-dev libcli11-dev libmeshoptimizer-dev \
   libegl-dev libgl-dev libopengl-dev libegl-mesa0 libgl1-mesa-dri \
   libgtest-dev libgmock-dev libembree-dev libtbb-dev \
   libcpp-httplib-dev nodejs chromium zlib1g-dev clang libclang-rt-14-dev \
@@ -64,10 +64,11 @@ build: deps $(BUILD)/build.ninja
 # so no Mesa leak suppressions are needed; the GL tests are not built with sanitizers).
 asan: deps
 	@[ -f $(ASAN_BUILD)/build.ninja ] || cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Debug -DRAD_SANITIZE=ON
-	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests trace_tests service_tests
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests trace_tests service_tests gather_lod_test
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/core_tests
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/trace_tests
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/service_tests
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/gather_lod_test
 
 test: build asan fuzz
 	cd $(BUILD) && ctest --output-on-failure -j 2 --timeout 1200
@@ -95,6 +96,7 @@ bench: build bench-deps
 	$(BUILD)/bin/rad-bench trace --out out/bench
 	$(BUILD)/bin/rad-bench trace-vs-embree --out out/bench
 	$(BUILD)/bin/rad-bench dispatch --out out/bench
+	$(BUILD)/bin/rad-bench scale --out out/bench
 
 # Container images of rad-server, rad-baker, rad-tracer (podman; Debian base by debootstrap).
 images: build deploy-deps

@@ -10,6 +10,10 @@
 //   rad-bench bake-transport [--out DIR] [--reference EXR] [--quick] [--gpu N]
 //     re-gathering every pass vs transport rows at N = 32/64/128 and two texel sizes, and the
 //     relight of the demo's bake (bench/transport_bench.h)
+//   rad-bench scale [--out DIR] [--quick]   the Cornell box with a textured sphere of 2k, 25k
+//     and 250k triangles: load, atlas, octree and LOD build times, hemicube rate at N = 32 and
+//     the lightmap's difference with and without the gather's level of detail
+//     (bench/scale_bench.h)
 //   rad-bench bake-memory   one pass on a 2048 x 2048 lightmap, prints peak_memory_bytes=N
 //   rad-bench trace [--out DIR] [--quick]     glossy Cornell box: image time vs error against
 //     Cycles (bench/trace_sweep.cc)
@@ -20,6 +24,7 @@
 // Protobuf (via baker.h) before OpenImageIO: OIIO's byte-swap helpers hide <byteswap.h>'s.
 #include "bench/cornell_reference.h"
 #include "bench/dispatch_bench.h"
+#include "bench/scale_bench.h"
 #include "bench/trace_sweep.h"
 #include "bench/trace_vs_embree.h"
 #include "bench/transport_bench.h"
@@ -462,6 +467,19 @@ int main(int argc, char** argv) {
   int gpu = -1;
   bake_transport->add_option("--gpu", gpu, "EGL device index (NVIDIA: the GPU); default: Mesa")
       ->check(CLI::NonNegativeNumber);
+  auto* scale = app.add_subcommand(
+      "scale", "a textured scene at 2k / 25k / 250k triangles: build times, LOD rate and error");
+  scale->add_option("--out", out, "output directory (scale.json, scale_scenes/)");
+  scale->add_flag("--quick", quick, "the two smaller sizes");
+  std::vector<int64_t> scale_sizes;
+  scale->add_option("--size", scale_sizes, "the sphere's triangles (repeat; default 2k 25k 250k)")
+      ->check(CLI::Range(int64_t{100}, int64_t{20'000'000}));
+  bool sample_only = false;
+  scale->add_flag("--sample-only", sample_only,
+                  "no bakes: ~600 gathers per size and lod_pixels against a synthetic lightmap");
+  std::vector<double> scale_lods;
+  scale->add_option("--lod", scale_lods, "bake.lod_pixels values besides 0 (repeat; default 0.5 1)")
+      ->check(CLI::Range(0.0, 8.0));
   app.add_subcommand("bake-memory", "one pass on a 2048 x 2048 lightmap; prints peak_memory_bytes");
   auto* trace =
       app.add_subcommand("trace", "glossy Cornell box: image time vs error against Cycles");
@@ -505,6 +523,7 @@ int main(int argc, char** argv) {
     return rad::DispatchBench(dopt);
   }
   if (app.got_subcommand("bake-memory")) return rad::BakeMemory();
+  if (scale->parsed()) return rad::ScaleBench(out, quick, scale_sizes, scale_lods, sample_only);
   if (bake_transport->parsed()) return rad::BakeTransport(out, reference, quick, gpu);
   if (trace->parsed()) return rad::TraceSweep(out, quick);
   if (clip) octree.straddle = rad::OctreeOptions::Straddle::kClip;

@@ -22,9 +22,9 @@ rad_library(rad_scene
        tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF)
 
 rad_library(rad_bake_core
-  SOURCES bake/atlas.cc bake/hemicube.cc bake/transport.cc bake/lightmap.cc bake/radiosity_solver.cc bake/direct_light.cc
+  SOURCES bake/atlas.cc bake/hemicube.cc bake/gather_lod.cc bake/transport.cc bake/lightmap.cc bake/radiosity_solver.cc bake/direct_light.cc
           bake/probes.cc bake/bake_report.cc bake/baked_scene.cc bake/bake_pipeline.cc
-  DEPS rad_scene)
+  DEPS rad_scene meshoptimizer::meshoptimizer)
 
 rad_library(rad_trace_core
   SOURCES trace/octree.cc trace/octree_avx2.cc trace/brdf.cc trace/tiles.cc

@@ -1,6 +1,6 @@
 # testing/: test-only helpers (scenes made in code, procedural meshes, the Embree oracle, the
 # GL fixture). Linked by tests and benchmarks, never by a shipped binary.
-rad_library(rad_testing SOURCES procedural.cc DEPS rad_scene)
+rad_library(rad_testing SOURCES procedural.cc scale_scene.cc DEPS rad_scene)
 # Closed-form scenes for the lights, sky and material tests (GL: built with the baker).
 if(RAD_BUILD_GL)
   rad_library(rad_testing_scenes SOURCES light_scenes.cc DEPS rad_bake rad_tracer GTest::gtest)

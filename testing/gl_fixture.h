@@ -52,6 +52,7 @@ inline Baked Bake(const Scene& scene, const BakeSettings& bs, GlGathererOptions 
   // Transport as the bake settings ask (on by default, as in rad-baker bake).
   go.transport = GlGathererOptions::ForBake(bs).transport;
   go.transport_memory_bytes = GlGathererOptions::ForBake(bs).transport_memory_bytes;
+  go.lod_pixels = GlGathererOptions::ForBake(bs).lod_pixels;
   auto g = GlGatherer::Create(prepared->scene, b.atlas, go);
   EXPECT_TRUE(g.ok()) << g.status();
   b.renderer = (*g)->Renderer();

@@ -7,6 +7,9 @@ rad_gtest(trace_tests LABELS trace TIMEOUT 900
   SOURCES octree_test.cc octree_embree_test.cc ${PROJECT_SOURCE_DIR}/worker/trace/tracer_test.cc
   DEPS rad_tracer rad_testing embree)
 
+# The gather's level-of-detail tree (no GL) on procedural meshes (testing/).
+rad_gtest(gather_lod_test LABELS core SOURCES gather_lod_test.cc DEPS rad_bake_core rad_testing)
+
 # The layering rule (docs/architecture.md): includes point down, the client links no GL and
 # no tracer.
 add_test(NAME layering COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${PROJECT_SOURCE_DIR} ${CMAKE_BINARY_DIR})
@@ -22,6 +25,7 @@ rad_gtest(gl_trace_test SOURCES gl_trace_test.cc DEPS rad_bake rad_tracer rad_te
 rad_gtest(gl_lights_test SOURCES gl_lights_test.cc DEPS rad_testing_scenes LABELS gl TIMEOUT 900)
 rad_gtest(gl_sky_test SOURCES gl_sky_test.cc DEPS rad_testing_scenes LABELS gl TIMEOUT 900)
 rad_gtest(gl_masks_test SOURCES gl_masks_test.cc DEPS rad_testing_scenes LABELS gl TIMEOUT 900)
+rad_gtest(gl_lod_test SOURCES gl_lod_test.cc DEPS rad_bake rad_testing LABELS gl TIMEOUT 900)
 
 add_test(NAME rad_baker_cli COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.sh ${CMAKE_BINARY_DIR}/bin ${PROJECT_SOURCE_DIR})
 set_tests_properties(rad_baker_cli PROPERTIES LABELS gl TIMEOUT 300)

@@ -96,7 +96,9 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
                          {"skipped", solve.total_skipped},
                          {"per_second", in.bake_seconds > 0 ? rendered / in.bake_seconds : 0.0},
                          {"octree_chunks_drawn", in.renderer.chunks_drawn},
-                         {"octree_chunks_culled", in.renderer.chunks_culled}};
+                         {"octree_chunks_culled", in.renderer.chunks_culled},
+                         {"lod_chunks_coarse", in.renderer.chunks_coarse},
+                         {"triangles_drawn", in.renderer.triangles_drawn}};
   json skipped = json::array();
   if (solve.stop_reason == "no_emitters")
     skipped.push_back(

@@ -21,6 +21,8 @@ namespace rad {
 struct BakeRendererInfo {
   std::string gl_renderer, gl_version, gl_platform;
   int64_t chunks_drawn = 0, chunks_culled = 0;  // frustum culling of triangle chunks
+  int64_t chunks_coarse = 0;    // chunks stood for by a simplified mesh (level of detail)
+  int64_t triangles_drawn = 0;  // over all hemicube faces, full and simplified
   // Transport rows (counted: the gatherer ran in this process and counted them).
   bool transport_counted = false;
   bool transport_used = false;  // counted: the gatherer used rows (not: >= 256 atlas pages)

@@ -115,9 +115,8 @@ vec3 HemicubePixelDirection(const std::array<HemicubeFace, 5>& faces, int n, siz
   return f.forward + ((i + 0.5f) * step - 1) * f.right + ((j + 0.5f) * step) * f.up;
 }
 
-TriangleChunks BuildTriangleChunks(const Scene& scene, int chunk_triangles, int group_chunks) {
+TriangleChunks BuildTriangleChunks(const Scene& scene, int chunk_triangles) {
   RAD_CHECK_GT(chunk_triangles, 0);
-  RAD_CHECK_GT(group_chunks, 0);
   TriangleChunks out;
   const size_t ntri = scene.TriangleCount();
   std::vector<std::pair<uint32_t, uint32_t>> keyed(ntri);
@@ -139,13 +138,6 @@ TriangleChunks BuildTriangleChunks(const Scene& scene, int chunk_triangles, int 
     TriangleChunks::Range& ch = out.chunks.back();
     for (int k = 0; k < 3; ++k) ch.box.Extend(scene.positions[3 * t + k]);
     ++ch.count;
-  }
-  for (size_t c = 0; c < out.chunks.size(); c += group_chunks) {
-    TriangleChunks::Range grp{
-        Aabb(), static_cast<int>(c),
-        static_cast<int>(std::min<size_t>(group_chunks, out.chunks.size() - c))};
-    for (int k = 0; k < grp.count; ++k) grp.box.Extend(out.chunks[c + k].box);
-    out.groups.push_back(grp);
   }
   return out;
 }

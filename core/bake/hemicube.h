@@ -53,17 +53,17 @@ HemicubeWeights MakeHemicubeWeights(int n);
 vec3 HemicubePixelDirection(const std::array<HemicubeFace, 5>& faces, int n, size_t pixel);
 
 // Triangles sorted by the Morton code of their centroids (10 bits per axis over the scene's
-// bounds), cut into chunks of `chunk_triangles` with bounding boxes, and the chunks into
-// groups of `group_chunks`, so a face can cull a group, then its chunks.
+// bounds), cut into chunks of `chunk_triangles` with bounding boxes: the leaves of the
+// gather's culling and level-of-detail tree (core/bake/gather_lod.h).
 struct TriangleChunks {
   struct Range {
     Aabb box;
-    int first = 0, count = 0;  // triangles (chunks) / chunks (groups)
+    int first = 0, count = 0;  // triangles
   };
   std::vector<uint32_t> order;  // scene triangle index, in draw order
-  std::vector<Range> chunks, groups;
+  std::vector<Range> chunks;
 };
-TriangleChunks BuildTriangleChunks(const Scene& scene, int chunk_triangles, int group_chunks);
+TriangleChunks BuildTriangleChunks(const Scene& scene, int chunk_triangles);
 
 // Interleaves the low 10 bits of x, y, z (x lowest): a 30-bit Morton code.
 uint32_t MortonCode(uint32_t x, uint32_t y, uint32_t z);

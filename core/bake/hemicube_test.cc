@@ -104,7 +104,7 @@ TEST(Hemicube, ChunksCoverEveryTriangleOnceInMortonOrder) {
   auto loaded = LoadScene(std::string(RAD_SOURCE_DIR) + "/scenes/cornell_box/cornell_box.obj");
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   const Scene& s = *loaded;  // 32 triangles
-  const TriangleChunks c = BuildTriangleChunks(s, 4, 3);
+  const TriangleChunks c = BuildTriangleChunks(s, 4);
   ASSERT_EQ(c.order.size(), s.TriangleCount());
   std::vector<int> seen(s.TriangleCount(), 0);
   for (uint32_t t : c.order) ++seen[t];
@@ -121,12 +121,6 @@ TEST(Hemicube, ChunksCoverEveryTriangleOnceInMortonOrder) {
       }
   }
   EXPECT_EQ(covered, static_cast<int>(s.TriangleCount()));
-  int grouped = 0;
-  for (const TriangleChunks::Range& g : c.groups) {
-    EXPECT_EQ(g.first, grouped);
-    grouped += g.count;
-  }
-  EXPECT_EQ(grouped, static_cast<int>(c.chunks.size()));
   EXPECT_EQ(MortonCode(1, 0, 0), 1u);
   EXPECT_EQ(MortonCode(0, 1, 0), 2u);
   EXPECT_EQ(MortonCode(0, 0, 1), 4u);

@@ -341,6 +341,7 @@ std::string TransportKey(const Scene& scene, const Atlas& atlas, const BakeSetti
   const std::string version = std::string("rad transport 1\n") + RAD_VERSION + "\n" + GitCommit();
   put(version.data(), version.size());
   put_i64(bake.hemicube_resolution);
+  put(&bake.lod_pixels, sizeof bake.lod_pixels);  // what the hemicubes draw
   put_vector(scene.positions);
   put_vector(scene.normals);
   put_vector(scene.uv0);

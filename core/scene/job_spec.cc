@@ -123,6 +123,9 @@ absl::StatusOr<JobSettings> ResolveJobSpec(const JobSpec& spec, const Aabb& boun
     bk.transport_memory_mb = static_cast<int>(b.transport_memory_mb());
   }
   if (b.has_extrapolate()) bk.extrapolate = b.extrapolate();
+  if (b.has_lod_pixels()) bk.lod_pixels = b.lod_pixels();
+  if (!(bk.lod_pixels >= 0 && bk.lod_pixels <= 8))
+    return FieldError("bake.lod_pixels", bk.lod_pixels, "must be in [0, 8]");
 
   // Camera: the scene's (named, else its first), else the default view (default_view.h) far
   // enough to see the whole box; the spec's fields override either field by field.
@@ -388,7 +391,8 @@ nlohmann::json SettingsToJson(const JobSettings& s) {
         {"max_page_size", s.bake.max_page_size},
         {"batch_size", s.bake.batch_size},
         {"extrapolate", s.bake.extrapolate},
-        {"transport_memory_mb", s.bake.transport_memory_mb}}},
+        {"transport_memory_mb", s.bake.transport_memory_mb},
+        {"lod_pixels", s.bake.lod_pixels}}},
       {"trace",
        {{"max_depth", s.trace.max_depth},
         {"glossy_rays", s.trace.glossy_rays},

@@ -29,6 +29,9 @@ struct BakeSettings {
   // (every pass renders every gathered hemicube).
   int transport_memory_mb = 4096;
   bool extrapolate = true;
+  // Gather level of detail: largest error of a simplified mesh, hemicube pixels at its
+  // distance; 0 = full geometry (worker/bake/gl_gatherer.h).
+  double lod_pixels = 0.5;
 };
 
 struct CameraSettings {

@@ -69,6 +69,9 @@ TEST(JobSpec, ExplicitZeroIsHonouredAndRangesNameTheField) {
       {R"({"bake": {"adaptive_step": 3}})", "bake.adaptive_step=3"},
       {R"({"bake": {"transport_memory_mb": 1048577}})", "bake.transport_memory_mb=1048577"},
       {R"({"bake": {"transport_memory_mb": -1}})", "transport_memory_mb"},
+      {R"({"bake": {"lod_pixels": -0.5}})", "bake.lod_pixels=-0.5"},
+      {R"({"bake": {"lod_pixels": 9}})", "bake.lod_pixels=9"},
+      {R"({"bake": {"lod_pixels": "far"}})", "lod_pixels"},
       {R"({"image": {"width": 0}})", "image.width=0"},
       {R"({"trace": {"glossy_rays": 0}})", "trace.glossy_rays=0"},
       {R"({"trace": {"tile_size": 1025}})", "trace.tile_size=1025"},
@@ -94,6 +97,8 @@ TEST(JobSpec, ExplicitZeroIsHonouredAndRangesNameTheField) {
   ASSERT_TRUE(off.ok());
   EXPECT_EQ(off->bake.transport_memory_mb, 0);
   EXPECT_EQ(Resolve("{}")->bake.transport_memory_mb, 4096);
+  EXPECT_EQ(Resolve("{}")->bake.lod_pixels, 0.5);
+  EXPECT_EQ(Resolve(R"({"bake": {"lod_pixels": 0}})")->bake.lod_pixels, 0.0);
 }
 
 // The sky: a uniform radiance or a map, exclusive; bad values name the field; the image

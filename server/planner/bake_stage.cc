@@ -110,6 +110,8 @@ class TaskGatherer final : public Gatherer {
       out->insert(out->end(), v->begin(), v->end());
       counted_.chunks_drawn += r.chunks_drawn();
       counted_.chunks_culled += r.chunks_culled();
+      counted_.chunks_coarse += r.chunks_coarse();
+      counted_.triangles_drawn += r.triangles_drawn();
       rendered_ += r.hemicubes_rendered();
       // Transport over all bakers: the tasks' own counts summed (exact, also on replay).
       counted_.transport_used = counted_.transport_used || r.transport_used();

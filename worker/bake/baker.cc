@@ -39,6 +39,8 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
   in.scene_label = job.scene_path;
   in.renderer = {gl->renderer(), gl->version(), gl->platform(), run.gl.chunks_drawn,
                  run.gl.chunks_culled};
+  in.renderer.chunks_coarse = run.gl.chunks_coarse;
+  in.renderer.triangles_drawn = run.gl.triangles_drawn;
   in.renderer.transport_counted = true;
   in.renderer.transport_used = run.gl.transport;
   in.renderer.transport_rows_kept = run.gl.rows_kept;

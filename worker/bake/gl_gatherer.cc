@@ -19,8 +19,10 @@ struct Slot {
 };
 static_assert(sizeof(Slot) == 96);
 
-struct DrawCommand {  // DrawArraysIndirectCommand
-  GLuint count, instance_count, first, base_instance;
+struct DrawCommand {  // DrawElementsIndirectCommand
+  GLuint count, instance_count, first_index;
+  GLint base_vertex;
+  GLuint base_instance;
 };
 
 // Grows a dynamic buffer to hold `bytes` (contents not kept) and uploads `data`.
@@ -65,29 +67,18 @@ absl::Status GlGatherer::SetLightmap(const Lightmap& h) {
 
 void GlGatherer::VisibleRanges(const vec3& eye, const HemicubeFace& face,
                                std::vector<GLint>* firsts, std::vector<GLsizei>* counts) {
+  // Tolerated error per unit distance: lod_pixels pixels of the face's centre (2/N radians).
+  const float max_slope = opt_.lod_pixels * 2.0f / static_cast<float>(opt_.hemicube_resolution);
+  SelectLod(lod_, eye, face, near_, max_slope, opt_.cull, &selection_);
+  stats_.chunks_drawn += selection_.chunks_drawn;
+  stats_.chunks_culled += selection_.chunks_culled;
+  stats_.chunks_coarse += selection_.chunks_coarse;
+  stats_.triangles_drawn += selection_.triangles;
   firsts->clear();
   counts->clear();
-  for (const TriangleChunks::Range& grp : chunks_.groups) {
-    if (opt_.cull && !FaceSeesBox(grp.box, eye, face, near_)) {
-      stats_.chunks_culled += grp.count;
-      continue;
-    }
-    for (int c = grp.first; c < grp.first + grp.count; ++c) {
-      const TriangleChunks::Range& ch = chunks_.chunks[c];
-      if (opt_.cull && !FaceSeesBox(ch.box, eye, face, near_)) {
-        ++stats_.chunks_culled;
-        continue;
-      }
-      ++stats_.chunks_drawn;
-      const GLint first = 3 * ch.first;  // vertices
-      const GLsizei count = 3 * ch.count;
-      if (!firsts->empty() && firsts->back() + counts->back() == first) {
-        counts->back() += count;
-      } else {
-        firsts->push_back(first);
-        counts->push_back(count);
-      }
-    }
+  for (const LodSelection::Range& r : selection_.ranges) {
+    firsts->push_back(3 * r.first);  // indices
+    counts->push_back(3 * r.count);
   }
 }
 
@@ -110,13 +101,13 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
         slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, f, 0, 0}});
         for (size_t r = 0; r < firsts.size(); ++r)
           commands.push_back(
-              {static_cast<GLuint>(counts[r]), 1, static_cast<GLuint>(firsts[r]), slot});
+              {static_cast<GLuint>(counts[r]), 1, static_cast<GLuint>(firsts[r]), 0, slot});
       }
       if (emitter_half_) {
         const auto slot = static_cast<GLuint>(slots.size());
         slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 5 + f, 1, 0}});
         commands.push_back(
-            {static_cast<GLuint>(emitter_count_), 1, static_cast<GLuint>(emitter_first_), slot});
+            {static_cast<GLuint>(emitter_count_), 1, static_cast<GLuint>(emitter_first_), 0, slot});
       }
     }
   }
@@ -162,7 +153,8 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
   glDisable(GL_CULL_FACE);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, indirect_.get());
   if (!commands.empty())
-    glMultiDrawArraysIndirect(GL_TRIANGLES, nullptr, static_cast<GLsizei>(commands.size()), 0);
+    glMultiDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr,
+                                static_cast<GLsizei>(commands.size()), 0);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
   stats_.hemicubes += count;
   ++stats_.batches;

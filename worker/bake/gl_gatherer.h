@@ -24,9 +24,12 @@
 // Depth: reversed Z with an infinite far plane and a float depth buffer; the near plane and the
 // offset of the eye along the normal are fixed fractions of the scene's diagonal, so the
 // 0.1 mm light gap of the Cornell box is resolved at any scale.
-// Culling: triangles are sorted in Morton order into chunks of 128 with bounding boxes; a face
-// draws only the chunks that touch its frustum. The hemicube's geometry (faces, projections,
-// culling test, weight map, chunks) is GL-free math in core/bake/hemicube.h.
+// Culling and level of detail: triangles are sorted in Morton order into chunks of 128 with
+// bounding boxes, the leaves of a tree whose inner nodes carry simplified meshes
+// (core/bake/gather_lod.h); a face draws only what touches its frustum, and of that the
+// coarsest mesh whose geometric error is at most `lod_pixels` pixels at its distance (the
+// full mesh near the sample point). The hemicube's geometry (faces, projections, culling
+// test, weight map, chunks) is GL-free math in core/bake/hemicube.h.
 // Direct light: exact emitter form factors x the hemicube's visibility of the emitters, plus
 // the punctual lights' direct term with shadow rays (worker/bake/punctual_direct.h).
 // Thread-safety: one thread (the one whose EGL context is current).
@@ -40,6 +43,7 @@
 #include "absl/status/statusor.h"
 #include "core/bake/atlas.h"
 #include "core/bake/direct_light.h"
+#include "core/bake/gather_lod.h"
 #include "core/bake/hemicube.h"
 #include "core/bake/radiosity_solver.h"
 #include "core/bake/transport.h"
@@ -66,6 +70,9 @@ struct GlGathererOptions {
   // Frustum culling of triangle chunks per face; off draws everything (for tests: the result
   // is the same, only slower).
   bool cull = true;
+  // Level of detail: the largest geometric error of a simplified mesh the gather draws, in
+  // pixels of a hemicube face's centre at the mesh's distance; 0 draws the full geometry.
+  float lod_pixels = 0.5f;
   int max_analytic_emitters = 4096;
   // Transport rows (core/bake/transport.h): the first time a point (an atlas texel) is
   // gathered its hemicube records what each pixel sees, and later gathers of it apply that
@@ -75,7 +82,7 @@ struct GlGathererOptions {
   bool transport = false;
   int64_t transport_memory_bytes = 0;
   // The options a bake's resolved settings ask for (hemicube_resolution, batch_size,
-  // transport_memory_mb); the rest at their defaults. Every bake front end builds its
+  // transport_memory_mb, lod_pixels); the rest at their defaults. Every bake front end builds its
   // gatherer from this.
   static GlGathererOptions ForBake(const BakeSettings& bake);
 };
@@ -86,7 +93,10 @@ struct GlGathererStats {
   int64_t rows_kept = 0;      // rows captured and kept
   int64_t rows_not_kept = 0;  // rows captured, over the memory budget (captured again later)
   int64_t transport_bytes = 0, transport_entries = 0;
-  int64_t chunks_drawn = 0, chunks_culled = 0;
+  int64_t chunks_drawn = 0, chunks_culled = 0;  // leaves (of 128 triangles), per face
+  int64_t chunks_coarse = 0;                    // leaves stood for by a simplified mesh, per face
+  int64_t triangles_drawn = 0;  // per face, full and simplified (the emitter pass not counted)
+  int64_t lod_triangles = 0;    // in the level-of-detail tree's simplified meshes
   int64_t batches = 0;
   // Captures: wall time in all (GL and CPU overlap: the GL thread draws a batch while the
   // cores build the rows of the previous one), of the GL thread's draws and readbacks, and
@@ -157,25 +167,27 @@ class GlGatherer final : public Gatherer {
   // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i).
   void ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const;
   void ParallelFor(size_t n, const std::function<void(size_t)>& f) const;
-  // The vertex ranges of the chunks of `face` that survive culling (merged where adjacent).
+  // The index ranges `face` draws: what survives culling, at its level of detail (merged
+  // where adjacent).
   void VisibleRanges(const vec3& eye, const HemicubeFace& face, std::vector<GLint>* firsts,
                      std::vector<GLsizei>* counts);
 
   GlGathererOptions opt_;
   std::string renderer_;
   float offset_ = 0, near_ = 0;
-  TriangleChunks chunks_;  // Morton-ordered triangles in culling chunks (core/bake/hemicube.h)
+  GatherLod lod_;           // Morton-ordered chunks and simplified meshes (gather_lod.h)
+  LodSelection selection_;  // VisibleRanges' scratch
   std::unique_ptr<AnalyticDirectLight> direct_;
   std::unique_ptr<PunctualDirect> lights_;     // null without punctual lights
   Environment env_;                            // the sky: rows' sky sums, shade mode's clear
-  int emitter_first_ = 0, emitter_count_ = 0;  // vertex range of the emitter-only pass
+  int emitter_first_ = 0, emitter_count_ = 0;  // index range of the emitter-only pass
   // The emitters alone are drawn (the upper half of each layer): there are emitters and the
   // analytic direct term is in use. Decides the draw list and the capture's readback layout.
   bool emitter_half_ = false;
   double weight_sum_ = 1.0;  // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   gl::VertexArray vao_;
-  gl::Buffer vbo_, slot_ids_, material_ssbo_, result_ssbo_, slot_ssbo_, indirect_;
+  gl::Buffer vbo_, ebo_, slot_ids_, material_ssbo_, result_ssbo_, slot_ssbo_, indirect_;
   size_t slot_capacity_ = 0, command_capacity_ = 0;  // of slot_ssbo_, indirect_
   gl::Texture albedo_tex_, h_tex_, weight_tex_, depth_tex_;
   gl::Texture color_tex_, emit_tex_;                // shade targets

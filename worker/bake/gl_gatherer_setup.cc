@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstring>
 
+#include <meshoptimizer.h>
+
 #include "absl/strings/str_cat.h"
 #include "core/scene/job_spec.h"
 #include "core/util/check.h"
@@ -21,16 +23,21 @@ using gl_shaders::kShadeFragmentShader;
 using gl_shaders::kVertexShader;
 
 constexpr int kChunkTriangles = 128;
-constexpr int kGroupChunks = 32;
 // Slots per hemicube: five scene faces, five emitter-only faces.
 constexpr int kSlotsPerHemicube = 10;
 
 struct Vertex {
   float pos[3];
   float uv0[2];
-  float lm[3];
+  float lm[3];  // lightmap uv, page
   float material;
+  // Simplified triangles (the level of detail): the lightmap uv of the triangle's three
+  // corners and this vertex's corner 1..3 (0 on the scene's own triangles), so the fragment
+  // looks the lightmap up at its nearest corner.
+  float tri_lm[6];
+  float corner;
 };
+static_assert(sizeof(Vertex) == 64);
 
 // A shader stage from one or more source strings (concatenated, in order).
 struct Stage {
@@ -81,6 +88,7 @@ GlGathererOptions GlGathererOptions::ForBake(const BakeSettings& bake) {
   o.batch_size = bake.batch_size;
   o.transport = bake.transport_memory_mb > 0;
   o.transport_memory_bytes = static_cast<int64_t>(bake.transport_memory_mb) << 20;
+  o.lod_pixels = static_cast<float>(bake.lod_pixels);
   return o;
 }
 
@@ -149,25 +157,37 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   return g;
 }
 
-// Triangles in Morton order in culling chunks, then the emitters again as one range for the
-// emitter-only pass.
+// Triangles in Morton order (the leaves of the level-of-detail tree), then its simplified
+// triangles, then the emitters again as one range for the emitter-only pass.
 void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
-  chunks_ = BuildTriangleChunks(scene, kChunkTriangles, kGroupChunks);
+  GatherLodOptions lod;
+  lod.chunk_triangles = kChunkTriangles;
+  lod.simplify = opt_.lod_pixels > 0;
+  lod_ = BuildGatherLod(scene, atlas, lod);
+  stats_.lod_triangles = lod_.lod_triangles();
   const size_t ntri = scene.TriangleCount();
-  std::vector<Vertex> verts(3 * ntri);
-  for (size_t i = 0; i < ntri; ++i) {
-    const uint32_t t = chunks_.order[i];
+  std::vector<Vertex> verts(3 * ntri + lod_.lod_corners.size());
+  auto corner = [&](uint32_t c, Vertex* v) {  // scene corner c = 3 * triangle + k
+    const uint32_t t = c / 3;
+    std::memcpy(v->pos, &scene.positions[c], sizeof(v->pos));
+    v->uv0[0] = scene.uv0[c].x;
+    v->uv0[1] = scene.uv0[c].y;
+    v->lm[0] = atlas.uv1[c].x;
+    v->lm[1] = atlas.uv1[c].y;
+    v->lm[2] = static_cast<float>(atlas.triangle_page[t]);
+    v->material = static_cast<float>(scene.material[t]);
+  };
+  for (size_t i = 0; i < ntri; ++i)
+    for (uint32_t k = 0; k < 3; ++k) corner(3 * lod_.order[i] + k, &verts[3 * i + k]);
+  for (size_t i = 0; i < lod_.lod_corners.size(); ++i) {
+    Vertex& v = verts[3 * ntri + i];
+    corner(lod_.lod_corners[i], &v);
+    const size_t t = i - i % 3;
     for (int k = 0; k < 3; ++k) {
-      Vertex& v = verts[3 * i + k];
-      const vec3& p = scene.positions[3 * t + k];
-      std::memcpy(v.pos, &p, sizeof(v.pos));
-      v.uv0[0] = scene.uv0[3 * t + k].x;
-      v.uv0[1] = scene.uv0[3 * t + k].y;
-      v.lm[0] = atlas.uv1[3 * t + k].x;
-      v.lm[1] = atlas.uv1[3 * t + k].y;
-      v.lm[2] = static_cast<float>(atlas.triangle_page[t]);
-      v.material = static_cast<float>(scene.material[t]);
+      v.tri_lm[2 * k] = atlas.uv1[lod_.lod_corners[t + k]].x;
+      v.tri_lm[2 * k + 1] = atlas.uv1[lod_.lod_corners[t + k]].y;
     }
+    v.corner = static_cast<float>(1 + i % 3);
   }
   emitter_first_ = static_cast<int>(verts.size());
   for (size_t t = 0; t < ntri; ++t) {
@@ -181,18 +201,35 @@ void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
     }
   }
   emitter_count_ = static_cast<int>(verts.size()) - emitter_first_;
+  // Indexed: equal corners become one vertex, which llvmpipe's draw module shades once per
+  // batch of indices instead of once per triangle corner (its vertex stage, on one thread,
+  // bounds the capture on meshes where triangles share corners). The index of corner i is
+  // where corner i was in the soup's order, so ranges are the same in both.
+  std::vector<uint32_t> index(verts.size());
+  const size_t unique = meshopt_generateVertexRemap(index.data(), nullptr, verts.size(),
+                                                    verts.data(), verts.size(), sizeof(Vertex));
+  std::vector<Vertex> shared(unique);
+  meshopt_remapVertexBuffer(shared.data(), verts.data(), verts.size(), sizeof(Vertex),
+                            index.data());
   vbo_ = gl::CreateBuffer();
-  glNamedBufferStorage(vbo_.get(), static_cast<GLsizeiptr>(verts.size() * sizeof(Vertex)),
-                       verts.data(), 0);
+  glNamedBufferStorage(vbo_.get(), static_cast<GLsizeiptr>(shared.size() * sizeof(Vertex)),
+                       shared.data(), 0);
+  ebo_ = gl::CreateBuffer();
+  glNamedBufferStorage(ebo_.get(), static_cast<GLsizeiptr>(index.size() * sizeof(uint32_t)),
+                       index.data(), 0);
   vao_ = gl::CreateVertexArray();
+  glVertexArrayElementBuffer(vao_.get(), ebo_.get());
   glVertexArrayVertexBuffer(vao_.get(), 0, vbo_.get(), 0, sizeof(Vertex));
-  const GLuint sizes[4] = {3, 2, 3, 1};
-  const GLuint offsets[4] = {offsetof(Vertex, pos), offsetof(Vertex, uv0), offsetof(Vertex, lm),
-                             offsetof(Vertex, material)};
-  for (GLuint a = 0; a < 4; ++a) {
-    glEnableVertexArrayAttrib(vao_.get(), a);
-    glVertexArrayAttribFormat(vao_.get(), a, sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
-    glVertexArrayAttribBinding(vao_.get(), a, 0);
+  // Locations 0..3, then 5 and 6 (4 is the slot).
+  const GLuint locations[6] = {0, 1, 2, 3, 5, 6};
+  const GLuint sizes[6] = {3, 2, 3, 1, 4, 3};
+  const GLuint offsets[6] = {offsetof(Vertex, pos),    offsetof(Vertex, uv0),
+                             offsetof(Vertex, lm),     offsetof(Vertex, material),
+                             offsetof(Vertex, tri_lm), offsetof(Vertex, tri_lm) + 16};
+  for (int a = 0; a < 6; ++a) {
+    glEnableVertexArrayAttrib(vao_.get(), locations[a]);
+    glVertexArrayAttribFormat(vao_.get(), locations[a], sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
+    glVertexArrayAttribBinding(vao_.get(), locations[a], 0);
   }
   // a_slot: per instance, 0, 1, 2, ...; each draw of a batch selects its slot as base instance.
   std::vector<uint32_t> ids(static_cast<size_t>(opt_.batch_size) * kSlotsPerHemicube);

@@ -18,6 +18,8 @@ layout(location = 1) in vec2 a_uv0;
 layout(location = 2) in vec3 a_lm;       // lightmap uv, page
 layout(location = 3) in float a_material;
 layout(location = 4) in uint a_slot;
+layout(location = 5) in vec4 a_tri_lm01;  // simplified triangles: corners 1 and 2's lightmap uv
+layout(location = 6) in vec3 a_tri_lm2;   // corner 3's uv, this vertex's corner (0: not simplified)
 struct Slot {
   mat4 m;       // projection * rotation (eye at the origin)
   vec4 eye;
@@ -26,12 +28,19 @@ struct Slot {
 layout(std430, binding = 2) readonly buffer Slots { Slot slots[]; };
 out vec2 v_uv0;
 out vec3 v_lm;
+out vec3 v_bary;
+flat out vec4 v_tri_lm01;
+flat out vec3 v_tri_lm2;
 flat out int v_material;
 flat out int v_emitters_only;
 void main() {
   Slot s = slots[a_slot];
   v_uv0 = a_uv0;
   v_lm = a_lm;
+  int corner = int(a_tri_lm2.z);
+  v_bary = vec3(corner == 1 ? 1.0 : 0.0, corner == 2 ? 1.0 : 0.0, corner == 3 ? 1.0 : 0.0);
+  v_tri_lm01 = a_tri_lm01;
+  v_tri_lm2 = a_tri_lm2;
   v_material = int(a_material);
   v_emitters_only = s.info.z;
   gl_Position = s.m * vec4(a_pos - s.eye.xyz, 1.0);
@@ -44,6 +53,9 @@ void main() {
 inline const char* kFragmentPrelude = R"(#version 450 core
 in vec2 v_uv0;
 in vec3 v_lm;
+in vec3 v_bary;
+flat in vec4 v_tri_lm01;
+flat in vec3 v_tri_lm2;
 flat in int v_material;
 flat in int v_emitters_only;
 // Per material: kd + texture layer, ke, (alpha layer, alpha cutoff, double-sided, 0).
@@ -55,6 +67,13 @@ vec3 Albedo() {
   vec3 albedo = kd.rgb;
   if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv0, kd.w)).rgb;
   return albedo;
+}
+// The lightmap uv: interpolated on the scene's triangles; on a simplified one (which may span
+// charts) the uv of its nearest corner.
+vec2 LightmapUv() {
+  if (v_tri_lm2.z == 0.0) return v_lm.xy;
+  if (v_bary.x >= v_bary.y && v_bary.x >= v_bary.z) return v_tri_lm01.xy;
+  return v_bary.y >= v_bary.z ? v_tri_lm01.zw : v_tri_lm2.xy;
 }
 // Not a surface here: a hole of an alpha mask (the texture's alpha, unfiltered by mipmaps,
 // under the cutoff, which
@@ -87,7 +106,7 @@ void main() {
     o_reflected = vec4(0.0);
     return;
   }
-  o_reflected = vec4(Albedo() * texture(u_h, v_lm).rgb, 0.0);
+  o_reflected = vec4(Albedo() * texture(u_h, vec3(LightmapUv(), v_lm.z)).rgb, 0.0);
 }
 )";
 
@@ -101,7 +120,7 @@ layout(location = 1) out uint o_code;
 layout(location = 2) out vec4 o_albedo;
 void main() {
   if (Discarded()) discard;
-  o_uv = v_lm.xy;
+  o_uv = LightmapUv();
   o_albedo = vec4(0.0);
   if (!gl_FrontFacing) {
     o_code = v_emitters_only != 0 ? 0u : 0xffffffffu;
