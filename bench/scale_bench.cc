@@ -3,8 +3,6 @@
 
 #include "bench/scale_bench.h"
 
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -28,12 +26,6 @@ namespace rad {
 namespace {
 
 using nlohmann::json;
-
-double PeakResidentMb() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_maxrss / 1024.0;
-}
 
 // Relative L1 of `h` against `ref` over texels valid in both, and the 99th percentile of the
 // per-texel relative difference (texels over 1% of the mean only).
@@ -220,7 +212,7 @@ int ScaleBench(const std::string& out_dir, bool quick, std::vector<int64_t> size
     if (sample_only) last = SyntheticLightmap(scene, bake->atlas);
     c["sample"] = SampleGathers(scene, bake->atlas, bake->settings.bake, last, lods);
     std::printf("scale_sample %s\n", c["sample"].dump().c_str());
-    c["peak_resident_mb"] = PeakResidentMb();
+    c["peak_resident_mb"] = PeakMemoryBytes() / 1048576.0;
     std::printf("scale_case %s\n", c.dump().c_str());
     cases.push_back(c);
   }

@@ -44,18 +44,25 @@ std::vector<vec3> Icosphere(int subdivisions, float radius, vec3 centre) {
   return out;
 }
 
-std::vector<vec3> BumpySphere(int64_t triangles, float radius, vec3 centre) {
+int BumpySphereRows(int64_t triangles) {
   // rows * cols * 2 ~= triangles with cols = 2 rows (poles as degenerate-free fans).
-  const int rows = std::max(4, static_cast<int>(std::sqrt(static_cast<double>(triangles) / 4.0)));
+  return std::max(4, static_cast<int>(std::sqrt(static_cast<double>(triangles) / 4.0)));
+}
+
+vec3 BumpySpherePoint(int rows, int i, int j, float radius, vec3 centre) {
   const int cols = 2 * rows;
-  auto point = [&](int i, int j) {
-    const double th = kPi * i / rows, ph = 2 * kPi * (j % cols) / cols;
-    const glm::dvec3 d(std::sin(th) * std::cos(ph), std::cos(th), std::sin(th) * std::sin(ph));
-    const double bump = 1.0 + 0.08 * std::sin(7 * th) * std::cos(5 * ph) +
-                        0.03 * std::sin(23 * th + 1.0) * std::sin(19 * ph);
-    if (i == 0 || i == rows) return centre + radius * vec3(0.0f, i == 0 ? 1.0f : -1.0f, 0.0f);
-    return centre + radius * vec3(bump * d);
-  };
+  const double th = kPi * i / rows, ph = 2 * kPi * (j % cols) / cols;
+  const glm::dvec3 d(std::sin(th) * std::cos(ph), std::cos(th), std::sin(th) * std::sin(ph));
+  const double bump = 1.0 + 0.08 * std::sin(7 * th) * std::cos(5 * ph) +
+                      0.03 * std::sin(23 * th + 1.0) * std::sin(19 * ph);
+  if (i == 0 || i == rows) return centre + radius * vec3(0.0f, i == 0 ? 1.0f : -1.0f, 0.0f);
+  return centre + radius * vec3(bump * d);
+}
+
+std::vector<vec3> BumpySphere(int64_t triangles, float radius, vec3 centre) {
+  const int rows = BumpySphereRows(triangles);
+  const int cols = 2 * rows;
+  auto point = [&](int i, int j) { return BumpySpherePoint(rows, i, j, radius, centre); };
   std::vector<vec3> out;
   out.reserve(static_cast<size_t>(rows) * cols * 6);
   for (int i = 0; i < rows; ++i)

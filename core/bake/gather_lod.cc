@@ -74,40 +74,41 @@ GatherLod BuildGatherLod(const Scene& scene, const Atlas& atlas, const GatherLod
   }
   if (ntri == 0) return out;
 
-  // Welded vertices of the draw-order corners (WeldKey).
-  std::vector<WeldKey> keys(3 * ntri);
-  for (size_t i = 0; i < ntri; ++i) {
-    const uint32_t t = out.order[i];
-    for (int k = 0; k < 3; ++k) {
-      const size_t c = 3 * static_cast<size_t>(t) + k;
-      WeldKey& w = keys[3 * i + k];
-      std::memcpy(w.pos, &scene.positions[c], sizeof(w.pos));
-      w.uv0[0] = scene.uv0[c].x;
-      w.uv0[1] = scene.uv0[c].y;
-      w.page = atlas.triangle_page[t];
-      w.material = scene.material[t];
+  // Welded vertices of the draw-order corners (WeldKey), and the scene corners of each vertex
+  // (its wedges: one per chart meeting there), grouped. None without simplification.
+  std::vector<uint32_t> remap, wedge_first(1, 0), wedges;
+  std::vector<vec3> position;
+  size_t nv = 0;
+  if (options.simplify) {
+    std::vector<WeldKey> keys(3 * ntri);
+    for (size_t i = 0; i < ntri; ++i) {
+      const uint32_t t = out.order[i];
+      for (int k = 0; k < 3; ++k) {
+        const size_t c = 3 * static_cast<size_t>(t) + k;
+        WeldKey& w = keys[3 * i + k];
+        std::memcpy(w.pos, &scene.positions[c], sizeof(w.pos));
+        w.uv0[0] = scene.uv0[c].x;
+        w.uv0[1] = scene.uv0[c].y;
+        w.page = atlas.triangle_page[t];
+        w.material = scene.material[t];
+      }
     }
-  }
-  std::vector<uint32_t> remap(3 * ntri);
-  const size_t nv = options.simplify
-                        ? meshopt_generateVertexRemap(remap.data(), nullptr, 3 * ntri, keys.data(),
-                                                      3 * ntri, sizeof(WeldKey))
-                        : 0;
-  // The scene corners of each vertex (its wedges: one per chart meeting there), grouped.
-  std::vector<uint32_t> wedge_first(nv + 1, 0), wedges(options.simplify ? 3 * ntri : 0);
-  std::vector<vec3> position(nv);
-  for (size_t c = 0; c < 3 * ntri && options.simplify; ++c) ++wedge_first[remap[c] + 1];
-  for (size_t v = 0; v < nv; ++v) wedge_first[v + 1] += wedge_first[v];
-  {
-    std::vector<uint32_t> fill(wedge_first.begin(), wedge_first.end() - (nv > 0 ? 1 : 0));
-    for (size_t c = 0; c < 3 * ntri && options.simplify; ++c) {
+    remap.resize(3 * ntri);
+    nv = meshopt_generateVertexRemap(remap.data(), nullptr, 3 * ntri, keys.data(), 3 * ntri,
+                                     sizeof(WeldKey));
+    wedge_first.assign(nv + 1, 0);
+    wedges.resize(3 * ntri);
+    position.resize(nv);
+    for (size_t c = 0; c < 3 * ntri; ++c) ++wedge_first[remap[c] + 1];
+    for (size_t v = 0; v < nv; ++v) wedge_first[v + 1] += wedge_first[v];
+    std::vector<uint32_t> fill(wedge_first.begin(), wedge_first.end() - 1);
+    for (size_t c = 0; c < 3 * ntri; ++c) {
       const uint32_t v = remap[c];
       const uint32_t corner = 3 * out.order[c / 3] + static_cast<uint32_t>(c % 3);
       if (fill[v] == wedge_first[v]) position[v] = scene.positions[corner];
       wedges[fill[v]++] = corner;
     }
   }
-  keys = {};
   // The wedge of vertex v whose triangle faces most like `n` (its lightmap uv is the chart
   // the simplified triangle continues).
   auto best_wedge = [&](uint32_t v, const vec3& n) {

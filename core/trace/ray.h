@@ -90,7 +90,8 @@ inline bool IntersectTriangle(const vec3& org, const WatertightRay& w, const vec
 // paper's constants are the case scene_scale = 1; a 1 mm object needs a smaller one).
 inline vec3 OffsetRayOrigin(const vec3& p, const vec3& n, float scene_scale = 1.0f);
 
-// OffsetRayOrigin's scene_scale for a scene with these bounds: its largest |coordinate|.
+// OffsetRayOrigin's scene_scale for a scene with these bounds: the longer of its corners' position
+// vectors (at least its largest |coordinate|).
 inline float SceneScale(const Aabb& bounds) {
   return std::max({glm::length(bounds.lo), glm::length(bounds.hi), 1e-30f});
 }
