@@ -145,6 +145,34 @@ TEST(RenderService, PinsABakeToOneGlRendererAndSkipsFailingWorkers) {
   s->Shutdown();
 }
 
+// The only baker fails two tasks of a job (a spec error every attempt would hit): no
+// connected worker may take the job, so it fails with the worker's error instead of waiting.
+TEST(RenderService, FailsAJobNoWorkerMayTake) {
+  ServiceOptions o;
+  o.data_dir = DataDir("stranded");
+  o.max_attempts = 3;
+  o.worker_job_failures = 2;
+  auto s = *RenderService::Create(o);
+  s->Start();
+  auto job = *s->Submit(Request(s.get()));
+  const std::string a = s->workers()->Connect(Baker("r"))->id;
+  auto first = LeaseSoon(s.get(), a);
+  ASSERT_EQ(first.size(), 1u);
+  ASSERT_TRUE(s->workers()->Fail(a, job.id(), first[0].task_id(), "bad spec", false).ok());
+  EXPECT_NE(s->GetJob(job.id())->state(), pb::JOB_STATE_FAILED) << "one failure is retried";
+  auto again = LeaseSoon(s.get(), a);
+  ASSERT_EQ(again.size(), 1u);
+  ASSERT_TRUE(s->workers()->Fail(a, job.id(), again[0].task_id(), "bad spec", false).ok());
+  WaitUntilFailed(s.get(), job.id());
+  const pb::Job failed = *s->GetJob(job.id());
+  EXPECT_NE(
+      failed.error().find("every connected baker failed 2 tasks of this job; the last, from " + a +
+                          ": bad spec"),
+      std::string::npos)
+      << failed.error();
+  s->Shutdown();
+}
+
 // A result that does not hold the task's points, or holds a NaN, is the worker's failed
 // attempt: not recorded, the task goes to another worker; a valid result is recorded.
 TEST(RenderService, RejectsMalformedOrNonFiniteResultsAsFailedAttempts) {

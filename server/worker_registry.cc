@@ -32,8 +32,7 @@ absl::StatusOr<WorkerRegistry::Session> WorkerRegistry::Connect(const pb::Connec
   if (req.threads() < 1) return absl::InvalidArgumentError("threads: must be >= 1");
   if (req.version() != options_.version)
     return absl::FailedPreconditionError(absl::StrCat(
-        "version: the worker's build is \"", req.version(), "\", the server's \"",
-        options_.version,
+        "version: the worker's build is \"", req.version(), "\", the server's \"", options_.version,
         "\"; run workers of the server's build (a job's bakers must give the same bits)"));
   Session session;
   session.secret = RandomHex(16);
@@ -222,11 +221,28 @@ absl::Status WorkerRegistry::CheckResult(const JobStore::Completion& c) {
 
 absl::Status WorkerRegistry::Fail(const std::string& worker_id, const std::string& job_id,
                                   int64_t task_id, const std::string& reason, bool handed_back) {
+  bool stranded = false;  // no connected worker may take the job's tasks any more
+  std::string kind;
   {
     std::lock_guard<std::mutex> lock(mu_);
     auto it = workers_.find(worker_id);
     if (it == workers_.end()) return NotConnected(worker_id);
-    if (!handed_back) ++it->second.failures[job_id];
+    const pb::WorkerKind k = it->second.caps.kind();
+    kind = k == pb::WORKER_KIND_BAKER ? "baker" : "tracer";
+    if (!handed_back && ++it->second.failures[job_id] >= options_.worker_job_failures) {
+      stranded = true;
+      const auto pin = pinned_.find(job_id);
+      for (const auto& [id, w] : workers_) {
+        if (w.caps.kind() != k) continue;
+        const auto f = w.failures.find(job_id);
+        if (f != w.failures.end() && f->second >= options_.worker_job_failures) continue;
+        if (k == pb::WORKER_KIND_BAKER && pin != pinned_.end() &&
+            pin->second != w.caps.gl_renderer())
+          continue;
+        stranded = false;
+        break;
+      }
+    }
     it->second.leased = std::max(0, it->second.leased - 1);
   }
   auto st =
@@ -240,6 +256,18 @@ absl::Status WorkerRegistry::Fail(const std::string& worker_id, const std::strin
   }
   spdlog::info("event=task_failed job={} task={} worker={} handed_back={} reason=\"{}\" now={}",
                job_id, task_id, worker_id, handed_back, reason, TaskStateName(*st));
+  // Waiting for a worker that may never come would leave the job queued without an end (one
+  // local tracer failing on a spec error): fail it with the worker's error instead.
+  if (stranded && *st == TaskState::kQueued) {
+    const std::string why =
+        absl::StrCat("every connected ", kind, " failed ", options_.worker_job_failures,
+                     " tasks of this job; the last, from ", worker_id, ": ", reason);
+    if (store_->FailJob(job_id, why).ok()) {
+      spdlog::warn("event=job_failed job={} error=\"{}\"", job_id, why);
+      board_->Notify();
+      return absl::OkStatus();
+    }
+  }
   board_->Notify();
   if (*st == TaskState::kQueued) NotifyWork();
   return absl::OkStatus();

@@ -1,5 +1,6 @@
 #include "core/scene/job_spec.h"
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -302,9 +303,12 @@ absl::StatusOr<JobSpec> TraceSpecFromBake(const nlohmann::json& baked, const Job
           "probes: belong to the bake (rad-baker bake --spec), not to the image stage");
     // The bake's settings and its sky may be repeated (a service job's spec has them), not
     // changed: a field that differs from the bake's is an error.
+    // Equal to float precision: float fields (environment.radiance) come back from the
+    // bake's report as the float's exact double (0.12 -> 0.11999999731779099).
     auto same_number = [](const json& a, const json& b) {
       return a.is_number() && b.is_number()
-                 ? std::fabs(a.get<double>() - b.get<double>()) <= 1e-9 * std::fabs(b.get<double>())
+                 ? std::fabs(a.get<double>() - b.get<double>()) <=
+                       1e-6 * std::max(std::fabs(a.get<double>()), std::fabs(b.get<double>()))
                  : a == b;
     };
     auto same_value = [&](const json& a, const json& b) {

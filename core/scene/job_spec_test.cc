@@ -139,6 +139,11 @@ TEST(JobSpec, EnvironmentIsARadianceOrAMap) {
   const radiosity::v1::JobSpec same =
       JobSpecOf(R"({"environment": {"radiance": [1, 2, 3], "scale": 0.5}})");
   EXPECT_TRUE(TraceSpecFromBake(SettingsToJson(*uniform), &same, "bake/report.json").ok());
+  // Radiance is a float: the bake's report holds 0.12f as 0.11999999731779099, the same value.
+  const char* tenths = R"({"environment": {"radiance": [0.12, 0.16, 0.25]}})";
+  const radiosity::v1::JobSpec repeated = JobSpecOf(tenths);
+  auto tenths_trace = TraceSpecFromBake(SettingsToJson(*Resolve(tenths)), &repeated, "r.json");
+  EXPECT_TRUE(tenths_trace.ok()) << tenths_trace.status();
   const radiosity::v1::JobSpec other = JobSpecOf(R"({"environment": {"radiance": [1, 1, 1]}})");
   auto trace = TraceSpecFromBake(SettingsToJson(*uniform), &other, "bake/report.json");
   ASSERT_FALSE(trace.ok());
