@@ -1,5 +1,5 @@
 # core/: no GL, no gRPC. Four libraries, each using only those before it:
-# util < scene < bake, trace (bake and trace do not know each other).
+# util < scene < trace < bake (the bake casts shadow rays through the octree; trace knows no bake).
 # The commit the binaries are built from: cmake/BuildInfo.cmake at every build (one source
 # file, rewritten only when the commit changes; core/util/build_info.h).
 set(RAD_BUILD_INFO ${CMAKE_BINARY_DIR}/generated/build_info.cc)
@@ -21,14 +21,14 @@ rad_library(rad_scene
   DEPS rad_util rad_proto nlohmann_json::nlohmann_json OpenImageIO::OpenImageIO
        tinyobjloader::tinyobjloader TinyGLTF::TinyGLTF)
 
-rad_library(rad_bake_core
-  SOURCES bake/atlas.cc bake/hemicube.cc bake/gather_lod.cc bake/transport.cc bake/lightmap.cc bake/radiosity_solver.cc bake/direct_light.cc
-          bake/probes.cc bake/bake_report.cc bake/baked_scene.cc bake/bake_pipeline.cc
-  DEPS rad_scene meshoptimizer::meshoptimizer)
-
 rad_library(rad_trace_core
   SOURCES trace/octree.cc trace/octree_avx2.cc trace/brdf.cc trace/tiles.cc
   DEPS rad_scene Threads::Threads)
+rad_library(rad_bake_core
+  SOURCES bake/atlas.cc bake/hemicube.cc bake/gather_lod.cc bake/transport.cc bake/lightmap.cc bake/radiosity_solver.cc bake/direct_light.cc bake/punctual_direct.cc
+          bake/probes.cc bake/bake_report.cc bake/baked_scene.cc bake/bake_pipeline.cc
+  DEPS rad_scene rad_trace_core meshoptimizer::meshoptimizer)
+
 # The octree's 8-wide box tests use GCC vector extensions; -O3 lets them vectorise.
 # octree_avx2.cc is the same kernel for AVX2 CPUs (picked at run time); no FMA contraction,
 # so both kernels give bit-identical hits.

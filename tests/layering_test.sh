@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The layering rule of docs/architecture.md, checked on the source tree and the client's link:
-#   core/util < core/scene < core/bake, core/trace   (no GL, no gRPC anywhere in core/)
+#   core/util < core/scene < core/trace < core/bake   (no GL, no gRPC anywhere in core/)
 #   cas/ < rpc/ < server/ | worker/ ; client/ uses rpc/ and core/{util,scene} only
 #   server/ never includes worker/ (nor worker/ server/); no file knows both GL and gRPC;
 #   testing/ is included only by tests (*_test.cc outside core/, tests/, bench/, testing/).
@@ -18,7 +18,7 @@ allowed_for() {
   case "$1" in
     core/util/*) allowed="core/util/" ;;
     core/scene/*) allowed="core/util/ core/scene/ radiosity/v1/job_spec.pb.h" ;;
-    core/bake/*) allowed="core/util/ core/scene/ core/bake/ radiosity/v1/job_spec.pb.h" ;;
+    core/bake/*) allowed="core/util/ core/scene/ core/trace/ core/bake/ radiosity/v1/job_spec.pb.h" ;;
     core/trace/*) allowed="core/util/ core/scene/ core/trace/ radiosity/v1/job_spec.pb.h" ;;
     cas/*) allowed="core/util/ cas/" ;;
     rpc/*) allowed="core/ cas/ rpc/ radiosity/" ;;
@@ -120,6 +120,7 @@ plant() {  # plant FILE LINE: copy the tree, add LINE to FILE, expect a violatio
 }
 plant core/bake/atlas.cc '#include "worker/bake/gl_gatherer.h"'
 plant core/scene/scene.cc '#include "core/bake/atlas.h"'
+plant core/trace/tiles.cc '#include "core/bake/atlas.h"'
 plant core/trace/octree.cc '#include <grpcpp/grpcpp.h>'
 plant server/render_service.cc '#include "worker/trace/tracer.h"'
 plant worker/serve/worker_loop.cc '#include "server/job_store.h"'

@@ -16,7 +16,7 @@ if(RAD_BUILD_GL)
   # The GL side: EGL context, hemicube gatherer (with the punctual lights' shadow rays through
   # the octree of core/trace), the local bake, the gather task, rad-baker.
   rad_library(rad_bake SOURCES bake/egl_context.cc bake/gl_gatherer.cc bake/gl_gatherer_setup.cc
-    bake/gl_capture.cc bake/punctual_direct.cc bake/baker.cc
+    bake/gl_capture.cc bake/baker.cc
     DEPS rad_bake_core rad_trace_core OpenGL::EGL OpenGL::OpenGL spdlog::spdlog)
   rad_library(rad_bake_task SOURCES bake/bake_task.cc DEPS rad_bake rad_worker_serve rad_rpc_tasks)
   rad_executable(rad-baker SOURCES bake/main.cc DEPS rad_bake_task CLI11::CLI11)

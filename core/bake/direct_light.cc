@@ -15,23 +15,18 @@ AnalyticDirectLight::AnalyticDirectLight(const Scene& scene, int max_emitters) {
                          scene.material[t]});
   }
   enabled_ = static_cast<int>(emitters_.size()) <= max_emitters;
-  lights_ = scene.lights;
 }
 
-bool AnalyticDirectLight::Evaluate(const std::vector<GatherPoint>& points,
+bool AnalyticDirectLight::Evaluate(const std::vector<GatherPoint>& points, PunctualDirect* lights,
                                    std::vector<vec3>* out) const {
   // Cost: points x emitter triangles clipped polygons; skipped where that is too much work.
   const bool emitters = enabled_ && !emitters_.empty() &&
                         static_cast<double>(points.size()) * emitters_.size() <= 2e9;
-  if (!emitters && lights_.empty()) return false;
-  out->resize(points.size());
-  for (size_t i = 0; i < points.size(); ++i) {
-    const GatherPoint& p = points[i];
-    const vec3 e = emitters ? At(p) : vec3(0.0f);
-    (*out)[i] = lights_.empty()
-                    ? e
-                    : vec3(dvec3(e) + UnshadowedH(lights_, dvec3(p.position), dvec3(p.normal)));
-  }
+  if (!emitters && lights == nullptr) return false;
+  out->assign(points.size(), vec3(0.0f));
+  if (emitters)
+    for (size_t i = 0; i < points.size(); ++i) (*out)[i] = At(points[i]);
+  if (lights != nullptr) lights->Add(points, out);
   return true;
 }
 

@@ -3,13 +3,15 @@
 // clipped to the receiver's hemisphere, in double (docs/references.md). Used by the GL gatherer
 // (to replace the hemicube's aliased view of small emitters) and by the radiosity solve's
 // adaptive sampling (core/bake/radiosity_solver.h), on the server as in a local bake, so both
-// compute the same values. Evaluate adds the scene's punctual lights, unshadowed
-// (core/scene/light.h): the smooth part adaptive sampling subtracts before interpolating.
-// CPU only; thread-safe after construction.
+// compute the same values. Evaluate adds the scene's punctual lights with their shadows
+// (core/bake/punctual_direct.h: exact per texel, one shadow ray each), so what adaptive
+// sampling interpolates holds neither the lights' falloff nor their shadows.
+// CPU only; thread-safe after construction (Evaluate's `lights` is the caller's).
 #pragma once
 
 #include <vector>
 
+#include "core/bake/punctual_direct.h"
 #include "core/bake/radiosity_solver.h"
 #include "core/scene/scene.h"
 #include "core/util/math.h"
@@ -28,10 +30,11 @@ class AnalyticDirectLight {
   // it), in emitter order; At(p) is the sum of Ke x these.
   void FormFactors(const GatherPoint& p, std::vector<double>* out) const;
   uint32_t emitter_material(int i) const { return emitters_[i].material; }
-  // Gatherer::UnoccludedDirect: At(p) (where enabled, with emitters and points x emitters
-  // under 2e9) plus every punctual light's unshadowed H; false (nothing computed) when
-  // neither applies.
-  bool Evaluate(const std::vector<GatherPoint>& points, std::vector<vec3>* out) const;
+  // Gatherer::ExactDirect: At(p) (where enabled, with emitters and points x emitters under
+  // 2e9) plus the shadowed H of `lights` (the scene's punctual lights; null: none); false
+  // (nothing computed) when neither applies.
+  bool Evaluate(const std::vector<GatherPoint>& points, PunctualDirect* lights,
+                std::vector<vec3>* out) const;
 
  private:
   struct Emitter {
@@ -41,7 +44,6 @@ class AnalyticDirectLight {
   };
   static double FormFactor(const Emitter& e, const dvec3& p, const dvec3& n);
   std::vector<Emitter> emitters_;
-  std::vector<PunctualLight> lights_;
   bool enabled_ = false;
 };
 

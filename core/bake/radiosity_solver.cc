@@ -60,9 +60,9 @@ absl::StatusOr<SolveResult> SolveRadiosity(const Scene& scene, const Atlas& atla
   std::vector<GatherPoint> points(n);
   for (size_t i = 0; i < n; ++i)
     points[i] = {atlas.texels[i].position, atlas.texels[i].normal, static_cast<uint32_t>(i)};
-  // The smooth-to-interpolate part of H is H - unoccluded direct (zero if unknown).
+  // The smooth-to-interpolate part of H is H - the exact direct term (zero if unknown).
   std::vector<vec3> direct;
-  if (settings.interpolation_threshold <= 0 || !gatherer->UnoccludedDirect(points, &direct) ||
+  if (settings.interpolation_threshold <= 0 || !gatherer->ExactDirect(points, &direct) ||
       direct.size() != n)
     direct.assign(n, vec3(0.0f));
 

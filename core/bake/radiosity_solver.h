@@ -7,8 +7,9 @@
 // between gathered ones of the same chart are interpolated where those agree within
 // bake.interpolation_threshold (relative to H, per channel), gathered otherwise; then the next
 // finer level, down to single texels. What is compared and interpolated is H minus the
-// unoccluded direct term where the gatherer can compute it (exact, per texel), so the steep
-// but known fall-off of direct light does not force gathers.
+// direct term the gatherer knows exactly per texel (emitters unoccluded, punctual lights with
+// their shadows), so the steep but known fall-off of direct light and the lights' hard
+// shadows neither force gathers nor get blurred.
 // Convergence: the gather contracts by at most the largest albedo rho, so the remaining error
 // of H_k is at most |d_k| rho/(1-rho) (d_k = H_k - H_{k-1}, relative L1): the estimate until
 // a ratio is measured. After 4 plain passes the two-step ratio mu = |D_k|/|D_{k-2}|
@@ -59,11 +60,12 @@ class Gatherer {
   virtual absl::Status Gather(const std::vector<GatherPoint>& points,
                               std::vector<GatherValue>* out) = 0;
   virtual std::string Renderer() const = 0;
-  // Optional: the direct term each point would receive with every emitter unoccluded
-  // (sum of Ke * form factor). Adaptive sampling interpolates H minus this, which is smooth
-  // where H itself has the steep gradients of direct light. Returns false if unavailable.
-  virtual bool UnoccludedDirect(const std::vector<GatherPoint>& /*points*/,
-                                std::vector<vec3>* /*out*/) {
+  // Optional: the direct term known exactly at each point: every emitter unoccluded (sum of
+  // Ke * form factor) plus the punctual lights with their shadows (one ray each). Adaptive
+  // sampling interpolates H minus this, which is smooth where H itself has the steep
+  // gradients of direct light and the lights' hard shadows; an interpolated texel gets its own
+  // exact term back. Returns false if unavailable.
+  virtual bool ExactDirect(const std::vector<GatherPoint>& /*points*/, std::vector<vec3>* /*out*/) {
     return false;
   }
   // Hemicubes rendered so far (a gatherer with transport rows renders fewer than it

@@ -151,7 +151,12 @@ absl::StatusOr<Texture> DecodeTexture(const std::string& name, const std::string
     return absl::InvalidArgumentError(
         absl::StrCat(where, ": embedded ", format, " images cannot be decoded here"));
   OIIO::ImageSpec spec;
-  if (!in->open(bytes ? std::string("memory") : path, spec))
+  // Colours as stored: glTF's and MTL's RGB do not depend on alpha (a PNG's colour under alpha
+  // 0 is still the colour; an OPAQUE material ignores alpha), and OpenImageIO would otherwise
+  // premultiply them (black under every hole of a mask, dark rims around it).
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  if (!in->open(bytes ? std::string("memory") : path, spec, config))
     return absl::InvalidArgumentError(absl::StrCat(where, ": cannot read: ", in->geterror()));
   const uint64_t pixels = static_cast<uint64_t>(std::max(spec.width, 0)) *
                           static_cast<uint64_t>(std::max(spec.height, 0));

@@ -120,27 +120,69 @@ TEST(TextureDecode, TheScenesTotalIsCapped) {
 
 // A PNG whose header claims 16384 x 16384 (1 GiB of 8-bit RGBA; 3 GiB once decoded to float
 // RGB) with one row of pixel data: refused from the header, before anything is allocated.
-TEST(TextureDecode, AHugeHeaderIsRefusedBeforeDecoding) {
+// A PNG of width x height, colour type `type` (2 RGB, 6 RGBA), 8 bits, from `rows` (each row's
+// filter byte and pixels, concatenated); `rows` may stop short of the image.
+std::string Png(uint32_t width, uint32_t height, char type, const std::string& rows) {
   std::string png("\x89PNG\r\n\x1a\n", 8);
-  auto chunk = [&](const char* type, const std::string& data) {
+  auto chunk = [&](const char* tag, const std::string& data) {
     const uint32_t n = static_cast<uint32_t>(data.size());
     png += {char(n >> 24), char(n >> 16), char(n >> 8), char(n)};
-    const std::string body = std::string(type, 4) + data;
+    const std::string body = std::string(tag, 4) + data;
     png += body;
     const uint32_t crc =
         crc32(0, reinterpret_cast<const Bytef*>(body.data()), static_cast<uInt>(body.size()));
     png += {char(crc >> 24), char(crc >> 16), char(crc >> 8), char(crc)};
   };
-  const std::string ihdr = {0, 0, 0x40, 0, 0, 0, 0x40, 0, 8, 6, 0, 0, 0};  // 16384², RGBA8
+  const std::string ihdr = {char(width >> 24),
+                            char(width >> 16),
+                            char(width >> 8),
+                            char(width),
+                            char(height >> 24),
+                            char(height >> 16),
+                            char(height >> 8),
+                            char(height),
+                            8,
+                            type,
+                            0,
+                            0,
+                            0};
   chunk("IHDR", ihdr);
-  // One row's worth of (zero) pixel data, compressed: the rest of the image is missing.
-  std::string row(1 + 4 * 16384, '\0'), z(compressBound(row.size()), '\0');
+  std::string z(compressBound(rows.size()), '\0');
   uLongf zn = z.size();
-  ASSERT_EQ(compress(reinterpret_cast<Bytef*>(z.data()), &zn,
-                     reinterpret_cast<const Bytef*>(row.data()), row.size()),
+  EXPECT_EQ(compress(reinterpret_cast<Bytef*>(z.data()), &zn,
+                     reinterpret_cast<const Bytef*>(rows.data()), rows.size()),
             Z_OK);
   chunk("IDAT", z.substr(0, zn));
   chunk("IEND", "");
+  return png;
+}
+
+// Colour under alpha is the colour as stored (OpenImageIO premultiplies unless told not to):
+// a mask's hole keeps its texel's colour, so bilinear lookups beside it are not darkened and
+// an OPAQUE material's texture shows no black where its alpha channel is 0.
+TEST(TextureDecode, ColourDoesNotDependOnAlpha) {
+  const std::string rows = {0,  char(200), 100,       50,  0,  char(200), 100,
+                            50, 64,        char(200), 100, 50, char(255)};
+  const std::string png = Png(3, 1, 6, rows);
+  const std::vector<unsigned char> bytes(png.begin(), png.end());
+  uint64_t texels = 0;
+  auto t = DecodeTexture("t", "rgba.png", &bytes, SceneLimits{}, &texels);
+  ASSERT_TRUE(t.ok()) << t.status();
+  ASSERT_EQ(t->alpha.size(), 3u);
+  EXPECT_FLOAT_EQ(t->alpha[0], 0.0f);
+  EXPECT_FLOAT_EQ(t->alpha[1], 64 / 255.0f);
+  EXPECT_FLOAT_EQ(t->alpha[2], 1.0f);
+  // sRGB 200, 100, 50 decoded (IEC 61966-2-1): 0.577580, 0.127438, 0.031896.
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(t->texels[i].r, 0.577580f, 1e-5f) << i;
+    EXPECT_NEAR(t->texels[i].g, 0.127438f, 1e-5f) << i;
+    EXPECT_NEAR(t->texels[i].b, 0.031896f, 1e-5f) << i;
+  }
+}
+
+TEST(TextureDecode, AHugeHeaderIsRefusedBeforeDecoding) {
+  // 16384² RGBA8 with one row's worth of (zero) pixel data: the rest of the image is missing.
+  const std::string png = Png(16384, 16384, 6, std::string(1 + 4 * 16384, '\0'));
   const std::vector<unsigned char> bytes(png.begin(), png.end());
   SceneLimits limits;
   limits.max_texture_pixels = 64ull << 20;

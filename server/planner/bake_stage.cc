@@ -44,7 +44,8 @@ size_t GatherChunk(size_t n, int bakers) {
 }
 
 // The solve's Gatherer on the server: each gather list becomes tasks on baker workers. The
-// unoccluded direct term is evaluated here (the same analytic code the GL gatherer uses).
+// exact direct term is evaluated here (the same code the GL gatherer uses: analytic emitters,
+// the punctual lights' shadow rays through an octree of the scene).
 class TaskGatherer final : public Gatherer {
  public:
   TaskGatherer(const StageEnv& env, std::string job, BlobDigest context, const Scene& scene,
@@ -53,6 +54,7 @@ class TaskGatherer final : public Gatherer {
         job_(std::move(job)),
         context_(std::move(context)),
         direct_(scene, 4096),
+        lights_(PunctualDirect::Create(scene, 0, 0)),
         bakers_(bakers),
         cursor_(cursor) {}
 
@@ -130,8 +132,8 @@ class TaskGatherer final : public Gatherer {
   }
 
   std::string Renderer() const override { return "rad-baker serve workers"; }
-  bool UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) override {
-    return direct_.Evaluate(points, out);
+  bool ExactDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) override {
+    return direct_.Evaluate(points, lights_.get(), out);
   }
   int64_t hemicubes_rendered() const override { return rendered_; }
   // What the bakers counted (chunks, transport rows), summed over the tasks; GL names empty;
@@ -163,6 +165,7 @@ class TaskGatherer final : public Gatherer {
   std::string job_;
   BlobDigest context_, lightmap_;
   AnalyticDirectLight direct_;
+  std::unique_ptr<PunctualDirect> lights_;  // null without punctual lights; no memo (one call)
   int bakers_;
   int64_t* cursor_;
   int64_t rendered_ = 0;

@@ -234,8 +234,17 @@ void GlGatherer::ParallelFor(size_t n, const std::function<void(size_t)>& f) con
   ParallelFor(n, [&](size_t i, int) { f(i); });
 }
 
-bool GlGatherer::UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) {
-  return stats_.analytic_direct && direct_->Evaluate(points, out);
+bool GlGatherer::ExactDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) {
+  // Without the analytic emitter term (GlGathererOptions.analytic_direct off or too many
+  // emitters) only the lights' part is known; the visibility found here is kept for the
+  // gathers (lights_'s memo).
+  if (!stats_.analytic_direct) {
+    if (lights_ == nullptr) return false;
+    out->assign(points.size(), vec3(0.0f));
+    lights_->Add(points, out);
+    return true;
+  }
+  return direct_->Evaluate(points, lights_.get(), out);
 }
 
 }  // namespace rad

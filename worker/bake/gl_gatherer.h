@@ -31,7 +31,7 @@
 // full mesh near the sample point). The hemicube's geometry (faces, projections, culling
 // test, weight map, chunks) is GL-free math in core/bake/hemicube.h.
 // Direct light: exact emitter form factors x the hemicube's visibility of the emitters, plus
-// the punctual lights' direct term with shadow rays (worker/bake/punctual_direct.h).
+// the punctual lights' direct term with shadow rays (core/bake/punctual_direct.h).
 // Thread-safety: one thread (the one whose EGL context is current).
 #pragma once
 
@@ -45,12 +45,12 @@
 #include "core/bake/direct_light.h"
 #include "core/bake/gather_lod.h"
 #include "core/bake/hemicube.h"
+#include "core/bake/punctual_direct.h"
 #include "core/bake/radiosity_solver.h"
 #include "core/bake/transport.h"
 #include "core/scene/job_spec.h"
 #include "core/scene/scene.h"
 #include "worker/bake/gl_objects.h"
-#include "worker/bake/punctual_direct.h"
 
 namespace rad {
 
@@ -118,7 +118,7 @@ class GlGatherer final : public Gatherer {
   absl::Status Gather(const std::vector<GatherPoint>& points,
                       std::vector<GatherValue>* out) override;
   std::string Renderer() const override { return renderer_; }
-  bool UnoccludedDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) override;
+  bool ExactDirect(const std::vector<GatherPoint>& points, std::vector<vec3>* out) override;
   const GlGathererStats& stats() const { return stats_; }
   int64_t hemicubes_rendered() const override { return stats_.hemicubes; }
   // Relight (transport mode): `scene` is the one the gatherer was made for with other

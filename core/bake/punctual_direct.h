@@ -1,7 +1,9 @@
 // The direct light of a scene's punctual lights (core/scene/light.h) at gather points, with
 // exact shadows: per point and light, H = E cos(theta) / pi when one shadow ray through an
 // octree of the scene (core/trace/octree.h) reaches the light, else 0. Added to every gather
-// (hemicube or transport row), so the passes bounce it like any other light.
+// (hemicube or transport row), so the passes bounce it like any other light, and to the exact
+// direct term adaptive sampling subtracts before interpolating (core/bake/direct_light.h), so
+// interpolated texels get their own shadows too.
 // Visibility is kept per atlas texel and light (1 byte each, up to a budget), so passes after
 // the first cast no ray for a texel: only the lights' colour and intensity multiply it then,
 // which is what a relight changes. Each point's value depends on that point alone (double
@@ -28,6 +30,8 @@ class PunctualDirect {
                                                 int64_t memo_bytes = int64_t{256} << 20);
   // out[i].h += the lights' shadowed H at points[i].
   void Add(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out);
+  // h[i] += the lights' shadowed H at points[i].
+  void Add(const std::vector<GatherPoint>& points, std::vector<vec3>* h);
   // Relight: the same scene with other lights. Kept visibility is reused when the lights'
   // types, positions and directions are unchanged (colour, intensity, range and cones do not
   // change visibility); otherwise it is dropped.
@@ -38,6 +42,9 @@ class PunctualDirect {
  private:
   PunctualDirect() = default;
   dvec3 At(const GatherPoint& p, int64_t* rays);
+  // at(i) += At(points[i]) on all cores.
+  template <typename Value>
+  void AddEach(const std::vector<GatherPoint>& points, Value at);
   std::vector<PunctualLight> lights_;
   Octree octree_;
   // What the octree's hit filter reads (alpha masks, double-sided materials): the scene's

@@ -1,4 +1,4 @@
-#include "worker/bake/punctual_direct.h"
+#include "core/bake/punctual_direct.h"
 
 #include <algorithm>
 #include <atomic>
@@ -68,7 +68,8 @@ dvec3 PunctualDirect::At(const GatherPoint& p, int64_t* rays) {
   return h;
 }
 
-void PunctualDirect::Add(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out) {
+template <typename Value>
+void PunctualDirect::AddEach(const std::vector<GatherPoint>& points, Value at) {
   const size_t n = points.size();
   const int threads = static_cast<int>(std::min<size_t>(UsableCores(), (n + 255) / 256));
   std::atomic<size_t> next{0};
@@ -78,7 +79,7 @@ void PunctualDirect::Add(const std::vector<GatherPoint>& points, std::vector<Gat
     for (size_t b; (b = next.fetch_add(256)) < n;)
       for (size_t i = b; i < std::min(n, b + 256); ++i) {
         const dvec3 h = At(points[i], &my_rays);
-        vec3& v = (*out)[i].h;
+        vec3& v = at(i);
         v = vec3(dvec3(v) + h);
       }
     rays += my_rays;
@@ -91,6 +92,14 @@ void PunctualDirect::Add(const std::vector<GatherPoint>& points, std::vector<Gat
     for (std::thread& t : pool) t.join();
   }
   shadow_rays_ += rays;
+}
+
+void PunctualDirect::Add(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out) {
+  AddEach(points, [out](size_t i) -> vec3& { return (*out)[i].h; });
+}
+
+void PunctualDirect::Add(const std::vector<GatherPoint>& points, std::vector<vec3>* h) {
+  AddEach(points, [h](size_t i) -> vec3& { return (*h)[i]; });
 }
 
 }  // namespace rad
