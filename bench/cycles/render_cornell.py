@@ -11,9 +11,13 @@
 # Lambertian with albedo = base colour (as the lightmap bake does); camera and glossy rays see
 # GGX (Glossy BSDF, roughness = Pr, so alpha = Pr^2) with colour = base colour 0.98.
 import math
+import os
 import sys
 
 import bpy
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from unbiased import render_unbiased  # noqa: E402
 
 argv = sys.argv[sys.argv.index("--") + 1:]
 out, width, height, spp = argv[0], int(argv[1]), int(argv[2]), int(argv[3])
@@ -82,34 +86,11 @@ bpy.context.scene.collection.objects.link(cam)
 
 scene = bpy.context.scene
 scene.camera = cam
-scene.render.engine = "CYCLES"
-scene.cycles.device = "CPU"
-scene.cycles.samples = spp
-scene.cycles.use_adaptive_sampling = False
-scene.cycles.use_denoising = False
-scene.cycles.sample_clamp_direct = 0.0
-scene.cycles.sample_clamp_indirect = 0.0
-scene.cycles.blur_glossy = 0.0
-scene.cycles.light_sampling_threshold = 0.0
-for attr in ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces", "volume_bounces",
-             "transparent_max_bounces"):
-    setattr(scene.cycles, attr, 64)
 if glossy:
-    scene.cycles.glossy_bounces = 4
     scene.cycles.pixel_filter_type = "BOX"
     scene.cycles.filter_width = 1.0  # the tracer's box filter
 else:
     scene.cycles.filter_width = 0.01  # (the committed cornell_reference.exr was rendered so)
-scene.cycles.seed = 1
 scene.world = bpy.data.worlds.new("black")
 scene.world.color = (0, 0, 0)
-scene.view_settings.view_transform = "Standard"
-scene.view_settings.look = "None"
-scene.render.resolution_x = width
-scene.render.resolution_y = height
-scene.render.resolution_percentage = 100
-scene.render.image_settings.file_format = "OPEN_EXR"
-scene.render.image_settings.color_depth = "32"
-scene.render.image_settings.color_mode = "RGB"
-scene.render.filepath = out
-bpy.ops.render.render(write_still=True)
+render_unbiased(scene, out, width, height, spp, glossy_bounces=4 if glossy else 64)
