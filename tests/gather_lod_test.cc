@@ -1,11 +1,14 @@
-// The gather's level-of-detail tree (core/bake/gather_lod.h): structure, simplification that
-// keeps every node's border (no cracks between levels), and the per-face selection.
+// The gather's level-of-detail tree (core/bake/gather_lod.h): structure, simplification whose
+// borders stay within the node's error of the full geometry's (cracks between levels narrower
+// than the errors), and the per-face selection.
 #include "core/bake/gather_lod.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <map>
 #include <set>
 #include <tuple>
@@ -56,6 +59,18 @@ std::set<Edge> BorderEdges(const std::vector<vec3>& corners) {
   return out;
 }
 
+// The distance from p to the segment ab.
+float SegmentDistance(const vec3& p, const vec3& a, const vec3& b) {
+  const vec3 ab = b - a;
+  const float len2 = glm::dot(ab, ab);
+  const float t = len2 > 0 ? std::clamp(glm::dot(p - a, ab) / len2, 0.0f, 1.0f) : 0.0f;
+  return glm::length(p - (a + t * ab));
+}
+
+vec3 Point(const std::tuple<float, float, float>& t) {
+  return vec3(std::get<0>(t), std::get<1>(t), std::get<2>(t));
+}
+
 // The positions of the full geometry under `n` and of its own mesh.
 std::vector<vec3> FullCorners(const LodScene& s, const GatherLod& lod, const GatherLod::Node& n) {
   std::vector<vec3> out;
@@ -74,15 +89,16 @@ std::vector<vec3> OwnCorners(const LodScene& s, const GatherLod& lod, const Gath
   return out;
 }
 
-TEST(GatherLod, TreeCoversEveryChunkOnceAndSimplifiesWithoutCracks) {
+TEST(GatherLod, TreeCoversEveryChunkOnceAndItsBordersStayWithinTheError) {
   const LodScene s = MakeScene();
   const GatherLod lod = BuildGatherLod(s.scene, s.atlas, GatherLodOptions{});
-  const int chunks = static_cast<int>((s.scene.TriangleCount() + 127) / 128);
+  const int chunks = static_cast<int>((s.scene.TriangleCount() + 63) / 64);
   ASSERT_EQ(lod.full_triangles, static_cast<int>(s.scene.TriangleCount()));
   EXPECT_EQ(lod.root().chunk_first, 0);
   EXPECT_EQ(lod.root().chunk_count, chunks);
   EXPECT_GE(lod.levels, 3);
-  int with_mesh = 0;
+  int with_mesh = 0, simplified_borders = 0;
+  float worst_ratio = 0;
   for (size_t i = chunks; i < lod.nodes.size(); ++i) {
     const GatherLod::Node& n = lod.nodes[i];
     ASSERT_GT(n.child_count, 0);
@@ -107,9 +123,31 @@ TEST(GatherLod, TreeCoversEveryChunkOnceAndSimplifiesWithoutCracks) {
         EXPECT_GE(p[k], n.box.lo[k]);
         EXPECT_LE(p[k], n.box.hi[k]);
       }
-    // The node meets its neighbours (drawn at any level) along the same edges.
-    EXPECT_EQ(BorderEdges(own), BorderEdges(full)) << "node " << i;
+    // Where the node meets its neighbours (drawn at any level), its border is the full
+    // geometry's within the node's error (checked here by brute force, the other way round
+    // from the tree's own measure): its border vertices are the full border's, and points
+    // along its border edges lie within n.error of the full border.
+    const std::set<Edge> own_border = BorderEdges(own), full_border = BorderEdges(full);
+    std::set<std::tuple<float, float, float>> full_vertices;
+    for (const Edge& e : full_border) full_vertices.insert({e.first, e.second});
+    for (const Edge& e : own_border) {
+      EXPECT_TRUE(full_vertices.count(e.first) && full_vertices.count(e.second)) << "node " << i;
+      for (float t : {0.25f, 0.5f, 0.75f}) {
+        const vec3 q = glm::mix(Point(e.first), Point(e.second), t);
+        float d = std::numeric_limits<float>::max();
+        for (const Edge& f : full_border)
+          d = std::min(d, SegmentDistance(q, Point(f.first), Point(f.second)));
+        worst_ratio = std::max(worst_ratio, d / n.error);
+        EXPECT_LE(d, n.error * 1.0001f + 1e-6f) << "node " << i << " t " << t;
+      }
+    }
+    simplified_borders += own_border.size() < full_border.size();
   }
+  std::printf(
+      "borders simplified in %d of %d nodes with a mesh; farthest border point %.3f x "
+      "the node's error\n",
+      simplified_borders, with_mesh, worst_ratio);
+  EXPECT_GT(simplified_borders, 0);
   EXPECT_GT(with_mesh, 0);
   // The coarsest mesh is a small fraction of the sphere.
   EXPECT_LT(lod.root().count, static_cast<int>(s.scene.TriangleCount()) / 8);

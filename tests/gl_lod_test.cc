@@ -2,7 +2,8 @@
 // for: the Cornell box with a tessellated, textured sphere (testing/scale_scene.h), loaded
 // from OBJ like a user's file. Baked with the full geometry (bake.lod_pixels 0) and with the
 // default level of detail: the lightmaps agree within 0.5% (relative L1 over texels; measured
-// 0.046%), while the hemicubes draw fewer triangles.
+// 0.12%: 0.046% when borders were locked and nodes simplified their children's meshes), while the
+// hemicubes draw fewer triangles.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -51,7 +52,7 @@ TEST(GlLod, SimplifiedFarGeometryChangesTheLightmapByLessThanHalfAPercent) {
   EXPECT_EQ(a.stats.chunks_coarse, 0);
   EXPECT_EQ(a.stats.lod_triangles, 0);
   EXPECT_GT(b.stats.chunks_coarse, 0);
-  // Fewer triangles per hemicube (measured 2212 against 2322 per face: most hemicubes here
+  // Fewer triangles per hemicube (measured 1478 against 1576 per face: most hemicubes here
   // sit on the sphere, whose own neighbourhood is drawn in full; docs/benchmarks.md "Scale").
   EXPECT_LT(b.stats.triangles_drawn / static_cast<double>(b.stats.hemicubes),
             0.97 * a.stats.triangles_drawn / static_cast<double>(a.stats.hemicubes));

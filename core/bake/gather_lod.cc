@@ -3,8 +3,10 @@
 #include <meshoptimizer.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <limits>
+#include <unordered_map>
 
 #include "core/util/check.h"
 
@@ -52,6 +54,80 @@ void Visit(const GatherLod& lod, const GatherLod::Node& n, const vec3& eye,
     Visit(lod, lod.nodes[c], eye, face, near, max_slope, cull, out);
 }
 
+float SegmentDistance(const vec3& p, const vec3& a, const vec3& b) {
+  const vec3 ab = b - a;
+  const float len2 = glm::dot(ab, ab);
+  const float t = len2 > 0 ? std::clamp(glm::dot(p - a, ab) / len2, 0.0f, 1.0f) : 0.0f;
+  return glm::length(p - (a + t * ab));
+}
+
+// The undirected edges (by position id) used by exactly one triangle of `corners` (indices into
+// `pid`), as (lo << 32 | hi).
+std::vector<uint64_t> BorderEdges(const uint32_t* corners, size_t n,
+                                  const std::vector<uint32_t>& pid) {
+  std::unordered_map<uint64_t, int> uses;
+  uses.reserve(n);
+  for (size_t t = 0; t + 2 < n; t += 3)
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t a = pid[corners[t + k]], b = pid[corners[t + (k + 1) % 3]];
+      if (a != b) ++uses[uint64_t{std::min(a, b)} << 32 | std::max(a, b)];
+    }
+  std::vector<uint64_t> out;
+  for (const auto& [e, count] : uses)
+    if (count == 1) out.push_back(e);
+  std::sort(out.begin(), out.end());  // deterministic order
+  return out;
+}
+
+// How far the border of a simplified mesh strays from the border of the full geometry it
+// stands for (world units; infinity when they do not correspond): each border edge (a, b) of
+// the simplified mesh replaces the full border's chain from a to b (the simplifier moves
+// border vertices only along the border), so its distance is the chain's farthest vertex from
+// the segment; full border vertices on no chain (a border loop collapsed away) count with their
+// distance to the nearest simplified border edge. Where two neighbouring nodes drawn at
+// different levels meet, the gap is at most the sum of their deviations.
+float BorderDeviation(const uint32_t* full, size_t nfull, const std::vector<uint32_t>& own,
+                      const std::vector<uint32_t>& pid, const std::vector<vec3>& ppos) {
+  const float kNone = std::numeric_limits<float>::infinity();
+  const std::vector<uint64_t> fb = BorderEdges(full, nfull, pid);
+  const std::vector<uint64_t> ob = BorderEdges(own.data(), own.size(), pid);
+  if (fb.empty()) return ob.empty() ? 0.0f : kNone;
+  std::unordered_map<uint32_t, std::vector<uint32_t>> next;
+  for (uint64_t e : fb) {
+    const uint32_t a = static_cast<uint32_t>(e >> 32), b = static_cast<uint32_t>(e);
+    next[a].push_back(b);
+    next[b].push_back(a);
+  }
+  std::unordered_map<uint32_t, uint32_t> from;  // BFS parents
+  std::unordered_map<uint32_t, bool> on_chain;
+  std::vector<uint32_t> queue;
+  float worst = 0;
+  for (uint64_t e : ob) {
+    const uint32_t a = static_cast<uint32_t>(e >> 32), b = static_cast<uint32_t>(e);
+    if (!next.count(a) || !next.count(b)) return kNone;
+    from.clear();
+    queue.assign(1, a);
+    from[a] = a;
+    for (size_t q = 0; q < queue.size() && !from.count(b); ++q)
+      for (uint32_t v : next[queue[q]])
+        if (from.emplace(v, queue[q]).second) queue.push_back(v);
+    if (!from.count(b)) return kNone;
+    for (uint32_t v = b;; v = from[v]) {
+      on_chain[v] = true;
+      worst = std::max(worst, SegmentDistance(ppos[v], ppos[a], ppos[b]));
+      if (v == a) break;
+    }
+  }
+  for (const auto& [v, unused] : next) {
+    if (on_chain.count(v)) continue;
+    float d = kNone;
+    for (uint64_t e : ob)
+      d = std::min(d, SegmentDistance(ppos[v], ppos[e >> 32], ppos[static_cast<uint32_t>(e)]));
+    worst = std::max(worst, d);
+  }
+  return worst;
+}
+
 }  // namespace
 
 GatherLod BuildGatherLod(const Scene& scene, const Atlas& atlas, const GatherLodOptions& options) {
@@ -76,8 +152,8 @@ GatherLod BuildGatherLod(const Scene& scene, const Atlas& atlas, const GatherLod
 
   // Welded vertices of the draw-order corners (WeldKey), and the scene corners of each vertex
   // (its wedges: one per chart meeting there), grouped. None without simplification.
-  std::vector<uint32_t> remap, wedge_first(1, 0), wedges;
-  std::vector<vec3> position;
+  std::vector<uint32_t> remap, wedge_first(1, 0), wedges, pid;
+  std::vector<vec3> position, ppos;
   size_t nv = 0;
   if (options.simplify) {
     std::vector<WeldKey> keys(3 * ntri);
@@ -108,6 +184,12 @@ GatherLod BuildGatherLod(const Scene& scene, const Atlas& atlas, const GatherLod
       if (fill[v] == wedge_first[v]) position[v] = scene.positions[corner];
       wedges[fill[v]++] = corner;
     }
+    // Position ids of the welded vertices: borders are where geometry ends, not seams.
+    pid.resize(nv);
+    const size_t np =
+        meshopt_generateVertexRemap(pid.data(), nullptr, nv, position.data(), nv, sizeof(vec3));
+    ppos.resize(np);
+    for (size_t v = 0; v < nv; ++v) ppos[pid[v]] = position[v];
   }
   // The wedge of vertex v whose triangle faces most like `n` (its lightmap uv is the chart
   // the simplified triangle continues).
@@ -128,48 +210,38 @@ GatherLod BuildGatherLod(const Scene& scene, const Atlas& atlas, const GatherLod
     return best;
   };
 
-  // Level by level: the nodes of the level and what stands for each in its parent's input
-  // (its own mesh, or its children's when it has none), as welded indices.
+  // Level by level. Each node simplifies the full geometry below it (its children's meshes
+  // would not fit together: their borders are simplified apart), as welded indices.
   std::vector<int> level(out.nodes.size());
-  std::vector<std::vector<uint32_t>> mesh(out.nodes.size());
-  for (size_t i = 0; i < level.size(); ++i) {
-    level[i] = static_cast<int>(i);
-    if (options.simplify)
-      mesh[i].assign(
-          remap.begin() + 3 * static_cast<size_t>(out.nodes[i].first),
-          remap.begin() + 3 * static_cast<size_t>(out.nodes[i].first + out.nodes[i].count));
-  }
-  remap = {};
+  for (size_t i = 0; i < level.size(); ++i) level[i] = static_cast<int>(i);
   std::vector<uint32_t> local(nv, std::numeric_limits<uint32_t>::max());
-  std::vector<uint32_t> globals, input, local_indices, simplified;
+  std::vector<uint32_t> globals, local_indices, simplified, kept_vertices;
   std::vector<vec3> local_positions;
   while (level.size() > 1) {
     ++out.levels;
     std::vector<int> next;
-    std::vector<std::vector<uint32_t>> next_mesh;
     for (size_t g = 0; g < level.size(); g += options.fanout) {
       const size_t end = std::min(level.size(), g + options.fanout);
       GatherLod::Node n;
       n.child_first = level[g];
       n.child_count = static_cast<int>(end - g);
       n.chunk_first = out.nodes[level[g]].chunk_first;
-      float child_error = 0;
-      input.clear();
       for (size_t c = g; c < end; ++c) {
         const GatherLod::Node& child = out.nodes[level[c]];
         n.box.Extend(child.box);
         n.chunk_count += child.chunk_count;
-        child_error = std::max(child_error, child.error);
-        input.insert(input.end(), mesh[c].begin(), mesh[c].end());
+        n.error = std::max(n.error, child.error);  // errors never shrink upwards
       }
-      n.error = child_error;
-      std::vector<uint32_t> stands_for;
       if (options.simplify) {
+        const GatherLod::Node& last = out.nodes[n.chunk_first + n.chunk_count - 1];
+        const size_t first = 3 * static_cast<size_t>(out.nodes[n.chunk_first].first);
+        const size_t count = 3 * static_cast<size_t>(last.first + last.count) - first;
+        const uint32_t* input = remap.data() + first;
         // The node's vertices alone (the simplifier's cost and scale follow the vertex count).
         globals.clear();
         local_positions.clear();
-        local_indices.resize(input.size());
-        for (size_t i = 0; i < input.size(); ++i) {
+        local_indices.resize(count);
+        for (size_t i = 0; i < count; ++i) {
           uint32_t& l = local[input[i]];
           if (l == std::numeric_limits<uint32_t>::max()) {
             l = static_cast<uint32_t>(globals.size());
@@ -179,36 +251,36 @@ GatherLod BuildGatherLod(const Scene& scene, const Atlas& atlas, const GatherLod
           local_indices[i] = l;
         }
         for (uint32_t v : globals) local[v] = std::numeric_limits<uint32_t>::max();
-        simplified.resize(input.size());
+        simplified.resize(count);
         float relative = 0;
-        const size_t kept =
-            meshopt_simplify(simplified.data(), local_indices.data(), local_indices.size(),
-                             &local_positions[0].x, local_positions.size(), sizeof(vec3), 3,
-                             kNodeRelativeError, meshopt_SimplifyLockBorder, &relative);
-        if (kept > 0 && static_cast<double>(kept) <= options.keep_fraction * input.size()) {
+        const size_t kept = meshopt_simplify(
+            simplified.data(), local_indices.data(), count, &local_positions[0].x,
+            local_positions.size(), sizeof(vec3), 3, kNodeRelativeError, /*options=*/0, &relative);
+        kept_vertices.resize(kept);
+        for (size_t i = 0; i < kept; ++i) kept_vertices[i] = globals[simplified[i]];
+        // Borders are simplified too (locking them kept every mesh at least as large as its
+        // border), so the error also bounds how far the border strays from the full one.
+        const float border = kept > 0 && static_cast<double>(kept) <= options.keep_fraction * count
+                                 ? BorderDeviation(input, count, kept_vertices, pid, ppos)
+                                 : std::numeric_limits<float>::infinity();
+        if (std::isfinite(border)) {
           const float scale =
               meshopt_simplifyScale(&local_positions[0].x, local_positions.size(), sizeof(vec3));
-          n.error = child_error + relative * scale;
+          n.error = std::max({n.error, relative * scale, border});
           n.first = out.full_triangles + static_cast<int>(out.lod_corners.size() / 3);
           n.count = static_cast<int>(kept / 3);
-          stands_for.resize(kept);
-          for (size_t i = 0; i < kept; ++i) stands_for[i] = globals[simplified[i]];
           for (size_t i = 0; i < kept; i += 3) {
-            const vec3 nrm = glm::cross(position[stands_for[i + 1]] - position[stands_for[i]],
-                                        position[stands_for[i + 2]] - position[stands_for[i]]);
-            for (int k = 0; k < 3; ++k)
-              out.lod_corners.push_back(best_wedge(stands_for[i + k], nrm));
+            const uint32_t* t = &kept_vertices[i];
+            const vec3 nrm =
+                glm::cross(position[t[1]] - position[t[0]], position[t[2]] - position[t[0]]);
+            for (int k = 0; k < 3; ++k) out.lod_corners.push_back(best_wedge(t[k], nrm));
           }
-        } else {
-          stands_for = input;
         }
       }
       next.push_back(static_cast<int>(out.nodes.size()));
-      next_mesh.push_back(std::move(stands_for));
       out.nodes.push_back(n);
     }
     level = std::move(next);
-    mesh = std::move(next_mesh);
   }
   return out;
 }

@@ -12,11 +12,16 @@
 // triangles wide): a simplified triangle may span charts, so its corners keep the lightmap uv
 // of the scene corner (wedge) whose triangle faces most like it, and the gather looks a
 // simplified triangle's lightmap up at its nearest corner (never interpolating across charts). A
-// node's mesh is its children's meshes simplified with the node's border locked, so meshes of
-// neighbouring nodes at any two levels meet along the same edges: no cracks. Its error is
-// meshoptimizer's (a distance, world units) plus the largest of its children's. A node whose
-// simplification keeps more than `keep_fraction` of its input has no mesh of its own (drawing it
-// means drawing its children). Cost: O(n) in triangles per level, log_fanout(n / chunk) levels.
+// node's mesh is the full geometry below it simplified, borders included (border vertices move
+// only along the border, onto border vertices; siblings' simplified borders do not fit
+// together, so their meshes cannot be a parent's input). Its error (world units) is the largest
+// of meshoptimizer's, its children's and how far its border strays from the full geometry's
+// (measured along the chains each border edge replaces), so where neighbours drawn at
+// different levels meet, a crack is narrower than their two errors, which the selection keeps
+// under lod_pixels at their distance. A node whose border cannot be matched to the full border,
+// or whose simplification keeps more than `keep_fraction` of its input, has no mesh of its own
+// (drawing it means drawing its children). Cost: O(n) in triangles per level, log_fanout(n /
+// chunk) levels.
 // Deterministic: the same scene and atlas give the same tree on every machine.
 // Thread-safety: immutable after BuildGatherLod.
 #pragma once
@@ -31,9 +36,9 @@
 namespace rad {
 
 struct GatherLodOptions {
-  int chunk_triangles = 128;  // leaf size (the culling chunk), > 0
-  int fanout = 8;             // children per inner node, >= 2
-  bool simplify = true;       // false: inner nodes only cull (no meshes)
+  int chunk_triangles = 64;  // leaf size (the culling chunk), > 0
+  int fanout = 8;            // children per inner node, >= 2
+  bool simplify = true;      // false: inner nodes only cull (no meshes)
   double keep_fraction = 0.75;
 };
 

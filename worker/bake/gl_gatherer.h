@@ -24,7 +24,7 @@
 // Depth: reversed Z with an infinite far plane and a float depth buffer; the near plane and the
 // offset of the eye along the normal are fixed fractions of the scene's diagonal, so the
 // 0.1 mm light gap of the Cornell box is resolved at any scale.
-// Culling and level of detail: triangles are sorted in Morton order into chunks of 128 with
+// Culling and level of detail: triangles are sorted in Morton order into chunks of 64 with
 // bounding boxes, the leaves of a tree whose inner nodes carry simplified meshes
 // (core/bake/gather_lod.h); a face draws only what touches its frustum, and of that the
 // coarsest mesh whose geometric error is at most `lod_pixels` pixels at its distance (the
@@ -93,7 +93,7 @@ struct GlGathererStats {
   int64_t rows_kept = 0;      // rows captured and kept
   int64_t rows_not_kept = 0;  // rows captured, over the memory budget (captured again later)
   int64_t transport_bytes = 0, transport_entries = 0;
-  int64_t chunks_drawn = 0, chunks_culled = 0;  // leaves (of 128 triangles), per face
+  int64_t chunks_drawn = 0, chunks_culled = 0;  // leaves (of 64 triangles), per face
   int64_t chunks_coarse = 0;                    // leaves stood for by a simplified mesh, per face
   int64_t triangles_drawn = 0;  // per face, full and simplified (the emitter pass not counted)
   int64_t lod_triangles = 0;    // in the level-of-detail tree's simplified meshes

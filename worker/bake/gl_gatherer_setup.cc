@@ -22,7 +22,7 @@ using gl_shaders::kReduceShader;
 using gl_shaders::kShadeFragmentShader;
 using gl_shaders::kVertexShader;
 
-constexpr int kChunkTriangles = 128;
+constexpr int kChunkTriangles = 64;
 // Slots per hemicube: five scene faces, five emitter-only faces.
 constexpr int kSlotsPerHemicube = 10;
 
