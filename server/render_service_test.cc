@@ -106,13 +106,20 @@ TEST(RenderService, RejectsBadSubmissionsNamingTheField) {
   s->Shutdown();
 }
 
-TEST(RenderService, PinsABakeToOneGlRendererAndSkipsFailingWorkers) {
+// A started service whose tasks get 3 leases and whose workers stop getting a job after
+// failing 2 of its tasks.
+std::unique_ptr<RenderService> StartWithRetries(const std::string& name) {
   ServiceOptions o;
-  o.data_dir = DataDir("pin");
+  o.data_dir = DataDir(name);
   o.max_attempts = 3;
   o.worker_job_failures = 2;
   auto s = *RenderService::Create(o);
   s->Start();
+  return s;
+}
+
+TEST(RenderService, PinsABakeToOneGlRendererAndSkipsFailingWorkers) {
+  auto s = StartWithRetries("pin");
   auto job = *s->Submit(Request(s.get()));
   const std::string a = s->workers()->Connect(Baker("renderer A"))->id;
   const std::string b = s->workers()->Connect(Baker("renderer B"))->id;
@@ -148,12 +155,7 @@ TEST(RenderService, PinsABakeToOneGlRendererAndSkipsFailingWorkers) {
 // The only baker fails two tasks of a job (a spec error every attempt would hit): no
 // connected worker may take the job, so it fails with the worker's error instead of waiting.
 TEST(RenderService, FailsAJobNoWorkerMayTake) {
-  ServiceOptions o;
-  o.data_dir = DataDir("stranded");
-  o.max_attempts = 3;
-  o.worker_job_failures = 2;
-  auto s = *RenderService::Create(o);
-  s->Start();
+  auto s = StartWithRetries("stranded");
   auto job = *s->Submit(Request(s.get()));
   const std::string a = s->workers()->Connect(Baker("r"))->id;
   auto first = LeaseSoon(s.get(), a);
