@@ -96,6 +96,40 @@ TEST(PunctualLights, SpotLightFollowsTheConeFalloff) {
   }
 }
 
+// A shadow smaller than the adaptive grid (bake.adaptive_step 8 texels, the default): the sun
+// straight down through a 4-texel occluder over the floor's texel 20 of 40, between the coarse
+// grid's texels 16 and 24, both lit. Interpolated texels must still get their own shadow (the
+// solver interpolates H minus the lights' shadowed term; with the unshadowed term subtracted
+// instead, the lit grid texels agreed and the shadow was interpolated away).
+TEST(PunctualLights, AShadowSmallerThanTheAdaptiveGridIsKept) {
+  RAD_REQUIRE_GL();
+  const double lux = 5, occ_half = 0.1;  // 0.2 wide: 4 texels of 0.05
+  for (double scale : {1.0, 1e4}) {
+    SCOPED_TRACE(scale);
+    LightScene s;
+    s.scale = scale;
+    s.quads.push_back(Horizontal(occ_half, 0.3, false, 1));
+    s.light = {{"type", "directional"}, {"intensity", lux}};
+    s.light_position = {0, 1, 0};
+    s.light_direction = {0, -1, 0};
+    const double lit = lux / kPi;
+    auto extent = [&](const dvec3& p) {
+      return std::max(std::fabs(p.x), std::fabs(p.z)) / (scale * occ_half);
+    };
+    auto h = [&](const dvec3& p) { return extent(p) < 1 ? 0.0 : lit; };
+    int shadowed = 0;
+    auto skip = [&](const dvec3& p) {  // texel centres lie off the edge; leave 1 texel out
+      if (std::fabs(extent(p) - 1) < 0.05 / occ_half) return true;
+      shadowed += extent(p) < 1;
+      return false;
+    };
+    Result r = BakeAndTrace(s, "small_shadow", {});
+    ExpectTexels(r, h, lit, skip);
+    EXPECT_GE(shadowed, 4);
+    EXPECT_GT(r.bake.solve.total_interpolated, 0) << "adaptive sampling must be on for this test";
+  }
+}
+
 TEST(PunctualLights, DirectionalLightIsShadowedByAnOccluder) {
   RAD_REQUIRE_GL();
   const dvec3 dir = glm::normalize(dvec3(0.5, -1, 0.2));  // the way the light travels
