@@ -95,6 +95,16 @@ absl::StatusOr<std::string> WorkerRegistry::PinFor(const std::string& job_id,
   return *p;
 }
 
+std::vector<std::string> WorkerRegistry::SkippedJobs(const Entry& w) const {
+  std::vector<std::string> skip;
+  for (const auto& [job, n] : w.failures)
+    if (n >= options_.worker_job_failures) skip.push_back(job);
+  if (w.caps.kind() == pb::WORKER_KIND_BAKER)
+    for (const auto& [job, renderer] : pinned_)
+      if (renderer != w.caps.gl_renderer()) skip.push_back(job);
+  return skip;
+}
+
 absl::StatusOr<std::vector<pb::Task>> WorkerRegistry::Lease(const std::string& worker_id,
                                                             int max_tasks) {
   if (max_tasks < 1) return absl::InvalidArgumentError("max_tasks: must be >= 1");
@@ -108,11 +118,7 @@ absl::StatusOr<std::vector<pb::Task>> WorkerRegistry::Lease(const std::string& w
     auto it = workers_.find(worker_id);
     if (it == workers_.end()) return NotConnected(worker_id);
     caps = it->second.caps;
-    for (const auto& [job, n] : it->second.failures)
-      if (n >= options_.worker_job_failures) skip.push_back(job);
-    if (caps.kind() == pb::WORKER_KIND_BAKER)
-      for (const auto& [job, renderer] : pinned_)
-        if (renderer != caps.gl_renderer()) skip.push_back(job);
+    skip = SkippedJobs(it->second);
   }
   const bool baker = caps.kind() == pb::WORKER_KIND_BAKER;
   const std::vector<std::string> kinds = {baker ? kGatherTask : kTraceTileTask, kNoopTask};
@@ -231,16 +237,13 @@ absl::Status WorkerRegistry::Fail(const std::string& worker_id, const std::strin
     kind = k == pb::WORKER_KIND_BAKER ? "baker" : "tracer";
     if (!handed_back && ++it->second.failures[job_id] >= options_.worker_job_failures) {
       stranded = true;
-      const auto pin = pinned_.find(job_id);
       for (const auto& [id, w] : workers_) {
         if (w.caps.kind() != k) continue;
-        const auto f = w.failures.find(job_id);
-        if (f != w.failures.end() && f->second >= options_.worker_job_failures) continue;
-        if (k == pb::WORKER_KIND_BAKER && pin != pinned_.end() &&
-            pin->second != w.caps.gl_renderer())
-          continue;
-        stranded = false;
-        break;
+        const std::vector<std::string> skipped = SkippedJobs(w);
+        if (std::find(skipped.begin(), skipped.end(), job_id) == skipped.end()) {
+          stranded = false;
+          break;
+        }
       }
     }
     it->second.leased = std::max(0, it->second.leased - 1);

@@ -91,6 +91,9 @@ class WorkerRegistry {
     int leased = 0;                       // tasks held (as of the last lease / heartbeat)
     std::map<std::string, int> failures;  // per job
   };
+  // The jobs worker `w` is not offered: those it failed worker_job_failures tasks of, and for
+  // a baker those pinned to another GL renderer. mu_ held.
+  std::vector<std::string> SkippedJobs(const Entry& w) const;
   // The renderer the job's bake is pinned to, pinning it to `renderer` if it has none yet.
   absl::StatusOr<std::string> PinFor(const std::string& job_id, const std::string& renderer);
 

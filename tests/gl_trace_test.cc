@@ -5,6 +5,7 @@
 // - the courtyard (scenes/courtyard: sun, point and spot lights, a sky, a checker texture, an
 //   alpha-masked double-sided leaf screen, the file's camera) against
 //   bench/cycles/courtyard_reference.exr (bench/cycles/render_courtyard.py).
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <functional>
@@ -28,30 +29,27 @@ struct BlockErrors {
   std::string map;  // every block's signed error in percent ("." where left out)
 };
 
-// Compares 8 x 8-pixel block means of two w x h images (both carry per-pixel noise), leaving out
-// blocks whose reference is black (mean under 0.02) or that `in(bx, by)` rejects.
+// Compares 8 x 8-pixel block means of two w x h images (both carry per-pixel noise; the
+// project's BlockRelativeErrors), leaving out blocks whose reference is black (mean under 0.02)
+// or that `in(bx, by)` rejects.
 BlockErrors CompareBlocks(const std::vector<vec3>& img, const std::vector<vec3>& ref, int w, int h,
                           const std::function<bool(int, int)>& in) {
   const int b = 8;
+  const std::vector<double> e =
+      BlockRelativeErrors(RgbImage{w, h, img}, RgbImage{w, h, ref}, b, 0.02);
   BlockErrors out;
   double sum = 0;
   for (int by = 0; by < h / b; ++by) {
     for (int bx = 0; bx < w / b; ++bx) {
-      dvec3 a(0.0), r(0.0);
-      for (int y = 0; y < b; ++y)
-        for (int x = 0; x < b; ++x) {
-          a += dvec3(img[(by * b + y) * w + bx * b + x]);
-          r += dvec3(ref[(by * b + y) * w + bx * b + x]);
-        }
-      const double lr = (r.x + r.y + r.z) / (3 * b * b), la = (a.x + a.y + a.z) / (3 * b * b);
-      if (lr < 0.02 || (in && !in(bx, by))) {
+      const double err = e[static_cast<size_t>(by) * (w / b) + bx];
+      if (std::isnan(err) || (in && !in(bx, by))) {
         out.map += "    .";
         continue;
       }
       char cell[16];
-      std::snprintf(cell, sizeof cell, "%5.1f", 100 * (la - lr) / lr);
+      std::snprintf(cell, sizeof cell, "%5.1f", 100 * err);
       out.map += cell;
-      sum += std::fabs(la - lr) / lr;
+      sum += std::fabs(err);
       ++out.blocks;
     }
     out.map += "\n";

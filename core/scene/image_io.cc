@@ -3,6 +3,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include <cmath>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
 
@@ -53,9 +54,9 @@ absl::StatusOr<RgbImage> ReadImage(const std::string& path) {
   return img;
 }
 
-double BlockRelativeL1(const RgbImage& image, const RgbImage& ref, int block, double min_ref) {
-  double sum = 0;
-  int64_t n = 0;
+std::vector<double> BlockRelativeErrors(const RgbImage& image, const RgbImage& ref, int block,
+                                        double min_ref) {
+  std::vector<double> out;
   for (int by = 0; by + block <= ref.height; by += block)
     for (int bx = 0; bx + block <= ref.width; bx += block) {
       double a = 0, r = 0;
@@ -67,8 +68,17 @@ double BlockRelativeL1(const RgbImage& image, const RgbImage& ref, int block, do
         }
       a /= block * block;
       r /= block * block;
-      if (r < min_ref) continue;
-      sum += std::fabs(a - r) / r;
+      out.push_back(r < min_ref ? std::numeric_limits<double>::quiet_NaN() : (a - r) / r);
+    }
+  return out;
+}
+
+double BlockRelativeL1(const RgbImage& image, const RgbImage& ref, int block, double min_ref) {
+  double sum = 0;
+  int64_t n = 0;
+  for (double e : BlockRelativeErrors(image, ref, block, min_ref))
+    if (!std::isnan(e)) {
+      sum += std::fabs(e);
       ++n;
     }
   return n > 0 ? sum / static_cast<double>(n) : 0.0;

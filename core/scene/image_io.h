@@ -25,6 +25,11 @@ absl::StatusOr<RgbImage> ReadImage(const std::string& path);
 // min_ref are skipped, so black background does not divide by ~0) and of single pixels
 // (eps added to the reference luminance). Luminance = mean of RGB.
 double BlockRelativeL1(const RgbImage& image, const RgbImage& reference, int block, double min_ref);
+// The blocks' signed relative errors (image - reference) / reference of their mean luminance,
+// row by row ((width / block) x (height / block)), NaN where the reference's is under min_ref;
+// BlockRelativeL1 is the mean of their magnitudes.
+std::vector<double> BlockRelativeErrors(const RgbImage& image, const RgbImage& reference, int block,
+                                        double min_ref);
 double PixelRelativeL1(const RgbImage& image, const RgbImage& reference, double eps);
 
 // The 8-bit code value of the clip operator for one linear channel.
