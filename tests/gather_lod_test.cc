@@ -92,7 +92,8 @@ std::vector<vec3> OwnCorners(const LodScene& s, const GatherLod& lod, const Gath
 TEST(GatherLod, TreeCoversEveryChunkOnceAndItsBordersStayWithinTheError) {
   const LodScene s = MakeScene();
   const GatherLod lod = BuildGatherLod(s.scene, s.atlas, GatherLodOptions{});
-  const int chunks = static_cast<int>((s.scene.TriangleCount() + 63) / 64);
+  const int per_chunk = GatherLodOptions{}.chunk_triangles;
+  const int chunks = static_cast<int>((s.scene.TriangleCount() + per_chunk - 1) / per_chunk);
   ASSERT_EQ(lod.full_triangles, static_cast<int>(s.scene.TriangleCount()));
   EXPECT_EQ(lod.root().chunk_first, 0);
   EXPECT_EQ(lod.root().chunk_count, chunks);

@@ -11,7 +11,8 @@
 namespace rad {
 namespace {
 
-// One (hemicube, face) of a batch, as the vertex shader reads it (std430).
+// One (hemicube, face) of a batch: a row of per-instance vertex attributes (m at 7..10, eye at
+// 11, info at 12: the offsets 0, 64 and 80 UploadGeometry declares).
 struct Slot {
   glm::mat4 m;
   glm::vec4 eye;
@@ -111,7 +112,7 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
       }
     }
   }
-  Upload(&slot_ssbo_, &slot_capacity_, slots.data(), slots.size() * sizeof(Slot));
+  Upload(&slot_buffer_, &slot_capacity_, slots.data(), slots.size() * sizeof(Slot));
   Upload(&indirect_, &command_capacity_, commands.data(), commands.size() * sizeof(DrawCommand));
   const GLuint fbo = capture ? capture_fbo_.get() : shade_fbo_.get();
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
@@ -144,7 +145,7 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
   glUseProgram(capture ? capture_prog_.get() : shade_prog_.get());
   glBindVertexArray(vao_.get());
   glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 0, material_ssbo_.get());
-  glBindBufferBase(GL_SHADER_STORAGE_BUFFER, 2, slot_ssbo_.get());
+  glVertexArrayVertexBuffer(vao_.get(), 1, slot_buffer_.get(), 0, sizeof(Slot));
   glBindTextureUnit(0, albedo_tex_.get());
   if (!capture) glBindTextureUnit(1, h_tex_.get());
   glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);

@@ -2,11 +2,12 @@
 //
 // A batch of hemicubes renders in one multi-draw: every hemicube has its own layer of a layered
 // framebuffer (3N x 2N: the front face N x N and four side half-faces N x N/2 in the lower
-// half, the emitters alone in the upper half), every (hemicube, face) is a slot the vertex
-// shader reads (projection, eye, layer, viewport), and the draw list names, per slot, the
-// triangle chunks that survive culling. Every hemicube renders at the same viewport origins in
-// its own layer, so its pixels are bit-identical whatever batch it is in (sharding gives the
-// same lightmaps). One readback per batch.
+// half, the emitters alone in the upper half), every (hemicube, face) is a slot (projection,
+// eye, layer, viewport) the vertex shader reads as per-instance attributes, and the draw list
+// names, per slot, the triangle chunks that survive culling. Every hemicube renders at the
+// same viewport origins in its own layer, so its pixels are bit-identical whatever batch it is
+// in (sharding gives the same lightmaps). One readback per batch.
+//
 // Two modes:
 // - Transport (options.transport, the bake default): a texel's first gather captures what
 //   each pixel sees (R32UI code: material, page, back face; RG32F lightmap uv; RGBA32F albedo
@@ -187,8 +188,8 @@ class GlGatherer final : public Gatherer {
   double weight_sum_ = 1.0;  // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   gl::VertexArray vao_;
-  gl::Buffer vbo_, ebo_, slot_ids_, material_ssbo_, result_ssbo_, slot_ssbo_, indirect_;
-  size_t slot_capacity_ = 0, command_capacity_ = 0;  // of slot_ssbo_, indirect_
+  gl::Buffer vbo_, ebo_, material_ssbo_, result_ssbo_, slot_buffer_, indirect_;
+  size_t slot_capacity_ = 0, command_capacity_ = 0;  // of slot_buffer_, indirect_
   gl::Texture albedo_tex_, h_tex_, weight_tex_, depth_tex_;
   gl::Texture color_tex_, emit_tex_;                // shade targets
   gl::Texture uv_tex_, code_tex_, albedo_out_tex_;  // capture targets

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <string>
+#include <vector>
 
 #include <meshoptimizer.h>
 
@@ -21,10 +23,6 @@ using gl_shaders::kFragmentPrelude;
 using gl_shaders::kReduceShader;
 using gl_shaders::kShadeFragmentShader;
 using gl_shaders::kVertexShader;
-
-constexpr int kChunkTriangles = 64;
-// Slots per hemicube: five scene faces, five emitter-only faces.
-constexpr int kSlotsPerHemicube = 10;
 
 struct Vertex {
   float pos[3];
@@ -60,6 +58,32 @@ absl::StatusOr<gl::Shader> Compile(const Stage& stage) {
   return s;
 }
 
+// Vertex inputs whose locations overlap (a mat4 takes four) alias each other without a link
+// error on Mesa: the attribute bound there feeds both.
+absl::Status CheckInputLocations(GLuint program) {
+  GLint inputs = 0;
+  glGetProgramInterfaceiv(program, GL_PROGRAM_INPUT, GL_ACTIVE_RESOURCES, &inputs);
+  std::vector<std::string> owner(64);
+  for (GLint i = 0; i < inputs; ++i) {
+    const GLenum props[3] = {GL_LOCATION, GL_TYPE, GL_ARRAY_SIZE};
+    GLint v[3] = {-1, 0, 1};
+    glGetProgramResourceiv(program, GL_PROGRAM_INPUT, static_cast<GLuint>(i), 3, props, 3, nullptr,
+                           v);
+    if (v[0] < 0) continue;  // built-ins
+    char name[64] = {};
+    glGetProgramResourceName(program, GL_PROGRAM_INPUT, static_cast<GLuint>(i), sizeof(name),
+                             nullptr, name);
+    const int span = (v[1] == GL_FLOAT_MAT4 ? 4 : 1) * std::max(1, v[2]);
+    for (int l = v[0]; l < v[0] + span; ++l) {
+      if (l >= static_cast<int>(owner.size()) || !owner[l].empty())
+        return absl::InternalError(absl::StrCat("vertex inputs ", name, " and ",
+                                                l < 64 ? owner[l] : "?", " share location ", l));
+      owner[l] = name;
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<gl::Program> Link(std::initializer_list<Stage> stages) {
   gl::Program p(glCreateProgram());
   std::vector<gl::Shader> shaders;
@@ -77,6 +101,7 @@ absl::StatusOr<gl::Program> Link(std::initializer_list<Stage> stages) {
     glGetProgramInfoLog(p.get(), sizeof(log), nullptr, log);
     return absl::InternalError(absl::StrCat("GL program link failed: ", log));
   }
+  if (auto st = CheckInputLocations(p.get()); !st.ok()) return st;
   return p;
 }
 
@@ -160,8 +185,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
 // Triangles in Morton order (the leaves of the level-of-detail tree), then its simplified
 // triangles, then the emitters again as one range for the emitter-only pass.
 void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
-  GatherLodOptions lod;
-  lod.chunk_triangles = kChunkTriangles;
+  GatherLodOptions lod;  // chunks, fanout: the defaults
   lod.simplify = opt_.lod_pixels > 0;
   lod_ = BuildGatherLod(scene, atlas, lod);
   stats_.lod_triangles = lod_.lod_triangles();
@@ -220,7 +244,7 @@ void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
   vao_ = gl::CreateVertexArray();
   glVertexArrayElementBuffer(vao_.get(), ebo_.get());
   glVertexArrayVertexBuffer(vao_.get(), 0, vbo_.get(), 0, sizeof(Vertex));
-  // Locations 0..3, then 5 and 6 (4 is the slot).
+  // Locations 0..3, 5 and 6 (7..12: the slot, below).
   const GLuint locations[6] = {0, 1, 2, 3, 5, 6};
   const GLuint sizes[6] = {3, 2, 3, 1, 4, 3};
   const GLuint offsets[6] = {offsetof(Vertex, pos),    offsetof(Vertex, uv0),
@@ -231,17 +255,20 @@ void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
     glVertexArrayAttribFormat(vao_.get(), locations[a], sizes[a], GL_FLOAT, GL_FALSE, offsets[a]);
     glVertexArrayAttribBinding(vao_.get(), locations[a], 0);
   }
-  // a_slot: per instance, 0, 1, 2, ...; each draw of a batch selects its slot as base instance.
-  std::vector<uint32_t> ids(static_cast<size_t>(opt_.batch_size) * kSlotsPerHemicube);
-  for (size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<uint32_t>(i);
-  slot_ids_ = gl::CreateBuffer();
-  glNamedBufferStorage(slot_ids_.get(), static_cast<GLsizeiptr>(ids.size() * sizeof(uint32_t)),
-                       ids.data(), 0);
-  glVertexArrayVertexBuffer(vao_.get(), 1, slot_ids_.get(), 0, sizeof(uint32_t));
+  // The slot (projection, eye, layer, viewport): per instance from the batch's slot buffer
+  // (bound per batch), each draw of a batch naming its slot as base instance.
+  for (GLuint c = 0; c < 4; ++c) {
+    glEnableVertexArrayAttrib(vao_.get(), 7 + c);
+    glVertexArrayAttribFormat(vao_.get(), 7 + c, 4, GL_FLOAT, GL_FALSE, 16 * c);
+    glVertexArrayAttribBinding(vao_.get(), 7 + c, 1);
+  }
+  glEnableVertexArrayAttrib(vao_.get(), 11);
+  glVertexArrayAttribFormat(vao_.get(), 11, 3, GL_FLOAT, GL_FALSE, 64);
+  glVertexArrayAttribBinding(vao_.get(), 11, 1);
+  glEnableVertexArrayAttrib(vao_.get(), 12);
+  glVertexArrayAttribIFormat(vao_.get(), 12, 3, GL_INT, 80);
+  glVertexArrayAttribBinding(vao_.get(), 12, 1);
   glVertexArrayBindingDivisor(vao_.get(), 1, 1);
-  glEnableVertexArrayAttrib(vao_.get(), 4);
-  glVertexArrayAttribIFormat(vao_.get(), 4, 1, GL_UNSIGNED_INT, 0);
-  glVertexArrayAttribBinding(vao_.get(), 4, 1);
 }
 
 // Materials (kd + texture layer, ke) and the albedo textures resampled to one array.

@@ -9,69 +9,62 @@ namespace rad::gl_shaders {
 
 // A slot is one face of one hemicube of the batch: the face's projection * rotation, the eye,
 // and (layer = the hemicube in the batch, viewport = the face, 0..4 scene, 5..9 the same faces
-// of the emitter-only half, emitters_only). a_slot is a per-instance attribute: each draw of
-// the multi-draw names its slot as base instance.
+// of the emitter-only half, emitters_only). Its fields are per-instance attributes (each draw
+// of the multi-draw names its slot as base instance): on llvmpipe, whose vertex stage runs on
+// one thread, reading them from a storage buffer indexed per vertex cost half of a hemicube's
+// time on large scenes (docs/baker.md "Level of detail"). Attribute locations must not
+// overlap (a mat4 takes four); GlGatherer::Create checks.
 inline const char* kVertexShader = R"(#version 450 core
 #extension GL_ARB_shader_viewport_layer_array : require
 layout(location = 0) in vec3 a_pos;
 layout(location = 1) in vec2 a_uv0;
 layout(location = 2) in vec3 a_lm;       // lightmap uv, page
 layout(location = 3) in float a_material;
-layout(location = 4) in uint a_slot;
 layout(location = 5) in vec4 a_tri_lm01;  // simplified triangles: corners 1 and 2's lightmap uv
 layout(location = 6) in vec3 a_tri_lm2;   // corner 3's uv, this vertex's corner (0: not simplified)
-struct Slot {
-  mat4 m;       // projection * rotation (eye at the origin)
-  vec4 eye;
-  ivec4 info;   // layer, viewport, emitters_only, 0
-};
-layout(std430, binding = 2) readonly buffer Slots { Slot slots[]; };
-out vec2 v_uv0;
-out vec3 v_lm;
+// The slot, per instance (each draw of the multi-draw names its slot as base instance):
+layout(location = 7) in mat4 a_m;       // projection * rotation (eye at the origin); 7..10
+layout(location = 11) in vec3 a_eye;
+layout(location = 12) in ivec3 a_info;  // layer, viewport, emitters_only
+out vec4 v_uv;  // texture uv, lightmap uv
 out vec3 v_bary;
 flat out vec4 v_tri_lm01;
 flat out vec3 v_tri_lm2;
-flat out int v_material;
-flat out int v_emitters_only;
+flat out ivec3 v_ids;  // material, lightmap page, emitters_only (flat: exact integers)
 void main() {
-  Slot s = slots[a_slot];
-  v_uv0 = a_uv0;
-  v_lm = a_lm;
+  v_uv = vec4(a_uv0, a_lm.xy);
   int corner = int(a_tri_lm2.z);
   v_bary = vec3(corner == 1 ? 1.0 : 0.0, corner == 2 ? 1.0 : 0.0, corner == 3 ? 1.0 : 0.0);
   v_tri_lm01 = a_tri_lm01;
   v_tri_lm2 = a_tri_lm2;
-  v_material = int(a_material);
-  v_emitters_only = s.info.z;
-  gl_Position = s.m * vec4(a_pos - s.eye.xyz, 1.0);
-  gl_Layer = s.info.x;
-  gl_ViewportIndex = s.info.y;
+  v_ids = ivec3(int(a_material), int(a_lm.z), a_info.z);
+  gl_Position = a_m * vec4(a_pos - a_eye, 1.0);
+  gl_Layer = a_info.x;
+  gl_ViewportIndex = a_info.y;
 }
 )";
 
 // What both fragment shaders see (compiled as the first of their two source strings).
 inline const char* kFragmentPrelude = R"(#version 450 core
-in vec2 v_uv0;
-in vec3 v_lm;
+in vec4 v_uv;
 in vec3 v_bary;
 flat in vec4 v_tri_lm01;
 flat in vec3 v_tri_lm2;
-flat in int v_material;
-flat in int v_emitters_only;
+flat in ivec3 v_ids;
 // Per material: kd + texture layer, ke, (alpha layer, alpha cutoff, double-sided, 0).
 layout(std430, binding = 0) readonly buffer Materials { vec4 materials[]; };
 layout(binding = 0) uniform sampler2DArray u_albedo;
 // Kd, times the albedo texture where the material has one.
 vec3 Albedo() {
-  vec4 kd = materials[3 * v_material];
+  vec4 kd = materials[3 * v_ids.x];
   vec3 albedo = kd.rgb;
-  if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv0, kd.w)).rgb;
+  if (kd.w >= 0.0) albedo *= texture(u_albedo, vec3(v_uv.xy, kd.w)).rgb;
   return albedo;
 }
 // The lightmap uv: interpolated on the scene's triangles; on a simplified one (which may span
 // charts) the uv of its nearest corner.
 vec2 LightmapUv() {
-  if (v_tri_lm2.z == 0.0) return v_lm.xy;
+  if (v_tri_lm2.z == 0.0) return v_uv.zw;
   if (v_bary.x >= v_bary.y && v_bary.x >= v_bary.z) return v_tri_lm01.xy;
   return v_bary.y >= v_bary.z ? v_tri_lm01.zw : v_tri_lm2.xy;
 }
@@ -80,11 +73,11 @@ vec2 LightmapUv() {
 // has the material's alpha factor divided out: 2 when the factor makes every point a hole),
 // or the back of a double-sided triangle (its mirrored copy is the surface there).
 bool Discarded() {
-  vec4 a = materials[3 * v_material + 2];
+  vec4 a = materials[3 * v_ids.x + 2];
   if (a.z > 0.0 && !gl_FrontFacing) return true;
   if (a.y < 0.0) return false;
   // The base level: averaged (mipmapped) alpha under grazing views would close the holes.
-  float alpha = a.x >= 0.0 ? textureLod(u_albedo, vec3(v_uv0, a.x), 0.0).a : 1.0;
+  float alpha = a.x >= 0.0 ? textureLod(u_albedo, vec3(v_uv.xy, a.x), 0.0).a : 1.0;
   return alpha < a.y;
 }
 )";
@@ -101,12 +94,12 @@ void main() {
     o_emitted = vec4(0.0);
     return;
   }
-  o_emitted = vec4(materials[3 * v_material + 1].rgb, 0.0);
-  if (v_emitters_only != 0) {
+  o_emitted = vec4(materials[3 * v_ids.x + 1].rgb, 0.0);
+  if (v_ids.z != 0) {
     o_reflected = vec4(0.0);
     return;
   }
-  o_reflected = vec4(Albedo() * texture(u_h, vec3(LightmapUv(), v_lm.z)).rgb, 0.0);
+  o_reflected = vec4(Albedo() * texture(u_h, vec3(LightmapUv(), float(v_ids.y))).rgb, 0.0);
 }
 )";
 
@@ -123,14 +116,14 @@ void main() {
   o_uv = LightmapUv();
   o_albedo = vec4(0.0);
   if (!gl_FrontFacing) {
-    o_code = v_emitters_only != 0 ? 0u : 0xffffffffu;
+    o_code = v_ids.z != 0 ? 0u : 0xffffffffu;
     return;
   }
-  if (v_emitters_only != 0) {
-    o_code = 1u + 256u * uint(v_material);
+  if (v_ids.z != 0) {
+    o_code = 1u + 256u * uint(v_ids.x);
     return;
   }
-  o_code = 1u + uint(v_lm.z) + 256u * uint(v_material);
+  o_code = 1u + uint(v_ids.y) + 256u * uint(v_ids.x);
   if (u_textured) o_albedo = vec4(Albedo(), 0.0);
 }
 )";
