@@ -12,7 +12,7 @@ namespace rad::gl_shaders {
 // of the emitter-only half, emitters_only). Its fields are per-instance attributes (each draw
 // of the multi-draw names its slot as base instance): on llvmpipe, whose vertex stage runs on
 // one thread, reading them from a storage buffer indexed per vertex cost half of a hemicube's
-// time on large scenes (docs/baker.md "Level of detail"). Attribute locations must not
+// time on large scenes (docs/baker.md "Gathering"). Attribute locations must not
 // overlap (a mat4 takes four); GlGatherer::Create checks.
 inline const char* kVertexShader = R"(#version 450 core
 #extension GL_ARB_shader_viewport_layer_array : require
