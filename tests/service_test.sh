@@ -26,6 +26,19 @@ spec s3 32
 spec s4 16
 spec s5 8
 spec s6 24
+# The id a worker's log names for its session with the server.
+worker_id() { grep -o 'event=connected server=[^ ]* worker=[^ ]*' "$1" | tail -1 | sed 's/.*worker=//'; }
+# stop_while_leased PID ID [TRIES]: SIGSTOP the worker and return 0 (leaving it stopped) once the
+# server lists a lease for it; otherwise let it go on and try again, 1 after TRIES (200).
+stop_while_leased() {
+  for _ in $(seq 1 "${3:-200}"); do
+    kill -STOP "$1"
+    "$bin/rad" workers --server "$addr" --json 2>/dev/null | python3 -c "import json,sys; sys.exit(0 if any(w['id'] == sys.argv[1] and int(w.get('leased_tasks', 0)) > 0 for w in map(json.loads, sys.stdin)) else 1)" "$2" && return 0
+    kill -CONT "$1"
+    sleep 0.05
+  done
+  return 1
+}
 # A job that runs for minutes (cancelled long before it ends).
 printf '{"bake": {"texel_size": 10, "max_passes": 10000, "tolerance": 0}}' > "$tmp/long.json"
 
@@ -111,23 +124,16 @@ check "3 workers: at most 1.5x the hemicubes of 1 worker (affinity)" test "$((2 
 id4=$("$bin/rad" submit "$scene" --spec "$tmp/s3.json" --server "$addr" 2>/dev/null | tail -1)
 for _ in $(seq 1 400); do grep -q "job=$id4 pass=2" "$tmp/server.log" && break; sleep 0.05; done
 victim=$(pgrep -f "rad-baker serve --server $addr --cache-dir $tmp/cache/bb-1")
-vid=$(grep -o 'event=connected server=[^ ]* worker=[^ ]*' "$tmp/baker-b-1.log" | tail -1 | sed 's/.*worker=//')
-# Killed while it holds a lease of the job, not between tasks: stopped (SIGSTOP: it can finish
-# nothing), then killed if the server lists a lease for it, else let go on and tried again.
-for _ in $(seq 1 200); do
-  kill -STOP "$victim"
-  "$bin/rad" workers --server "$addr" --json 2>/dev/null | python3 -c "import json,sys; sys.exit(0 if any(w['id'] == sys.argv[1] and int(w.get('leased_tasks', 0)) > 0 for w in map(json.loads, sys.stdin)) else 1)" "$vid" && break
-  kill -CONT "$victim"
-  sleep 0.05
-done
+vid=$(worker_id "$tmp/baker-b-1.log")
+# Killed while it holds a lease of the job if it can be caught so (the passes after the first
+# are short; the lease's release is asserted on a long job below, where there is time).
+stop_while_leased "$victim" "$vid"
 kill -9 "$victim"
 wait "$victim" 2>/dev/null
 "$bin/rad" watch "$id4" --server "$addr" >/dev/null 2>&1
 check "baker SIGKILLed mid-bake: job succeeded" test $? = 0
 "$bin/rad" fetch "$id4" --server "$addr" --out "$tmp/j4" 2>/dev/null
 check "baker SIGKILLed mid-bake: same image" same_image "$tmp/j1/image.exr" "$tmp/j4/image.exr"
-check "the killed baker held a lease, released when its session ended" \
-  grep -q "event=worker_disconnected worker=$vid released=[1-9]" "$tmp/server.log"
 
 # --- The server killed with SIGKILL mid-job, restarted on the same data directory and port.
 id5=$("$bin/rad" submit "$scene" --spec "$tmp/s4.json" --server "$addr" 2>/dev/null | tail -1)
@@ -178,9 +184,19 @@ wait "$term"
 check "a tracer exits 0 on SIGTERM" test $? = 0
 check "its session ended cleanly" grep -q "event=stopped" "$tmp/tracer-b-2.log"
 
-# --- Cancel.
+# --- A baker SIGKILLed while it holds a lease (stopped first, so it can finish nothing): the
+# server releases the lease when the session ends. On the long job, which has tasks for minutes.
 idc=$("$bin/rad" submit "$scene" --spec "$tmp/long.json" --server "$addr" 2>/dev/null | tail -1)
-sleep 2
+victim=$(pgrep -f "rad-baker serve --server $addr --cache-dir $tmp/cache/bb-2")
+vid=$(worker_id "$tmp/baker-b-2.log")
+check "a baker was caught holding a lease of the long job" stop_while_leased "$victim" "$vid" 600
+kill -9 "$victim"
+wait "$victim" 2>/dev/null
+for _ in $(seq 1 200); do grep -q "event=worker_disconnected worker=$vid " "$tmp/server.log" && break; sleep 0.05; done
+check "the killed baker's lease was released when its session ended" \
+  grep -q "event=worker_disconnected worker=$vid released=[1-9]" "$tmp/server.log"
+
+# --- Cancel (the same long job).
 check "rad cancel" "$bin/rad" cancel "$idc" --server "$addr"
 "$bin/rad" watch "$idc" --server "$addr" >/dev/null 2>&1
 check "a cancelled job's watch exits 3" test $? = 3
