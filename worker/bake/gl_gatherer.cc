@@ -11,15 +11,6 @@
 namespace rad {
 namespace {
 
-// One (hemicube, face) of a batch: a row of per-instance vertex attributes (m at 7..10, eye at
-// 11, info at 12: the offsets 0, 64 and 80 UploadGeometry declares).
-struct Slot {
-  glm::mat4 m;
-  glm::vec4 eye;
-  int32_t info[4];  // layer, viewport, emitters_only, 0
-};
-static_assert(sizeof(Slot) == 96);
-
 struct DrawCommand {  // DrawElementsIndirectCommand
   GLuint count, instance_count, first_index;
   GLint base_vertex;

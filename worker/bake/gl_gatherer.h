@@ -133,6 +133,13 @@ class GlGatherer final : public Gatherer {
 
  private:
   GlGatherer() = default;
+  // One (hemicube, face) of a batch: a row of the per-instance vertex attributes UploadGeometry
+  // declares (m at locations 7..10, eye at 11, info at 12).
+  struct Slot {
+    glm::mat4 m;
+    glm::vec4 eye;
+    int32_t info[4];  // layer, viewport, emitters_only, 0
+  };
   // Set-up steps of Create, in order (gl_gatherer_setup.cc).
   void UploadGeometry(const Scene& scene, const Atlas& atlas);
   void UploadMaterials(const Scene& scene);

@@ -75,9 +75,10 @@ absl::Status CheckInputLocations(GLuint program) {
                              nullptr, name);
     const int span = (v[1] == GL_FLOAT_MAT4 ? 4 : 1) * std::max(1, v[2]);
     for (int l = v[0]; l < v[0] + span; ++l) {
-      if (l >= static_cast<int>(owner.size()) || !owner[l].empty())
+      const bool beyond = l >= static_cast<int>(owner.size());
+      if (beyond || !owner[l].empty())
         return absl::InternalError(absl::StrCat("vertex inputs ", name, " and ",
-                                                l < 64 ? owner[l] : "?", " share location ", l));
+                                                beyond ? "?" : owner[l], " share location ", l));
       owner[l] = name;
     }
   }
@@ -259,14 +260,15 @@ void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
   // (bound per batch), each draw of a batch naming its slot as base instance.
   for (GLuint c = 0; c < 4; ++c) {
     glEnableVertexArrayAttrib(vao_.get(), 7 + c);
-    glVertexArrayAttribFormat(vao_.get(), 7 + c, 4, GL_FLOAT, GL_FALSE, 16 * c);
+    glVertexArrayAttribFormat(vao_.get(), 7 + c, 4, GL_FLOAT, GL_FALSE,
+                              offsetof(Slot, m) + c * sizeof(glm::vec4));
     glVertexArrayAttribBinding(vao_.get(), 7 + c, 1);
   }
   glEnableVertexArrayAttrib(vao_.get(), 11);
-  glVertexArrayAttribFormat(vao_.get(), 11, 3, GL_FLOAT, GL_FALSE, 64);
+  glVertexArrayAttribFormat(vao_.get(), 11, 3, GL_FLOAT, GL_FALSE, offsetof(Slot, eye));
   glVertexArrayAttribBinding(vao_.get(), 11, 1);
   glEnableVertexArrayAttrib(vao_.get(), 12);
-  glVertexArrayAttribIFormat(vao_.get(), 12, 3, GL_INT, 80);
+  glVertexArrayAttribIFormat(vao_.get(), 12, 3, GL_INT, offsetof(Slot, info));
   glVertexArrayAttribBinding(vao_.get(), 12, 1);
   glVertexArrayBindingDivisor(vao_.get(), 1, 1);
 }
