@@ -64,11 +64,12 @@ build: deps $(BUILD)/build.ninja
 # so no Mesa leak suppressions are needed; the GL tests are not built with sanitizers).
 asan: deps
 	@[ -f $(ASAN_BUILD)/build.ninja ] || cmake -S . -B $(ASAN_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Debug -DRAD_SANITIZE=ON
-	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests trace_tests service_tests gather_lod_test
+	cmake --build $(ASAN_BUILD) -j $(JOBS) --target core_tests trace_tests service_tests gather_lod_test gather_cull_test
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/core_tests
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/trace_tests
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/service_tests
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/gather_lod_test
+	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 $(ASAN_BUILD)/bin/gather_cull_test
 
 test: build asan fuzz
 	cd $(BUILD) && ctest --output-on-failure -j 2 --timeout 1200

@@ -7,34 +7,19 @@
 #include <OpenImageIO/imagebuf.h>
 
 #include "core/util/math.h"
+#include "testing/test_scenes.h"
 
 namespace rad {
 
 namespace {
 
 bool RayHit(const Scene& s, const dvec3& o, const dvec3& d, size_t* tri, dvec3* p) {
-  double best = 1e300;
-  bool hit = false;
-  for (size_t t = 0; t < s.TriangleCount(); ++t) {
-    const dvec3 a(s.positions[3 * t]), b(s.positions[3 * t + 1]), c(s.positions[3 * t + 2]);
-    const dvec3 e1 = b - a, e2 = c - a, pv = glm::cross(d, e2);
-    const double det = glm::dot(e1, pv);
-    if (std::fabs(det) < 1e-300) continue;
-    const dvec3 tv = o - a;
-    const double u = glm::dot(tv, pv) / det;
-    if (u < 0 || u > 1) continue;
-    const dvec3 q = glm::cross(tv, e1);
-    const double v = glm::dot(d, q) / det;
-    if (v < 0 || u + v > 1) continue;
-    const double dist = glm::dot(e2, q) / det;
-    if (dist > 1e-6 && dist < best) {
-      best = dist;
-      *tri = t;
-      hit = true;
-    }
-  }
-  *p = o + best * d;
-  return hit;
+  double t = 0;
+  const int hit = testing::BruteForceHit(s, o, d, 1e-6, &t);
+  if (hit < 0) return false;
+  *tri = static_cast<size_t>(hit);
+  *p = o + t * d;
+  return true;
 }
 
 }  // namespace

@@ -81,7 +81,11 @@ json SampleGathers(const Scene& scene, const Atlas& atlas, BakeSettings b, const
               {"seconds", seconds},
               {"hemicubes_per_second", points.size() / std::max(1e-9, seconds)},
               {"triangles_per_face",
-               (*g)->stats().triangles_drawn / std::max(1.0, 5.0 * (*g)->stats().hemicubes)}};
+               (*g)->stats().triangles_drawn / std::max(1.0, 5.0 * (*g)->stats().hemicubes)},
+              {"triangles_hidden_per_face",
+               (*g)->stats().triangles_hidden / std::max(1.0, 5.0 * (*g)->stats().hemicubes)},
+              {"capture_gl_seconds", (*g)->stats().capture_gl_seconds},
+              {"capture_row_seconds", (*g)->stats().capture_row_seconds}};
     if (lp == 0) {
       full = values;
     } else if (!full.empty()) {

@@ -25,7 +25,7 @@ rad_library(rad_trace_core
   SOURCES trace/octree.cc trace/octree_avx2.cc trace/brdf.cc trace/tiles.cc
   DEPS rad_scene Threads::Threads)
 rad_library(rad_bake_core
-  SOURCES bake/atlas.cc bake/hemicube.cc bake/gather_lod.cc bake/transport.cc bake/lightmap.cc bake/radiosity_solver.cc bake/direct_light.cc bake/punctual_direct.cc
+  SOURCES bake/atlas.cc bake/hemicube.cc bake/gather_lod.cc bake/gather_cull.cc bake/transport.cc bake/lightmap.cc bake/radiosity_solver.cc bake/direct_light.cc bake/punctual_direct.cc
           bake/probes.cc bake/bake_report.cc bake/baked_scene.cc bake/bake_pipeline.cc
   DEPS rad_scene rad_trace_core meshoptimizer::meshoptimizer)
 

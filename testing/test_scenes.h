@@ -44,6 +44,33 @@ inline void AddQuadFacing(Scene* s, vec3 a, vec3 b, vec3 c, vec3 d, vec3 toward,
   }
 }
 
+// The closest triangle (either facing) along o + t d with t > min_t, by brute force in double
+// (an oracle independent of the octree and the gather): its index, or -1; *t_hit its t.
+inline int BruteForceHit(const Scene& s, const dvec3& o, const dvec3& d, double min_t,
+                         double* t_hit = nullptr) {
+  double best = 1e300;
+  int hit = -1;
+  for (size_t t = 0; t < s.TriangleCount(); ++t) {
+    const dvec3 a(s.positions[3 * t]), b(s.positions[3 * t + 1]), c(s.positions[3 * t + 2]);
+    const dvec3 e1 = b - a, e2 = c - a, pv = glm::cross(d, e2);
+    const double det = glm::dot(e1, pv);
+    if (std::fabs(det) < 1e-300) continue;
+    const dvec3 tv = o - a;
+    const double u = glm::dot(tv, pv) / det;
+    if (u < 0 || u > 1) continue;
+    const dvec3 q = glm::cross(tv, e1);
+    const double v = glm::dot(d, q) / det;
+    if (v < 0 || u + v > 1) continue;
+    const double dist = glm::dot(e2, q) / det;
+    if (dist > min_t && dist < best) {
+      best = dist;
+      hit = static_cast<int>(t);
+    }
+  }
+  if (t_hit != nullptr) *t_hit = best;
+  return hit;
+}
+
 inline void Finish(Scene* s) {
   s->bounds = Aabb();
   for (const vec3& p : s->positions) s->bounds.Extend(p);

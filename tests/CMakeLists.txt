@@ -9,6 +9,7 @@ rad_gtest(trace_tests LABELS trace TIMEOUT 900
 
 # The gather's level-of-detail tree (no GL) on procedural meshes (testing/).
 rad_gtest(gather_lod_test LABELS core SOURCES gather_lod_test.cc DEPS rad_bake_core rad_testing)
+rad_gtest(gather_cull_test LABELS core SOURCES gather_cull_test.cc DEPS rad_bake_core rad_testing)
 
 # The layering rule (docs/architecture.md): includes point down, the client links no GL and
 # no tracer.

@@ -166,13 +166,14 @@ TEST(GatherLod, SelectionCoversEveryChunkOnceAndKeepsTheFullMeshNearTheEye) {
   const auto faces = HemicubeFaces(vec3(0, 1, 0));
   const vec3 on_floor(2.5f, 1e-4f, 0.0f);
   // Slope 0, no culling: the whole scene at full detail, one range.
-  SelectLod(lod, on_floor, faces[0], 1e-5f, 0.0f, false, &sel);
+  SelectLod(lod, on_floor, faces[0], 1e-5f, 0.0f, false, nullptr, &sel);
   ASSERT_EQ(sel.ranges.size(), 1u);
   EXPECT_EQ(sel.ranges[0].first, 0);
   EXPECT_EQ(sel.ranges[0].count, lod.full_triangles);
   EXPECT_EQ(sel.chunks_drawn, chunks);
   // From far away with a large tolerance: the root's mesh alone.
-  SelectLod(lod, vec3(0, 1000, 0), HemicubeFaces(vec3(0, -1, 0))[0], 1e-5f, 1.0f, true, &sel);
+  SelectLod(lod, vec3(0, 1000, 0), HemicubeFaces(vec3(0, -1, 0))[0], 1e-5f, 1.0f, true, nullptr,
+            &sel);
   ASSERT_EQ(sel.ranges.size(), 1u);
   EXPECT_EQ(sel.ranges[0].first, lod.root().first);
   EXPECT_EQ(sel.chunks_coarse, chunks);
@@ -182,7 +183,7 @@ TEST(GatherLod, SelectionCoversEveryChunkOnceAndKeepsTheFullMeshNearTheEye) {
   for (const vec3& eye : {on_floor, on_sphere, vec3(-1.5f, 0.01f, 1.5f)})
     for (const HemicubeFace& f : HemicubeFaces(glm::normalize(vec3(0.1f, 1.0f, 0.2f))))
       for (float slope : {0.0f, 0.03f, 0.3f}) {
-        SelectLod(lod, eye, f, 1e-5f, slope, true, &sel);
+        SelectLod(lod, eye, f, 1e-5f, slope, true, nullptr, &sel);
         EXPECT_EQ(sel.chunks_drawn + sel.chunks_coarse + sel.chunks_culled, chunks);
         if (slope == 0) {
           EXPECT_EQ(sel.chunks_coarse, 0);

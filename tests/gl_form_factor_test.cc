@@ -1,9 +1,13 @@
 // Single hemicubes against closed-form configuration factors (Howell B-3; docs/references.md).
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "testing/gl_fixture.h"
+#include "testing/procedural.h"
 #include "testing/test_scenes.h"
 
 namespace rad::testing {
@@ -143,6 +147,23 @@ TEST(HemicubeFormFactor, WeightsSumToOne) {
   }
 }
 
+// The points gathered with `go` as given (culling on) and again with culling off.
+void GatherCulledAndNot(const Scene& s, const Atlas& atlas, const std::vector<GatherPoint>& pts,
+                        GlGathererOptions go, std::vector<GatherValue>* culled,
+                        std::vector<GatherValue>* full, GlGathererStats* culled_stats,
+                        GlGathererStats* full_stats) {
+  go.cull = true;
+  auto g1 = GlGatherer::Create(s, atlas, go);
+  ASSERT_TRUE(g1.ok()) << g1.status();
+  ASSERT_TRUE((*g1)->Gather(pts, culled).ok());
+  *culled_stats = (*g1)->stats();
+  go.cull = false;
+  auto g2 = GlGatherer::Create(s, atlas, go);
+  ASSERT_TRUE(g2.ok()) << g2.status();
+  ASSERT_TRUE((*g2)->Gather(pts, full).ok());
+  *full_stats = (*g2)->stats();
+}
+
 TEST(Culling, ChunksOutsideAFaceAreSkippedWithoutChangingTheResult) {
   RAD_REQUIRE_GL();
   // A room of finely tessellated walls (4800 triangles, ~38 chunks) and a light.
@@ -180,23 +201,64 @@ TEST(Culling, ChunksOutsideAFaceAreSkippedWithoutChangingTheResult) {
   std::vector<GatherValue> culled, full;
   GlGathererOptions go;
   go.hemicube_resolution = 32;
-  auto g1 = GlGatherer::Create(s, *atlas, go);
-  ASSERT_TRUE(g1.ok());
-  ASSERT_TRUE((*g1)->Gather(pts, &culled).ok());
-  go.cull = false;
-  auto g2 = GlGatherer::Create(s, *atlas, go);
-  ASSERT_TRUE(g2.ok());
-  ASSERT_TRUE((*g2)->Gather(pts, &full).ok());
-  EXPECT_GT((*g1)->stats().chunks_culled, (*g1)->stats().chunks_drawn / 2);
-  EXPECT_EQ((*g2)->stats().chunks_culled, 0);
+  GlGathererStats st1, st2;
+  ASSERT_NO_FATAL_FAILURE(GatherCulledAndNot(s, *atlas, pts, go, &culled, &full, &st1, &st2));
+  EXPECT_GT(st1.chunks_culled, st1.chunks_drawn / 2);
+  EXPECT_EQ(st2.chunks_culled, 0);
   for (size_t i = 0; i < pts.size(); ++i) {
     EXPECT_EQ(culled[i].h, full[i].h) << i;
     EXPECT_EQ(culled[i].backface, full[i].backface) << i;
   }
-  std::printf("culling: drawn %lld culled %lld chunks\n",
-              static_cast<long long>((*g1)->stats().chunks_drawn),
-              static_cast<long long>((*g1)->stats().chunks_culled));
+  std::printf("culling: drawn %lld culled %lld chunks\n", static_cast<long long>(st1.chunks_drawn),
+              static_cast<long long>(st1.chunks_culled));
 }
 
 }  // namespace
+// The hidden test (core/bake/gather_cull.h) drops the back faces of a closed mesh and what lies
+// below each hemicube's base plane. Values stay those of drawing everything, but for pixels
+// where a back face won a depth test against the front face in front of it near a silhouette
+// (drawing everything, back faces are depth-tested like any other triangle; measured: a few
+// texels in 10^4, by up to 0.13%).
+TEST(Culling, HiddenBackFacesOfAClosedMeshChangeNoValue) {
+  RAD_REQUIRE_GL();
+  Scene s;
+  const uint32_t grey = AddMaterial(&s, "grey", vec3(0.6f), vec3(0.0f));
+  const uint32_t light = AddMaterial(&s, "light", vec3(0.0f), vec3(5.0f));
+  const std::vector<vec3> ball = Icosphere(4, 0.3f, vec3(0.0f, 0.35f, 0.0f));
+  for (size_t i = 0; i < ball.size(); i += 3)
+    AddTriangle(&s, ball[i], ball[i + 1], ball[i + 2], grey);
+  AddQuad(&s, vec3(-1, 0, -1), vec3(-1, 0, 1), vec3(1, 0, 1), vec3(1, 0, -1), grey);
+  AddQuadFacing(&s, {-0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, 0.2f},
+                {-0.2f, 1.2f, 0.2f}, vec3(0.0f), light);
+  Finish(&s);
+  AtlasOptions ao;
+  ao.texel_size = 0.05;
+  auto atlas = BuildAtlas(s, ao);
+  ASSERT_TRUE(atlas.ok());
+  std::vector<GatherPoint> pts;
+  for (size_t i = 0; i < atlas->texels.size(); i += 7)
+    pts.push_back({atlas->texels[i].position, atlas->texels[i].normal, static_cast<uint32_t>(i)});
+  std::vector<GatherValue> culled, full;
+  GlGathererOptions go;
+  go.hemicube_resolution = 32;
+  go.lod_pixels = 0;
+  GlGathererStats st, unculled;
+  ASSERT_NO_FATAL_FAILURE(GatherCulledAndNot(s, *atlas, pts, go, &culled, &full, &st, &unculled));
+  // A convex ball: texels on it see none of it, and from the floor its far side is hidden.
+  EXPECT_GT(st.triangles_hidden, st.triangles_drawn);
+  double worst = 0, sum = 0, ref = 0;
+  for (size_t i = 0; i < pts.size(); ++i)
+    for (int c = 0; c < 3; ++c) {
+      const double d = std::fabs(static_cast<double>(culled[i].h[c]) - full[i].h[c]);
+      worst = std::max(worst, d / std::max(1e-6, static_cast<double>(full[i].h[c])));
+      sum += d;
+      ref += full[i].h[c];
+    }
+  std::printf("hidden: %lld triangles hidden, %lld drawn; worst %.2e, mean %.2e relative\n",
+              static_cast<long long>(st.triangles_hidden),
+              static_cast<long long>(st.triangles_drawn), worst, sum / ref);
+  EXPECT_LT(worst, 2e-3);
+  EXPECT_LT(sum / ref, 1e-5);
+}
+
 }  // namespace rad::testing

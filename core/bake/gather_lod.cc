@@ -35,7 +35,8 @@ float BoxDistance(const Aabb& b, const vec3& p) {
 }
 
 void Visit(const GatherLod& lod, const GatherLod::Node& n, const vec3& eye,
-           const HemicubeFace& face, float near, float max_slope, bool cull, LodSelection* out) {
+           const HemicubeFace& face, float near, float max_slope, bool cull, HiddenGeometry* hidden,
+           LodSelection* out) {
   if (cull && !FaceSeesBox(n.box, eye, face, near)) {
     out->chunks_culled += n.chunk_count;
     return;
@@ -43,15 +44,25 @@ void Visit(const GatherLod& lod, const GatherLod::Node& n, const vec3& eye,
   const bool leaf = n.child_count == 0;
   if (leaf || (max_slope > 0 && n.count > 0 && n.error <= max_slope * BoxDistance(n.box, eye))) {
     (leaf ? out->chunks_drawn : out->chunks_coarse) += leaf ? 1 : n.chunk_count;
-    out->triangles += n.count;
-    if (!out->ranges.empty() && out->ranges.back().first + out->ranges.back().count == n.first)
-      out->ranges.back().count += n.count;
-    else
-      out->ranges.push_back({n.first, n.count});
+    for (int g = n.group_first; g < n.group_first + n.group_count; ++g) {
+      const CullGeometry::Group& group = lod.cull.groups[g];
+      // The hidden test first: memoised over the faces, it spares most box tests.
+      if ((hidden != nullptr && hidden->Hidden(g)) ||
+          (cull && n.group_count > 1 && !FaceSeesBox(group.box, eye, face, near))) {
+        out->triangles_hidden += group.count;
+        continue;
+      }
+      out->triangles += group.count;
+      if (!out->ranges.empty() &&
+          out->ranges.back().first + out->ranges.back().count == group.first)
+        out->ranges.back().count += group.count;
+      else
+        out->ranges.push_back({group.first, group.count});
+    }
     return;
   }
   for (int c = n.child_first; c < n.child_first + n.child_count; ++c)
-    Visit(lod, lod.nodes[c], eye, face, near, max_slope, cull, out);
+    Visit(lod, lod.nodes[c], eye, face, near, max_slope, cull, hidden, out);
 }
 
 float SegmentDistance(const vec3& p, const vec3& a, const vec3& b) {
@@ -128,11 +139,55 @@ float BorderDeviation(const uint32_t* full, size_t nfull, const std::vector<uint
   return worst;
 }
 
+// The hidden test's view of every triangle the tree draws, and each node mesh's cull groups.
+void AddCullGeometry(const Scene& scene, int group_triangles, GatherLod* lod) {
+  ClosedParts closed = FindClosedParts(scene);
+  CullGeometry& c = lod->cull;
+  const size_t full = static_cast<size_t>(lod->full_triangles);
+  const size_t total = full + static_cast<size_t>(lod->lod_triangles());
+  c.corners.resize(3 * total);
+  c.part.resize(total);
+  for (size_t i = 0; i < full; ++i) {
+    const uint32_t t = lod->order[i];
+    for (int k = 0; k < 3; ++k) c.corners[3 * i + k] = scene.positions[3 * size_t{t} + k];
+    c.part[i] = closed.of_triangle[t];
+  }
+  for (size_t j = 0; j < total - full; ++j) {
+    int32_t part = closed.of_triangle[lod->lod_corners[3 * j] / 3];
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t corner = lod->lod_corners[3 * j + k];
+      c.corners[3 * (full + j) + k] = scene.positions[corner];
+      if (closed.of_triangle[corner / 3] != part) part = -1;
+    }
+    c.part[full + j] = part;
+  }
+  c.normals.resize(total);
+  for (size_t t = 0; t < total; ++t) {
+    const vec3* v = &c.corners[3 * t];
+    c.normals[t] = glm::cross(v[1] - v[0], v[2] - v[0]);
+  }
+  c.parts = std::move(closed.parts);
+  c.scene_part = std::move(closed.of_triangle);
+  for (GatherLod::Node& n : lod->nodes) {
+    n.group_first = static_cast<int>(c.groups.size());
+    for (int first = n.first; first < n.first + n.count; first += group_triangles) {
+      CullGeometry::Group g;
+      g.first = first;
+      g.count = std::min(group_triangles, n.first + n.count - first);
+      for (int t = g.first; t < g.first + g.count; ++t)
+        for (int k = 0; k < 3; ++k) g.box.Extend(c.corners[3 * static_cast<size_t>(t) + k]);
+      c.groups.push_back(g);
+    }
+    n.group_count = static_cast<int>(c.groups.size()) - n.group_first;
+  }
+}
+
 }  // namespace
 
 GatherLod BuildGatherLod(const Scene& scene, const Atlas& atlas, const GatherLodOptions& options) {
   RAD_CHECK_GT(options.chunk_triangles, 0);
   RAD_CHECK_GE(options.fanout, 2);
+  RAD_CHECK_GT(options.cull_group_triangles, 0);
   RAD_CHECK_EQ(atlas.uv1.size(), scene.positions.size());
   TriangleChunks chunks = BuildTriangleChunks(scene, options.chunk_triangles);
   GatherLod out;
@@ -148,7 +203,10 @@ GatherLod BuildGatherLod(const Scene& scene, const Atlas& atlas, const GatherLod
     leaf.chunk_count = 1;
     out.nodes.push_back(leaf);
   }
-  if (ntri == 0) return out;
+  if (ntri == 0) {
+    AddCullGeometry(scene, options.cull_group_triangles, &out);
+    return out;
+  }
 
   // Welded vertices of the draw-order corners (WeldKey), and the scene corners of each vertex
   // (its wedges: one per chart meeting there), grouped. None without simplification.
@@ -282,15 +340,16 @@ GatherLod BuildGatherLod(const Scene& scene, const Atlas& atlas, const GatherLod
     }
     level = std::move(next);
   }
+  AddCullGeometry(scene, options.cull_group_triangles, &out);
   return out;
 }
 
 void SelectLod(const GatherLod& lod, const vec3& eye, const HemicubeFace& face, float near,
-               float max_slope, bool cull, LodSelection* out) {
+               float max_slope, bool cull, HiddenGeometry* hidden, LodSelection* out) {
   *out = LodSelection{std::move(out->ranges)};
   out->ranges.clear();
   if (lod.full_triangles == 0) return;
-  Visit(lod, lod.root(), eye, face, near, max_slope, cull, out);
+  Visit(lod, lod.root(), eye, face, near, max_slope, cull, hidden, out);
 }
 
 }  // namespace rad

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "core/bake/atlas.h"
+#include "core/bake/gather_cull.h"
 #include "core/bake/hemicube.h"
 #include "core/scene/scene.h"
 
@@ -40,6 +41,7 @@ struct GatherLodOptions {
   int fanout = 8;            // children per inner node, >= 2
   bool simplify = true;      // false: inner nodes only cull (no meshes)
   double keep_fraction = 0.75;
+  int cull_group_triangles = kCullGroupTriangles;  // runs of the hidden test (gather_cull.h), > 0
 };
 
 struct GatherLod {
@@ -53,6 +55,7 @@ struct GatherLod {
     int count = 0;    // 0: no mesh of its own (an inner node that did not simplify enough)
     int child_first = 0, child_count = 0;  // children in `nodes`; none on leaves
     int chunk_first = 0, chunk_count = 0;  // the leaves (chunks) below, in order
+    int group_first = 0, group_count = 0;  // the own mesh's cull groups in cull.groups
   };
   std::vector<uint32_t> order;  // scene triangle of each draw-order triangle
   // Per simplified triangle corner, the scene corner (3 * triangle + k) whose position and
@@ -61,7 +64,8 @@ struct GatherLod {
   std::vector<uint32_t> lod_corners;
   std::vector<Node> nodes;  // leaves first (node i = chunk i), then level by level; root last
   int full_triangles = 0;
-  int levels = 1;  // leaves only: 1
+  int levels = 1;     // leaves only: 1
+  CullGeometry cull;  // corners, closed parts and cull groups of every triangle (gather_cull.h)
 
   const Node& root() const { return nodes.back(); }
   int64_t lod_triangles() const { return static_cast<int64_t>(lod_corners.size() / 3); }
@@ -79,13 +83,18 @@ struct LodSelection {
   int64_t chunks_culled = 0;  // leaves outside the face (alone or under a culled node)
   int64_t chunks_coarse = 0;  // leaves stood for by a simplified mesh
   int64_t triangles = 0;      // drawn, full and simplified
+  // Of the meshes selected, triangles not drawn: their cull group lies outside the face or
+  // is hidden from the eye (gather_cull.h).
+  int64_t triangles_hidden = 0;
 };
 
 // The face's selection from an eye at `eye`: nodes outside the face (FaceSeesBox) are culled
 // unless `cull` is false; a node's own mesh is drawn when error <= max_slope x the distance
 // from the eye to its box (max_slope: the tolerated error per unit distance, e.g. a fraction
-// of a hemicube pixel's angle; 0 draws the full geometry). Clears `out` first.
+// of a hemicube pixel's angle; 0 draws the full geometry), less its cull groups outside the
+// face (when `cull`) and those `hidden` finds hidden (when not null; Begin() called for this
+// eye). Clears `out` first.
 void SelectLod(const GatherLod& lod, const vec3& eye, const HemicubeFace& face, float near,
-               float max_slope, bool cull, LodSelection* out);
+               float max_slope, bool cull, HiddenGeometry* hidden, LodSelection* out);
 
 }  // namespace rad

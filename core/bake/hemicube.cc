@@ -32,22 +32,21 @@ std::array<HemicubeFace, 5> HemicubeFaces(const vec3& n) {
 }
 
 bool FaceSeesBox(const Aabb& box, const vec3& eye, const HemicubeFace& f, float near) {
-  // Any corner inside each plane's positive side keeps the box.
-  bool in[5] = {false, false, false, false, false};
-  for (int c = 0; c < 8; ++c) {
-    const vec3 p((c & 1) ? box.hi.x : box.lo.x, (c & 2) ? box.hi.y : box.lo.y,
-                 (c & 4) ? box.hi.z : box.lo.z);
-    const vec3 v = p - eye;
-    const float x = glm::dot(v, f.right), y = glm::dot(v, f.up), d = glm::dot(v, f.forward);
-    // Small slack so boxes touching a plane are kept.
-    const float slack = 1e-4f * (std::fabs(x) + std::fabs(y) + std::fabs(d)) + near;
-    in[0] |= x <= d + slack;
-    in[1] |= -x <= d + slack;
-    in[2] |= y <= d + slack;
-    in[3] |= f.half ? y >= -slack : -y <= d + slack;
-    in[4] |= d >= near - slack;
-  }
-  return in[0] && in[1] && in[2] && in[3] && in[4];
+  // Each plane keeps the box when the box's extreme point towards the plane's inside is
+  // inside: the centre's value plus the box's reach along the plane's normal (|a| . h).
+  const vec3 c = box.Center() - eye, h = 0.5f * (box.hi - box.lo);
+  auto reach = [&h](const vec3& a) { return glm::dot(glm::abs(a), h); };
+  const float x = glm::dot(c, f.right), y = glm::dot(c, f.up), d = glm::dot(c, f.forward);
+  const float rx = reach(f.right), ry = reach(f.up), rd = reach(f.forward);
+  // Small slack so boxes touching a plane are kept: at least 1e-4 (|x| + |y| + |d|) + near of
+  // every point of the box.
+  const float slack = 1e-4f * (std::fabs(x) + rx + std::fabs(y) + ry + std::fabs(d) + rd) + near;
+  return x - d - reach(f.right - f.forward) <= slack &&           // x <= d
+         -x - d - reach(f.right + f.forward) <= slack &&          // -x <= d
+         y - d - reach(f.up - f.forward) <= slack &&              // y <= d
+         (f.half ? y + ry >= -slack                               // y >= 0 (a half face)
+                 : -y - d - reach(f.up + f.forward) <= slack) &&  // -y <= d
+         d + rd >= near - slack;                                  // in front of the near plane
 }
 
 glm::mat4 FaceProjection(const HemicubeFace& f, float n) {

@@ -17,8 +17,11 @@ struct DrawCommand {  // DrawElementsIndirectCommand
   GLuint base_instance;
 };
 
-// Grows a dynamic buffer to hold `bytes` (contents not kept) and uploads `data`.
+// Grows a dynamic buffer to hold `bytes` (contents not kept) and uploads `data`. Nothing to
+// upload (a batch whose every face is hidden, with no emitter pass) touches nothing: GL has
+// no buffers of size 0.
 void Upload(gl::Buffer* buffer, size_t* capacity, const void* data, size_t bytes) {
+  if (bytes == 0) return;
   if (bytes > *capacity || !*buffer) {
     *capacity = std::max(bytes, 2 * *capacity);
     *buffer = gl::CreateBuffer();
@@ -61,11 +64,13 @@ void GlGatherer::VisibleRanges(const vec3& eye, const HemicubeFace& face,
                                std::vector<GLint>* firsts, std::vector<GLsizei>* counts) {
   // Tolerated error per unit distance: lod_pixels pixels of the face's centre (2/N radians).
   const float max_slope = opt_.lod_pixels * 2.0f / static_cast<float>(opt_.hemicube_resolution);
-  SelectLod(lod_, eye, face, near_, max_slope, opt_.cull, &selection_);
+  SelectLod(lod_, eye, face, near_, max_slope, opt_.cull, opt_.cull ? hidden_.get() : nullptr,
+            &selection_);
   stats_.chunks_drawn += selection_.chunks_drawn;
   stats_.chunks_culled += selection_.chunks_culled;
   stats_.chunks_coarse += selection_.chunks_coarse;
   stats_.triangles_drawn += selection_.triangles;
+  stats_.triangles_hidden += selection_.triangles_hidden;
   firsts->clear();
   counts->clear();
   for (const LodSelection::Range& r : selection_.ranges) {
@@ -85,6 +90,8 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
     const GatherPoint& gp = points[which[base + i]];
     const vec3 eye = gp.position + offset_ * gp.normal;
     const auto faces = HemicubeFaces(gp.normal);
+    hidden_->Begin(eye, gp.normal,
+                   gp.texel < texel_part_.size() ? texel_part_[gp.texel] : int32_t{-1});
     for (int f = 0; f < 5; ++f) {
       const glm::mat4 m = FaceProjection(faces[f], near_);
       VisibleRanges(eye, faces[f], &firsts, &counts);

@@ -4,9 +4,10 @@
 // framebuffer (3N x 2N: the front face N x N and four side half-faces N x N/2 in the lower
 // half, the emitters alone in the upper half), every (hemicube, face) is a slot (projection,
 // eye, layer, viewport) the vertex shader reads as per-instance attributes, and the draw list
-// names, per slot, the triangle chunks that survive culling. Every hemicube renders at the
-// same viewport origins in its own layer, so its pixels are bit-identical whatever batch it is
-// in (sharding gives the same lightmaps). One readback per batch.
+// names, per slot, the triangle runs that survive culling and the hidden test
+// (core/bake/gather_cull.h). Every hemicube renders at the same viewport origins in its own
+// layer, so its pixels are bit-identical whatever batch it is in (sharding gives the
+// same lightmaps). One readback per batch.
 //
 // Two modes:
 // - Transport (options.transport, the bake default): a texel's first gather captures what
@@ -97,7 +98,10 @@ struct GlGathererStats {
   int64_t chunks_drawn = 0, chunks_culled = 0;  // leaves (of 64 triangles), per face
   int64_t chunks_coarse = 0;                    // leaves stood for by a simplified mesh, per face
   int64_t triangles_drawn = 0;  // per face, full and simplified (the emitter pass not counted)
-  int64_t lod_triangles = 0;    // in the level-of-detail tree's simplified meshes
+  // Per face, of the meshes selected, triangles not drawn: outside the face by their cull
+  // group's box, or hidden from the eye (core/bake/gather_cull.h).
+  int64_t triangles_hidden = 0;
+  int64_t lod_triangles = 0;  // in the level-of-detail tree's simplified meshes
   int64_t batches = 0;
   // Captures: wall time in all (GL and CPU overlap: the GL thread draws a batch while the
   // cores build the rows of the previous one), of the GL thread's draws and readbacks, and
@@ -185,6 +189,8 @@ class GlGatherer final : public Gatherer {
   float offset_ = 0, near_ = 0;
   GatherLod lod_;           // Morton-ordered chunks and simplified meshes (gather_lod.h)
   LodSelection selection_;  // VisibleRanges' scratch
+  std::unique_ptr<HiddenGeometry> hidden_;  // per hemicube memo over lod_.cull (GL thread)
+  std::vector<int32_t> texel_part_;         // atlas texel -> closed part of its triangle, or -1
   std::unique_ptr<AnalyticDirectLight> direct_;
   std::unique_ptr<PunctualDirect> lights_;     // null without punctual lights
   Environment env_;                            // the sky: rows' sky sums, shade mode's clear

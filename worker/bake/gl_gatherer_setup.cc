@@ -189,6 +189,10 @@ void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
   GatherLodOptions lod;  // chunks, fanout: the defaults
   lod.simplify = opt_.lod_pixels > 0;
   lod_ = BuildGatherLod(scene, atlas, lod);
+  hidden_ = std::make_unique<HiddenGeometry>(&lod_.cull);
+  texel_part_.resize(atlas.texels.size());
+  for (size_t i = 0; i < atlas.texels.size(); ++i)
+    texel_part_[i] = lod_.cull.scene_part[atlas.texels[i].triangle];
   stats_.lod_triangles = lod_.lod_triangles();
   const size_t ntri = scene.TriangleCount();
   std::vector<Vertex> verts(3 * ntri + lod_.lod_corners.size());
