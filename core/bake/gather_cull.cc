@@ -76,16 +76,17 @@ ClosedParts FindClosedParts(const Scene& scene) {
   }
 
   // Per component (root = its lowest triangle): any bad triangle, box, then signed volume.
+  for (size_t t = 0; t < n; ++t) parent[t] = Find(parent, static_cast<int32_t>(t));  // roots
   std::vector<uint8_t> root_bad(n, 0);
   std::vector<Aabb> root_box(n);
   for (size_t t = 0; t < n; ++t) {
-    const int32_t r = Find(parent, static_cast<int32_t>(t));
+    const int32_t r = parent[t];
     root_bad[r] |= bad[t];
     for (int k = 0; k < 3; ++k) root_box[r].Extend(scene.positions[3 * t + k]);
   }
   std::vector<double> volume(n, 0.0);
   for (size_t t = 0; t < n; ++t) {
-    const int32_t r = Find(parent, static_cast<int32_t>(t));
+    const int32_t r = parent[t];
     if (root_bad[r]) continue;
     const dvec3 c = dvec3(root_box[r].Center());
     const dvec3 a = dvec3(scene.positions[3 * t]) - c, b = dvec3(scene.positions[3 * t + 1]) - c,
@@ -94,7 +95,7 @@ ClosedParts FindClosedParts(const Scene& scene) {
   }
   std::vector<int32_t> part_of_root(n, -1);
   for (size_t t = 0; t < n; ++t) {
-    const int32_t r = Find(parent, static_cast<int32_t>(t));
+    const int32_t r = parent[t];
     if (root_bad[r]) continue;
     if (part_of_root[r] < 0) {
       const double diag = root_box[r].Diagonal();
@@ -167,7 +168,6 @@ bool HiddenGeometry::Hidden(int group) {
   if (group_stamp_[group] != stamp_) {
     group_stamp_[group] = stamp_;
     group_hidden_[group] = Test(geo_->groups[group]);
-    ++tests_;
   }
   return group_hidden_[group] != 0;
 }

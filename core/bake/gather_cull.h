@@ -75,7 +75,6 @@ class HiddenGeometry {
   // point lies on (-1: none or unknown).
   void Begin(const vec3& eye, const vec3& normal, int32_t own_part);
   bool Hidden(int group);
-  int64_t tests() const { return tests_; }  // groups tested (not memoised), for the stats
 
  private:
   bool AirSide(int32_t part);
@@ -87,7 +86,6 @@ class HiddenGeometry {
   uint32_t stamp_ = 0;
   std::vector<uint32_t> group_stamp_, part_stamp_;
   std::vector<uint8_t> group_hidden_, part_air_;
-  int64_t tests_ = 0;
 };
 
 }  // namespace rad
