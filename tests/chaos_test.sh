@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
 # Chaos (issue 15; docs/service.md "Determinism, retries, resume"): 12 small jobs on 4 bakers
-# and 2 tracers while, every 2-3 s, a random worker is SIGKILLed or SIGTERMed and restarted,
-# and the server is SIGKILLed twice and SIGTERMed once (each time restarted on the same data
-# directory and port). Every job must end succeeded with outputs bit-identical to a clean run
-# of the same spec (one baker, one tracer, nothing killed), no task may use up its attempts,
-# and the server's peak RSS (sampled every 0.5 s, over all its lives) must stay under 1 GiB;
-# the test prints the kills and the figure.
+# and 2 tracers, submitted one every 2.5 s (so that the run outlasts the schedule of kills
+# however fast the bakes get), while, every 2-3 s, a random worker is SIGKILLed or SIGTERMed
+# and restarted, and the server is SIGKILLed twice and SIGTERMed once (each time restarted on
+# the same data directory and port); then the kills stop and the farm finishes. Every job must
+# end succeeded with outputs bit-identical to a clean run of the same spec (one baker, one
+# tracer, nothing killed), no task may use up its attempts, and the server's peak RSS (sampled
+# every 0.5 s, over all its lives) must stay under 1 GiB; the test prints the kills and the
+# figure.
 # Usage: chaos_test.sh BUILD_BIN_DIR SOURCE_DIR
 set -u
 bin="$1"
@@ -38,12 +40,15 @@ start_worker() {  # start_worker SLOT: (re)starts the worker of that slot
   worker_pid[$slot]=$!
   pids+=($!)
 }
+submit_one() {  # submit_one TAG I: submits spec I, appends its id to $tmp/TAG.ids; fails if not
+  local id
+  id=$("$bin/rad" submit "$scene" --spec "$tmp/spec$2.json" --server "$addr" 2>>"$tmp/submit.err" |
+    tail -1)
+  [ -n "$id" ] && echo "$id" >>"$tmp/$1.ids"
+}
 submit_all() {  # submit_all TAG: submits every spec, ids in $tmp/TAG.ids
   : >"$tmp/$1.ids"
-  for i in $(seq 1 $jobs); do
-    "$bin/rad" submit "$scene" --spec "$tmp/spec$i.json" --server "$addr" 2>>"$tmp/submit.err" |
-      tail -1 >>"$tmp/$1.ids"
-  done
+  for i in $(seq 1 $jobs); do submit_one "$1" "$i"; done
 }
 ended() {  # ended: how many jobs have ended (any final state); -1 if the server is down
   local out
@@ -83,7 +88,8 @@ for s in 4 5; do
   worker_cmd[$s]="$bin/rad-tracer serve --server $addr --cache-dir $tmp/cache/t$s --parallel 1 --drain-seconds 1"
 done
 for s in 0 1 2 3 4 5; do start_worker $s; done
-submit_all chaos
+: >"$tmp/chaos.ids"
+submitted=0
 peak=0
 sample_rss() {
   local r
@@ -94,12 +100,18 @@ t0=$SECONDS
 server_events=("SIGKILL" "SIGKILL" "SIGTERM")
 next_server=$((SECONDS + 6))
 next_worker=$SECONDS
+next_submit=$SECONDS
 kills=0
 RANDOM=15  # the same sequence of victims every run
 while :; do
   sample_rss
+  if [ $submitted -lt $jobs ] && [ $SECONDS -ge $next_submit ] &&
+    submit_one chaos $((submitted + 1)); then
+    submitted=$((submitted + 1))
+    next_submit=$((SECONDS + 2 + submitted % 2))  # 2 or 3 s apart, 2.5 s on average
+  fi
   n=$(ended)
-  [ "$n" = $jobs ] && break
+  [ $submitted = $jobs ] && [ "$n" = $jobs ] && break
   if [ $((SECONDS - t0)) -gt 900 ]; then echo "FAIL: chaos run did not end in 15 minutes"; fail=1; break; fi
   if [ ${#server_events[@]} -gt 0 ] && [ $SECONDS -ge $next_server ] && [ "$n" -ge 0 ]; then
     sig=${server_events[0]}
@@ -110,7 +122,10 @@ while :; do
     start_server "$tmp/chaos" "$listen"
     next_server=$((SECONDS + 8))
   fi
-  if [ $SECONDS -ge $next_worker ]; then
+  # Kills go on until the last job is submitted, every server event happened and at least 10
+  # workers were killed; then the farm is left alone to finish.
+  calm=$([ $submitted = $jobs ] && [ ${#server_events[@]} = 0 ] && [ $kills -ge 10 ] && echo 1)
+  if [ -z "$calm" ] && [ $SECONDS -ge $next_worker ]; then
     slot=$((RANDOM % 6))
     sig=$([ $((RANDOM % 2)) = 0 ] && echo KILL || echo TERM)
     kill -"$sig" "${worker_pid[$slot]}" 2>/dev/null
