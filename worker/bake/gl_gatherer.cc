@@ -1,6 +1,7 @@
 #include "worker/bake/gl_gatherer.h"
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <functional>
 #include <thread>
@@ -82,8 +83,12 @@ void GlGatherer::VisibleRanges(const vec3& eye, const HemicubeFace& face,
 void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                            size_t base, int count, bool capture) {
   const int n = opt_.hemicube_resolution;
+  // The draws by the viewport they go to: face f of the scene at f, of the emitters alone at
+  // 5 + f (the upper half). One multi-draw per viewport, so that the vertex shader need not
+  // write gl_ViewportIndex (docs/baker.md "Gathering"). Faces never share a pixel, so the
+  // order across viewports changes nothing; within a slot the runs keep their order.
   std::vector<Slot> slots;
-  std::vector<DrawCommand> commands;
+  std::array<std::vector<DrawCommand>, kViewports> by_viewport;
   std::vector<GLint> firsts;
   std::vector<GLsizei> counts;
   for (int i = 0; i < count; ++i) {
@@ -97,34 +102,30 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
       VisibleRanges(eye, faces[f], &firsts, &counts);
       if (!firsts.empty()) {
         const auto slot = static_cast<GLuint>(slots.size());
-        slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, f, 0, 0}});
+        slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 0}});
         for (size_t r = 0; r < firsts.size(); ++r)
-          commands.push_back(
+          by_viewport[f].push_back(
               {static_cast<GLuint>(counts[r]), 1, static_cast<GLuint>(firsts[r]), 0, slot});
       }
       if (emitter_half_) {
         const auto slot = static_cast<GLuint>(slots.size());
-        slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 5 + f, 1, 0}});
-        commands.push_back(
+        slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 1}});
+        by_viewport[5 + f].push_back(
             {static_cast<GLuint>(emitter_count_), 1, static_cast<GLuint>(emitter_first_), 0, slot});
       }
     }
   }
+  std::vector<DrawCommand> commands;
+  std::array<size_t, kViewports + 1> first_command{};
+  for (int v = 0; v < kViewports; ++v) {
+    first_command[v] = commands.size();
+    commands.insert(commands.end(), by_viewport[v].begin(), by_viewport[v].end());
+  }
+  first_command[kViewports] = commands.size();
   Upload(&slot_buffer_, &slot_capacity_, slots.data(), slots.size() * sizeof(Slot));
   Upload(&indirect_, &command_capacity_, commands.data(), commands.size() * sizeof(DrawCommand));
   const GLuint fbo = capture ? capture_fbo_.get() : shade_fbo_.get();
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
-  // Face f of the scene at viewport f, of the emitters alone at 5 + f (the upper half).
-  for (int f = 0; f < 5; ++f) {
-    const int vx = f == 0 ? 0 : n + ((f - 1) / 2) * n, vy = f == 0 ? 0 : ((f - 1) % 2) * (n / 2);
-    const int vh = f == 0 ? n : n / 2;
-    for (int half = 0; half < 2; ++half) {
-      const auto index = static_cast<GLuint>(f + 5 * half);
-      glViewportIndexedf(index, static_cast<float>(vx), static_cast<float>(vy + half * n),
-                         static_cast<float>(n), static_cast<float>(vh));
-      glScissorIndexed(index, vx, vy + half * n, n, vh);
-    }
-  }
   glDisable(GL_SCISSOR_TEST);
   const float depth_clear = 0.0f;
   glClearNamedFramebufferfv(fbo, GL_DEPTH, 0, &depth_clear);
@@ -151,9 +152,19 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
   glDepthFunc(GL_GREATER);
   glDisable(GL_CULL_FACE);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, indirect_.get());
-  if (!commands.empty())
-    glMultiDrawElementsIndirect(GL_TRIANGLES, GL_UNSIGNED_INT, nullptr,
-                                static_cast<GLsizei>(commands.size()), 0);
+  for (int v = 0; v < kViewports; ++v) {
+    const auto draws = static_cast<GLsizei>(first_command[v + 1] - first_command[v]);
+    if (draws == 0) continue;
+    const int f = v % 5, half = v / 5;
+    const int vx = f == 0 ? 0 : n + ((f - 1) / 2) * n;
+    const int vy = (f == 0 ? 0 : ((f - 1) % 2) * (n / 2)) + half * n;
+    const int vh = f == 0 ? n : n / 2;
+    glViewport(vx, vy, n, vh);
+    glScissor(vx, vy, n, vh);
+    glMultiDrawElementsIndirect(
+        GL_TRIANGLES, GL_UNSIGNED_INT,
+        reinterpret_cast<const void*>(first_command[v] * sizeof(DrawCommand)), draws, 0);
+  }
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
   stats_.hemicubes += count;
   ++stats_.batches;

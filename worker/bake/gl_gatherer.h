@@ -142,8 +142,10 @@ class GlGatherer final : public Gatherer {
   struct Slot {
     glm::mat4 m;
     glm::vec4 eye;
-    int32_t info[4];  // layer, viewport, emitters_only, 0
+    int32_t info[4];  // layer (the hemicube in the batch), emitters_only, 0, 0
   };
+  // Viewports of a layer: the five faces of the scene, then the same faces of the emitters.
+  static constexpr int kViewports = 10;
   // Set-up steps of Create, in order (gl_gatherer_setup.cc).
   void UploadGeometry(const Scene& scene, const Atlas& atlas);
   void UploadMaterials(const Scene& scene);
@@ -151,7 +153,7 @@ class GlGatherer final : public Gatherer {
   void CreateTargets();
   absl::Status CompilePrograms();
   // Draws hemicubes at points[which[base .. base + count)] into layers 0..count-1 of the
-  // capture or the shade framebuffer (cleared first) in one multi-draw.
+  // capture or the shade framebuffer (cleared first), one multi-draw per viewport.
   void DrawBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                  size_t base, int count, bool capture);
   // Shade mode: reduces the drawn batch; results: 12 doubles per hemicube (reduce shader).

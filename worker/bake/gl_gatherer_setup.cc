@@ -272,7 +272,7 @@ void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
   glVertexArrayAttribFormat(vao_.get(), 11, 3, GL_FLOAT, GL_FALSE, offsetof(Slot, eye));
   glVertexArrayAttribBinding(vao_.get(), 11, 1);
   glEnableVertexArrayAttrib(vao_.get(), 12);
-  glVertexArrayAttribIFormat(vao_.get(), 12, 3, GL_INT, offsetof(Slot, info));
+  glVertexArrayAttribIFormat(vao_.get(), 12, 2, GL_INT, offsetof(Slot, info));
   glVertexArrayAttribBinding(vao_.get(), 12, 1);
   glVertexArrayBindingDivisor(vao_.get(), 1, 1);
 }

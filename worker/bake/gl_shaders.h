@@ -8,9 +8,10 @@
 namespace rad::gl_shaders {
 
 // A slot is one face of one hemicube of the batch: the face's projection * rotation, the eye,
-// and (layer = the hemicube in the batch, viewport = the face, 0..4 scene, 5..9 the same faces
-// of the emitter-only half, emitters_only). Its fields are per-instance attributes (each draw
-// of the multi-draw names its slot as base instance): on llvmpipe, whose vertex stage runs on
+// and (layer = the hemicube in the batch, emitters_only); the face's viewport is set per
+// multi-draw, not written here (gl_ViewportIndex costs llvmpipe a primitive assembler pass).
+// Its fields are per-instance attributes (each draw of the multi-draw names its slot as base
+// instance): on llvmpipe, whose vertex stage runs on
 // one thread, reading them from a storage buffer indexed per vertex cost half of a hemicube's
 // time on large scenes (docs/baker.md "Gathering"). Attribute locations must not
 // overlap (a mat4 takes four); GlGatherer::Create checks.
@@ -25,7 +26,7 @@ layout(location = 6) in vec3 a_tri_lm2;   // corner 3's uv, this vertex's corner
 // The slot, per instance (each draw of the multi-draw names its slot as base instance):
 layout(location = 7) in mat4 a_m;       // projection * rotation (eye at the origin); 7..10
 layout(location = 11) in vec3 a_eye;
-layout(location = 12) in ivec3 a_info;  // layer, viewport, emitters_only
+layout(location = 12) in ivec2 a_info;  // layer, emitters_only
 out vec4 v_uv;  // texture uv, lightmap uv
 out vec3 v_bary;
 flat out vec4 v_tri_lm01;
@@ -37,10 +38,9 @@ void main() {
   v_bary = vec3(corner == 1 ? 1.0 : 0.0, corner == 2 ? 1.0 : 0.0, corner == 3 ? 1.0 : 0.0);
   v_tri_lm01 = a_tri_lm01;
   v_tri_lm2 = a_tri_lm2;
-  v_ids = ivec3(int(a_material), int(a_lm.z), a_info.z);
+  v_ids = ivec3(int(a_material), int(a_lm.z), a_info.y);
   gl_Position = a_m * vec4(a_pos - a_eye, 1.0);
   gl_Layer = a_info.x;
-  gl_ViewportIndex = a_info.y;
 }
 )";
 
