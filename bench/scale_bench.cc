@@ -59,13 +59,21 @@ constexpr size_t kMaxFullBakeTriangles = 100000;
 
 // Every k-th atlas texel (about 600) gathered once by a fresh gatherer at each lod_pixels with
 // `lightmap` as the previous pass (so direct and bounced light are both in H): hemicubes per
-// second, and the relative L1 of H against the full geometry's gathers.
+// second, and the relative L1 of H against the full geometry's gathers. Before the timed gather
+// the gatherer gathers a batch of other texels (halfway between the sampled ones, so no kept
+// transport row answers a timed one): the first draws compile llvmpipe's shader variants
+// (~0.1 s, a third of the 2k scene's sample), which a bake pays once.
 json SampleGathers(const Scene& scene, const Atlas& atlas, BakeSettings b, const Lightmap& lightmap,
                    const std::vector<double>& lods) {
-  std::vector<GatherPoint> points;
+  std::vector<GatherPoint> points, warm_up;
   const size_t stride = std::max<size_t>(1, atlas.texels.size() / 600);
-  for (size_t i = 0; i < atlas.texels.size(); i += stride)
+  for (size_t i = 0; i < atlas.texels.size(); i += stride) {
     points.push_back({atlas.texels[i].position, atlas.texels[i].normal, static_cast<uint32_t>(i)});
+    const size_t w = i + stride / 2;
+    if (stride > 1 && w < atlas.texels.size() && warm_up.size() < static_cast<size_t>(b.batch_size))
+      warm_up.push_back(
+          {atlas.texels[w].position, atlas.texels[w].normal, static_cast<uint32_t>(w)});
+  }
   json out = json::array();
   std::vector<GatherValue> full;
   for (double lp : lods) {
@@ -73,19 +81,25 @@ json SampleGathers(const Scene& scene, const Atlas& atlas, BakeSettings b, const
     auto g = GlGatherer::Create(scene, atlas, GlGathererOptions::ForBake(b));
     if (!g.ok() || !(*g)->SetLightmap(lightmap).ok()) return out;
     std::vector<GatherValue> values;
+    if (!(*g)->Gather(warm_up, &values).ok()) return out;
+    const GlGathererStats before = (*g)->stats();
     const auto t0 = std::chrono::steady_clock::now();
     if (!(*g)->Gather(points, &values).ok()) return out;
     const double seconds = SecondsSince(t0);
-    json r = {{"lod_pixels", lp},
-              {"points", points.size()},
-              {"seconds", seconds},
-              {"hemicubes_per_second", points.size() / std::max(1e-9, seconds)},
-              {"triangles_per_face",
-               (*g)->stats().triangles_drawn / std::max(1.0, 5.0 * (*g)->stats().hemicubes)},
-              {"triangles_hidden_per_face",
-               (*g)->stats().triangles_hidden / std::max(1.0, 5.0 * (*g)->stats().hemicubes)},
-              {"capture_gl_seconds", (*g)->stats().capture_gl_seconds},
-              {"capture_row_seconds", (*g)->stats().capture_row_seconds}};
+    const GlGathererStats& st = (*g)->stats();
+    const double faces = std::max(1.0, 5.0 * static_cast<double>(st.hemicubes - before.hemicubes));
+    json r = {
+        {"lod_pixels", lp},
+        {"points", points.size()},
+        {"seconds", seconds},
+        {"hemicubes_per_second", points.size() / std::max(1e-9, seconds)},
+        {"triangles_per_face", (st.triangles_drawn - before.triangles_drawn) / faces},
+        {"triangles_hidden_per_face", (st.triangles_hidden - before.triangles_hidden) / faces},
+        // Leaves of 64 triangles drawn whole, and stood for by a simplified mesh.
+        {"leaves_full_per_face", (st.chunks_drawn - before.chunks_drawn) / faces},
+        {"leaves_coarse_per_face", (st.chunks_coarse - before.chunks_coarse) / faces},
+        {"capture_gl_seconds", st.capture_gl_seconds - before.capture_gl_seconds},
+        {"capture_row_seconds", st.capture_row_seconds - before.capture_row_seconds}};
     if (lp == 0) {
       full = values;
     } else if (!full.empty()) {
