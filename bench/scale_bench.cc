@@ -57,16 +57,17 @@ json Difference(const SolveResult& h, const SolveResult& ref) {
 // Full-geometry bakes of larger scenes take hours here; their sample gathers still run.
 constexpr size_t kMaxFullBakeTriangles = 100000;
 
-// Every k-th atlas texel (about 600) gathered once by a fresh gatherer at each lod_pixels with
-// `lightmap` as the previous pass (so direct and bounced light are both in H): hemicubes per
-// second, and the relative L1 of H against the full geometry's gathers. Before the timed gather
-// the gatherer gathers a batch of other texels (halfway between the sampled ones, so no kept
-// transport row answers a timed one): the first draws compile llvmpipe's shader variants
+// Every k-th atlas texel (about 2,400: several batches, so that the pipelined planning and row
+// building are in the figure) gathered once by a fresh gatherer at each lod_pixels with `lightmap`
+// as the previous pass (so direct and bounced light are both in H): hemicubes per second, and the
+// relative L1 of H against the full geometry's gathers. Before the timed gather the gatherer
+// gathers a batch of other texels (halfway between the sampled ones, so no kept transport row
+// answers a timed one): the first draws compile llvmpipe's shader variants
 // (~0.1 s, a third of the 2k scene's sample), which a bake pays once.
 json SampleGathers(const Scene& scene, const Atlas& atlas, BakeSettings b, const Lightmap& lightmap,
                    const std::vector<double>& lods) {
   std::vector<GatherPoint> points, warm_up;
-  const size_t stride = std::max<size_t>(1, atlas.texels.size() / 600);
+  const size_t stride = std::max<size_t>(1, atlas.texels.size() / 2400);
   for (size_t i = 0; i < atlas.texels.size(); i += stride) {
     points.push_back({atlas.texels[i].position, atlas.texels[i].normal, static_cast<uint32_t>(i)});
     const size_t w = i + stride / 2;

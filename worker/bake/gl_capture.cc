@@ -121,21 +121,22 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
   ParallelFor(kept.size(),
               [&](size_t k) { (*out)[kept[k]] = store_->Apply(points[kept[k]].texel, lightmap_); });
   stats_.rows_applied += static_cast<int64_t>(kept.size());
-  // The GL thread draws and reads batch b while the cores complete batch b - 1.
+  // The GL thread draws and reads batch b while the cores complete batch b - 1 (and another
+  // thread plans batch b + 1: ForEachBatch).
   const auto t_capture = std::chrono::steady_clock::now();
   std::future<void> pending;
-  for (size_t base = 0, b = 0; base < capture.size(); base += opt_.batch_size, ++b) {
-    const int count = static_cast<int>(std::min<size_t>(opt_.batch_size, capture.size() - base));
-    CaptureBuffers* buffers = &capture_buffers_[b % 2];
+  size_t b = 0;
+  ForEachBatch(points, capture, [&](size_t base, int count, const BatchPlan& plan) {
+    CaptureBuffers* buffers = &capture_buffers_[b++ % 2];
     const auto t0 = std::chrono::steady_clock::now();
-    DrawBatch(points, capture, base, count, /*capture=*/true);
+    DrawBatch(plan, /*capture=*/true);
     ReadCapture(count, buffers);
     stats_.capture_gl_seconds += SecondsSince(t0);
     if (pending.valid()) pending.get();
     pending = std::async(std::launch::async, [this, &points, &capture, base, count, buffers, out] {
       CompleteCapture(points, capture, base, count, *buffers, out);
     });
-  }
+  });
   if (pending.valid()) pending.get();
   if (!capture.empty()) stats_.capture_seconds += SecondsSince(t_capture);
   stats_.transport_bytes = store_->bytes();

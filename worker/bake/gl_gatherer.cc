@@ -4,6 +4,7 @@
 #include <array>
 #include <atomic>
 #include <functional>
+#include <future>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -11,12 +12,6 @@
 
 namespace rad {
 namespace {
-
-struct DrawCommand {  // DrawElementsIndirectCommand
-  GLuint count, instance_count, first_index;
-  GLint base_vertex;
-  GLuint base_instance;
-};
 
 // Grows a dynamic buffer to hold `bytes` (contents not kept) and uploads `data`. Nothing to
 // upload (a batch whose every face is hidden, with no emitter pass) touches nothing: GL has
@@ -80,17 +75,15 @@ void GlGatherer::VisibleRanges(const vec3& eye, const HemicubeFace& face,
   }
 }
 
-void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
-                           size_t base, int count, bool capture) {
-  const int n = opt_.hemicube_resolution;
+void GlGatherer::PlanBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                           size_t base, int count, BatchPlan* plan) {
   // The draws by the viewport they go to: face f of the scene at f, of the emitters alone at
   // 5 + f (the upper half). One multi-draw per viewport, so that the vertex shader need not
   // write gl_ViewportIndex (docs/baker.md "Gathering"). Faces never share a pixel, so the
   // order across viewports changes nothing; within a slot the runs keep their order.
-  std::vector<Slot> slots;
-  std::array<std::vector<DrawCommand>, kViewports> by_viewport;
-  std::vector<GLint> firsts;
-  std::vector<GLsizei> counts;
+  plan->count = count;
+  plan->slots.clear();
+  for (auto& v : plan->by_viewport) v.clear();
   for (int i = 0; i < count; ++i) {
     const GatherPoint& gp = points[which[base + i]];
     const vec3 eye = gp.position + offset_ * gp.normal;
@@ -99,29 +92,56 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
                    gp.texel < texel_part_.size() ? texel_part_[gp.texel] : int32_t{-1});
     for (int f = 0; f < 5; ++f) {
       const glm::mat4 m = FaceProjection(faces[f], near_);
-      VisibleRanges(eye, faces[f], &firsts, &counts);
-      if (!firsts.empty()) {
-        const auto slot = static_cast<GLuint>(slots.size());
-        slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 0}});
-        for (size_t r = 0; r < firsts.size(); ++r)
-          by_viewport[f].push_back(
-              {static_cast<GLuint>(counts[r]), 1, static_cast<GLuint>(firsts[r]), 0, slot});
+      VisibleRanges(eye, faces[f], &plan->firsts, &plan->counts);
+      if (!plan->firsts.empty()) {
+        const auto slot = static_cast<GLuint>(plan->slots.size());
+        plan->slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 0}});
+        for (size_t r = 0; r < plan->firsts.size(); ++r)
+          plan->by_viewport[f].push_back({static_cast<GLuint>(plan->counts[r]), 1,
+                                          static_cast<GLuint>(plan->firsts[r]), 0, slot});
       }
       if (emitter_half_) {
-        const auto slot = static_cast<GLuint>(slots.size());
-        slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 1}});
-        by_viewport[5 + f].push_back(
+        const auto slot = static_cast<GLuint>(plan->slots.size());
+        plan->slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 1}});
+        plan->by_viewport[5 + f].push_back(
             {static_cast<GLuint>(emitter_count_), 1, static_cast<GLuint>(emitter_first_), 0, slot});
       }
     }
   }
-  std::vector<DrawCommand> commands;
-  std::array<size_t, kViewports + 1> first_command{};
+  plan->commands.clear();
   for (int v = 0; v < kViewports; ++v) {
-    first_command[v] = commands.size();
-    commands.insert(commands.end(), by_viewport[v].begin(), by_viewport[v].end());
+    plan->first_command[v] = plan->commands.size();
+    plan->commands.insert(plan->commands.end(), plan->by_viewport[v].begin(),
+                          plan->by_viewport[v].end());
   }
-  first_command[kViewports] = commands.size();
+  plan->first_command[kViewports] = plan->commands.size();
+}
+
+void GlGatherer::ForEachBatch(
+    const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+    const std::function<void(size_t base, int count, const BatchPlan&)>& draw) {
+  const size_t batch = static_cast<size_t>(opt_.batch_size);
+  auto count_at = [&](size_t base) {
+    return static_cast<int>(std::min(batch, which.size() - base));
+  };
+  if (which.empty()) return;
+  PlanBatch(points, which, 0, count_at(0), &plans_[0]);
+  for (size_t base = 0, b = 0; base < which.size(); base += batch, ++b) {
+    const size_t next = base + batch;
+    std::future<void> planned;
+    if (next < which.size())
+      planned = std::async(std::launch::async, [&, next, b] {
+        PlanBatch(points, which, next, count_at(next), &plans_[(b + 1) % 2]);
+      });
+    draw(base, count_at(base), plans_[b % 2]);
+    if (planned.valid()) planned.get();
+  }
+}
+
+void GlGatherer::DrawBatch(const BatchPlan& plan, bool capture) {
+  const int n = opt_.hemicube_resolution;
+  const std::vector<Slot>& slots = plan.slots;
+  const std::vector<DrawCommand>& commands = plan.commands;
   Upload(&slot_buffer_, &slot_capacity_, slots.data(), slots.size() * sizeof(Slot));
   Upload(&indirect_, &command_capacity_, commands.data(), commands.size() * sizeof(DrawCommand));
   const GLuint fbo = capture ? capture_fbo_.get() : shade_fbo_.get();
@@ -153,7 +173,7 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
   glDisable(GL_CULL_FACE);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, indirect_.get());
   for (int v = 0; v < kViewports; ++v) {
-    const auto draws = static_cast<GLsizei>(first_command[v + 1] - first_command[v]);
+    const auto draws = static_cast<GLsizei>(plan.first_command[v + 1] - plan.first_command[v]);
     if (draws == 0) continue;
     const int f = v % 5, half = v / 5;
     const int vx = f == 0 ? 0 : n + ((f - 1) / 2) * n;
@@ -163,10 +183,10 @@ void GlGatherer::DrawBatch(const std::vector<GatherPoint>& points, const std::ve
     glScissor(vx, vy, n, vh);
     glMultiDrawElementsIndirect(
         GL_TRIANGLES, GL_UNSIGNED_INT,
-        reinterpret_cast<const void*>(first_command[v] * sizeof(DrawCommand)), draws, 0);
+        reinterpret_cast<const void*>(plan.first_command[v] * sizeof(DrawCommand)), draws, 0);
   }
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
-  stats_.hemicubes += count;
+  stats_.hemicubes += plan.count;
   ++stats_.batches;
 }
 
@@ -204,9 +224,8 @@ absl::Status GlGatherer::GatherShaded(const std::vector<GatherPoint>& points,
   std::vector<size_t> all(points.size());
   for (size_t i = 0; i < all.size(); ++i) all[i] = i;
   std::vector<double> results;
-  for (size_t base = 0; base < points.size(); base += opt_.batch_size) {
-    const int count = static_cast<int>(std::min<size_t>(opt_.batch_size, points.size() - base));
-    DrawBatch(points, all, base, count, /*capture=*/false);
+  ForEachBatch(points, all, [&](size_t base, int count, const BatchPlan& plan) {
+    DrawBatch(plan, /*capture=*/false);
     ReduceBatch(count, &results);
     for (int i = 0; i < count; ++i) {
       GatherValue& v = (*out)[base + i];
@@ -221,7 +240,7 @@ absl::Status GlGatherer::GatherShaded(const std::vector<GatherPoint>& points,
       }
       v.backface = static_cast<float>(r[3] / weight_sum_);
     }
-  }
+  });
   return absl::OkStatus();
 }
 

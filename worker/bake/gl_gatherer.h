@@ -1,13 +1,14 @@
 // Hemicube gathering on OpenGL 4.5 (the Gatherer of core/bake/radiosity_solver.h).
 //
-// A batch of hemicubes renders in one multi-draw: every hemicube has its own layer of a layered
-// framebuffer (3N x 2N: the front face N x N and four side half-faces N x N/2 in the lower
-// half, the emitters alone in the upper half), every (hemicube, face) is a slot (projection,
-// eye, layer, viewport) the vertex shader reads as per-instance attributes, and the draw list
-// names, per slot, the triangle runs that survive culling and the hidden test
+// A batch of hemicubes renders in one multi-draw per face viewport: every hemicube has its own
+// layer of a layered framebuffer (3N x 2N: the front face N x N and four side half-faces
+// N x N/2 in the lower half, the emitters alone in the upper half), every (hemicube, face) is a
+// slot (projection, eye, layer) the vertex shader reads as per-instance attributes, and the
+// draw list names, per slot, the triangle runs that survive culling and the hidden test
 // (core/bake/gather_cull.h). Every hemicube renders at the same viewport origins in its own
 // layer, so its pixels are bit-identical whatever batch it is in (sharding gives the
-// same lightmaps). One readback per batch.
+// same lightmaps). One readback per batch. The draw list of the next batch is planned on
+// another thread while the GL thread draws the current one.
 //
 // Two modes:
 // - Transport (options.transport, the bake default): a texel's first gather captures what
@@ -34,9 +35,11 @@
 // test, weight map, chunks) is GL-free math in core/bake/hemicube.h.
 // Direct light: exact emitter form factors x the hemicube's visibility of the emitters, plus
 // the punctual lights' direct term with shadow rays (core/bake/punctual_direct.h).
-// Thread-safety: one thread (the one whose EGL context is current).
+// Thread-safety: called from one thread (the one whose EGL context is current); it starts its
+// own helpers (planning, row building) and joins them before returning.
 #pragma once
 
+#include <array>
 #include <functional>
 #include <memory>
 #include <string>
@@ -152,10 +155,33 @@ class GlGatherer final : public Gatherer {
   void UploadWeights();
   void CreateTargets();
   absl::Status CompilePrograms();
-  // Draws hemicubes at points[which[base .. base + count)] into layers 0..count-1 of the
-  // capture or the shade framebuffer (cleared first), one multi-draw per viewport.
-  void DrawBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
-                 size_t base, int count, bool capture);
+  struct DrawCommand {  // DrawElementsIndirectCommand
+    GLuint count, instance_count, first_index;
+    GLint base_vertex;
+    GLuint base_instance;
+  };
+  // What a batch draws: its slots, and its draws sorted by viewport (those of viewport v are
+  // commands[first_command[v] .. first_command[v + 1])). The rest is PlanBatch's scratch.
+  struct BatchPlan {
+    std::vector<Slot> slots;
+    std::vector<DrawCommand> commands;
+    std::array<size_t, kViewports + 1> first_command{};
+    int count = 0;  // hemicubes
+    std::array<std::vector<DrawCommand>, kViewports> by_viewport;
+    std::vector<GLint> firsts;
+    std::vector<GLsizei> counts;
+  };
+  // The selection (no GL): what the hemicubes at points[which[base .. base + count)] draw,
+  // layer k for the k-th. Uses selection_ and hidden_: one plan at a time.
+  void PlanBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                 size_t base, int count, BatchPlan* plan);
+  // Draws a planned batch into the layers of the capture or the shade framebuffer (cleared
+  // first), one multi-draw per viewport.
+  void DrawBatch(const BatchPlan& plan, bool capture);
+  // draw(base, count, plan) on this (the GL) thread for each batch of points[which[...]], in
+  // order, while another thread plans the next batch.
+  void ForEachBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                    const std::function<void(size_t base, int count, const BatchPlan&)>& draw);
   // Shade mode: reduces the drawn batch; results: 12 doubles per hemicube (reduce shader).
   void ReduceBatch(int count, std::vector<double>* results);
   // A captured batch as read back: codes of both halves (the scene half's rows, then the
@@ -190,8 +216,9 @@ class GlGatherer final : public Gatherer {
   std::string renderer_;
   float offset_ = 0, near_ = 0;
   GatherLod lod_;           // Morton-ordered chunks and simplified meshes (gather_lod.h)
-  LodSelection selection_;  // VisibleRanges' scratch
-  std::unique_ptr<HiddenGeometry> hidden_;  // per hemicube memo over lod_.cull (GL thread)
+  LodSelection selection_;  // VisibleRanges' scratch (the planning thread)
+  std::unique_ptr<HiddenGeometry> hidden_;  // per hemicube memo over lod_.cull (planning)
+  BatchPlan plans_[2];                      // the batch being drawn and the next
   std::vector<int32_t> texel_part_;         // atlas texel -> closed part of its triangle, or -1
   std::unique_ptr<AnalyticDirectLight> direct_;
   std::unique_ptr<PunctualDirect> lights_;     // null without punctual lights
