@@ -62,8 +62,8 @@ constexpr size_t kMaxFullBakeTriangles = 100000;
 // as the previous pass (so direct and bounced light are both in H): hemicubes per second, and the
 // relative L1 of H against the full geometry's gathers. Before the timed gather the gatherer
 // gathers a batch of other texels (halfway between the sampled ones, so no kept transport row
-// answers a timed one): the first draws compile llvmpipe's shader variants
-// (~0.1 s, a third of the 2k scene's sample), which a bake pays once.
+// answers a timed one): the first draws compile llvmpipe's shader variants (~0.1-0.2 s), which
+// a bake pays once.
 json SampleGathers(const Scene& scene, const Atlas& atlas, BakeSettings b, const Lightmap& lightmap,
                    const std::vector<double>& lods) {
   std::vector<GatherPoint> points, warm_up;
