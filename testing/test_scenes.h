@@ -29,6 +29,14 @@ inline void AddTriangle(Scene* s, vec3 a, vec3 b, vec3 c, uint32_t mat) {
   s->material.push_back(mat);
 }
 
+// A triangle soup (three corners a triangle, as testing/procedural.h makes them), each
+// triangle's winding reversed when `flip`.
+inline void AddTriangles(Scene* s, const std::vector<vec3>& corners, uint32_t mat,
+                         bool flip = false) {
+  for (size_t i = 0; i + 2 < corners.size(); i += 3)
+    AddTriangle(s, corners[i], corners[i + (flip ? 2 : 1)], corners[i + (flip ? 1 : 2)], mat);
+}
+
 // Quad a-b-c-d (counter-clockwise seen from its front), as two triangles.
 inline void AddQuad(Scene* s, vec3 a, vec3 b, vec3 c, vec3 d, uint32_t mat) {
   AddTriangle(s, a, b, c, mat);

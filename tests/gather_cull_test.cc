@@ -16,21 +16,15 @@
 namespace rad {
 namespace {
 
-void AddMesh(Scene* s, const std::vector<vec3>& corners, uint32_t mat, bool flip = false) {
-  for (size_t i = 0; i + 2 < corners.size(); i += 3)
-    testing::AddTriangle(s, corners[i], corners[i + (flip ? 2 : 1)], corners[i + (flip ? 1 : 2)],
-                         mat);
-}
-
 TEST(ClosedParts, WatertightOrientedMeshesAreParts) {
   Scene s;
   const uint32_t grey = testing::AddMaterial(&s, "grey", vec3(0.5f), vec3(0.0f));
-  AddMesh(&s, Icosphere(2, 1.0f, vec3(0, 0, 0)), grey);        // outward
-  AddMesh(&s, Icosphere(2, 1.0f, vec3(5, 0, 0)), grey, true);  // inward
+  testing::AddTriangles(&s, Icosphere(2, 1.0f, vec3(0, 0, 0)), grey);        // outward
+  testing::AddTriangles(&s, Icosphere(2, 1.0f, vec3(5, 0, 0)), grey, true);  // inward
   testing::AddQuad(&s, vec3(-3, -2, -3), vec3(-3, -2, 3), vec3(3, -2, 3), vec3(3, -2, -3), grey);
   std::vector<vec3> holed = Icosphere(2, 1.0f, vec3(10, 0, 0));
   holed.resize(holed.size() - 3);  // one triangle missing: open
-  AddMesh(&s, holed, grey);
+  testing::AddTriangles(&s, holed, grey);
   testing::Finish(&s);
   const ClosedParts p = FindClosedParts(s);
   ASSERT_EQ(p.parts.size(), 2u);
@@ -50,14 +44,14 @@ TEST(ClosedParts, TwoSidedMaskedNonManifoldAndFlatAreNot) {
     Scene s;
     const uint32_t m = testing::AddMaterial(&s, "two", vec3(0.5f), vec3(0.0f));
     s.materials[m].double_sided = true;
-    AddMesh(&s, ball, m);
+    testing::AddTriangles(&s, ball, m);
     EXPECT_EQ(parts_of(s), 0u);
   }
   {
     Scene s;
     const uint32_t m = testing::AddMaterial(&s, "leaf", vec3(0.5f), vec3(0.0f));
     s.materials[m].alpha_cutoff = 0.5f;
-    AddMesh(&s, ball, m);
+    testing::AddTriangles(&s, ball, m);
     EXPECT_EQ(parts_of(s), 0u);
   }
   {
@@ -91,7 +85,7 @@ TEST(ClosedParts, TwoSidedMaskedNonManifoldAndFlatAreNot) {
     for (size_t i = 0; i < signed_zero.size(); i += 2)
       for (int k = 0; k < 3; ++k)
         if (signed_zero[i][k] == 0.0f) signed_zero[i][k] = -0.0f;
-    AddMesh(&s, signed_zero, m);
+    testing::AddTriangles(&s, signed_zero, m);
     EXPECT_EQ(parts_of(s), 1u);
   }
 }
@@ -107,7 +101,7 @@ CullScene MakeCullScene() {
   CullScene c;
   const uint32_t grey = testing::AddMaterial(&c.scene, "grey", vec3(0.5f), vec3(0.0f));
   // Bumpy (not convex): from its own surface it sees itself in its hollows.
-  AddMesh(&c.scene, BumpySphere(3000, 1.0f, vec3(0.0f, 1.2f, 0.0f)), grey);
+  testing::AddTriangles(&c.scene, BumpySphere(3000, 1.0f, vec3(0.0f, 1.2f, 0.0f)), grey);
   testing::AddQuad(&c.scene, vec3(-3, 0, -3), vec3(-3, 0, 3), vec3(3, 0, 3), vec3(3, 0, -3), grey);
   testing::Finish(&c.scene);
   AtlasOptions o;

@@ -29,9 +29,7 @@ struct LodScene {
 LodScene MakeScene() {
   LodScene s;
   const uint32_t grey = testing::AddMaterial(&s.scene, "grey", vec3(0.5f), vec3(0.0f));
-  const std::vector<vec3> sphere = BumpySphere(20000, 1.0f, vec3(0.0f, 1.2f, 0.0f));
-  for (size_t i = 0; i < sphere.size(); i += 3)
-    testing::AddTriangle(&s.scene, sphere[i], sphere[i + 1], sphere[i + 2], grey);
+  testing::AddTriangles(&s.scene, BumpySphere(20000, 1.0f, vec3(0.0f, 1.2f, 0.0f)), grey);
   testing::AddQuad(&s.scene, vec3(-3, 0, -3), vec3(-3, 0, 3), vec3(3, 0, 3), vec3(3, 0, -3), grey);
   testing::Finish(&s.scene);
   AtlasOptions o;

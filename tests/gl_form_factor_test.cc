@@ -224,9 +224,7 @@ TEST(Culling, HiddenBackFacesOfAClosedMeshChangeNoValue) {
   Scene s;
   const uint32_t grey = AddMaterial(&s, "grey", vec3(0.6f), vec3(0.0f));
   const uint32_t light = AddMaterial(&s, "light", vec3(0.0f), vec3(5.0f));
-  const std::vector<vec3> ball = Icosphere(4, 0.3f, vec3(0.0f, 0.35f, 0.0f));
-  for (size_t i = 0; i < ball.size(); i += 3)
-    AddTriangle(&s, ball[i], ball[i + 1], ball[i + 2], grey);
+  AddTriangles(&s, Icosphere(4, 0.3f, vec3(0.0f, 0.35f, 0.0f)), grey);
   AddQuad(&s, vec3(-1, 0, -1), vec3(-1, 0, 1), vec3(1, 0, 1), vec3(1, 0, -1), grey);
   AddQuadFacing(&s, {-0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, 0.2f},
                 {-0.2f, 1.2f, 0.2f}, vec3(0.0f), light);
