@@ -56,8 +56,8 @@ absl::Status GlGatherer::SetLightmap(const Lightmap& h) {
   return absl::OkStatus();
 }
 
-void GlGatherer::VisibleRanges(const vec3& eye, const HemicubeFace& face,
-                               std::vector<GLint>* firsts, std::vector<GLsizei>* counts) {
+size_t GlGatherer::AddVisibleDraws(const vec3& eye, const HemicubeFace& face, GLuint slot,
+                                   std::vector<DrawCommand>* draws) {
   // Tolerated error per unit distance: lod_pixels pixels of the face's centre (2/N radians).
   const float max_slope = opt_.lod_pixels * 2.0f / static_cast<float>(opt_.hemicube_resolution);
   SelectLod(lod_, eye, face, near_, max_slope, opt_.cull, opt_.cull ? hidden_.get() : nullptr,
@@ -67,12 +67,10 @@ void GlGatherer::VisibleRanges(const vec3& eye, const HemicubeFace& face,
   stats_.chunks_coarse += selection_.chunks_coarse;
   stats_.triangles_drawn += selection_.triangles;
   stats_.triangles_hidden += selection_.triangles_hidden;
-  firsts->clear();
-  counts->clear();
-  for (const LodSelection::Range& r : selection_.ranges) {
-    firsts->push_back(3 * r.first);  // indices
-    counts->push_back(3 * r.count);
-  }
+  for (const LodSelection::Range& r : selection_.ranges)  // in indices
+    draws->push_back(
+        {static_cast<GLuint>(3 * r.count), 1, static_cast<GLuint>(3 * r.first), 0, slot});
+  return selection_.ranges.size();
 }
 
 void GlGatherer::PlanBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
@@ -92,14 +90,9 @@ void GlGatherer::PlanBatch(const std::vector<GatherPoint>& points, const std::ve
                    gp.texel < texel_part_.size() ? texel_part_[gp.texel] : int32_t{-1});
     for (int f = 0; f < 5; ++f) {
       const glm::mat4 m = FaceProjection(faces[f], near_);
-      VisibleRanges(eye, faces[f], &plan->firsts, &plan->counts);
-      if (!plan->firsts.empty()) {
-        const auto slot = static_cast<GLuint>(plan->slots.size());
+      if (AddVisibleDraws(eye, faces[f], static_cast<GLuint>(plan->slots.size()),
+                          &plan->by_viewport[f]) > 0)
         plan->slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 0}});
-        for (size_t r = 0; r < plan->firsts.size(); ++r)
-          plan->by_viewport[f].push_back({static_cast<GLuint>(plan->counts[r]), 1,
-                                          static_cast<GLuint>(plan->firsts[r]), 0, slot});
-      }
       if (emitter_half_) {
         const auto slot = static_cast<GLuint>(plan->slots.size());
         plan->slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 1}});

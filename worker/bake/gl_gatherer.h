@@ -168,8 +168,6 @@ class GlGatherer final : public Gatherer {
     std::array<size_t, kViewports + 1> first_command{};
     int count = 0;  // hemicubes
     std::array<std::vector<DrawCommand>, kViewports> by_viewport;
-    std::vector<GLint> firsts;
-    std::vector<GLsizei> counts;
   };
   // The selection (no GL): what the hemicubes at points[which[base .. base + count)] draw,
   // layer k for the k-th. Uses selection_ and hidden_: one plan at a time.
@@ -207,16 +205,16 @@ class GlGatherer final : public Gatherer {
   // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i).
   void ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const;
   void ParallelFor(size_t n, const std::function<void(size_t)>& f) const;
-  // The index ranges `face` draws: what survives culling, at its level of detail (merged
-  // where adjacent).
-  void VisibleRanges(const vec3& eye, const HemicubeFace& face, std::vector<GLint>* firsts,
-                     std::vector<GLsizei>* counts);
+  // Appends to `draws`, for `slot`, the index ranges `face` draws (what survives culling and
+  // the hidden test, at its level of detail, merged where adjacent); returns how many.
+  size_t AddVisibleDraws(const vec3& eye, const HemicubeFace& face, GLuint slot,
+                         std::vector<DrawCommand>* draws);
 
   GlGathererOptions opt_;
   std::string renderer_;
   float offset_ = 0, near_ = 0;
   GatherLod lod_;           // Morton-ordered chunks and simplified meshes (gather_lod.h)
-  LodSelection selection_;  // VisibleRanges' scratch (the planning thread)
+  LodSelection selection_;  // AddVisibleDraws' scratch (the planning thread)
   std::unique_ptr<HiddenGeometry> hidden_;  // per hemicube memo over lod_.cull (planning)
   BatchPlan plans_[2];                      // the batch being drawn and the next
   std::vector<int32_t> texel_part_;         // atlas texel -> closed part of its triangle, or -1
