@@ -96,11 +96,14 @@ json SampleGathers(const Scene& scene, const Atlas& atlas, BakeSettings b, const
         {"hemicubes_per_second", points.size() / std::max(1e-9, seconds)},
         {"triangles_per_face", (st.triangles_drawn - before.triangles_drawn) / faces},
         {"triangles_hidden_per_face", (st.triangles_hidden - before.triangles_hidden) / faces},
+        {"triangles_no_pixel_per_face",
+         (st.triangles_no_pixel - before.triangles_no_pixel) / faces},
         // Leaves of 64 triangles drawn whole, and stood for by a simplified mesh.
         {"leaves_full_per_face", (st.chunks_drawn - before.chunks_drawn) / faces},
         {"leaves_coarse_per_face", (st.chunks_coarse - before.chunks_coarse) / faces},
         {"capture_gl_seconds", st.capture_gl_seconds - before.capture_gl_seconds},
-        {"capture_row_seconds", st.capture_row_seconds - before.capture_row_seconds}};
+        {"capture_row_seconds", st.capture_row_seconds - before.capture_row_seconds},
+        {"plan_seconds", st.plan_seconds - before.plan_seconds}};
     if (lp == 0) {
       full = values;
     } else if (!full.empty()) {

@@ -205,8 +205,8 @@ absl::Status ValidateGatherResult(const std::string& payload, const std::string&
   }
   for (const int64_t c :
        {r.chunks_drawn(), r.chunks_culled(), r.chunks_coarse(), r.triangles_drawn(),
-        r.hemicubes_rendered(), r.rows_kept(), r.rows_not_kept(), r.rows_applied(),
-        r.transport_bytes(), r.transport_entries()})
+        r.triangles_hidden(), r.triangles_no_pixel(), r.hemicubes_rendered(), r.rows_kept(),
+        r.rows_not_kept(), r.rows_applied(), r.transport_bytes(), r.transport_entries()})
     if (c < 0) return absl::InvalidArgumentError("gather result: a negative count");
   for (const double t : {r.capture_seconds(), r.capture_gl_seconds(), r.capture_row_seconds()})
     if (!(t >= 0 && std::isfinite(t)))

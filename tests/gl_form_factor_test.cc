@@ -213,6 +213,91 @@ TEST(Culling, ChunksOutsideAFaceAreSkippedWithoutChangingTheResult) {
               static_cast<long long>(st1.chunks_culled));
 }
 
+// 10,000 small random triangles (sub-pixel to a few pixels at N = 32) over a floor, under a
+// light, and 40 texels of the floor to gather.
+struct SoupOverFloor {
+  Scene scene;
+  Atlas atlas;
+  std::vector<GatherPoint> points;
+};
+void MakeSoupOverFloor(SoupOverFloor* out) {
+  Scene& s = out->scene;
+  const uint32_t grey = AddMaterial(&s, "grey", vec3(0.6f), vec3(0.0f));
+  const uint32_t light = AddMaterial(&s, "light", vec3(0.0f), vec3(5.0f));
+  std::vector<vec3> soup = RandomTriangles(10000, 0.04f, 5);
+  for (vec3& p : soup) p = vec3(-0.5f, 0.2f, -0.5f) + p * vec3(1.0f, 0.5f, 1.0f);
+  AddTriangles(&s, soup, grey);
+  AddQuad(&s, vec3(-1, 0, -1), vec3(-1, 0, 1), vec3(1, 0, 1), vec3(1, 0, -1), grey);
+  AddQuadFacing(&s, {-0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, 0.2f},
+                {-0.2f, 1.2f, 0.2f}, vec3(0.0f), light);
+  Finish(&s);
+  AtlasOptions ao;
+  ao.texel_size = 0.1;
+  auto atlas = BuildAtlas(s, ao);
+  ASSERT_TRUE(atlas.ok());
+  out->atlas = *std::move(atlas);
+  const Atlas& a = out->atlas;
+  for (size_t i = 0; i < a.texels.size() && out->points.size() < 40; ++i)
+    if (a.texels[i].normal.y > 0.99f && a.texels[i].position.y == 0.0f)
+      out->points.push_back({a.texels[i].position, a.texels[i].normal, static_cast<uint32_t>(i)});
+  ASSERT_EQ(out->points.size(), 40u);
+}
+
+TEST(Culling, TrianglesCoveringNoPixelCentreAreSkippedWithoutChangingTheResult) {
+  RAD_REQUIRE_GL();
+  // Most of the soup covers no pixel centre of a face and is not submitted
+  // (core/bake/hemicube.h, FacePixelTest); drawing everything gives the same bits, shaded and
+  // captured.
+  SoupOverFloor c;
+  ASSERT_NO_FATAL_FAILURE(MakeSoupOverFloor(&c));
+  for (bool transport : {false, true}) {
+    GlGathererOptions go;
+    go.hemicube_resolution = 32;
+    go.transport = transport;
+    go.transport_memory_bytes = transport ? int64_t{1} << 28 : 0;
+    std::vector<GatherValue> culled, full;
+    GlGathererStats st, unculled;
+    ASSERT_NO_FATAL_FAILURE(
+        GatherCulledAndNot(c.scene, c.atlas, c.points, go, &culled, &full, &st, &unculled));
+    std::printf("pixel test (%s): %lld triangles drawn, %lld covering no pixel centre\n",
+                transport ? "capture" : "shade", static_cast<long long>(st.triangles_drawn),
+                static_cast<long long>(st.triangles_no_pixel));
+    EXPECT_GT(st.triangles_no_pixel, 2 * st.triangles_drawn);
+    EXPECT_EQ(unculled.triangles_no_pixel, 0);
+    for (size_t i = 0; i < c.points.size(); ++i) {
+      EXPECT_EQ(culled[i].h, full[i].h) << i;
+      EXPECT_EQ(culled[i].backface, full[i].backface) << i;
+    }
+  }
+}
+
+TEST(Culling, ThePlanIsTheSameForAnyNumberOfPlanningThreads) {
+  RAD_REQUIRE_GL();
+  // Batches of 24 and 16 hemicubes: planned in one share each, or in three and two (shares of
+  // at least 8, worker/bake/gl_gatherer.cc).
+  SoupOverFloor c;
+  ASSERT_NO_FATAL_FAILURE(MakeSoupOverFloor(&c));
+  std::vector<GatherValue> values[2];
+  GlGathererStats stats[2];
+  for (int k = 0; k < 2; ++k) {
+    GlGathererOptions go;
+    go.hemicube_resolution = 32;
+    go.batch_size = 24;
+    go.planning_threads = k == 0 ? 1 : 3;
+    auto g = GlGatherer::Create(c.scene, c.atlas, go);
+    ASSERT_TRUE(g.ok()) << g.status();
+    ASSERT_TRUE((*g)->Gather(c.points, &values[k]).ok());
+    stats[k] = (*g)->stats();
+  }
+  EXPECT_EQ(stats[0].triangles_drawn, stats[1].triangles_drawn);
+  EXPECT_EQ(stats[0].triangles_no_pixel, stats[1].triangles_no_pixel);
+  EXPECT_EQ(stats[0].chunks_drawn, stats[1].chunks_drawn);
+  for (size_t i = 0; i < c.points.size(); ++i) {
+    EXPECT_EQ(values[0][i].h, values[1][i].h) << i;
+    EXPECT_EQ(values[0][i].backface, values[1][i].backface) << i;
+  }
+}
+
 }  // namespace
 // The hidden test (core/bake/gather_cull.h) drops the back faces of a closed mesh and what lies
 // below each hemicube's base plane. Values stay those of drawing everything, but for pixels

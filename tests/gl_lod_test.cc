@@ -44,18 +44,26 @@ TEST(GlLod, SimplifiedFarGeometryChangesTheLightmapByLessThanHalfAPercent) {
     }
   }
   ASSERT_GT(sum, 0);
-  std::printf("lod vs full: relative L1 %.4f%%, triangles per face %.0f vs %.0f, coarse %lld\n",
-              100 * diff / sum, b.stats.triangles_drawn / (5.0 * b.stats.hemicubes),
-              a.stats.triangles_drawn / (5.0 * a.stats.hemicubes),
-              static_cast<long long>(b.stats.chunks_coarse));
+  // Triangles a face selects (drawn, hidden, or covering no pixel centre: the pixel test
+  // drops sub-pixel triangles at any level of detail, docs/baker.md "Pixel test").
+  auto selected = [](const GlGathererStats& st) {
+    return static_cast<double>(st.triangles_drawn + st.triangles_hidden + st.triangles_no_pixel) /
+           (5.0 * static_cast<double>(st.hemicubes));
+  };
+  std::printf(
+      "lod vs full: relative L1 %.4f%%, triangles selected per face %.0f vs %.0f, drawn %.0f vs "
+      "%.0f, coarse %lld\n",
+      100 * diff / sum, selected(b.stats), selected(a.stats),
+      b.stats.triangles_drawn / (5.0 * b.stats.hemicubes),
+      a.stats.triangles_drawn / (5.0 * a.stats.hemicubes),
+      static_cast<long long>(b.stats.chunks_coarse));
   EXPECT_LT(diff / sum, 0.005);
   EXPECT_EQ(a.stats.chunks_coarse, 0);
   EXPECT_EQ(a.stats.lod_triangles, 0);
   EXPECT_GT(b.stats.chunks_coarse, 0);
-  // Fewer triangles per hemicube (measured 1478 against 1576 per face: most hemicubes here
-  // sit on the sphere, whose own neighbourhood is drawn in full; docs/benchmarks.md "Scale").
-  EXPECT_LT(b.stats.triangles_drawn / static_cast<double>(b.stats.hemicubes),
-            0.97 * a.stats.triangles_drawn / static_cast<double>(a.stats.hemicubes));
+  // Fewer triangles selected per hemicube (most hemicubes here sit on the sphere, whose own
+  // neighbourhood is drawn in full; docs/benchmarks.md "Scale").
+  EXPECT_LT(selected(b.stats), 0.97 * selected(a.stats));
 }
 
 }  // namespace

@@ -98,7 +98,9 @@ nlohmann::json BakeReport(const BakeReportInputs& in) {
                          {"octree_chunks_drawn", in.renderer.chunks_drawn},
                          {"octree_chunks_culled", in.renderer.chunks_culled},
                          {"lod_chunks_coarse", in.renderer.chunks_coarse},
-                         {"triangles_drawn", in.renderer.triangles_drawn}};
+                         {"triangles_drawn", in.renderer.triangles_drawn},
+                         {"triangles_hidden", in.renderer.triangles_hidden},
+                         {"triangles_no_pixel", in.renderer.triangles_no_pixel}};
   json skipped = json::array();
   if (solve.stop_reason == "no_emitters")
     skipped.push_back(

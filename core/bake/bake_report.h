@@ -23,6 +23,8 @@ struct BakeRendererInfo {
   int64_t chunks_drawn = 0, chunks_culled = 0;  // frustum culling of triangle chunks
   int64_t chunks_coarse = 0;    // chunks stood for by a simplified mesh (level of detail)
   int64_t triangles_drawn = 0;  // over all hemicube faces, full and simplified
+  // Selected but not drawn, over all faces: hidden, covering no pixel centre (docs/baker.md).
+  int64_t triangles_hidden = 0, triangles_no_pixel = 0;
   // Transport rows (counted: the gatherer ran in this process and counted them).
   bool transport_counted = false;
   bool transport_used = false;  // counted: the gatherer used rows (not: >= 256 atlas pages)

@@ -67,6 +67,93 @@ glm::mat4 FaceProjection(const HemicubeFace& f, float n) {
   return p * rot;
 }
 
+FacePixelTest::FacePixelTest(const glm::mat4& m, const vec3& eye, int width, int height, float near)
+    : s_(0.5f * static_cast<float>(width), 0.5f * static_cast<float>(height)),
+      o_(s_ - 0.5f),
+      width_(width),
+      height_(height),
+      w_min_(near * (1.0f + 1e-3f)) {
+  // clip = m * (p - eye, 1): row r is (m[0][r], m[1][r], m[2][r]) . p + m[3][r] - (...) . eye.
+  const int rows[3] = {0, 1, 3};
+  for (int k = 0; k < 3; ++k) {
+    const int r = rows[k];
+    const vec3 a(m[0][r], m[1][r], m[2][r]);
+    row_[k] = vec4(a, m[3][r] - glm::dot(a, eye));
+  }
+}
+
+namespace {
+
+// Squared distance from p to the segment [a, b] (2D).
+float SegmentDistance2(const vec2& p, const vec2& a, const vec2& b) {
+  const vec2 ab = b - a, ap = p - a;
+  const float len2 = glm::dot(ab, ab);
+  const float t = len2 > 0 ? std::clamp(glm::dot(ap, ab) / len2, 0.0f, 1.0f) : 0.0f;
+  const vec2 d = ap - t * ab;
+  return glm::dot(d, d);
+}
+
+// Whether p lies in the triangle (either winding) or within `margin` of it.
+bool NearTriangle(const vec2& p, const vec2* v, float margin) {
+  const auto side = [](const vec2& a, const vec2& b, const vec2& q) {
+    return (b.x - a.x) * (q.y - a.y) - (b.y - a.y) * (q.x - a.x);
+  };
+  const float s0 = side(v[0], v[1], p), s1 = side(v[1], v[2], p), s2 = side(v[2], v[0], p);
+  if ((s0 >= 0 && s1 >= 0 && s2 >= 0) || (s0 <= 0 && s1 <= 0 && s2 <= 0)) return true;
+  const float m2 = margin * margin;
+  return SegmentDistance2(p, v[0], v[1]) <= m2 || SegmentDistance2(p, v[1], v[2]) <= m2 ||
+         SegmentDistance2(p, v[2], v[0]) <= m2;
+}
+
+}  // namespace
+
+namespace {
+
+// The integers in [a, b] within [0, last]: first and last (first > last: none). Inputs
+// beyond 2^30 in magnitude (a corner almost in the eye plane) are clamped first.
+inline void Centres(float a, float b, int last, int* first, int* end) {
+  constexpr float kBig = 1 << 30;
+  a = std::clamp(a, -1.0f, kBig);
+  b = std::clamp(b, -1.0f, kBig);
+  // floor(x) for x >= -1 by truncation of x + 1; ceil(a) = -floor(-a) (a <= 2^30).
+  const int ceil_a = static_cast<int>(a) + (static_cast<float>(static_cast<int>(a)) < a ? 1 : 0);
+  *first = std::max(0, ceil_a);
+  *end = std::min(last, static_cast<int>(b + 1.0f) - 1);
+}
+
+}  // namespace
+
+bool FacePixelTest::MayCover(const vec3* corners) const {
+  // Clip x, y, w of the corners; a corner at or behind the near plane: the clipper decides.
+  float x[3], y[3], w[3];
+  for (int k = 0; k < 3; ++k) {
+    const vec3& p = corners[k];
+    w[k] = row_[2].x * p.x + row_[2].y * p.y + row_[2].z * p.z + row_[2].w;
+    x[k] = row_[0].x * p.x + row_[0].y * p.y + row_[0].z * p.z + row_[0].w;
+    y[k] = row_[1].x * p.x + row_[1].y * p.y + row_[1].z * p.z + row_[1].w;
+  }
+  if (!(w[0] > w_min_ && w[1] > w_min_ && w[2] > w_min_)) return true;
+  // The corners in pixel coordinates shifted by half a pixel: pixel centres at integers.
+  const float inv = 1.0f / (w[0] * w[1] * w[2]);
+  if (!std::isfinite(inv) || inv == 0) return true;  // out of float range: let GL decide
+  const float i0 = w[1] * w[2] * inv, i1 = w[0] * w[2] * inv, i2 = w[0] * w[1] * inv;
+  const vec2 v[3] = {vec2(x[0] * i0, y[0] * i0) * s_ + o_, vec2(x[1] * i1, y[1] * i1) * s_ + o_,
+                     vec2(x[2] * i2, y[2] * i2) * s_ + o_};
+  // The centres in the bounding box widened by the margin.
+  const vec2 lo = glm::min(v[0], glm::min(v[1], v[2])), hi = glm::max(v[0], glm::max(v[1], v[2]));
+  int ix0, ix1, iy0, iy1;
+  Centres(lo.x - kMargin, hi.x + kMargin, width_ - 1, &ix0, &ix1);
+  if (ix0 > ix1) return false;
+  Centres(lo.y - kMargin, hi.y + kMargin, height_ - 1, &iy0, &iy1);
+  if (iy0 > iy1) return false;
+  // A few: test each against the triangle itself (most small triangles cover none).
+  if ((ix1 - ix0 + 1) * (iy1 - iy0 + 1) > kExactCentres) return true;
+  for (int iy = iy0; iy <= iy1; ++iy)
+    for (int ix = ix0; ix <= ix1; ++ix)
+      if (NearTriangle(vec2(ix, iy), v, kMargin)) return true;
+  return false;
+}
+
 HemicubeWeights MakeHemicubeWeights(int n) {
   RAD_CHECK_GT(n, 0);
   RAD_CHECK_EQ(n % 2, 0);

@@ -1,8 +1,9 @@
 // The geometry of a hemicube, as pure math (no GL): the five faces' view bases, their
-// projection matrices, the conservative frustum test used to cull triangle chunks, the
-// normalised delta-form-factor weight map, and the Morton-ordered chunks of triangles the
-// gatherer draws. The GL gatherer (worker/bake/gl_gatherer.cc) renders with these; the unit
-// tests check them against the closed forms of docs/references.md ("Hemicube facts").
+// projection matrices, the conservative frustum test used to cull triangle chunks, the pixel
+// test that drops triangles covering no pixel centre, the normalised delta-form-factor weight
+// map, and the Morton-ordered chunks of triangles the gatherer draws. The GL gatherer
+// (worker/bake/gl_gatherer.cc) renders with these; the unit tests check them against the closed
+// forms of docs/references.md ("Hemicube facts").
 #pragma once
 
 #include <array>
@@ -33,6 +34,30 @@ bool FaceSeesBox(const Aabb& box, const vec3& eye, const HemicubeFace& f, float 
 // plane, depth in [0, 1] (glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE)); a half face maps its
 // y in [0, 1] to the full viewport.
 glm::mat4 FaceProjection(const HemicubeFace& f, float near);
+
+// Which pixel centres of a face's viewport a triangle may cover, so that the gatherer need not
+// submit triangles the rasteriser would draw no fragment of (GL rasterises a triangle only at
+// the pixel centres inside it; on llvmpipe a submitted triangle costs vertex shading, clipping
+// and setup whether or not it covers one). Conservative: false only when no pixel centre
+// (i + 0.5, j + 0.5), 0 <= i < width, 0 <= j < height, lies within kMargin pixels of the
+// triangle, which is wider than the rasteriser's vertex snapping (1/256 pixel on llvmpipe) and
+// the float rounding between this and the vertex shader. Triangles reaching the near plane (or
+// behind the eye) are kept: the clipper decides those.
+class FacePixelTest {
+ public:
+  static constexpr float kMargin = 1.0f / 64;
+  // Up to this many centres in the triangle's bounding box are tested one by one; more: kept.
+  static constexpr int kExactCentres = 16;
+  // m: FaceProjection(face, near); eye: the hemicube's eye; the face's viewport in pixels.
+  FacePixelTest(const glm::mat4& m, const vec3& eye, int width, int height, float near);
+  bool MayCover(const vec3* corners) const;  // the triangle's three corners
+
+ private:
+  vec4 row_[3];             // x, y, w rows of m, with the eye folded into the constant term
+  vec2 s_{0.0f}, o_{0.0f};  // NDC to pixel centre coordinates: p = ndc * s + o (o = s - 0.5)
+  int width_ = 0, height_ = 0;
+  float w_min_ = 0;  // a corner's w at or under this: kept (near plane)
+};
 
 // The weight map of an N x N hemicube laid out as 3N x N (front face at x in [0, N), the four
 // side half-faces as N x N/2 blocks beside it): delta form factors (top face

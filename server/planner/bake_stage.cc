@@ -114,6 +114,8 @@ class TaskGatherer final : public Gatherer {
       counted_.chunks_culled += r.chunks_culled();
       counted_.chunks_coarse += r.chunks_coarse();
       counted_.triangles_drawn += r.triangles_drawn();
+      counted_.triangles_hidden += r.triangles_hidden();
+      counted_.triangles_no_pixel += r.triangles_no_pixel();
       rendered_ += r.hemicubes_rendered();
       // Transport over all bakers: the tasks' own counts summed (exact, also on replay).
       counted_.transport_used = counted_.transport_used || r.transport_used();

@@ -99,6 +99,8 @@ absl::StatusOr<std::string> BakeTaskHandler::Run(const pb::Task& task, const Blo
   r.set_chunks_culled(after.chunks_culled - before.chunks_culled);
   r.set_chunks_coarse(after.chunks_coarse - before.chunks_coarse);
   r.set_triangles_drawn(after.triangles_drawn - before.triangles_drawn);
+  r.set_triangles_hidden(after.triangles_hidden - before.triangles_hidden);
+  r.set_triangles_no_pixel(after.triangles_no_pixel - before.triangles_no_pixel);
   r.set_hemicubes_rendered(after.hemicubes - before.hemicubes);
   r.set_transport_used(after.transport);
   r.set_rows_kept(after.rows_kept - before.rows_kept);

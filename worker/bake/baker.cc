@@ -41,6 +41,8 @@ absl::StatusOr<BakeRun> RunBake(const BakeJob& job, EglContext* gl) {
                  run.gl.chunks_culled};
   in.renderer.chunks_coarse = run.gl.chunks_coarse;
   in.renderer.triangles_drawn = run.gl.triangles_drawn;
+  in.renderer.triangles_hidden = run.gl.triangles_hidden;
+  in.renderer.triangles_no_pixel = run.gl.triangles_no_pixel;
   in.renderer.transport_counted = true;
   in.renderer.transport_used = run.gl.transport;
   in.renderer.transport_rows_kept = run.gl.rows_kept;

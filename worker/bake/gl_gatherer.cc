@@ -9,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/util/check.h"
+#include "core/util/clock.h"
 
 namespace rad {
 namespace {
@@ -56,58 +57,123 @@ absl::Status GlGatherer::SetLightmap(const Lightmap& h) {
   return absl::OkStatus();
 }
 
-size_t GlGatherer::AddVisibleDraws(const vec3& eye, const HemicubeFace& face, GLuint slot,
-                                   std::vector<DrawCommand>* draws) {
+bool GlGatherer::AddVisibleDraws(const vec3& eye, const HemicubeFace& face, int face_index,
+                                 const glm::mat4& m, GLuint slot, PlanPart* part) {
   // Tolerated error per unit distance: lod_pixels pixels of the face's centre (2/N radians).
-  const float max_slope = opt_.lod_pixels * 2.0f / static_cast<float>(opt_.hemicube_resolution);
-  SelectLod(lod_, eye, face, near_, max_slope, opt_.cull, opt_.cull ? hidden_.get() : nullptr,
-            &selection_);
-  stats_.chunks_drawn += selection_.chunks_drawn;
-  stats_.chunks_culled += selection_.chunks_culled;
-  stats_.chunks_coarse += selection_.chunks_coarse;
-  stats_.triangles_drawn += selection_.triangles;
-  stats_.triangles_hidden += selection_.triangles_hidden;
-  for (const LodSelection::Range& r : selection_.ranges)  // in indices
-    draws->push_back(
-        {static_cast<GLuint>(3 * r.count), 1, static_cast<GLuint>(3 * r.first), 0, slot});
-  return selection_.ranges.size();
+  const int n = opt_.hemicube_resolution;
+  const float max_slope = opt_.lod_pixels * 2.0f / static_cast<float>(n);
+  LodSelection& sel = part->selection;
+  SelectLod(lod_, eye, face, near_, max_slope, opt_.cull, opt_.cull ? part->hidden.get() : nullptr,
+            &sel);
+  PlanCounts& counts = part->counts;
+  counts.chunks_drawn += sel.chunks_drawn;
+  counts.chunks_culled += sel.chunks_culled;
+  counts.chunks_coarse += sel.chunks_coarse;
+  counts.triangles_hidden += sel.triangles_hidden;
+  // Of the selection, the triangles that may cover a pixel centre, into the index stream as
+  // one draw.
+  const FacePixelTest pixels(m, eye, n, face.half ? n / 2 : n, near_);
+  std::vector<uint32_t>& out = part->indices;
+  const size_t first = out.size();
+  for (const LodSelection::Range& r : sel.ranges)
+    for (int t = r.first; t < r.first + r.count; ++t) {
+      const size_t c = 3 * static_cast<size_t>(t);
+      if (opt_.cull && !pixels.MayCover(&lod_.cull.corners[c])) continue;
+      out.push_back(index_[c]);
+      out.push_back(index_[c + 1]);
+      out.push_back(index_[c + 2]);
+    }
+  const auto drawn = static_cast<int64_t>((out.size() - first) / 3);
+  counts.triangles_drawn += drawn;
+  counts.triangles_no_pixel += sel.triangles - drawn;
+  if (drawn == 0) return false;
+  part->by_viewport[face_index].push_back(
+      {static_cast<GLuint>(3 * drawn), 1, static_cast<GLuint>(first), 0, slot});
+  return true;
+}
+
+void GlGatherer::PlanShare(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                           size_t base, int begin, int end, PlanPart* part) {
+  // The draws by the viewport they go to: face f of the scene at f, of the emitters alone at
+  // 5 + f (the upper half; they draw the stream's first emitter_count_ indices, which
+  // PlanBatch puts there). One multi-draw per viewport, so that the vertex shader need not
+  // write gl_ViewportIndex (docs/baker.md "Gathering").
+  part->slots.clear();
+  part->indices.clear();
+  for (auto& v : part->by_viewport) v.clear();
+  part->counts = PlanCounts{};
+  for (int i = begin; i < end; ++i) {
+    const GatherPoint& gp = points[which[base + i]];
+    const vec3 eye = gp.position + offset_ * gp.normal;
+    const auto faces = HemicubeFaces(gp.normal);
+    part->hidden->Begin(eye, gp.normal,
+                        gp.texel < texel_part_.size() ? texel_part_[gp.texel] : int32_t{-1});
+    for (int f = 0; f < 5; ++f) {
+      const glm::mat4 m = FaceProjection(faces[f], near_);
+      if (AddVisibleDraws(eye, faces[f], f, m, static_cast<GLuint>(part->slots.size()), part))
+        part->slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 0}});
+      if (emitter_half_) {
+        const auto slot = static_cast<GLuint>(part->slots.size());
+        part->slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 1}});
+        part->by_viewport[5 + f].push_back({static_cast<GLuint>(emitter_count_), 1, 0, 0, slot});
+      }
+    }
+  }
 }
 
 void GlGatherer::PlanBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                            size_t base, int count, BatchPlan* plan) {
-  // The draws by the viewport they go to: face f of the scene at f, of the emitters alone at
-  // 5 + f (the upper half). One multi-draw per viewport, so that the vertex shader need not
-  // write gl_ViewportIndex (docs/baker.md "Gathering"). Faces never share a pixel, so the
-  // order across viewports changes nothing; within a slot the runs keep their order.
+  const auto t0 = std::chrono::steady_clock::now();
+  // Shares of at least 8 hemicubes, the last ones on this thread.
+  const int shares = std::max(1, std::min(static_cast<int>(parts_.size()), count / 8));
+  std::vector<std::future<void>> helpers;
+  for (int s = 0; s < shares; ++s) {
+    const int begin = count * s / shares, end = count * (s + 1) / shares;
+    auto plan_share = [&, s, begin, end] {
+      PlanShare(points, which, base, begin, end, &parts_[static_cast<size_t>(s)]);
+    };
+    if (s + 1 < shares)
+      helpers.push_back(std::async(std::launch::async, plan_share));
+    else
+      plan_share();
+  }
+  for (auto& h : helpers) h.get();
+  // Joined in hemicube order: the emitters' indices first, then each share's indices, slots
+  // and draws renumbered (the emitter draws keep index 0).
   plan->count = count;
   plan->slots.clear();
-  for (auto& v : plan->by_viewport) v.clear();
-  for (int i = 0; i < count; ++i) {
-    const GatherPoint& gp = points[which[base + i]];
-    const vec3 eye = gp.position + offset_ * gp.normal;
-    const auto faces = HemicubeFaces(gp.normal);
-    hidden_->Begin(eye, gp.normal,
-                   gp.texel < texel_part_.size() ? texel_part_[gp.texel] : int32_t{-1});
-    for (int f = 0; f < 5; ++f) {
-      const glm::mat4 m = FaceProjection(faces[f], near_);
-      if (AddVisibleDraws(eye, faces[f], static_cast<GLuint>(plan->slots.size()),
-                          &plan->by_viewport[f]) > 0)
-        plan->slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 0}});
-      if (emitter_half_) {
-        const auto slot = static_cast<GLuint>(plan->slots.size());
-        plan->slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 1}});
-        plan->by_viewport[5 + f].push_back(
-            {static_cast<GLuint>(emitter_count_), 1, static_cast<GLuint>(emitter_first_), 0, slot});
-      }
-    }
+  plan->indices.clear();
+  if (emitter_half_)
+    plan->indices.assign(index_.begin() + emitter_first_,
+                         index_.begin() + emitter_first_ + emitter_count_);
+  std::vector<GLuint> index_base(static_cast<size_t>(shares)),
+      slot_base(static_cast<size_t>(shares));
+  for (int s = 0; s < shares; ++s) {
+    const PlanPart& part = parts_[static_cast<size_t>(s)];
+    index_base[s] = static_cast<GLuint>(plan->indices.size());
+    slot_base[s] = static_cast<GLuint>(plan->slots.size());
+    plan->indices.insert(plan->indices.end(), part.indices.begin(), part.indices.end());
+    plan->slots.insert(plan->slots.end(), part.slots.begin(), part.slots.end());
+    const PlanCounts& c = part.counts;
+    stats_.chunks_drawn += c.chunks_drawn;
+    stats_.chunks_culled += c.chunks_culled;
+    stats_.chunks_coarse += c.chunks_coarse;
+    stats_.triangles_drawn += c.triangles_drawn;
+    stats_.triangles_hidden += c.triangles_hidden;
+    stats_.triangles_no_pixel += c.triangles_no_pixel;
   }
   plan->commands.clear();
   for (int v = 0; v < kViewports; ++v) {
     plan->first_command[v] = plan->commands.size();
-    plan->commands.insert(plan->commands.end(), plan->by_viewport[v].begin(),
-                          plan->by_viewport[v].end());
+    for (int s = 0; s < shares; ++s)
+      for (DrawCommand d : parts_[static_cast<size_t>(s)].by_viewport[v]) {
+        if (v < 5) d.first_index += index_base[s];
+        d.base_instance += slot_base[s];
+        plan->commands.push_back(d);
+      }
   }
   plan->first_command[kViewports] = plan->commands.size();
+  stats_.plan_seconds += SecondsSince(t0);
 }
 
 void GlGatherer::ForEachBatch(
@@ -137,6 +203,8 @@ void GlGatherer::DrawBatch(const BatchPlan& plan, bool capture) {
   const std::vector<DrawCommand>& commands = plan.commands;
   Upload(&slot_buffer_, &slot_capacity_, slots.data(), slots.size() * sizeof(Slot));
   Upload(&indirect_, &command_capacity_, commands.data(), commands.size() * sizeof(DrawCommand));
+  Upload(&stream_, &stream_capacity_, plan.indices.data(), plan.indices.size() * sizeof(uint32_t));
+  if (stream_) glVertexArrayElementBuffer(vao_.get(), stream_.get());
   const GLuint fbo = capture ? capture_fbo_.get() : shade_fbo_.get();
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glDisable(GL_SCISSOR_TEST);

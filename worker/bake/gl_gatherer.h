@@ -4,11 +4,12 @@
 // layer of a layered framebuffer (3N x 2N: the front face N x N and four side half-faces
 // N x N/2 in the lower half, the emitters alone in the upper half), every (hemicube, face) is a
 // slot (projection, eye, layer) the vertex shader reads as per-instance attributes, and the
-// draw list names, per slot, the triangle runs that survive culling and the hidden test
-// (core/bake/gather_cull.h). Every hemicube renders at the same viewport origins in its own
-// layer, so its pixels are bit-identical whatever batch it is in (sharding gives the
-// same lightmaps). One readback per batch. The draw list of the next batch is planned on
-// another thread while the GL thread draws the current one.
+// draw list names, per slot, the triangles that survive culling, the hidden test
+// (core/bake/gather_cull.h) and the pixel test (core/bake/hemicube.h: those covering no pixel
+// centre draw nothing), from a per-batch index stream. Every hemicube renders at the same
+// viewport origins in its own layer, so its pixels are bit-identical whatever batch it is in
+// (sharding gives the same lightmaps). One readback per batch. The draw list of the next batch is
+// planned on other threads while the GL thread draws the current one.
 //
 // Two modes:
 // - Transport (options.transport, the bake default): a texel's first gather captures what
@@ -86,6 +87,9 @@ struct GlGathererOptions {
   // renders the scene shaded with the lightmap (the values agree to float rounding).
   bool transport = false;
   int64_t transport_memory_bytes = 0;
+  // Threads that plan a batch's draw lists (selection, hidden and pixel tests), each a share
+  // of its hemicubes; the plan is the same for any count. 0: the usable cores.
+  int planning_threads = 0;
   // The options a bake's resolved settings ask for (hemicube_resolution, batch_size,
   // transport_memory_mb, lod_pixels); the rest at their defaults. Every bake front end builds its
   // gatherer from this.
@@ -104,12 +108,15 @@ struct GlGathererStats {
   // Per face, of the meshes selected, triangles not drawn: outside the face by their cull
   // group's box, or hidden from the eye (core/bake/gather_cull.h).
   int64_t triangles_hidden = 0;
-  int64_t lod_triangles = 0;  // in the level-of-detail tree's simplified meshes
+  int64_t triangles_no_pixel = 0;  // per face, selected and visible but covering no pixel centre
+  int64_t lod_triangles = 0;       // in the level-of-detail tree's simplified meshes
   int64_t batches = 0;
   // Captures: wall time in all (GL and CPU overlap: the GL thread draws a batch while the
   // cores build the rows of the previous one), of the GL thread's draws and readbacks, and
   // of the row building (reductions, rows, keeping).
   double capture_seconds = 0, capture_gl_seconds = 0, capture_row_seconds = 0;
+  // Planning the batches' draw lists (selection, hidden and pixel tests; overlaps the drawing).
+  double plan_seconds = 0;
   bool analytic_direct = false;   // whether the analytic direct term was in use
   bool transport = false;         // whether transport rows were in use (off for >= 256 pages)
   int64_t light_shadow_rays = 0;  // towards punctual lights (visibility is kept per texel)
@@ -160,19 +167,38 @@ class GlGatherer final : public Gatherer {
     GLint base_vertex;
     GLuint base_instance;
   };
-  // What a batch draws: its slots, and its draws sorted by viewport (those of viewport v are
-  // commands[first_command[v] .. first_command[v + 1])). The rest is PlanBatch's scratch.
+  // What a batch draws: its slots, the index stream its draws read, and its draws sorted by
+  // viewport (those of viewport v are commands[first_command[v] .. first_command[v + 1])).
   struct BatchPlan {
     std::vector<Slot> slots;
+    std::vector<uint32_t> indices;
     std::vector<DrawCommand> commands;
     std::array<size_t, kViewports + 1> first_command{};
     int count = 0;  // hemicubes
+  };
+  // What the planning counts (GlGathererStats' fields of the same names).
+  struct PlanCounts {
+    int64_t chunks_drawn = 0, chunks_culled = 0, chunks_coarse = 0;
+    int64_t triangles_drawn = 0, triangles_hidden = 0, triangles_no_pixel = 0;
+  };
+  // One planning thread's share of a batch (consecutive hemicubes) and its scratch; its slots,
+  // indices and draws are numbered from 0 and renumbered when the shares are joined.
+  struct PlanPart {
+    LodSelection selection;
+    std::unique_ptr<HiddenGeometry> hidden;  // per hemicube memo over lod_.cull
+    std::vector<Slot> slots;
+    std::vector<uint32_t> indices;
     std::array<std::vector<DrawCommand>, kViewports> by_viewport;
+    PlanCounts counts;
   };
   // The selection (no GL): what the hemicubes at points[which[base .. base + count)] draw,
-  // layer k for the k-th. Uses selection_ and hidden_: one plan at a time.
+  // layer k for the k-th, planned by parts_ on as many threads, joined in hemicube order (the
+  // plan does not depend on how many). One plan at a time.
   void PlanBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                  size_t base, int count, BatchPlan* plan);
+  // Hemicubes [begin, end) of that batch into `part`.
+  void PlanShare(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                 size_t base, int begin, int end, PlanPart* part);
   // Draws a planned batch into the layers of the capture or the shade framebuffer (cleared
   // first), one multi-draw per viewport.
   void DrawBatch(const BatchPlan& plan, bool capture);
@@ -205,19 +231,19 @@ class GlGatherer final : public Gatherer {
   // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i).
   void ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const;
   void ParallelFor(size_t n, const std::function<void(size_t)>& f) const;
-  // Appends to `draws`, for `slot`, the index ranges `face` draws (what survives culling and
-  // the hidden test, at its level of detail, merged where adjacent); returns how many.
-  size_t AddVisibleDraws(const vec3& eye, const HemicubeFace& face, GLuint slot,
-                         std::vector<DrawCommand>* draws);
+  // Appends to `part`, for `slot`, what `face` draws (what survives culling, the hidden test
+  // and the pixel test, at its level of detail) as one draw of viewport `face_index`; false
+  // when nothing does.
+  bool AddVisibleDraws(const vec3& eye, const HemicubeFace& face, int face_index,
+                       const glm::mat4& m, GLuint slot, PlanPart* part);
 
   GlGathererOptions opt_;
   std::string renderer_;
   float offset_ = 0, near_ = 0;
-  GatherLod lod_;           // Morton-ordered chunks and simplified meshes (gather_lod.h)
-  LodSelection selection_;  // AddVisibleDraws' scratch (the planning thread)
-  std::unique_ptr<HiddenGeometry> hidden_;  // per hemicube memo over lod_.cull (planning)
-  BatchPlan plans_[2];                      // the batch being drawn and the next
-  std::vector<int32_t> texel_part_;         // atlas texel -> closed part of its triangle, or -1
+  GatherLod lod_;                    // Morton-ordered chunks and simplified meshes (gather_lod.h)
+  std::vector<PlanPart> parts_;      // one per planning thread
+  BatchPlan plans_[2];               // the batch being drawn and the next
+  std::vector<int32_t> texel_part_;  // atlas texel -> closed part of its triangle, or -1
   std::unique_ptr<AnalyticDirectLight> direct_;
   std::unique_ptr<PunctualDirect> lights_;     // null without punctual lights
   Environment env_;                            // the sky: rows' sky sums, shade mode's clear
@@ -228,8 +254,9 @@ class GlGatherer final : public Gatherer {
   double weight_sum_ = 1.0;  // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   gl::VertexArray vao_;
-  gl::Buffer vbo_, ebo_, material_ssbo_, result_ssbo_, slot_buffer_, indirect_;
-  size_t slot_capacity_ = 0, command_capacity_ = 0;  // of slot_buffer_, indirect_
+  gl::Buffer vbo_, material_ssbo_, result_ssbo_, slot_buffer_, indirect_, stream_;
+  size_t slot_capacity_ = 0, command_capacity_ = 0, stream_capacity_ = 0;
+  std::vector<uint32_t> index_;  // the corners' vertices, in GatherLod's triangle numbering
   gl::Texture albedo_tex_, h_tex_, weight_tex_, depth_tex_;
   gl::Texture color_tex_, emit_tex_;                // shade targets
   gl::Texture uv_tex_, code_tex_, albedo_out_tex_;  // capture targets

@@ -122,6 +122,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
                                                                const Atlas& atlas,
                                                                const GlGathererOptions& options) {
   RAD_CHECK_EQ(options.hemicube_resolution % 2, 0);
+  RAD_CHECK_GE(options.planning_threads, 0);
   std::unique_ptr<GlGatherer> g(new GlGatherer());
   g->opt_ = options;
   g->renderer_ = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
@@ -189,7 +190,9 @@ void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
   GatherLodOptions lod;  // chunks, fanout: the defaults
   lod.simplify = opt_.lod_pixels > 0;
   lod_ = BuildGatherLod(scene, atlas, lod);
-  hidden_ = std::make_unique<HiddenGeometry>(&lod_.cull);
+  parts_.resize(
+      static_cast<size_t>(opt_.planning_threads > 0 ? opt_.planning_threads : UsableCores()));
+  for (PlanPart& part : parts_) part.hidden = std::make_unique<HiddenGeometry>(&lod_.cull);
   texel_part_.resize(atlas.texels.size());
   for (size_t i = 0; i < atlas.texels.size(); ++i)
     texel_part_[i] = lod_.cull.scene_part[atlas.texels[i].triangle];
@@ -243,11 +246,8 @@ void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
   vbo_ = gl::CreateBuffer();
   glNamedBufferStorage(vbo_.get(), static_cast<GLsizeiptr>(shared.size() * sizeof(Vertex)),
                        shared.data(), 0);
-  ebo_ = gl::CreateBuffer();
-  glNamedBufferStorage(ebo_.get(), static_cast<GLsizeiptr>(index.size() * sizeof(uint32_t)),
-                       index.data(), 0);
+  index_ = std::move(index);
   vao_ = gl::CreateVertexArray();
-  glVertexArrayElementBuffer(vao_.get(), ebo_.get());
   glVertexArrayVertexBuffer(vao_.get(), 0, vbo_.get(), 0, sizeof(Vertex));
   // Locations 0..3, 5 and 6 (7..12: the slot, below).
   const GLuint locations[6] = {0, 1, 2, 3, 5, 6};
