@@ -213,6 +213,19 @@ TEST(Culling, ChunksOutsideAFaceAreSkippedWithoutChangingTheResult) {
               static_cast<long long>(st1.chunks_culled));
 }
 
+// `object` (grey) over a grey floor 2 x 2 at y = 0, under a 0.4 x 0.4 light at y = 1.2.
+Scene OverFloorUnderLight(const std::vector<vec3>& object) {
+  Scene s;
+  const uint32_t grey = AddMaterial(&s, "grey", vec3(0.6f), vec3(0.0f));
+  const uint32_t light = AddMaterial(&s, "light", vec3(0.0f), vec3(5.0f));
+  AddTriangles(&s, object, grey);
+  AddQuad(&s, vec3(-1, 0, -1), vec3(-1, 0, 1), vec3(1, 0, 1), vec3(1, 0, -1), grey);
+  AddQuadFacing(&s, {-0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, 0.2f},
+                {-0.2f, 1.2f, 0.2f}, vec3(0.0f), light);
+  Finish(&s);
+  return s;
+}
+
 // 10,000 small random triangles (sub-pixel to a few pixels at N = 32) over a floor, under a
 // light, and 40 texels of the floor to gather.
 struct SoupOverFloor {
@@ -221,19 +234,12 @@ struct SoupOverFloor {
   std::vector<GatherPoint> points;
 };
 void MakeSoupOverFloor(SoupOverFloor* out) {
-  Scene& s = out->scene;
-  const uint32_t grey = AddMaterial(&s, "grey", vec3(0.6f), vec3(0.0f));
-  const uint32_t light = AddMaterial(&s, "light", vec3(0.0f), vec3(5.0f));
   std::vector<vec3> soup = RandomTriangles(10000, 0.04f, 5);
   for (vec3& p : soup) p = vec3(-0.5f, 0.2f, -0.5f) + p * vec3(1.0f, 0.5f, 1.0f);
-  AddTriangles(&s, soup, grey);
-  AddQuad(&s, vec3(-1, 0, -1), vec3(-1, 0, 1), vec3(1, 0, 1), vec3(1, 0, -1), grey);
-  AddQuadFacing(&s, {-0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, 0.2f},
-                {-0.2f, 1.2f, 0.2f}, vec3(0.0f), light);
-  Finish(&s);
+  out->scene = OverFloorUnderLight(soup);
   AtlasOptions ao;
   ao.texel_size = 0.1;
-  auto atlas = BuildAtlas(s, ao);
+  auto atlas = BuildAtlas(out->scene, ao);
   ASSERT_TRUE(atlas.ok());
   out->atlas = *std::move(atlas);
   const Atlas& a = out->atlas;
@@ -271,19 +277,21 @@ TEST(Culling, TrianglesCoveringNoPixelCentreAreSkippedWithoutChangingTheResult) 
   }
 }
 
-TEST(Culling, ThePlanIsTheSameForAnyNumberOfPlanningThreads) {
+TEST(Culling, ThePlanIsTheSameForAnyNumberOfPlanningThreadsAndStreamSize) {
   RAD_REQUIRE_GL();
   // Batches of 24 and 16 hemicubes: planned in one share each, or in three and two (shares of
-  // at least 8, worker/bake/gl_gatherer.cc).
+  // at least 8, worker/bake/gl_gatherer.cc); and with an index stream too small for any face,
+  // so that every face draws its selection's static ranges (no pixel test): the same values.
   SoupOverFloor c;
   ASSERT_NO_FATAL_FAILURE(MakeSoupOverFloor(&c));
-  std::vector<GatherValue> values[2];
-  GlGathererStats stats[2];
-  for (int k = 0; k < 2; ++k) {
+  std::vector<GatherValue> values[3];
+  GlGathererStats stats[3];
+  for (int k = 0; k < 3; ++k) {
     GlGathererOptions go;
     go.hemicube_resolution = 32;
     go.batch_size = 24;
-    go.planning_threads = k == 0 ? 1 : 3;
+    go.planning_threads = k == 0 ? 1 : k == 1 ? 3 : 2;
+    go.index_stream_bytes = k == 2 ? 4 : 0;
     auto g = GlGatherer::Create(c.scene, c.atlas, go);
     ASSERT_TRUE(g.ok()) << g.status();
     ASSERT_TRUE((*g)->Gather(c.points, &values[k]).ok());
@@ -292,10 +300,14 @@ TEST(Culling, ThePlanIsTheSameForAnyNumberOfPlanningThreads) {
   EXPECT_EQ(stats[0].triangles_drawn, stats[1].triangles_drawn);
   EXPECT_EQ(stats[0].triangles_no_pixel, stats[1].triangles_no_pixel);
   EXPECT_EQ(stats[0].chunks_drawn, stats[1].chunks_drawn);
-  for (size_t i = 0; i < c.points.size(); ++i) {
-    EXPECT_EQ(values[0][i].h, values[1][i].h) << i;
-    EXPECT_EQ(values[0][i].backface, values[1][i].backface) << i;
-  }
+  EXPECT_GT(stats[0].triangles_no_pixel, 0);
+  EXPECT_EQ(stats[2].triangles_no_pixel, 0);
+  EXPECT_EQ(stats[2].triangles_drawn, stats[0].triangles_drawn + stats[0].triangles_no_pixel);
+  for (int k = 1; k < 3; ++k)
+    for (size_t i = 0; i < c.points.size(); ++i) {
+      EXPECT_EQ(values[0][i].h, values[k][i].h) << k << " " << i;
+      EXPECT_EQ(values[0][i].backface, values[k][i].backface) << k << " " << i;
+    }
 }
 
 }  // namespace
@@ -306,14 +318,7 @@ TEST(Culling, ThePlanIsTheSameForAnyNumberOfPlanningThreads) {
 // texels in 10^4, by up to 0.13%).
 TEST(Culling, HiddenBackFacesOfAClosedMeshChangeNoValue) {
   RAD_REQUIRE_GL();
-  Scene s;
-  const uint32_t grey = AddMaterial(&s, "grey", vec3(0.6f), vec3(0.0f));
-  const uint32_t light = AddMaterial(&s, "light", vec3(0.0f), vec3(5.0f));
-  AddTriangles(&s, Icosphere(4, 0.3f, vec3(0.0f, 0.35f, 0.0f)), grey);
-  AddQuad(&s, vec3(-1, 0, -1), vec3(-1, 0, 1), vec3(1, 0, 1), vec3(1, 0, -1), grey);
-  AddQuadFacing(&s, {-0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, -0.2f}, {0.2f, 1.2f, 0.2f},
-                {-0.2f, 1.2f, 0.2f}, vec3(0.0f), light);
-  Finish(&s);
+  const Scene s = OverFloorUnderLight(Icosphere(4, 0.3f, vec3(0.0f, 0.35f, 0.0f)));
   AtlasOptions ao;
   ao.texel_size = 0.05;
   auto atlas = BuildAtlas(s, ao);

@@ -70,15 +70,25 @@ bool GlGatherer::AddVisibleDraws(const vec3& eye, const HemicubeFace& face, int 
   counts.chunks_culled += sel.chunks_culled;
   counts.chunks_coarse += sel.chunks_coarse;
   counts.triangles_hidden += sel.triangles_hidden;
-  // Of the selection, the triangles that may cover a pixel centre, into the index stream as
-  // one draw.
-  const FacePixelTest pixels(m, eye, n, face.half ? n / 2 : n, near_);
+  // Of the selection, the triangles that may cover a pixel centre, into the share's index
+  // stream as one draw; past the stream's limit (or without culling) the selection's ranges of
+  // the static indices.
+  std::vector<PlanPart::Draw>& draws = part->by_viewport[face_index];
   std::vector<uint32_t>& out = part->indices;
+  if (!opt_.cull || out.size() + 3 * static_cast<size_t>(sel.triangles) > part->stream_limit) {
+    for (const LodSelection::Range& r : sel.ranges)
+      draws.push_back(
+          {{static_cast<GLuint>(3 * r.count), 1, static_cast<GLuint>(3 * r.first), 0, slot},
+           false});
+    counts.triangles_drawn += sel.triangles;
+    return !sel.ranges.empty();
+  }
+  const FacePixelTest pixels(m, eye, n, face.half ? n / 2 : n, near_);
   const size_t first = out.size();
   for (const LodSelection::Range& r : sel.ranges)
     for (int t = r.first; t < r.first + r.count; ++t) {
       const size_t c = 3 * static_cast<size_t>(t);
-      if (opt_.cull && !pixels.MayCover(&lod_.cull.corners[c])) continue;
+      if (!pixels.MayCover(&lod_.cull.corners[c])) continue;
       out.push_back(index_[c]);
       out.push_back(index_[c + 1]);
       out.push_back(index_[c + 2]);
@@ -87,17 +97,15 @@ bool GlGatherer::AddVisibleDraws(const vec3& eye, const HemicubeFace& face, int 
   counts.triangles_drawn += drawn;
   counts.triangles_no_pixel += sel.triangles - drawn;
   if (drawn == 0) return false;
-  part->by_viewport[face_index].push_back(
-      {static_cast<GLuint>(3 * drawn), 1, static_cast<GLuint>(first), 0, slot});
+  draws.push_back({{static_cast<GLuint>(3 * drawn), 1, static_cast<GLuint>(first), 0, slot}, true});
   return true;
 }
 
 void GlGatherer::PlanShare(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                            size_t base, int begin, int end, PlanPart* part) {
   // The draws by the viewport they go to: face f of the scene at f, of the emitters alone at
-  // 5 + f (the upper half; they draw the stream's first emitter_count_ indices, which
-  // PlanBatch puts there). One multi-draw per viewport, so that the vertex shader need not
-  // write gl_ViewportIndex (docs/baker.md "Gathering").
+  // 5 + f (the upper half: the emitters' static indices). One multi-draw per viewport, so that
+  // the vertex shader need not write gl_ViewportIndex (docs/baker.md "Gathering").
   part->slots.clear();
   part->indices.clear();
   for (auto& v : part->by_viewport) v.clear();
@@ -115,7 +123,9 @@ void GlGatherer::PlanShare(const std::vector<GatherPoint>& points, const std::ve
       if (emitter_half_) {
         const auto slot = static_cast<GLuint>(part->slots.size());
         part->slots.push_back(Slot{m, glm::vec4(eye, 0.0f), {i, 1}});
-        part->by_viewport[5 + f].push_back({static_cast<GLuint>(emitter_count_), 1, 0, 0, slot});
+        part->by_viewport[5 + f].push_back(
+            {{static_cast<GLuint>(emitter_count_), 1, static_cast<GLuint>(emitter_first_), 0, slot},
+             false});
       }
     }
   }
@@ -126,8 +136,13 @@ void GlGatherer::PlanBatch(const std::vector<GatherPoint>& points, const std::ve
   const auto t0 = std::chrono::steady_clock::now();
   // Shares of at least 8 hemicubes, the last ones on this thread.
   const int shares = std::max(1, std::min(static_cast<int>(parts_.size()), count / 8));
+  const size_t stream_limit =
+      static_cast<size_t>(opt_.index_stream_bytes > 0 ? opt_.index_stream_bytes
+                                                      : int64_t{64} << 20) /
+      sizeof(uint32_t) / static_cast<size_t>(shares);
   std::vector<std::future<void>> helpers;
   for (int s = 0; s < shares; ++s) {
+    parts_[static_cast<size_t>(s)].stream_limit = stream_limit;
     const int begin = count * s / shares, end = count * (s + 1) / shares;
     auto plan_share = [&, s, begin, end] {
       PlanShare(points, which, base, begin, end, &parts_[static_cast<size_t>(s)]);
@@ -138,19 +153,16 @@ void GlGatherer::PlanBatch(const std::vector<GatherPoint>& points, const std::ve
       plan_share();
   }
   for (auto& h : helpers) h.get();
-  // Joined in hemicube order: the emitters' indices first, then each share's indices, slots
-  // and draws renumbered (the emitter draws keep index 0).
+  // Joined in hemicube order: each share's stream, slots and draws renumbered (streamed draws
+  // after the static indices in the element buffer).
   plan->count = count;
   plan->slots.clear();
   plan->indices.clear();
-  if (emitter_half_)
-    plan->indices.assign(index_.begin() + emitter_first_,
-                         index_.begin() + emitter_first_ + emitter_count_);
   std::vector<GLuint> index_base(static_cast<size_t>(shares)),
       slot_base(static_cast<size_t>(shares));
   for (int s = 0; s < shares; ++s) {
     const PlanPart& part = parts_[static_cast<size_t>(s)];
-    index_base[s] = static_cast<GLuint>(plan->indices.size());
+    index_base[s] = static_cast<GLuint>(index_.size() + plan->indices.size());
     slot_base[s] = static_cast<GLuint>(plan->slots.size());
     plan->indices.insert(plan->indices.end(), part.indices.begin(), part.indices.end());
     plan->slots.insert(plan->slots.end(), part.slots.begin(), part.slots.end());
@@ -166,10 +178,11 @@ void GlGatherer::PlanBatch(const std::vector<GatherPoint>& points, const std::ve
   for (int v = 0; v < kViewports; ++v) {
     plan->first_command[v] = plan->commands.size();
     for (int s = 0; s < shares; ++s)
-      for (DrawCommand d : parts_[static_cast<size_t>(s)].by_viewport[v]) {
-        if (v < 5) d.first_index += index_base[s];
-        d.base_instance += slot_base[s];
-        plan->commands.push_back(d);
+      for (const PlanPart::Draw& d : parts_[static_cast<size_t>(s)].by_viewport[v]) {
+        DrawCommand command = d.command;
+        if (d.streamed) command.first_index += index_base[s];
+        command.base_instance += slot_base[s];
+        plan->commands.push_back(command);
       }
   }
   plan->first_command[kViewports] = plan->commands.size();
@@ -197,14 +210,32 @@ void GlGatherer::ForEachBatch(
   }
 }
 
+void GlGatherer::UploadStream(const std::vector<uint32_t>& stream) {
+  const size_t fixed = index_.size();
+  if (!elements_ || stream.size() > stream_capacity_) {
+    // A new element buffer with room for at least twice the stream (the static indices copied
+    // again: they are in the same buffer so that one multi-draw reads both).
+    stream_capacity_ = std::max({stream.size(), 2 * stream_capacity_, size_t{1} << 16});
+    elements_ = gl::CreateBuffer();
+    glNamedBufferStorage(elements_.get(),
+                         static_cast<GLsizeiptr>((fixed + stream_capacity_) * sizeof(uint32_t)),
+                         nullptr, GL_DYNAMIC_STORAGE_BIT);
+    glNamedBufferSubData(elements_.get(), 0, static_cast<GLsizeiptr>(fixed * sizeof(uint32_t)),
+                         index_.data());
+    glVertexArrayElementBuffer(vao_.get(), elements_.get());
+  }
+  if (!stream.empty())
+    glNamedBufferSubData(elements_.get(), static_cast<GLintptr>(fixed * sizeof(uint32_t)),
+                         static_cast<GLsizeiptr>(stream.size() * sizeof(uint32_t)), stream.data());
+}
+
 void GlGatherer::DrawBatch(const BatchPlan& plan, bool capture) {
   const int n = opt_.hemicube_resolution;
   const std::vector<Slot>& slots = plan.slots;
   const std::vector<DrawCommand>& commands = plan.commands;
   Upload(&slot_buffer_, &slot_capacity_, slots.data(), slots.size() * sizeof(Slot));
   Upload(&indirect_, &command_capacity_, commands.data(), commands.size() * sizeof(DrawCommand));
-  Upload(&stream_, &stream_capacity_, plan.indices.data(), plan.indices.size() * sizeof(uint32_t));
-  if (stream_) glVertexArrayElementBuffer(vao_.get(), stream_.get());
+  UploadStream(plan.indices);
   const GLuint fbo = capture ? capture_fbo_.get() : shade_fbo_.get();
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glDisable(GL_SCISSOR_TEST);

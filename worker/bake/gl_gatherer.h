@@ -90,6 +90,10 @@ struct GlGathererOptions {
   // Threads that plan a batch's draw lists (selection, hidden and pixel tests), each a share
   // of its hemicubes; the plan is the same for any count. 0: the usable cores.
   int planning_threads = 0;
+  // The largest index stream a batch's draws read (bytes): what passed the pixel test. A face
+  // planned past it draws its selection as ranges of the static index buffer instead (the
+  // same pixels, more triangles submitted). 0: 64 MiB.
+  int64_t index_stream_bytes = 0;
   // The options a bake's resolved settings ask for (hemicube_resolution, batch_size,
   // transport_memory_mb, lod_pixels); the rest at their defaults. Every bake front end builds its
   // gatherer from this.
@@ -167,8 +171,9 @@ class GlGatherer final : public Gatherer {
     GLint base_vertex;
     GLuint base_instance;
   };
-  // What a batch draws: its slots, the index stream its draws read, and its draws sorted by
-  // viewport (those of viewport v are commands[first_command[v] .. first_command[v + 1])).
+  // What a batch draws: its slots, its index stream (in the element buffer after the static
+  // indices), and its draws sorted by viewport (those of viewport v are
+  // commands[first_command[v] .. first_command[v + 1]), in indices of the element buffer).
   struct BatchPlan {
     std::vector<Slot> slots;
     std::vector<uint32_t> indices;
@@ -181,14 +186,19 @@ class GlGatherer final : public Gatherer {
     int64_t chunks_drawn = 0, chunks_culled = 0, chunks_coarse = 0;
     int64_t triangles_drawn = 0, triangles_hidden = 0, triangles_no_pixel = 0;
   };
-  // One planning thread's share of a batch (consecutive hemicubes) and its scratch; its slots,
-  // indices and draws are numbered from 0 and renumbered when the shares are joined.
+  // One planning thread's share of a batch (consecutive hemicubes) and its scratch; its slots
+  // and stream are numbered from 0 and renumbered when the shares are joined.
   struct PlanPart {
+    struct Draw {
+      DrawCommand command;
+      bool streamed;  // first_index in the share's stream (else in the static indices)
+    };
     LodSelection selection;
     std::unique_ptr<HiddenGeometry> hidden;  // per hemicube memo over lod_.cull
     std::vector<Slot> slots;
     std::vector<uint32_t> indices;
-    std::array<std::vector<DrawCommand>, kViewports> by_viewport;
+    size_t stream_limit = 0;  // indices; past it, faces draw static ranges
+    std::array<std::vector<Draw>, kViewports> by_viewport;
     PlanCounts counts;
   };
   // The selection (no GL): what the hemicubes at points[which[base .. base + count)] draw,
@@ -199,6 +209,8 @@ class GlGatherer final : public Gatherer {
   // Hemicubes [begin, end) of that batch into `part`.
   void PlanShare(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                  size_t base, int begin, int end, PlanPart* part);
+  // The static indices and `stream` after them in elements_ (grown as needed), bound to vao_.
+  void UploadStream(const std::vector<uint32_t>& stream);
   // Draws a planned batch into the layers of the capture or the shade framebuffer (cleared
   // first), one multi-draw per viewport.
   void DrawBatch(const BatchPlan& plan, bool capture);
@@ -254,9 +266,13 @@ class GlGatherer final : public Gatherer {
   double weight_sum_ = 1.0;  // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   gl::VertexArray vao_;
-  gl::Buffer vbo_, material_ssbo_, result_ssbo_, slot_buffer_, indirect_, stream_;
-  size_t slot_capacity_ = 0, command_capacity_ = 0, stream_capacity_ = 0;
-  std::vector<uint32_t> index_;  // the corners' vertices, in GatherLod's triangle numbering
+  gl::Buffer vbo_, material_ssbo_, result_ssbo_, slot_buffer_, indirect_;
+  size_t slot_capacity_ = 0, command_capacity_ = 0;
+  // The corners' vertices in GatherLod's triangle numbering, then the emitters' (the static
+  // indices), and the element buffer: the static indices, then room for a batch's stream.
+  std::vector<uint32_t> index_;
+  gl::Buffer elements_;
+  size_t stream_capacity_ = 0;  // indices
   gl::Texture albedo_tex_, h_tex_, weight_tex_, depth_tex_;
   gl::Texture color_tex_, emit_tex_;                // shade targets
   gl::Texture uv_tex_, code_tex_, albedo_out_tex_;  // capture targets
