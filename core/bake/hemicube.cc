@@ -72,13 +72,14 @@ FacePixelTest::FacePixelTest(const glm::mat4& m, const vec3& eye, int width, int
       o_(s_ - 0.5f),
       width_(width),
       height_(height),
-      w_min_(near * (1.0f + 1e-3f)) {
-  // clip = m * (p - eye, 1): row r is (m[0][r], m[1][r], m[2][r]) . p + m[3][r] - (...) . eye.
+      w_min_(near * (1.0f + 1e-3f)),
+      eye_(eye) {
+  // clip = m * (p - eye, 1), as the vertex shader computes it (the difference first: exact for
+  // points near the eye, wherever the scene lies).
   const int rows[3] = {0, 1, 3};
   for (int k = 0; k < 3; ++k) {
     const int r = rows[k];
-    const vec3 a(m[0][r], m[1][r], m[2][r]);
-    row_[k] = vec4(a, m[3][r] - glm::dot(a, eye));
+    row_[k] = vec4(m[0][r], m[1][r], m[2][r], m[3][r]);
   }
 }
 
@@ -105,10 +106,6 @@ bool NearTriangle(const vec2& p, const vec2* v, float margin) {
          SegmentDistance2(p, v[2], v[0]) <= m2;
 }
 
-}  // namespace
-
-namespace {
-
 // The integers in [a, b] within [0, last]: first and last (first > last: none). Inputs
 // beyond 2^30 in magnitude (a corner almost in the eye plane) are clamped first.
 inline void Centres(float a, float b, int last, int* first, int* end) {
@@ -127,7 +124,7 @@ bool FacePixelTest::MayCover(const vec3* corners) const {
   // Clip x, y, w of the corners; a corner at or behind the near plane: the clipper decides.
   float x[3], y[3], w[3];
   for (int k = 0; k < 3; ++k) {
-    const vec3& p = corners[k];
+    const vec3 p = corners[k] - eye_;
     w[k] = row_[2].x * p.x + row_[2].y * p.y + row_[2].z * p.z + row_[2].w;
     x[k] = row_[0].x * p.x + row_[0].y * p.y + row_[0].z * p.z + row_[0].w;
     y[k] = row_[1].x * p.x + row_[1].y * p.y + row_[1].z * p.z + row_[1].w;

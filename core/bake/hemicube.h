@@ -53,10 +53,11 @@ class FacePixelTest {
   bool MayCover(const vec3* corners) const;  // the triangle's three corners
 
  private:
-  vec4 row_[3];             // x, y, w rows of m, with the eye folded into the constant term
+  vec4 row_[3];             // x, y, w rows of m
   vec2 s_{0.0f}, o_{0.0f};  // NDC to pixel centre coordinates: p = ndc * s + o (o = s - 0.5)
   int width_ = 0, height_ = 0;
   float w_min_ = 0;  // a corner's w at or under this: kept (near plane)
+  vec3 eye_{0.0f};
 };
 
 // The weight map of an N x N hemicube laid out as 3N x N (front face at x in [0, N), the four

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <random>
+#include <utility>
 
 #include "core/scene/scene_loader.h"
 
@@ -120,13 +121,16 @@ bool RayMeetsTriangle(const dvec3& eye, const dvec3& d, const dvec3& a, const dv
 TEST(Hemicube, PixelTestKeepsEveryTriangleThatCoversAPixelCentre) {
   // Reference: the rays through the face's pixel centres (from its basis, not its matrix)
   // against each triangle in double. Random small triangles (a hundredth of a pixel to a few
-  // pixels) around the eye at three scales, on every face of a tilted hemicube.
+  // pixels) around the eye at three scales, and a metre-sized neighbourhood 37 km from the
+  // origin, on every face of a tilted hemicube.
   std::mt19937 rng(7);
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   const int n = 32;
-  for (float scale : {1e-3f, 1.0f, 1e4f}) {
+  const std::pair<float, vec3> cases[] = {
+      {1e-3f, vec3(0.0f)}, {1.0f, vec3(0.0f)}, {1e4f, vec3(0.0f)}, {1.0f, vec3(3e4f, -2e4f, 1e4f)}};
+  for (const auto& [scale, origin] : cases) {
     const vec3 normal = glm::normalize(vec3(0.3f, 1.0f, -0.2f));
-    const vec3 eye = scale * vec3(0.1f, 0.2f, 0.3f);
+    const vec3 eye = origin + scale * vec3(0.1f, 0.2f, 0.3f);
     const float near = 1e-6f * scale;
     const auto faces = HemicubeFaces(normal);
     int64_t covering = 0, empty = 0, empty_dropped = 0;
@@ -141,7 +145,7 @@ TEST(Hemicube, PixelTestKeepsEveryTriangleThatCoversAPixelCentre) {
         const vec3 centre = eye + dist * (a * face.right + b * face.up + face.forward);
         const float size = dist * (2.0f / n) * std::pow(10.0f, -2.0f + 1.25f * (u(rng) + 1.0f));
         vec3 v[3];
-        for (vec3& c : v) c = centre + size * vec3(u(rng), u(rng), u(rng));
+        for (vec3& c : v) c = centre + size * vec3(u(rng), u(rng), u(rng));  // rounded to float
         bool covers = false;
         for (int j = 0; j < height && !covers; ++j)
           for (int i = 0; i < n && !covers; ++i) {
@@ -153,20 +157,22 @@ TEST(Hemicube, PixelTestKeepsEveryTriangleThatCoversAPixelCentre) {
         const bool kept = test.MayCover(v);
         if (covers) {
           ++covering;
-          EXPECT_TRUE(kept) << "scale " << scale << " face " << f << " triangle " << t;
+          EXPECT_TRUE(kept) << "scale " << scale << " origin " << origin.x << " face " << f
+                            << " triangle " << t;
         } else {
           ++empty;
           empty_dropped += kept ? 0 : 1;
         }
       }
     }
-    std::printf("scale %g: %lld triangles cover a centre, %lld of %lld others dropped\n", scale,
-                static_cast<long long>(covering), static_cast<long long>(empty_dropped),
-                static_cast<long long>(empty));
+    std::printf("scale %g, origin %g: %lld triangles cover a centre, %lld of %lld others dropped\n",
+                scale, origin.x, static_cast<long long>(covering),
+                static_cast<long long>(empty_dropped), static_cast<long long>(empty));
     EXPECT_GT(covering, 200);
     // Most triangles that cover no centre are dropped (the rest lie within the margin of one,
     // or reach the near plane).
-    EXPECT_GT(empty_dropped, 0.97 * static_cast<double>(empty)) << "scale " << scale;
+    EXPECT_GT(empty_dropped, 0.97 * static_cast<double>(empty))
+        << "scale " << scale << " origin " << origin.x;
   }
 }
 
