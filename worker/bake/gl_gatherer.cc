@@ -138,7 +138,7 @@ void GlGatherer::PlanBatch(const std::vector<GatherPoint>& points, const std::ve
   const int shares = std::max(1, std::min(static_cast<int>(parts_.size()), count / 8));
   const size_t stream_limit =
       static_cast<size_t>(opt_.index_stream_bytes > 0 ? opt_.index_stream_bytes
-                                                      : int64_t{64} << 20) /
+                                                      : int64_t{32} << 20) /
       sizeof(uint32_t) / static_cast<size_t>(shares);
   std::vector<std::future<void>> helpers;
   for (int s = 0; s < shares; ++s) {

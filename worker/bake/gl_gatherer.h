@@ -92,7 +92,8 @@ struct GlGathererOptions {
   int planning_threads = 0;
   // The largest index stream a batch's draws read (bytes): what passed the pixel test. A face
   // planned past it draws its selection as ranges of the static index buffer instead (the
-  // same pixels, more triangles submitted). 0: 64 MiB.
+  // same pixels, more triangles submitted). Held up to four times (the shares, the plan being
+  // drawn and the next, the GL buffer). 0: 32 MiB.
   int64_t index_stream_bytes = 0;
   // The options a bake's resolved settings ask for (hemicube_resolution, batch_size,
   // transport_memory_mb, lod_pixels); the rest at their defaults. Every bake front end builds its
