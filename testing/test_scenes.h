@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -52,6 +53,23 @@ inline void AddQuadFacing(Scene* s, vec3 a, vec3 b, vec3 c, vec3 d, vec3 toward,
   }
 }
 
+// Where the line o + t d meets triangle a b c (either facing, edges included), in double: its t,
+// or NaN where it misses it or the triangle is degenerate.
+inline double RayTriangleT(const dvec3& o, const dvec3& d, const dvec3& a, const dvec3& b,
+                           const dvec3& c) {
+  constexpr double kMiss = std::numeric_limits<double>::quiet_NaN();
+  const dvec3 e1 = b - a, e2 = c - a, pv = glm::cross(d, e2);
+  const double det = glm::dot(e1, pv);
+  if (std::fabs(det) < 1e-300) return kMiss;
+  const dvec3 tv = o - a;
+  const double u = glm::dot(tv, pv) / det;
+  if (u < 0 || u > 1) return kMiss;
+  const dvec3 q = glm::cross(tv, e1);
+  const double v = glm::dot(d, q) / det;
+  if (v < 0 || u + v > 1) return kMiss;
+  return glm::dot(e2, q) / det;
+}
+
 // The closest triangle (either facing) along o + t d with t > min_t, by brute force in double
 // (an oracle independent of the octree and the gather): its index, or -1; *t_hit its t.
 inline int BruteForceHit(const Scene& s, const dvec3& o, const dvec3& d, double min_t,
@@ -59,18 +77,9 @@ inline int BruteForceHit(const Scene& s, const dvec3& o, const dvec3& d, double 
   double best = 1e300;
   int hit = -1;
   for (size_t t = 0; t < s.TriangleCount(); ++t) {
-    const dvec3 a(s.positions[3 * t]), b(s.positions[3 * t + 1]), c(s.positions[3 * t + 2]);
-    const dvec3 e1 = b - a, e2 = c - a, pv = glm::cross(d, e2);
-    const double det = glm::dot(e1, pv);
-    if (std::fabs(det) < 1e-300) continue;
-    const dvec3 tv = o - a;
-    const double u = glm::dot(tv, pv) / det;
-    if (u < 0 || u > 1) continue;
-    const dvec3 q = glm::cross(tv, e1);
-    const double v = glm::dot(d, q) / det;
-    if (v < 0 || u + v > 1) continue;
-    const double dist = glm::dot(e2, q) / det;
-    if (dist > min_t && dist < best) {
+    const double dist = RayTriangleT(o, d, dvec3(s.positions[3 * t]), dvec3(s.positions[3 * t + 1]),
+                                     dvec3(s.positions[3 * t + 2]));
+    if (dist > min_t && dist < best) {  // false for NaN
       best = dist;
       hit = static_cast<int>(t);
     }

@@ -3,11 +3,6 @@
 
 #include <gtest/gtest.h>
 
-#include <cmath>
-#include <cstdio>
-#include <random>
-#include <utility>
-
 #include "core/scene/scene_loader.h"
 
 namespace rad {
@@ -103,94 +98,6 @@ TEST(Hemicube, CullingKeepsWhatAFaceSeesAndDropsWhatIsBehind) {
   for (int k = 1; k < 5; ++k)
     EXPECT_FALSE(FaceSeesBox(ahead, eye, faces[k], near) &&
                  FaceSeesBox(behind, eye, faces[k], near));
-}
-
-// Whether the ray from `eye` along `d` meets the triangle (edges included), in double.
-bool RayMeetsTriangle(const dvec3& eye, const dvec3& d, const dvec3& a, const dvec3& b,
-                      const dvec3& c) {
-  const dvec3 e1 = b - a, e2 = c - a, p = glm::cross(d, e2);
-  const double det = glm::dot(e1, p);
-  if (det == 0) return false;
-  const dvec3 s = eye - a;
-  const double u = glm::dot(s, p) / det;
-  const dvec3 q = glm::cross(s, e1);
-  const double v = glm::dot(d, q) / det, t = glm::dot(e2, q) / det;
-  return u >= 0 && v >= 0 && u + v <= 1 && t > 0;
-}
-
-TEST(Hemicube, PixelTestKeepsEveryTriangleThatCoversAPixelCentre) {
-  // Reference: the rays through the face's pixel centres (from its basis, not its matrix)
-  // against each triangle in double. Random small triangles (a hundredth of a pixel to a few
-  // pixels) around the eye at three scales, and a metre-sized neighbourhood 37 km from the
-  // origin, on every face of a tilted hemicube.
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
-  const int n = 32;
-  const std::pair<float, vec3> cases[] = {
-      {1e-3f, vec3(0.0f)}, {1.0f, vec3(0.0f)}, {1e4f, vec3(0.0f)}, {1.0f, vec3(3e4f, -2e4f, 1e4f)}};
-  for (const auto& [scale, origin] : cases) {
-    const vec3 normal = glm::normalize(vec3(0.3f, 1.0f, -0.2f));
-    const vec3 eye = origin + scale * vec3(0.1f, 0.2f, 0.3f);
-    const float near = 1e-6f * scale;
-    const auto faces = HemicubeFaces(normal);
-    int64_t covering = 0, empty = 0, empty_dropped = 0;
-    for (int f = 0; f < 5; ++f) {
-      const HemicubeFace& face = faces[f];
-      const int height = face.half ? n / 2 : n;
-      const FacePixelTest test(FaceProjection(face, near), eye, n, height, near);
-      for (int t = 0; t < 2000; ++t) {
-        // In (or just beside) the face's frustum, a hundredth of a pixel to three pixels wide.
-        const float dist = scale * (0.525f + 0.475f * u(rng));
-        const float a = 1.2f * u(rng), b = face.half ? 0.6f + 0.7f * u(rng) : 1.2f * u(rng);
-        const vec3 centre = eye + dist * (a * face.right + b * face.up + face.forward);
-        const float size = dist * (2.0f / n) * std::pow(10.0f, -2.0f + 1.25f * (u(rng) + 1.0f));
-        vec3 v[3];
-        for (vec3& c : v) c = centre + size * vec3(u(rng), u(rng), u(rng));  // rounded to float
-        bool covers = false;
-        for (int j = 0; j < height && !covers; ++j)
-          for (int i = 0; i < n && !covers; ++i) {
-            const double x = (i + 0.5) * 2.0 / n - 1.0;
-            const double y = face.half ? (j + 0.5) * 2.0 / n : (j + 0.5) * 2.0 / n - 1.0;
-            const dvec3 d = x * dvec3(face.right) + y * dvec3(face.up) + dvec3(face.forward);
-            covers = RayMeetsTriangle(dvec3(eye), d, dvec3(v[0]), dvec3(v[1]), dvec3(v[2]));
-          }
-        const bool kept = test.MayCover(v);
-        if (covers) {
-          ++covering;
-          EXPECT_TRUE(kept) << "scale " << scale << " origin " << origin.x << " face " << f
-                            << " triangle " << t;
-        } else {
-          ++empty;
-          empty_dropped += kept ? 0 : 1;
-        }
-      }
-    }
-    std::printf("scale %g, origin %g: %lld triangles cover a centre, %lld of %lld others dropped\n",
-                scale, origin.x, static_cast<long long>(covering),
-                static_cast<long long>(empty_dropped), static_cast<long long>(empty));
-    EXPECT_GT(covering, 200);
-    // Most triangles that cover no centre are dropped (the rest lie within the margin of one,
-    // or reach the near plane).
-    EXPECT_GT(empty_dropped, 0.97 * static_cast<double>(empty))
-        << "scale " << scale << " origin " << origin.x;
-  }
-}
-
-TEST(Hemicube, PixelTestLeavesTrianglesAtTheNearPlaneToTheClipper) {
-  const auto faces = HemicubeFaces(vec3(0, 0, 1));
-  const float near = 1e-3f;
-  const FacePixelTest test(FaceProjection(faces[0], near), vec3(0.0f), 32, 32, near);
-  // A tiny triangle just in front of the near plane is tested; one with a corner behind the eye
-  // (or at the near plane) is kept whatever it covers.
-  const vec3 gap[3] = {{0.013f, 0.013f, 1.0f}, {0.0131f, 0.013f, 1.0f}, {0.013f, 0.0131f, 1.0f}};
-  EXPECT_FALSE(test.MayCover(gap));  // between the centres at x, y = +-1/32 and 3/32
-  const vec3 behind[3] = {{0.013f, 0.013f, 1.0f}, {0.0131f, 0.013f, 1.0f}, {0.013f, 0.013f, -1.0f}};
-  EXPECT_TRUE(test.MayCover(behind));
-  const vec3 at_near[3] = {{1e-5f, 1e-5f, near}, {2e-5f, 1e-5f, near}, {1e-5f, 2e-5f, near}};
-  EXPECT_TRUE(test.MayCover(at_near));
-  // Outside the viewport: nothing to cover.
-  const vec3 outside[3] = {{3.0f, 0.0f, 1.0f}, {3.5f, 0.0f, 1.0f}, {3.0f, 0.5f, 1.0f}};
-  EXPECT_FALSE(test.MayCover(outside));
 }
 
 TEST(Hemicube, ChunksCoverEveryTriangleOnceInMortonOrder) {

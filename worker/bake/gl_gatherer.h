@@ -216,7 +216,7 @@ class GlGatherer final : public Gatherer {
   // first), one multi-draw per viewport.
   void DrawBatch(const BatchPlan& plan, bool capture);
   // draw(base, count, plan) on this (the GL) thread for each batch of points[which[...]], in
-  // order, while another thread plans the next batch.
+  // order, while other threads plan the next batch (PlanBatch).
   void ForEachBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                     const std::function<void(size_t base, int count, const BatchPlan&)>& draw);
   // Shade mode: reduces the drawn batch; results: 12 doubles per hemicube (reduce shader).
