@@ -47,7 +47,7 @@ void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& poi
   if (map) faces = HemicubeFaces(point.normal);
   for (size_t p = 0; p < per; ++p) {
     const uint32_t c = code[p];
-    const double w = weights_[p] / weight_sum_;
+    const double w = unit_weights_[p];
     if (c == 0) {  // no geometry: the sky
       builder->AddSky(
           map ? w * dvec3(env_.Basis(glm::normalize(HemicubePixelDirection(faces, n, p))))
@@ -72,7 +72,7 @@ void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& poi
     // The emitters alone: the unoccluded emitter weight of the direct term's visibility.
     for (size_t p = 0; p < per; ++p)
       if (const uint32_t c = code[per + p]; c != 0)
-        builder->AddEmitterPixel(static_cast<int>((c - 1) / 256), weights_[p] / weight_sum_, true);
+        builder->AddEmitterPixel(static_cast<int>((c - 1) / 256), unit_weights_[p], true);
   }
   if (stats_.analytic_direct) {
     thread_local std::vector<double> ff;

@@ -290,7 +290,9 @@ class GlGatherer final : public Gatherer {
   CaptureBuffers capture_buffers_[2];
   std::vector<TransportRow> capture_rows_;  // CompleteCapture's rows, capacity reused
   std::vector<float> weights_;              // the weight map (3N x N), float
+  std::vector<double> unit_weights_;        // weights_[p] / weight_sum_ (capture rows)
   bool textured_ = false;                   // some material has an albedo texture
+  bool masked_ = false;  // some material is alpha-masked or double-sided (shaders may discard)
   // Per material, what rows depend on (TransportKey): emits, Kd is black, is textured.
   std::vector<uint8_t> mat_emissive_, mat_black_, mat_textured_;
   GlGathererStats stats_;

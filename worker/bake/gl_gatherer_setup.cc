@@ -291,6 +291,7 @@ void GlGatherer::UploadMaterials(const Scene& scene) {
     mats.emplace_back(
         m.Masked() && m.alpha_texture >= 0 ? static_cast<float>(m.alpha_texture) : -1.0f, cutoff,
         m.double_sided ? 1.0f : 0.0f, 0.0f);
+    masked_ |= m.Masked() || m.double_sided;
   }
   material_ssbo_ = gl::CreateBuffer();
   glNamedBufferStorage(material_ssbo_.get(), static_cast<GLsizeiptr>(mats.size() * sizeof(vec4)),
@@ -324,6 +325,8 @@ void GlGatherer::UploadWeights() {
   const HemicubeWeights w = MakeHemicubeWeights(opt_.hemicube_resolution);
   weight_sum_ = w.float_sum;
   weights_ = w.weights;
+  unit_weights_.resize(weights_.size());
+  for (size_t p = 0; p < weights_.size(); ++p) unit_weights_[p] = weights_[p] / weight_sum_;
   weight_tex_ = gl::CreateTexture(GL_TEXTURE_2D);
   glTextureStorage2D(weight_tex_.get(), 1, GL_R32F, w.width, w.height);
   glTextureSubImage2D(weight_tex_.get(), 0, 0, 0, w.width, w.height, GL_RED, GL_FLOAT,
@@ -331,13 +334,15 @@ void GlGatherer::UploadWeights() {
 }
 
 // Layered render targets, one layer per hemicube of the batch (3N x 2N: the scene in the
-// lower half, the emitters alone in the upper half), for the mode in use: capture (transport)
-// or shade; and the shade mode's result buffer.
+// lower half, the emitters alone in the upper half; a capture without the emitters' half is
+// 3N x N, clearing half as much), for the mode in use: capture (transport) or shade; and the
+// shade mode's result buffer.
 void GlGatherer::CreateTargets() {
   const int n = opt_.hemicube_resolution, w = 3 * n, layers = opt_.batch_size;
+  const int height = transport_ && !emitter_half_ ? n : 2 * n;
   auto layered = [&](GLenum format) {
     gl::Texture t = gl::CreateTexture(GL_TEXTURE_2D_ARRAY);
-    glTextureStorage3D(t.get(), 1, format, w, 2 * n, layers);
+    glTextureStorage3D(t.get(), 1, format, w, height, layers);
     return t;
   };
   depth_tex_ = layered(GL_DEPTH_COMPONENT32F);
@@ -371,17 +376,20 @@ void GlGatherer::CreateTargets() {
 
 // The programs of the mode in use: capture (transport), or shade and its reduction.
 absl::Status GlGatherer::CompilePrograms() {
+  // The fragment shaders' version line and what they leave out (gl_shaders.h, kFragmentPrelude).
+  const std::string header = absl::StrCat("#version 450 core\n#define RAD_MASKS ", masked_ ? 1 : 0,
+                                          "\n#define RAD_TEXTURED ", textured_ ? 1 : 0, "\n");
   if (transport_) {
-    auto capture = Link({{GL_VERTEX_SHADER, {kVertexShader}},
-                         {GL_FRAGMENT_SHADER, {kFragmentPrelude, kCaptureFragmentShader}}});
+    auto capture =
+        Link({{GL_VERTEX_SHADER, {kVertexShader}},
+              {GL_FRAGMENT_SHADER, {header.c_str(), kFragmentPrelude, kCaptureFragmentShader}}});
     if (!capture.ok()) return capture.status();
     capture_prog_ = *std::move(capture);
-    glProgramUniform1i(capture_prog_.get(), glGetUniformLocation(capture_prog_.get(), "u_textured"),
-                       textured_ ? 1 : 0);
     return absl::OkStatus();
   }
-  auto shade = Link({{GL_VERTEX_SHADER, {kVertexShader}},
-                     {GL_FRAGMENT_SHADER, {kFragmentPrelude, kShadeFragmentShader}}});
+  auto shade =
+      Link({{GL_VERTEX_SHADER, {kVertexShader}},
+            {GL_FRAGMENT_SHADER, {header.c_str(), kFragmentPrelude, kShadeFragmentShader}}});
   if (!shade.ok()) return shade.status();
   shade_prog_ = *std::move(shade);
   auto reduce = Link({{GL_COMPUTE_SHADER, {kReduceShader}}});

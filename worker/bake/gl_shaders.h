@@ -44,8 +44,10 @@ void main() {
 }
 )";
 
-// What both fragment shaders see (compiled as the first of their two source strings).
-inline const char* kFragmentPrelude = R"(#version 450 core
+// What both fragment shaders see (compiled after FragmentHeader's version line and defines:
+// RAD_MASKS, some material is alpha-masked or double-sided; RAD_TEXTURED, some material has
+// an albedo texture).
+inline const char* kFragmentPrelude = R"(
 in vec4 v_uv;
 in vec3 v_bary;
 flat in vec4 v_tri_lm01;
@@ -72,13 +74,20 @@ vec2 LightmapUv() {
 // under the cutoff, which
 // has the material's alpha factor divided out: 2 when the factor makes every point a hole),
 // or the back of a double-sided triangle (its mirrored copy is the surface there).
+// Without masks nothing is discarded: the shader has no discard, so llvmpipe tests depth
+// before shading and skips reading the material (half of a capture's GL time on the Cornell
+// box: docs/baker.md "Where the capture's time goes").
 bool Discarded() {
+#if !RAD_MASKS
+  return false;
+#else
   vec4 a = materials[3 * v_ids.x + 2];
   if (a.z > 0.0 && !gl_FrontFacing) return true;
   if (a.y < 0.0) return false;
   // The base level: averaged (mipmapped) alpha under grazing views would close the holes.
   float alpha = a.x >= 0.0 ? textureLod(u_albedo, vec3(v_uv.xy, a.x), 0.0).a : 1.0;
   return alpha < a.y;
+#endif
 }
 )";
 
@@ -107,7 +116,6 @@ void main() {
 // (R32UI: 0 nothing, 0xffffffff a back face, else 1 + page + 256 * material; the emitter-only
 // half writes 1 + 256 * material), location 2 = the albedo it sees (textured scenes only).
 inline const char* kCaptureFragmentShader = R"(
-uniform bool u_textured;
 layout(location = 0) out vec2 o_uv;
 layout(location = 1) out uint o_code;
 layout(location = 2) out vec4 o_albedo;
@@ -124,7 +132,9 @@ void main() {
     return;
   }
   o_code = 1u + uint(v_ids.y) + 256u * uint(v_ids.x);
-  if (u_textured) o_albedo = vec4(Albedo(), 0.0);
+#if RAD_TEXTURED
+  o_albedo = vec4(Albedo(), 0.0);
+#endif
 }
 )";
 
