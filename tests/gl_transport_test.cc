@@ -82,7 +82,9 @@ TEST(Transport, AgreesWithShadingEveryPassAndRendersOnlyInPassOne) {
   const double diff = MaxRelativeDifference(shaded.result, rows.result);
   std::printf("transport vs shading: max relative difference %.3g over %zu texels, %d passes\n",
               diff, rows.result.h.size(), static_cast<int>(rows.result.passes.size()));
-  EXPECT_LT(diff, 2e-5);  // float rounding (sums in another order), not a different estimate
+  // The row's weights kept to 17 significant bits (7.6e-6 relative at most, core/bake/transport.h)
+  // and float rounding (sums in another order), not a different estimate: 2.1e-6 measured.
+  EXPECT_LT(diff, 2e-5);
   ASSERT_EQ(rows.result.passes.size(), 4u);
   EXPECT_EQ(rows.result.passes[0].rendered, rows.result.passes[0].gathered);
   for (size_t p = 1; p < rows.result.passes.size(); ++p)

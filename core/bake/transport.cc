@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
 #include <type_traits>
 
 #include "core/util/build_info.h"
@@ -11,10 +12,19 @@
 namespace rad {
 
 TransportRowBuilder::TransportRowBuilder(int w, int h, int pages)
-    : width_(w), height_(h), pages_(pages), slot_(static_cast<size_t>(w) * h * pages, -1) {}
+    : width_(w),
+      height_(h),
+      pages_(pages),
+      slot_(static_cast<size_t>(w) * h * pages, -1),
+      touched_((slot_.size() + 63) / 64, 0),
+      touched_words_((touched_.size() + 63) / 64, 0) {}
 
 void TransportRowBuilder::Clear() {
-  for (const Key& k : keys_) slot_[k.texel] = -1;
+  for (const Key& k : keys_) {
+    slot_[k.texel] = -1;
+    touched_[k.texel >> 6] = 0;
+    touched_words_[k.texel >> 12] = 0;
+  }
   keys_.clear();
   acc_.clear();
   rgb_acc_.clear();
@@ -58,6 +68,8 @@ TransportRowBuilder::Key& TransportRowBuilder::Touch(uint32_t texel, int group) 
   }
   keys_.push_back({texel, group, slot_[texel], acc});
   slot_[texel] = static_cast<int32_t>(keys_.size() - 1);
+  touched_[texel >> 6] |= uint64_t{1} << (texel & 63);
+  touched_words_[texel >> 12] |= uint64_t{1} << ((texel >> 6) & 63);
   return keys_.back();
 }
 
@@ -80,7 +92,7 @@ void TransportRowBuilder::Bilinear(int page, vec2 uv, F add) const {
 
 void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group) {
   RAD_CHECK_GE(group, 0);
-  Bilinear(page, uv, [&](uint32_t t, double b) { acc_[Touch(t, group).acc] += w * b; });
+  Bilinear(page, uv, [&](uint32_t t, double b) { Acc(t, group) += w * b; });
 }
 
 void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
@@ -88,42 +100,66 @@ void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
 }
 
 TransportRowView TransportRowBuilder::Finish() {
-  // Segments by material (rgb = -1 first), entries of a material in first-touched order.
+  // Segments by material (rgb = -1 first); a scalar segment's entries packed in texel order.
   int max_group = -1;
   for (const Key& k : keys_) max_group = std::max(max_group, k.group);
-  std::vector<uint32_t> count(max_group + 2, 0);
-  for (const Key& k : keys_) ++count[k.group + 1];
+  std::vector<int32_t> segment(max_group + 2, -1);  // per group + 1: its scalar segment
+  for (const Key& k : keys_) segment[k.group + 1] = 0;
   segments_.clear();
-  entries_.clear();
+  if (segment[0] == 0) segments_.push_back({TransportSegment::kRgb, 0});
+  int32_t scalar_segments = 0;
+  for (size_t g = 1; g < segment.size(); ++g)
+    if (segment[g] == 0) {
+      segment[g] = scalar_segments++;
+      segments_.push_back({static_cast<uint32_t>(g - 1), 0});
+    }
+  const size_t first_scalar = segments_.size() - scalar_segments;
+  if (group_words_.size() < static_cast<size_t>(scalar_segments))
+    group_words_.resize(scalar_segments);
+  std::vector<uint32_t> last(scalar_segments, 0);  // per scalar segment: its last texel
+  for (int32_t g = 0; g < scalar_segments; ++g) group_words_[g].clear();
   rgb_entries_.clear();
-  std::vector<uint32_t> start(count.size(), 0);
-  uint32_t scalar_total = 0;
-  for (size_t g = 0; g < count.size(); ++g) {
-    if (count[g] == 0) continue;
-    TransportSegment s;
-    s.count = count[g];
-    s.material = g == 0 ? TransportSegment::kRgb : static_cast<uint32_t>(g - 1);
-    if (!s.rgb()) {
-      start[g] = scalar_total;
-      scalar_total += count[g];
+  // The touched texels in increasing order, each with its keys (one per group).
+  for (size_t i = 0; i < touched_words_.size(); ++i) {
+    for (uint64_t words = touched_words_[i]; words != 0; words &= words - 1) {
+      const size_t word = i * 64 + static_cast<size_t>(__builtin_ctzll(words));
+      for (uint64_t bits = touched_[word]; bits != 0; bits &= bits - 1) {
+        const auto texel = static_cast<uint32_t>(word * 64 + __builtin_ctzll(bits));
+        for (int32_t k = slot_[texel]; k >= 0; k = keys_[k].next) {
+          const Key& key = keys_[k];
+          if (key.group < 0) {
+            TransportRgbEntry& e = rgb_entries_.emplace_back();
+            e.texel = texel;
+            for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(rgb_acc_[key.acc][c]);
+            ++segments_[0].count;
+            continue;
+          }
+          const auto w = static_cast<float>(acc_[key.acc]);
+          if (!(w > 0.0f)) continue;  // a tap that weighs nothing (w >= 0 always)
+          RAD_CHECK_LE(w, std::numeric_limits<float>::max());
+          const int32_t s = segment[key.group + 1];
+          std::vector<uint32_t>& out = group_words_[s];
+          const uint32_t step = texel - last[s];
+          const uint32_t weight = transport_words::Weight24(w);
+          if (step >= 1 && step <= 255) {
+            out.push_back(step << 24 | weight);
+          } else {
+            out.push_back(weight);
+            out.push_back(texel);
+          }
+          last[s] = texel;
+          ++segments_[first_scalar + s].count;
+        }
+      }
     }
-    segments_.push_back(s);
   }
-  entries_.resize(scalar_total);
-  rgb_entries_.resize(count[0]);
-  uint32_t rgb_next = 0;
-  for (size_t i = 0; i < keys_.size(); ++i) {
-    const Key& k = keys_[i];
-    if (k.group < 0) {
-      TransportRgbEntry& e = rgb_entries_[rgb_next++];
-      e.texel = k.texel;
-      for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(rgb_acc_[k.acc][c]);
-    } else {
-      TransportEntry& e = entries_[start[k.group + 1]++];
-      e.texel = k.texel;
-      e.weight = static_cast<float>(acc_[k.acc]);
-    }
-  }
+  words_.clear();
+  for (int32_t g = 0; g < scalar_segments; ++g)
+    words_.insert(words_.end(), group_words_[g].begin(), group_words_[g].end());
+  // Segments whose every entry weighed nothing.
+  segments_.erase(std::remove_if(segments_.begin(), segments_.end(),
+                                 [](const TransportSegment& x) { return x.count == 0; }),
+                  segments_.end());
   // Emitters by material.
   std::sort(emitter_sums_.begin(), emitter_sums_.end(),
             [](const EmitterSums& a, const EmitterSums& b) { return a.material < b.material; });
@@ -137,7 +173,8 @@ TransportRowView TransportRowBuilder::Finish() {
   TransportRowView v;
   v.segments = segments_.data();
   v.segment_count = static_cast<uint32_t>(segments_.size());
-  v.entries = entries_.data();
+  v.words = words_.data();
+  v.word_count = static_cast<uint32_t>(words_.size());
   v.rgb_entries = rgb_entries_.data();
   v.emitters = emitters_.data();
   v.emitter_count = static_cast<uint32_t>(emitters_.size());
@@ -177,7 +214,7 @@ void TransportRow::Assign(const TransportRowView& v) {
   segments.assign(v.segments, v.segments + v.segment_count);
   size_t scalar = 0, rgb = 0;
   CountEntries(v, &scalar, &rgb);
-  entries.assign(v.entries, v.entries + scalar);
+  words.assign(v.words, v.words + v.word_count);
   rgb_entries.assign(v.rgb_entries, v.rgb_entries + rgb);
   emitters.assign(v.emitters, v.emitters + v.emitter_count);
   backface = v.backface;
@@ -185,9 +222,15 @@ void TransportRow::Assign(const TransportRowView& v) {
 }
 
 TransportRowView TransportRow::view() const {
-  return {
-      segments.data(), static_cast<uint32_t>(segments.size()), entries.data(), rgb_entries.data(),
-      emitters.data(), static_cast<uint32_t>(emitters.size()), backface,       sky};
+  return {segments.data(),
+          static_cast<uint32_t>(segments.size()),
+          words.data(),
+          static_cast<uint32_t>(words.size()),
+          rgb_entries.data(),
+          emitters.data(),
+          static_cast<uint32_t>(emitters.size()),
+          backface,
+          sky};
 }
 
 vec3 TransportDirect(const TransportRowView& row, const TransportMaterials& m) {
@@ -211,7 +254,7 @@ GatherValue ApplyTransport(const TransportRowView& row, const Lightmap& lm,
                            const TransportMaterials& m) {
   // Double accumulation in the row's fixed order: the same bits wherever it runs.
   double h[3] = {0, 0, 0};
-  const TransportEntry* e = row.entries;
+  const uint32_t* w = row.words;
   const TransportRgbEntry* r = row.rgb_entries;
   for (uint32_t s = 0; s < row.segment_count; ++s) {
     const TransportSegment& seg = row.segments[s];
@@ -223,12 +266,16 @@ GatherValue ApplyTransport(const TransportRowView& row, const Lightmap& lm,
       continue;
     }
     double acc[3] = {0, 0, 0};
-    for (uint32_t k = 0; k < seg.count; ++k, ++e) {
-      const vec3& t = lm.texels[e->texel];
-      const double w = e->weight;
-      acc[0] += w * t.r;
-      acc[1] += w * t.g;
-      acc[2] += w * t.b;
+    uint32_t texel = 0;
+    for (uint32_t k = 0; k < seg.count; ++k) {
+      const uint32_t word = *w++;
+      const uint32_t step = word >> 24;
+      texel = step != 0 ? texel + step : *w++;
+      const vec3& t = lm.texels[texel];
+      const double weight = transport_words::Weight(word);
+      acc[0] += weight * t.r;
+      acc[1] += weight * t.g;
+      acc[2] += weight * t.b;
     }
     const vec3& kd = m.kd[seg.material];
     for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(kd[c]) * acc[c];
@@ -275,7 +322,7 @@ int64_t TransportStore::RowBytes(const TransportRowView& row) {
   size_t scalar = 0, rgb = 0;
   CountEntries(row, &scalar, &rgb);
   return static_cast<int64_t>(row.segment_count * sizeof(TransportSegment) +
-                              scalar * sizeof(TransportEntry) + rgb * sizeof(TransportRgbEntry) +
+                              row.word_count * sizeof(uint32_t) + rgb * sizeof(TransportRgbEntry) +
                               row.emitter_count * sizeof(TransportEmitter));
 }
 
@@ -296,7 +343,8 @@ bool TransportStore::Reserve(uint32_t id, const TransportRowView& row) {
   Row& r = rows_.emplace_back();
   r.segments = segments_.Reserve(row.segment_count);
   r.segment_count = row.segment_count;
-  r.entries = entries_.Reserve(scalar);
+  r.words = words_.Reserve(row.word_count);
+  r.word_count = row.word_count;
   r.rgb_entries = rgb_entries_.Reserve(rgb);
   r.emitters = emitters_.Reserve(row.emitter_count);
   r.emitter_count = row.emitter_count;
@@ -313,13 +361,14 @@ void TransportStore::Fill(uint32_t id, const TransportRowView& row) {
   const Row& r = rows_[index_[id]];
   RAD_CHECK_EQ(r.segment_count, row.segment_count);
   RAD_CHECK_EQ(r.emitter_count, row.emitter_count);
+  RAD_CHECK_EQ(r.word_count, row.word_count);
   size_t scalar = 0, rgb = 0;
   CountEntries(row, &scalar, &rgb);
   auto copy = [](auto* dst, const auto* src, size_t n) {
     if (n) std::memcpy(dst, src, n * sizeof(*src));
   };
   copy(r.segments, row.segments, row.segment_count);
-  copy(r.entries, row.entries, scalar);
+  copy(r.words, row.words, row.word_count);
   copy(r.rgb_entries, row.rgb_entries, rgb);
   copy(r.emitters, row.emitters, row.emitter_count);
 }

@@ -21,6 +21,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstring>
 #include <memory>
 #include <string>
 #include <vector>
@@ -35,10 +36,26 @@
 
 namespace rad {
 
-struct TransportEntry {  // 8 bytes
-  uint32_t texel = 0;    // lightmap texel: (page * height + y) * width + x
-  float weight = 0;
-};
+// A scalar segment's entries are packed in 32-bit words, in increasing texel order: per entry,
+// bits 31..24 its texel's distance from the previous entry's (1..255; the first entry's is
+// counted from texel 0) and bits 23..0 its weight, a positive float less its sign bit and its 7
+// lowest mantissa bits (rounded to nearest: 16 mantissa bits, a relative error of at most
+// 2^-17 = 7.6e-6). Distance 0 (an escape): the texel is the next word. Entries of weight 0
+// (bilinear taps that weigh nothing) are not kept.
+namespace transport_words {
+inline uint32_t Weight24(float w) {  // w > 0, finite
+  uint32_t bits;
+  std::memcpy(&bits, &w, sizeof bits);
+  return (bits + 0x40u) >> 7;
+}
+inline float Weight(uint32_t word) {
+  const uint32_t bits = (word & 0xffffffu) << 7;
+  float w;
+  std::memcpy(&w, &bits, sizeof w);
+  return w;
+}
+}  // namespace transport_words
+
 struct TransportRgbEntry {  // 16 bytes, for textured albedo
   uint32_t texel = 0;
   float weight[3] = {};
@@ -71,7 +88,8 @@ struct TransportMaterials {
 struct TransportRowView {
   const TransportSegment* segments = nullptr;
   uint32_t segment_count = 0;
-  const TransportEntry* entries = nullptr;         // the scalar segments' entries, in order
+  const uint32_t* words = nullptr;  // the scalar segments' entries, packed (transport_words)
+  uint32_t word_count = 0;
   const TransportRgbEntry* rgb_entries = nullptr;  // the rgb segments' entries, in order
   const TransportEmitter* emitters = nullptr;      // by material index
   uint32_t emitter_count = 0;
@@ -82,7 +100,7 @@ struct TransportRowView {
 // A row that owns its arrays (rows in flight between building and keeping).
 struct TransportRow {
   std::vector<TransportSegment> segments;
-  std::vector<TransportEntry> entries;
+  std::vector<uint32_t> words;
   std::vector<TransportRgbEntry> rgb_entries;
   std::vector<TransportEmitter> emitters;
   float backface = 0;
@@ -94,7 +112,8 @@ struct TransportRow {
 };
 
 // Accumulates one hemicube's samples (in double) into segments of entries, one entry per
-// (lightmap texel, material) touched, and its emitter and back-face sums. Weights are
+// (lightmap texel, material) touched (a bitmap of the texels touched puts them in texel order
+// without sorting), and its emitter and back-face sums. Weights are
 // normalised delta form factors (the hemicube's weights sum to 1). Reusable: Clear() between
 // hemicubes. Not thread-safe.
 class TransportRowBuilder {
@@ -116,11 +135,10 @@ class TransportRowBuilder {
   void AddEmitterPixel(int material, double w, bool unoccluded);
   // The exact unoccluded form factor of the material's emitting triangles.
   void AddFormFactor(int material, double f);
-  // The row, rounded to float: rgb segment first, then scalar segments by material, entries
-  // in first-touched order, emitters by material. Valid until the next call on the builder.
+  // The row: rgb segment first (float weights), then scalar segments by material (packed
+  // weights), entries in texel order, emitters by material. Valid until the next call on the
+  // builder.
   TransportRowView Finish();
-  size_t entry_count() const { return entries_.size(); }
-  size_t rgb_entry_count() const { return rgb_entries_.size(); }
 
  private:
   struct Key {
@@ -131,10 +149,18 @@ class TransportRowBuilder {
   };
   // The key of (texel, group), made on first touch.
   Key& Touch(uint32_t texel, int group);
+  // Its scalar sum: inline for the common case of a texel already touched by one group.
+  double& Acc(uint32_t texel, int group) {
+    const int32_t k = slot_[texel];
+    if (k >= 0 && keys_[k].group == group) return acc_[keys_[k].acc];
+    return acc_[Touch(texel, group).acc];
+  }
   template <typename F>
   void Bilinear(int page, vec2 uv, F add) const;
   int width_, height_, pages_;
   std::vector<int32_t> slot_;  // per lightmap texel: its first key, or -1
+  // Texels touched: a bit each, and a bit per 64 of those bits that are not all 0.
+  std::vector<uint64_t> touched_, touched_words_;
   std::vector<Key> keys_;
   std::vector<double> acc_;     // scalar keys' sums
   std::vector<dvec3> rgb_acc_;  // rgb keys' sums
@@ -149,7 +175,8 @@ class TransportRowBuilder {
   dvec3 sky_{0.0};
   std::vector<TransportEmitter> emitters_;
   std::vector<TransportSegment> segments_;
-  std::vector<TransportEntry> entries_;
+  std::vector<std::vector<uint32_t>> group_words_;  // per scalar segment of the row
+  std::vector<uint32_t> words_;
   std::vector<TransportRgbEntry> rgb_entries_;
 };
 
@@ -198,14 +225,14 @@ class TransportStore {
  private:
   struct Row {
     TransportSegment* segments = nullptr;  // in the arenas
-    TransportEntry* entries = nullptr;
+    uint32_t* words = nullptr;
     TransportRgbEntry* rgb_entries = nullptr;
     TransportEmitter* emitters = nullptr;
-    uint32_t segment_count = 0, emitter_count = 0;
+    uint32_t segment_count = 0, word_count = 0, emitter_count = 0;
     float backface = 0;
     vec3 sky{0.0f};
     TransportRowView view() const {
-      return {segments, segment_count, entries,  rgb_entries,
+      return {segments, segment_count, words,    word_count, rgb_entries,
               emitters, emitter_count, backface, sky};
     }
   };
@@ -220,7 +247,7 @@ class TransportStore {
   std::vector<int32_t> index_;  // per atlas texel: its row in rows_, or -1
   std::vector<Row> rows_;       // kept rows, in the order kept
   Arena<TransportSegment> segments_;
-  Arena<TransportEntry> entries_;
+  Arena<uint32_t> words_;
   Arena<TransportRgbEntry> rgb_entries_;
   Arena<TransportEmitter> emitters_;
   TransportMaterials materials_;

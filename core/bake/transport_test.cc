@@ -5,6 +5,8 @@
 // and the transport key separates what rows depend on from what they do not.
 #include "core/bake/transport.h"
 
+#include <algorithm>
+#include <cmath>
 #include <random>
 #include <thread>
 
@@ -25,6 +27,27 @@ Lightmap RandomLightmap(int w, int h, int pages, uint32_t seed) {
   lm.texels.resize(static_cast<size_t>(w) * h * pages);
   for (vec3& t : lm.texels) t = vec3(u(rng), u(rng), u(rng));
   return lm;
+}
+
+// A row's scalar entries, unpacked: (segment, texel, weight) in the row's order.
+struct Unpacked {
+  uint32_t segment, texel;
+  float weight;
+};
+std::vector<Unpacked> Unpack(const TransportRowView& row) {
+  std::vector<Unpacked> out;
+  const uint32_t* w = row.words;
+  for (uint32_t s = 0; s < row.segment_count; ++s) {
+    if (row.segments[s].rgb()) continue;
+    uint32_t texel = 0;
+    for (uint32_t k = 0; k < row.segments[s].count; ++k) {
+      const uint32_t word = *w++;
+      texel = (word >> 24) != 0 ? texel + (word >> 24) : *w++;
+      out.push_back({s, texel, transport_words::Weight(word)});
+    }
+  }
+  EXPECT_EQ(w, row.words + row.word_count) << "every word read";
+  return out;
 }
 
 TEST(Transport, RowEqualsTheSumOfBilinearLookups) {
@@ -71,19 +94,56 @@ TEST(Transport, RowEqualsTheSumOfBilinearLookups) {
     EXPECT_NEAR(v.h[c], expect[c] + direct, 1e-5 * (expect[c] + direct)) << c;
   }
   EXPECT_EQ(v.backface, 0.125f);
-  // Within a segment each texel appears once.
-  const TransportEntry* e = row.entries;
-  for (uint32_t s = 0; s < row.segment_count; ++s) {
-    if (row.segments[s].rgb()) continue;
-    std::vector<int> seen(lm.texels.size(), 0);
-    for (uint32_t k = 0; k < row.segments[s].count; ++k, ++e) EXPECT_EQ(++seen[e->texel], 1);
+  // Within a segment texels increase (each appears once); the rgb entries too.
+  const std::vector<Unpacked> entries = Unpack(row);
+  for (size_t i = 1; i < entries.size(); ++i) {
+    if (entries[i].segment == entries[i - 1].segment) {
+      EXPECT_LT(entries[i - 1].texel, entries[i].texel) << i;
+    }
   }
+  for (uint32_t k = 1; k < row.segments[0].count; ++k)
+    EXPECT_LT(row.rgb_entries[k - 1].texel, row.rgb_entries[k].texel) << k;
   // Clear() resets.
   b.Clear();
   const TransportRowView cleared = b.Finish();
   EXPECT_EQ(cleared.segment_count, 0u);
   EXPECT_EQ(cleared.emitter_count, 0u);
   EXPECT_EQ(cleared.backface, 0.0f);
+}
+
+// The packed entries: texels in increasing order whatever order they were touched in, steps of
+// 1..255 in one word and others (and the first, from texel 0) escaped, weights within 2^-17
+// of their double sums, taps of weight 0 left out.
+TEST(Transport, PackedEntriesKeepTexelsInOrderAndWeightsTo17Bits) {
+  const int w = 1024, h = 3;  // centres exact in float
+  TransportRowBuilder b(w, h, 1);
+  // Texel centres ((x + 0.5) / w): one tap of weight 1, three of 0.
+  auto centre = [&](int x, int y) {
+    return vec2((static_cast<float>(x) + 0.5f) / w, (static_cast<float>(y) + 0.5f) / h);
+  };
+  const int xs[] = {700, 3, 4, 259, 260, 999, 0, 515};  // steps 1, 255, 256, ... once sorted
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<double> u(1e-9, 1.0);
+  std::vector<std::pair<uint32_t, double>> expect;
+  for (int x : xs) {
+    const double weight = u(rng);
+    b.AddSample(0, centre(x, 1), weight, 0);
+    expect.emplace_back(static_cast<uint32_t>(w + x), weight);
+  }
+  b.AddSample(0, centre(515, 1), 0.25, 0);  // the same texel again: summed
+  expect.back().second += 0.25;
+  std::sort(expect.begin(), expect.end());
+  const TransportRowView row = b.Finish();
+  ASSERT_EQ(row.segment_count, 1u);
+  const std::vector<Unpacked> got = Unpack(row);
+  ASSERT_EQ(got.size(), expect.size());
+  for (size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].texel, expect[i].first) << i;
+    EXPECT_NEAR(got[i].weight, expect[i].second, expect[i].second * std::ldexp(1.0, -17)) << i;
+  }
+  // Texels 1024 (escape), 1027 (+3), 1028 (+1), 1283 (+255), 1284 (+1), 1539 (+255),
+  // 1724 (+185), 2023 (+299: escape): 8 entries, 10 words.
+  EXPECT_EQ(row.word_count, 10u);
 }
 
 // Two emitting materials of other colours: per channel (sum Ke F)(sum Ke V)/(sum Ke U), the
@@ -133,10 +193,11 @@ TEST(Transport, StoreKeepsRowsWithinTheBudgetAndAppliesThemExactly) {
   b.AddEmitterPixel(1, 0.1, false);
   b.AddBackface(0.25);
   const TransportRow row = TransportRow::CopyOf(b.Finish());
-  EXPECT_EQ(row.entries.size(), 4u);
+  // Texels 148 (148 from texel 0), 149, 164, 165 of the 16 x 16 page: a word each.
+  EXPECT_EQ(row.words.size(), 4u);
   EXPECT_EQ(row.rgb_entries.size(), 4u);
   EXPECT_EQ(TransportStore::RowBytes(row.view()),
-            static_cast<int64_t>(2 * sizeof(TransportSegment) + 4 * 8 + 4 * 16 + 16));
+            static_cast<int64_t>(2 * sizeof(TransportSegment) + 4 * 4 + 4 * 16 + 16));
   const TransportMaterials m = ThreeMaterials(vec3(0.5f, 0.25f, 0.125f), vec3(2.0f));
   const int64_t base = TransportStore(10, 1 << 20, m).bytes();  // the per-texel index
   // Room for two rows (their entries, segments, emitters, sky and 64-byte index records).
@@ -173,7 +234,7 @@ TEST(Transport, RelitStoreAppliesItsRowsWithTheNewMaterials) {
   const vec3 sample = lm.Sample(0, at);
   for (int c = 0; c < 3; ++c) {
     const double expect = after.kd[2][c] * 0.5 * sample[c] + after.ke[1][c] * 0.1;
-    EXPECT_NEAR(relit.h[c], expect, 1e-6 * (1 + expect)) << c;
+    EXPECT_NEAR(relit.h[c], expect, 1e-5 * (1 + expect)) << c;  // weights to 2^-17
   }
   EXPECT_NE(relit.h, ApplyTransport(row.view(), lm, before).h);
 }
