@@ -15,19 +15,38 @@ TransportRowBuilder::TransportRowBuilder(int w, int h, int pages)
     : width_(w),
       height_(h),
       pages_(pages),
-      slot_(static_cast<size_t>(w) * h * pages, -1),
+      first_group_(static_cast<size_t>(w) * h * pages, kUntouched),
+      first_acc_(first_group_.size(), 0.0),
+      slot_(first_group_.size(), -1),
       touched_((slot_.size() + 63) / 64, 0),
       touched_words_((touched_.size() + 63) / 64, 0) {}
 
+template <typename F>
+void TransportRowBuilder::ForEachTouched(F f) const {
+  for (size_t i = 0; i < touched_words_.size(); ++i)
+    for (uint64_t words = touched_words_[i]; words != 0; words &= words - 1) {
+      const size_t word = i * 64 + static_cast<size_t>(__builtin_ctzll(words));
+      for (uint64_t bits = touched_[word]; bits != 0; bits &= bits - 1)
+        f(static_cast<uint32_t>(word * 64 + __builtin_ctzll(bits)));
+    }
+}
+
 void TransportRowBuilder::Clear() {
-  for (const Key& k : keys_) {
-    slot_[k.texel] = -1;
-    touched_[k.texel >> 6] = 0;
-    touched_words_[k.texel >> 12] = 0;
+  ForEachTouched([&](uint32_t t) {
+    first_group_[t] = kUntouched;
+    slot_[t] = -1;
+  });
+  for (size_t i = 0; i < touched_words_.size(); ++i) {
+    for (uint64_t words = touched_words_[i]; words != 0; words &= words - 1)
+      touched_[i * 64 + static_cast<size_t>(__builtin_ctzll(words))] = 0;
+    touched_words_[i] = 0;
   }
   keys_.clear();
   acc_.clear();
   rgb_acc_.clear();
+  for (int32_t g : groups_) group_segment_[g] = -1;
+  groups_.clear();
+  last_group_ = -1;
   for (const EmitterSums& e : emitter_sums_) emitter_slot_[e.material] = -1;
   emitter_sums_.clear();
   backface_ = 0;
@@ -68,8 +87,8 @@ TransportRowBuilder::Key& TransportRowBuilder::Touch(uint32_t texel, int group) 
   }
   keys_.push_back({texel, group, slot_[texel], acc});
   slot_[texel] = static_cast<int32_t>(keys_.size() - 1);
-  touched_[texel >> 6] |= uint64_t{1} << (texel & 63);
-  touched_words_[texel >> 12] |= uint64_t{1} << ((texel >> 6) & 63);
+  Mark(texel);
+  if (group >= 0) NoteGroup(group);
   return keys_.back();
 }
 
@@ -92,7 +111,7 @@ void TransportRowBuilder::Bilinear(int page, vec2 uv, F add) const {
 
 void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group) {
   RAD_CHECK_GE(group, 0);
-  Bilinear(page, uv, [&](uint32_t t, double b) { Acc(t, group) += w * b; });
+  Bilinear(page, uv, [&](uint32_t t, double b) { AddTap(t, group, w * b); });
 }
 
 void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
@@ -100,62 +119,53 @@ void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
 }
 
 TransportRowView TransportRowBuilder::Finish() {
-  // Segments by material (rgb = -1 first); a scalar segment's entries packed in texel order.
-  int max_group = -1;
-  for (const Key& k : keys_) max_group = std::max(max_group, k.group);
-  std::vector<int32_t> segment(max_group + 2, -1);  // per group + 1: its scalar segment
-  for (const Key& k : keys_) segment[k.group + 1] = 0;
+  // Segments: rgb first, then the scalar groups by material, each packed in texel order.
   segments_.clear();
-  if (segment[0] == 0) segments_.push_back({TransportSegment::kRgb, 0});
-  int32_t scalar_segments = 0;
-  for (size_t g = 1; g < segment.size(); ++g)
-    if (segment[g] == 0) {
-      segment[g] = scalar_segments++;
-      segments_.push_back({static_cast<uint32_t>(g - 1), 0});
-    }
-  const size_t first_scalar = segments_.size() - scalar_segments;
-  if (group_words_.size() < static_cast<size_t>(scalar_segments))
-    group_words_.resize(scalar_segments);
-  std::vector<uint32_t> last(scalar_segments, 0);  // per scalar segment: its last texel
-  for (int32_t g = 0; g < scalar_segments; ++g) group_words_[g].clear();
-  rgb_entries_.clear();
-  // The touched texels in increasing order, each with its keys (one per group).
-  for (size_t i = 0; i < touched_words_.size(); ++i) {
-    for (uint64_t words = touched_words_[i]; words != 0; words &= words - 1) {
-      const size_t word = i * 64 + static_cast<size_t>(__builtin_ctzll(words));
-      for (uint64_t bits = touched_[word]; bits != 0; bits &= bits - 1) {
-        const auto texel = static_cast<uint32_t>(word * 64 + __builtin_ctzll(bits));
-        for (int32_t k = slot_[texel]; k >= 0; k = keys_[k].next) {
-          const Key& key = keys_[k];
-          if (key.group < 0) {
-            TransportRgbEntry& e = rgb_entries_.emplace_back();
-            e.texel = texel;
-            for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(rgb_acc_[key.acc][c]);
-            ++segments_[0].count;
-            continue;
-          }
-          const auto w = static_cast<float>(acc_[key.acc]);
-          if (!(w > 0.0f)) continue;  // a tap that weighs nothing (w >= 0 always)
-          RAD_CHECK_LE(w, std::numeric_limits<float>::max());
-          const int32_t s = segment[key.group + 1];
-          std::vector<uint32_t>& out = group_words_[s];
-          const uint32_t step = texel - last[s];
-          const uint32_t weight = transport_words::Weight24(w);
-          if (step >= 1 && step <= 255) {
-            out.push_back(step << 24 | weight);
-          } else {
-            out.push_back(weight);
-            out.push_back(texel);
-          }
-          last[s] = texel;
-          ++segments_[first_scalar + s].count;
-        }
-      }
-    }
+  if (!rgb_acc_.empty()) segments_.push_back({TransportSegment::kRgb, 0});
+  std::sort(groups_.begin(), groups_.end());
+  const size_t first_scalar = segments_.size();
+  for (size_t s = 0; s < groups_.size(); ++s) {
+    group_segment_[groups_[s]] = static_cast<int32_t>(s);
+    segments_.push_back({static_cast<uint32_t>(groups_[s]), 0});
   }
+  if (group_words_.size() < groups_.size()) group_words_.resize(groups_.size());
+  for (size_t s = 0; s < groups_.size(); ++s) group_words_[s].clear();
+  std::vector<uint32_t> last(groups_.size(), 0);  // per scalar segment: its last texel
+  rgb_entries_.clear();
+  auto put = [&](uint32_t texel, int32_t group, double sum) {
+    const auto w = static_cast<float>(sum);
+    if (!(w > 0.0f)) return;  // a tap that weighs nothing (sums are >= 0)
+    RAD_CHECK_LE(w, std::numeric_limits<float>::max());
+    const auto s = static_cast<size_t>(group_segment_[group]);
+    std::vector<uint32_t>& out = group_words_[s];
+    const uint32_t step = texel - last[s];
+    const uint32_t weight = transport_words::Weight24(w);
+    if (step >= 1 && step <= 255) {
+      out.push_back(step << 24 | weight);
+    } else {
+      out.push_back(weight);
+      out.push_back(texel);
+    }
+    last[s] = texel;
+    ++segments_[first_scalar + s].count;
+  };
+  ForEachTouched([&](uint32_t texel) {
+    if (first_group_[texel] != kUntouched) put(texel, first_group_[texel], first_acc_[texel]);
+    for (int32_t k = slot_[texel]; k >= 0; k = keys_[k].next) {
+      const Key& key = keys_[k];
+      if (key.group >= 0) {
+        put(texel, key.group, acc_[key.acc]);
+        continue;
+      }
+      TransportRgbEntry& e = rgb_entries_.emplace_back();
+      e.texel = texel;
+      for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(rgb_acc_[key.acc][c]);
+      ++segments_[0].count;
+    }
+  });
   words_.clear();
-  for (int32_t g = 0; g < scalar_segments; ++g)
-    words_.insert(words_.end(), group_words_[g].begin(), group_words_[g].end());
+  for (size_t s = 0; s < groups_.size(); ++s)
+    words_.insert(words_.end(), group_words_[s].begin(), group_words_[s].end());
   // Segments whose every entry weighed nothing.
   segments_.erase(std::remove_if(segments_.begin(), segments_.end(),
                                  [](const TransportSegment& x) { return x.count == 0; }),

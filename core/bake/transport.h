@@ -141,6 +141,10 @@ class TransportRowBuilder {
   TransportRowView Finish();
 
  private:
+  // A texel's first scalar group sums in first_group_ / first_acc_ (dense, by texel: the
+  // common case, one load and one add a tap); rgb sums and a second group at the same texel
+  // (a tap across a chart border) in keys.
+  static constexpr int32_t kUntouched = INT32_MIN;
   struct Key {
     uint32_t texel;
     int32_t group;  // -1: rgb
@@ -149,21 +153,50 @@ class TransportRowBuilder {
   };
   // The key of (texel, group), made on first touch.
   Key& Touch(uint32_t texel, int group);
-  // Its scalar sum: inline for the common case of a texel already touched by one group.
-  double& Acc(uint32_t texel, int group) {
-    const int32_t k = slot_[texel];
-    if (k >= 0 && keys_[k].group == group) return acc_[keys_[k].acc];
-    return acc_[Touch(texel, group).acc];
+  void AddTap(uint32_t texel, int32_t group, double v) {
+    int32_t& first = first_group_[texel];
+    if (first == group) {
+      first_acc_[texel] += v;
+    } else if (first == kUntouched) {
+      first = group;
+      first_acc_[texel] = v;
+      Mark(texel);
+      NoteGroup(group);
+    } else {
+      acc_[Touch(texel, group).acc] += v;
+    }
   }
+  void Mark(uint32_t texel) {
+    touched_[texel >> 6] |= uint64_t{1} << (texel & 63);
+    touched_words_[texel >> 12] |= uint64_t{1} << ((texel >> 6) & 63);
+  }
+  // Makes `group` (>= 0) one of the row's scalar segments.
+  void NoteGroup(int32_t group) {
+    if (group == last_group_) return;
+    last_group_ = group;
+    if (static_cast<size_t>(group) >= group_segment_.size()) group_segment_.resize(group + 1, -1);
+    if (group_segment_[group] < 0) {
+      group_segment_[group] = 0;
+      groups_.push_back(group);
+    }
+  }
+  // Calls f(texel) for the touched texels in increasing order.
+  template <typename F>
+  void ForEachTouched(F f) const;
   template <typename F>
   void Bilinear(int page, vec2 uv, F add) const;
   int width_, height_, pages_;
-  std::vector<int32_t> slot_;  // per lightmap texel: its first key, or -1
+  std::vector<int32_t> first_group_;  // per lightmap texel
+  std::vector<double> first_acc_;     // per lightmap texel
+  std::vector<int32_t> slot_;         // per lightmap texel: its first key, or -1
   // Texels touched: a bit each, and a bit per 64 of those bits that are not all 0.
   std::vector<uint64_t> touched_, touched_words_;
   std::vector<Key> keys_;
   std::vector<double> acc_;     // scalar keys' sums
   std::vector<dvec3> rgb_acc_;  // rgb keys' sums
+  std::vector<int32_t> groups_;         // the scalar groups touched
+  std::vector<int32_t> group_segment_;  // per group: >= 0 when touched (Finish: its segment)
+  int32_t last_group_ = -1;
   struct EmitterSums {
     int material;
     double visible, unoccluded, form_factor;
