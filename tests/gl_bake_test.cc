@@ -69,9 +69,13 @@ TEST(Furnace, ConvergesInFewPassesAndNeverExceedsTheClosedForm) {
     Baked k = Bake(FurnaceCube(1, c.rho, 1), Settings(0.25, 16, c.max_passes, 1e-6));
     ExpectAllFinite(k.result);
     const double exact = FurnaceH(c.rho, 1);
+    // Float storage: a texel stored half an ulp high feeds every later pass, which the
+    // furnace's gain 1 / (1 - rho) amplifies: up to 2^-24 / (1 - rho) over (6e-6 at 0.99).
+    // The rows' packed weights never sum above their exact sums (core/bake/transport.h).
+    const double storage = std::max(1e-6, std::ldexp(1.0, -24) / (1 - c.rho));
     double worst = 0;
     for (const vec3& v : k.result.h) {
-      EXPECT_LE(v.r, exact * (1 + 1e-6)) << "rho=" << c.rho;  // float storage: ~8 ulps
+      EXPECT_LE(v.r, exact * (1 + storage)) << "rho=" << c.rho;
       worst = std::max(worst, std::fabs(v.r - exact) / exact);
     }
     std::printf("furnace rho=%g passes=%zu stop=%s max_rel_err=%.2e (plain Jacobi needs ~%.0f)\n",

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cstring>
-#include <limits>
 #include <type_traits>
 
 #include "core/util/build_info.h"
@@ -131,15 +130,21 @@ TransportRowView TransportRowBuilder::Finish() {
   if (group_words_.size() < groups_.size()) group_words_.resize(groups_.size());
   for (size_t s = 0; s < groups_.size(); ++s) group_words_[s].clear();
   std::vector<uint32_t> last(groups_.size(), 0);  // per scalar segment: its last texel
+  // Per scalar segment: what packing has left out of its weights so far (>= 0), added to the
+  // next one (truncation with error diffusion: the packed weights of a segment sum to its
+  // exact sum less under one unit of the last one, never more, so packing gains no energy: a
+  // white furnace stays at or under its closed form).
+  std::vector<double> carry(groups_.size(), 0.0);
   rgb_entries_.clear();
   auto put = [&](uint32_t texel, int32_t group, double sum) {
-    const auto w = static_cast<float>(sum);
-    if (!(w > 0.0f)) return;  // a tap that weighs nothing (sums are >= 0)
-    RAD_CHECK_LE(w, std::numeric_limits<float>::max());
+    if (!(sum > 0.0)) return;  // a tap that weighs nothing (sums are >= 0)
     const auto s = static_cast<size_t>(group_segment_[group]);
+    const double target = sum + carry[s];
+    RAD_CHECK_LT(target, 2.0);  // weights sum to 1
     std::vector<uint32_t>& out = group_words_[s];
     const uint32_t step = texel - last[s];
-    const uint32_t weight = transport_words::Weight24(w);
+    const uint32_t weight = transport_words::Weight24(target);
+    carry[s] = target - static_cast<double>(transport_words::Weight(weight));
     if (step >= 1 && step <= 255) {
       out.push_back(step << 24 | weight);
     } else {

@@ -38,18 +38,26 @@ namespace rad {
 
 // A scalar segment's entries are packed in 32-bit words, in increasing texel order: per entry,
 // bits 31..24 its texel's distance from the previous entry's (1..255; the first entry's is
-// counted from texel 0) and bits 23..0 its weight, a positive float less its sign bit and its 7
-// lowest mantissa bits (rounded to nearest: 16 mantissa bits, a relative error of at most
-// 2^-17 = 7.6e-6). Distance 0 (an escape): the texel is the next word. Entries of weight 0
-// (bilinear taps that weigh nothing) are not kept.
+// counted from texel 0) and bits 23..0 its weight, a float below 2 less its two top bits (sign
+// and the exponent's top bit, 0 below 2) and its 6 lowest mantissa bits (17 mantissa bits).
+// Weights are truncated, and what a truncation leaves out is added to the next entry's sum
+// before it is packed: a packed weight is within 2^-17 (7.6e-6) of the larger of its own and
+// the previous entry's, and a segment's packed weights sum to its exact sum less under 2^-17
+// of its last one, never more (no energy gained).
+// Distance 0 (an escape): the texel is the next word. Entries of weight 0 (bilinear taps that
+// weigh nothing) are not kept.
 namespace transport_words {
-inline uint32_t Weight24(float w) {  // w > 0, finite
-  uint32_t bits;
+// The largest packed weight not above w (0 <= w < 2; 0 below 2^-126).
+inline uint32_t Weight24(double w) {
+  uint64_t bits;
   std::memcpy(&bits, &w, sizeof bits);
-  return (bits + 0x40u) >> 7;
+  const int exponent = static_cast<int>(bits >> 52) - 1023;  // w in [2^e, 2^(e+1))
+  if (exponent < -126) return 0;
+  return static_cast<uint32_t>(exponent + 127) << 17 |
+         static_cast<uint32_t>((bits >> (52 - 17)) & 0x1ffffu);
 }
 inline float Weight(uint32_t word) {
-  const uint32_t bits = (word & 0xffffffu) << 7;
+  const uint32_t bits = (word & 0xffffffu) << 6;
   float w;
   std::memcpy(&w, &bits, sizeof w);
   return w;
@@ -192,8 +200,8 @@ class TransportRowBuilder {
   // Texels touched: a bit each, and a bit per 64 of those bits that are not all 0.
   std::vector<uint64_t> touched_, touched_words_;
   std::vector<Key> keys_;
-  std::vector<double> acc_;     // scalar keys' sums
-  std::vector<dvec3> rgb_acc_;  // rgb keys' sums
+  std::vector<double> acc_;             // scalar keys' sums
+  std::vector<dvec3> rgb_acc_;          // rgb keys' sums
   std::vector<int32_t> groups_;         // the scalar groups touched
   std::vector<int32_t> group_segment_;  // per group: >= 0 when touched (Finish: its segment)
   int32_t last_group_ = -1;

@@ -113,7 +113,7 @@ TEST(Transport, RowEqualsTheSumOfBilinearLookups) {
 
 // The packed entries: texels in increasing order whatever order they were touched in, steps of
 // 1..255 in one word and others (and the first, from texel 0) escaped, weights within 2^-17
-// of their double sums, taps of weight 0 left out.
+// of their double sums and summing to no more than those, taps of weight 0 left out.
 TEST(Transport, PackedEntriesKeepTexelsInOrderAndWeightsTo17Bits) {
   const int w = 1024, h = 3;  // centres exact in float
   TransportRowBuilder b(w, h, 1);
@@ -137,10 +137,18 @@ TEST(Transport, PackedEntriesKeepTexelsInOrderAndWeightsTo17Bits) {
   ASSERT_EQ(row.segment_count, 1u);
   const std::vector<Unpacked> got = Unpack(row);
   ASSERT_EQ(got.size(), expect.size());
+  double got_sum = 0, exact_sum = 0;
   for (size_t i = 0; i < got.size(); ++i) {
     EXPECT_EQ(got[i].texel, expect[i].first) << i;
-    EXPECT_NEAR(got[i].weight, expect[i].second, expect[i].second * std::ldexp(1.0, -17)) << i;
+    const double larger = std::max(expect[i].second, i > 0 ? expect[i - 1].second : 0.0);
+    EXPECT_NEAR(got[i].weight, expect[i].second, larger * std::ldexp(1.0, -17)) << i;
+    got_sum += got[i].weight;
+    exact_sum += expect[i].second;
   }
+  // Truncation with error diffusion: never more than the exact sum, short of it by under
+  // 2^-17 of the last weight.
+  EXPECT_LE(got_sum, exact_sum);
+  EXPECT_LT(exact_sum - got_sum, expect.back().second * std::ldexp(1.0, -17));
   // Texels 1024 (escape), 1027 (+3), 1028 (+1), 1283 (+255), 1284 (+1), 1539 (+255),
   // 1724 (+185), 2023 (+299: escape): 8 entries, 10 words.
   EXPECT_EQ(row.word_count, 10u);
