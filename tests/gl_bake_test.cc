@@ -71,7 +71,8 @@ TEST(Furnace, ConvergesInFewPassesAndNeverExceedsTheClosedForm) {
     const double exact = FurnaceH(c.rho, 1);
     // Float storage: a texel stored half an ulp high feeds every later pass, which the
     // furnace's gain 1 / (1 - rho) amplifies: up to 2^-24 / (1 - rho) over (6e-6 at 0.99).
-    // The rows' packed weights never sum above their exact sums (core/bake/transport.h).
+    // The rows' packed weights never sum above their exact sums (core/bake/transport.h), yet
+    // with them rho 0.99 ends 2.6e-6 over (float weights: under 1e-6 over), inside that floor.
     const double storage = std::max(1e-6, std::ldexp(1.0, -24) / (1 - c.rho));
     double worst = 0;
     for (const vec3& v : k.result.h) {

@@ -10,13 +10,14 @@
 
 namespace rad {
 
-TransportRowBuilder::TransportRowBuilder(int w, int h, int pages)
+TransportRowBuilder::TransportRowBuilder(int w, int h, int pages, bool dense)
     : width_(w),
       height_(h),
       pages_(pages),
-      first_group_(static_cast<size_t>(w) * h * pages, kUntouched),
+      dense_(dense),
+      first_group_(dense ? static_cast<size_t>(w) * h * pages : 0, kUntouched),
       first_acc_(first_group_.size(), 0.0),
-      slot_(first_group_.size(), -1),
+      slot_(static_cast<size_t>(w) * h * pages, -1),
       touched_((slot_.size() + 63) / 64, 0),
       touched_words_((touched_.size() + 63) / 64, 0) {}
 
@@ -32,7 +33,7 @@ void TransportRowBuilder::ForEachTouched(F f) const {
 
 void TransportRowBuilder::Clear() {
   ForEachTouched([&](uint32_t t) {
-    first_group_[t] = kUntouched;
+    if (dense_) first_group_[t] = kUntouched;
     slot_[t] = -1;
   });
   for (size_t i = 0; i < touched_words_.size(); ++i) {
@@ -155,7 +156,8 @@ TransportRowView TransportRowBuilder::Finish() {
     ++segments_[first_scalar + s].count;
   };
   ForEachTouched([&](uint32_t texel) {
-    if (first_group_[texel] != kUntouched) put(texel, first_group_[texel], first_acc_[texel]);
+    if (dense_ && first_group_[texel] != kUntouched)
+      put(texel, first_group_[texel], first_acc_[texel]);
     for (int32_t k = slot_[texel]; k >= 0; k = keys_[k].next) {
       const Key& key = keys_[k];
       if (key.group >= 0) {

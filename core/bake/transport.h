@@ -126,7 +126,10 @@ struct TransportRow {
 // hemicubes. Not thread-safe.
 class TransportRowBuilder {
  public:
-  TransportRowBuilder(int lightmap_width, int lightmap_height, int lightmap_pages);
+  // `dense`: a texel's first material sums in per-texel arrays (12 bytes a lightmap texel,
+  // faster); else every sum is keyed (4 bytes a texel). The same rows either way.
+  TransportRowBuilder(int lightmap_width, int lightmap_height, int lightmap_pages,
+                      bool dense = true);
   void Clear();
   // A hemicube pixel that sees the lightmap at (page, uv) (atlas uv1 convention), spread over
   // the 4 texels of the bilinear lookup (clamped to the page edge, Lightmap::Sample's weights).
@@ -162,6 +165,11 @@ class TransportRowBuilder {
   // The key of (texel, group), made on first touch.
   Key& Touch(uint32_t texel, int group);
   void AddTap(uint32_t texel, int32_t group, double v) {
+    if (!dense_) {
+      const int32_t k = slot_[texel];
+      acc_[k >= 0 && keys_[k].group == group ? keys_[k].acc : Touch(texel, group).acc] += v;
+      return;
+    }
     int32_t& first = first_group_[texel];
     if (first == group) {
       first_acc_[texel] += v;
@@ -194,8 +202,9 @@ class TransportRowBuilder {
   template <typename F>
   void Bilinear(int page, vec2 uv, F add) const;
   int width_, height_, pages_;
-  std::vector<int32_t> first_group_;  // per lightmap texel
-  std::vector<double> first_acc_;     // per lightmap texel
+  bool dense_;
+  std::vector<int32_t> first_group_;  // per lightmap texel (dense only)
+  std::vector<double> first_acc_;     // per lightmap texel (dense only)
   std::vector<int32_t> slot_;         // per lightmap texel: its first key, or -1
   // Texels touched: a bit each, and a bit per 64 of those bits that are not all 0.
   std::vector<uint64_t> touched_, touched_words_;

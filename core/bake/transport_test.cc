@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <thread>
 
@@ -152,6 +153,42 @@ TEST(Transport, PackedEntriesKeepTexelsInOrderAndWeightsTo17Bits) {
   // Texels 1024 (escape), 1027 (+3), 1028 (+1), 1283 (+255), 1284 (+1), 1539 (+255),
   // 1724 (+185), 2023 (+299: escape): 8 entries, 10 words.
   EXPECT_EQ(row.word_count, 10u);
+}
+
+// Dense and keyed sums build the same rows: the same words, entries and weights, bit for bit
+// (samples of three materials, textured ones, texels touched by two materials).
+TEST(Transport, DenseAndKeyedSumsBuildTheSameRows) {
+  TransportRowBuilder dense(29, 17, 2, true), keyed(29, 17, 2, false);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u01(-0.05, 1.05);
+  for (int round = 0; round < 3; ++round) {
+    dense.Clear();
+    keyed.Clear();
+    for (int s = 0; s < 3000; ++s) {
+      const int page = s % 2;
+      const vec2 uv(static_cast<float>(u01(rng)), static_cast<float>(u01(rng)));
+      const double w = 1e-4 * (1 + s % 5);
+      if (s % 7 == 6) {
+        dense.AddRgbSample(page, uv, dvec3(0.2, 0.4, 0.6) * w);
+        keyed.AddRgbSample(page, uv, dvec3(0.2, 0.4, 0.6) * w);
+      } else {
+        dense.AddSample(page, uv, w, s % 3);
+        keyed.AddSample(page, uv, w, s % 3);
+      }
+    }
+    const TransportRow a = TransportRow::CopyOf(dense.Finish());
+    const TransportRow b = TransportRow::CopyOf(keyed.Finish());
+    ASSERT_EQ(a.segments.size(), b.segments.size());
+    for (size_t i = 0; i < a.segments.size(); ++i) {
+      EXPECT_EQ(a.segments[i].material, b.segments[i].material);
+      EXPECT_EQ(a.segments[i].count, b.segments[i].count);
+    }
+    EXPECT_EQ(a.words, b.words);
+    ASSERT_EQ(a.rgb_entries.size(), b.rgb_entries.size());
+    EXPECT_EQ(0, std::memcmp(a.rgb_entries.data(), b.rgb_entries.data(),
+                             a.rgb_entries.size() * sizeof(TransportRgbEntry)));
+    EXPECT_GT(a.words.size(), 1000u);
+  }
 }
 
 // Two emitting materials of other colours: per channel (sum Ke F)(sum Ke V)/(sum Ke U), the

@@ -158,11 +158,17 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
     g->atlas_texels_ = atlas.texels.size();
     g->store_ = std::make_unique<TransportStore>(
         atlas.texels.size(), options.transport_memory_bytes, TransportMaterials::Of(scene));
-    // One row builder per thread (the GL calls stay on this thread; rows build on all cores).
-    for (int t = 0; t < UsableCores(); ++t)
-      g->builders_.push_back(std::make_unique<TransportRowBuilder>(std::max(1, atlas.page_width),
-                                                                   std::max(1, atlas.page_height),
-                                                                   std::max(1, atlas.page_count)));
+    // One row builder per thread (the GL calls stay on this thread; rows build on all cores),
+    // with dense sums while they take at most 512 MiB together (12 bytes a texel a thread:
+    // 22 M texels on 2 cores, 2.8 M on 16; keyed sums beyond, the same rows).
+    const int cores = UsableCores();
+    const double page_texels = static_cast<double>(std::max(1, atlas.page_width)) *
+                               std::max(1, atlas.page_height) * std::max(1, atlas.page_count);
+    const bool dense = 12.0 * page_texels * cores <= 512.0 * (1 << 20);
+    for (int t = 0; t < cores; ++t)
+      g->builders_.push_back(std::make_unique<TransportRowBuilder>(
+          std::max(1, atlas.page_width), std::max(1, atlas.page_height),
+          std::max(1, atlas.page_count), dense));
     for (const Material& m : scene.materials) {
       g->mat_emissive_.push_back(m.Emissive());
       g->mat_black_.push_back(m.kd == vec3(0.0f));
