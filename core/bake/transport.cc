@@ -92,6 +92,11 @@ TransportRowBuilder::Key& TransportRowBuilder::Touch(uint32_t texel, int group) 
   return keys_.back();
 }
 
+void TransportRowBuilder::AddKeyed(uint32_t texel, int32_t group, double v) {
+  const int32_t k = slot_[texel];
+  acc_[k >= 0 && keys_[k].group == group ? keys_[k].acc : Touch(texel, group).acc] += v;
+}
+
 template <typename F>
 void TransportRowBuilder::Bilinear(int page, vec2 uv, F add) const {
   RAD_CHECK(page >= 0 && page < pages_);

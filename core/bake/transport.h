@@ -164,10 +164,11 @@ class TransportRowBuilder {
   };
   // The key of (texel, group), made on first touch.
   Key& Touch(uint32_t texel, int group);
+  // Keyed sums (out of line: AddTap stays small enough to inline in the dense case).
+  void AddKeyed(uint32_t texel, int32_t group, double v);
   void AddTap(uint32_t texel, int32_t group, double v) {
-    if (!dense_) {
-      const int32_t k = slot_[texel];
-      acc_[k >= 0 && keys_[k].group == group ? keys_[k].acc : Touch(texel, group).acc] += v;
+    if (!dense_) [[unlikely]] {
+      AddKeyed(texel, group, v);
       return;
     }
     int32_t& first = first_group_[texel];
