@@ -82,8 +82,9 @@ TEST(Transport, AgreesWithShadingEveryPassAndRendersOnlyInPassOne) {
   const double diff = MaxRelativeDifference(shaded.result, rows.result);
   std::printf("transport vs shading: max relative difference %.3g over %zu texels, %d passes\n",
               diff, rows.result.h.size(), static_cast<int>(rows.result.passes.size()));
-  // The row's weights kept to 17 significant bits (7.6e-6 relative at most, core/bake/transport.h)
-  // and float rounding (sums in another order), not a different estimate: 2.1e-6 measured.
+  // The rows' weights packed to 17 mantissa bits (truncated with error diffusion,
+  // core/bake/transport.h) and float rounding (sums in another order), not a different
+  // estimate: 5.4e-6 measured (2.3e-7 with float weights).
   EXPECT_LT(diff, 2e-5);
   ASSERT_EQ(rows.result.passes.size(), 4u);
   EXPECT_EQ(rows.result.passes[0].rendered, rows.result.passes[0].gathered);
