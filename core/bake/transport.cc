@@ -32,15 +32,13 @@ void TransportRowBuilder::ForEachTouched(F f) const {
 }
 
 void TransportRowBuilder::Clear() {
+  // ForEachTouched walks copies of the bitmap's words, so they may be zeroed as it goes.
   ForEachTouched([&](uint32_t t) {
     if (dense_) first_group_[t] = kUntouched;
     slot_[t] = -1;
+    touched_[t >> 6] = 0;
+    touched_words_[t >> 12] = 0;
   });
-  for (size_t i = 0; i < touched_words_.size(); ++i) {
-    for (uint64_t words = touched_words_[i]; words != 0; words &= words - 1)
-      touched_[i * 64 + static_cast<size_t>(__builtin_ctzll(words))] = 0;
-    touched_words_[i] = 0;
-  }
   keys_.clear();
   acc_.clear();
   rgb_acc_.clear();

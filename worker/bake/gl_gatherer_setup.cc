@@ -162,13 +162,11 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
     // with dense sums while they take at most 512 MiB together (12 bytes a texel a thread:
     // 22 M texels on 2 cores, 2.8 M on 16; keyed sums beyond, the same rows).
     const int cores = UsableCores();
-    const double page_texels = static_cast<double>(std::max(1, atlas.page_width)) *
-                               std::max(1, atlas.page_height) * std::max(1, atlas.page_count);
-    const bool dense = 12.0 * page_texels * cores <= 512.0 * (1 << 20);
+    const int width = std::max(1, atlas.page_width), height = std::max(1, atlas.page_height),
+              pages = std::max(1, atlas.page_count);
+    const bool dense = 12.0 * width * height * pages * cores <= 512.0 * (1 << 20);
     for (int t = 0; t < cores; ++t)
-      g->builders_.push_back(std::make_unique<TransportRowBuilder>(
-          std::max(1, atlas.page_width), std::max(1, atlas.page_height),
-          std::max(1, atlas.page_count), dense));
+      g->builders_.push_back(std::make_unique<TransportRowBuilder>(width, height, pages, dense));
     for (const Material& m : scene.materials) {
       g->mat_emissive_.push_back(m.Emissive());
       g->mat_black_.push_back(m.kd == vec3(0.0f));
