@@ -39,6 +39,7 @@ void TransportRowBuilder::Clear() {
     touched_[t >> 6] = 0;
     touched_words_[t >> 12] = 0;
   });
+  touched_count_ = 0;
   keys_.clear();
   acc_.clear();
   rgb_acc_.clear();
@@ -86,39 +87,30 @@ TransportRowBuilder::Key& TransportRowBuilder::Touch(uint32_t texel, int group) 
   keys_.push_back({texel, group, slot_[texel], acc});
   slot_[texel] = static_cast<int32_t>(keys_.size() - 1);
   Mark(texel);
+  ++touched_count_;
   if (group >= 0) NoteGroup(group);
   return keys_.back();
 }
 
-void TransportRowBuilder::AddKeyed(uint32_t texel, int32_t group, double v) {
+void TransportRowBuilder::AddOtherTap(uint32_t texel, int32_t group, double v) {
+  if (dense_) {
+    int32_t& first = first_group_[texel];
+    if (first == kUntouched) {
+      first = group;
+      first_acc_[texel] = v;
+      Mark(texel);
+      ++touched_count_;
+      NoteGroup(group);
+      return;
+    }
+  }
   const int32_t k = slot_[texel];
   acc_[k >= 0 && keys_[k].group == group ? keys_[k].acc : Touch(texel, group).acc] += v;
 }
 
-template <typename F>
-void TransportRowBuilder::Bilinear(int page, vec2 uv, F add) const {
-  RAD_CHECK(page >= 0 && page < pages_);
-  // As Lightmap::Sample (and GL_LINEAR with GL_CLAMP_TO_EDGE): texel centres at (i + 0.5) / W.
-  const float x = std::clamp(uv.x * width_ - 0.5f, 0.0f, static_cast<float>(width_ - 1));
-  const float y = std::clamp(uv.y * height_ - 0.5f, 0.0f, static_cast<float>(height_ - 1));
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const int x1 = std::min(x0 + 1, width_ - 1), y1 = std::min(y0 + 1, height_ - 1);
-  const double tx = x - x0, ty = y - y0;
-  const uint32_t base = static_cast<uint32_t>(page) * height_;
-  auto index = [&](int xx, int yy) { return (base + yy) * width_ + xx; };
-  add(index(x0, y0), (1 - ty) * (1 - tx));
-  add(index(x1, y0), (1 - ty) * tx);
-  add(index(x0, y1), ty * (1 - tx));
-  add(index(x1, y1), ty * tx);
-}
-
-void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group) {
-  RAD_CHECK_GE(group, 0);
-  Bilinear(page, uv, [&](uint32_t t, double b) { AddTap(t, group, w * b); });
-}
-
 void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
-  Bilinear(page, uv, [&](uint32_t t, double b) { rgb_acc_[Touch(t, -1).acc] += w * b; });
+  const Lookup l = Bilinear(page, uv);
+  for (int j = 0; j < 4; ++j) rgb_acc_[Touch(l.texel[j], -1).acc] += w * l.weight[j];
 }
 
 TransportRowView TransportRowBuilder::Finish() {
@@ -132,50 +124,87 @@ TransportRowView TransportRowBuilder::Finish() {
     segments_.push_back({static_cast<uint32_t>(groups_[s]), 0});
   }
   if (group_words_.size() < groups_.size()) group_words_.resize(groups_.size());
-  for (size_t s = 0; s < groups_.size(); ++s) group_words_[s].clear();
-  std::vector<uint32_t> last(groups_.size(), 0);  // per scalar segment: its last texel
-  // Per scalar segment: what packing has left out of its weights so far (>= 0), added to the
-  // next one (truncation with error diffusion: the packed weights of a segment sum to its
-  // exact sum less under one unit of the last one, never more, so packing gains no energy: a
-  // white furnace stays at or under its closed form).
-  std::vector<double> carry(groups_.size(), 0.0);
+  // Truncation with error diffusion: what packing leaves out of a weight (>= 0) is added to the
+  // segment's next one, so the packed weights of a segment sum to its exact sum less under one
+  // unit of the last one, never more (packing gains no energy: a white furnace stays at or
+  // under its closed form). The state of the segment in use is kept in `cur` (registers).
+  packs_.clear();
+  for (size_t s = 0; s < groups_.size(); ++s) {
+    std::vector<uint32_t>& words = group_words_[s];
+    if (words.size() < 2 * touched_count_) words.resize(2 * touched_count_);
+    packs_.push_back({words.data(), 0, 0, 0.0});
+  }
   rgb_entries_.clear();
-  auto put = [&](uint32_t texel, int32_t group, double sum) {
-    if (!(sum > 0.0)) return;  // a tap that weighs nothing (sums are >= 0)
-    const auto s = static_cast<size_t>(group_segment_[group]);
-    const double target = sum + carry[s];
-    RAD_CHECK_LT(target, 2.0);  // weights sum to 1
-    std::vector<uint32_t>& out = group_words_[s];
-    const uint32_t step = texel - last[s];
-    const uint32_t weight = transport_words::Weight24(target);
-    carry[s] = target - static_cast<double>(transport_words::Weight(weight));
-    if (step >= 1 && step <= 255) {
-      out.push_back(step << 24 | weight);
-    } else {
-      out.push_back(weight);
-      out.push_back(texel);
-    }
-    last[s] = texel;
-    ++segments_[first_scalar + s].count;
+  double largest = 0;  // of the weights packed
+  // The segment packed last is in locals (registers: most texels are touched by one material,
+  // whose dense sum is the texel's only one); the others in packs_.
+  size_t s_cur = 0;
+  int32_t group_cur = groups_.empty() ? kUntouched : groups_[0];
+  Pack cur = packs_.empty() ? Pack{} : packs_[0];
+  uint32_t* out = cur.out;
+  uint32_t last = cur.last, count = cur.count;
+  double carry = cur.carry;
+  auto select = [&](int32_t group) {
+    packs_[s_cur] = {out, last, count, carry};
+    s_cur = static_cast<size_t>(group_segment_[group]);
+    group_cur = group;
+    const Pack& p = packs_[s_cur];
+    out = p.out;
+    last = p.last;
+    count = p.count;
+    carry = p.carry;
   };
-  ForEachTouched([&](uint32_t texel) {
-    if (dense_ && first_group_[texel] != kUntouched)
-      put(texel, first_group_[texel], first_acc_[texel]);
-    for (int32_t k = slot_[texel]; k >= 0; k = keys_[k].next) {
-      const Key& key = keys_[k];
-      if (key.group >= 0) {
-        put(texel, key.group, acc_[key.acc]);
-        continue;
-      }
-      TransportRgbEntry& e = rgb_entries_.emplace_back();
-      e.texel = texel;
-      for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(rgb_acc_[key.acc][c]);
-      ++segments_[0].count;
+  auto put = [&](uint32_t texel, double sum) __attribute__((always_inline)) {
+    if (!(sum > 0.0)) return;  // a tap that weighs nothing (sums are >= 0)
+    const double target = sum + carry;
+    largest = std::max(largest, target);
+    const double kept = transport_words::Truncate(target);
+    carry = target - kept;
+    const uint32_t step = texel - last;
+    const uint32_t weight = transport_words::Weight24(kept);
+    if (step >= 1 && step <= 255) {
+      *out++ = step << 24 | weight;
+    } else {
+      *out++ = weight;
+      *out++ = texel;
     }
-  });
+    last = texel;
+    ++count;
+  };
+  for (size_t i = 0; i < touched_words_.size(); ++i)
+    for (uint64_t words = touched_words_[i]; words != 0; words &= words - 1) {
+      const size_t word = i * 64 + static_cast<size_t>(__builtin_ctzll(words));
+      for (uint64_t bits = touched_[word]; bits != 0; bits &= bits - 1) {
+        const auto texel = static_cast<uint32_t>(word * 64 + __builtin_ctzll(bits));
+        if (dense_ && first_group_[texel] != kUntouched) {
+          if (first_group_[texel] != group_cur) [[unlikely]]
+            select(first_group_[texel]);
+          put(texel, first_acc_[texel]);
+        }
+        for (int32_t k = slot_[texel]; k >= 0; k = keys_[k].next) {
+          const Key& key = keys_[k];
+          if (key.group >= 0) {
+            if (key.group != group_cur) select(key.group);
+            put(texel, acc_[key.acc]);
+            continue;
+          }
+          const dvec3& sum = rgb_acc_[key.acc];
+          if (sum == dvec3(0.0)) continue;  // taps that weigh nothing
+          TransportRgbEntry& e = rgb_entries_.emplace_back();
+          e.texel = texel;
+          for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(sum[c]);
+          ++segments_[0].count;
+        }
+      }
+    }
+  if (!packs_.empty()) packs_[s_cur] = {out, last, count, carry};
+  RAD_CHECK_LT(largest, 2.0);  // weights sum to 1 (Weight24 packs those below 2)
   words_.clear();
-  for (size_t s = 0; s < groups_.size(); ++s)
-    words_.insert(words_.end(), group_words_[s].begin(), group_words_[s].end());
+  for (size_t s = 0; s < groups_.size(); ++s) {
+    const uint32_t* begin = group_words_[s].data();
+    words_.insert(words_.end(), begin, static_cast<const uint32_t*>(packs_[s].out));
+    segments_[first_scalar + s].count = packs_[s].count;
+  }
   // Segments whose every entry weighed nothing.
   segments_.erase(std::remove_if(segments_.begin(), segments_.end(),
                                  [](const TransportSegment& x) { return x.count == 0; }),

@@ -20,6 +20,8 @@
 // No GL: the GL gatherer (worker/bake/gl_capture.cc) fills the builder from its item buffer.
 #pragma once
 
+#include <algorithm>
+#include <bit>
 #include <cstdint>
 #include <cstring>
 #include <memory>
@@ -31,6 +33,7 @@
 #include "core/bake/radiosity_solver.h"
 #include "core/scene/job_spec.h"
 #include "core/scene/scene.h"
+#include "core/util/check.h"
 #include "core/util/math.h"
 #include "core/util/sysinfo.h"
 
@@ -55,6 +58,19 @@ inline uint32_t Weight24(double w) {
   if (exponent < -126) return 0;
   return static_cast<uint32_t>(exponent + 127) << 17 |
          static_cast<uint32_t>((bits >> (52 - 17)) & 0x1ffffu);
+}
+// w with the mantissa bits a packed weight drops cleared (0 below 2^-126): Weight24 packs it
+// exactly.
+inline double Truncate(double w) {
+  // In vector registers (an and, no round trip through integer ones): this is on the
+  // dependency chain of a segment's error diffusion.
+  using Bits = uint64_t __attribute__((vector_size(16)));
+  using Doubles = double __attribute__((vector_size(16)));
+  const Doubles v = {w, 0.0};
+  const Bits kept = std::bit_cast<Bits>(v) & Bits{~((uint64_t{1} << (52 - 17)) - 1), 0};
+  if (w < 0x1p-126) [[unlikely]]
+    return 0.0;
+  return std::bit_cast<Doubles>(kept)[0];
 }
 inline float Weight(uint32_t word) {
   const uint32_t bits = (word & 0xffffffu) << 6;
@@ -164,24 +180,33 @@ class TransportRowBuilder {
   };
   // The key of (texel, group), made on first touch.
   Key& Touch(uint32_t texel, int group);
-  // Keyed sums (out of line: AddTap stays small enough to inline in the dense case).
-  void AddKeyed(uint32_t texel, int32_t group, double v);
+  // A tap: the dense sum of the texel's first group where that is `group` (inline), else
+  // AddOtherTap (first touch, a second group, keyed sums).
   void AddTap(uint32_t texel, int32_t group, double v) {
-    if (!dense_) [[unlikely]] {
-      AddKeyed(texel, group, v);
+    if (dense_ && first_group_[texel] == group) [[likely]] {
+      first_acc_[texel] += v;
       return;
     }
-    int32_t& first = first_group_[texel];
-    if (first == group) {
-      first_acc_[texel] += v;
-    } else if (first == kUntouched) {
-      first = group;
-      first_acc_[texel] = v;
-      Mark(texel);
-      NoteGroup(group);
-    } else {
-      acc_[Touch(texel, group).acc] += v;
+    AddOtherTap(texel, group, v);
+  }
+  void AddOtherTap(uint32_t texel, int32_t group, double v);
+  // Taps v0 at texel t and v1 at t + 1: both dense sums in one vector add where both texels'
+  // first group is `group`, else tap by tap (the same sums, in the same order, either way).
+  void AddTapPair(uint32_t t, int32_t group, double v0, double v1) {
+    using Double2 = double __attribute__((vector_size(16)));
+    if (dense_) {
+      int32_t g[2];
+      std::memcpy(g, &first_group_[t], sizeof g);
+      if (g[0] == group && g[1] == group) [[likely]] {
+        Double2 acc;
+        std::memcpy(&acc, &first_acc_[t], sizeof acc);
+        acc += Double2{v0, v1};
+        std::memcpy(&first_acc_[t], &acc, sizeof acc);
+        return;
+      }
     }
+    AddTap(t, group, v0);
+    AddTap(t + 1, group, v1);
   }
   void Mark(uint32_t texel) {
     touched_[texel >> 6] |= uint64_t{1} << (texel & 63);
@@ -200,8 +225,15 @@ class TransportRowBuilder {
   // Calls f(texel) for the touched texels in increasing order.
   template <typename F>
   void ForEachTouched(F f) const;
-  template <typename F>
-  void Bilinear(int page, vec2 uv, F add) const;
+  // The texels and weights of a bilinear lookup (Lightmap::Sample's): (x0, y0), (x1, y0),
+  // (x0, y1), (x1, y1). `pairs`: x1 = x0 + 1 (not clamped at the page's last column), so taps
+  // 0 and 1, and 2 and 3, are adjacent texels.
+  struct Lookup {
+    uint32_t texel[4];
+    double weight[4];
+    bool pairs;
+  };
+  Lookup Bilinear(int page, vec2 uv) const;
   int width_, height_, pages_;
   bool dense_;
   std::vector<int32_t> first_group_;  // per lightmap texel (dense only)
@@ -227,9 +259,44 @@ class TransportRowBuilder {
   std::vector<TransportEmitter> emitters_;
   std::vector<TransportSegment> segments_;
   std::vector<std::vector<uint32_t>> group_words_;  // per scalar segment of the row
+  // Per scalar segment (Finish): where its next word goes (room for two words an entry), its
+  // last texel, its entries, what packing has left out of its weights so far.
+  struct Pack {
+    uint32_t* out = nullptr;
+    uint32_t last = 0, count = 0;
+    double carry = 0;
+  };
+  std::vector<Pack> packs_;
+  size_t touched_count_ = 0;  // keys and first sums made (at least the texels touched)
   std::vector<uint32_t> words_;
   std::vector<TransportRgbEntry> rgb_entries_;
 };
+
+inline TransportRowBuilder::Lookup TransportRowBuilder::Bilinear(int page, vec2 uv) const {
+  RAD_CHECK(page >= 0 && page < pages_);
+  // As Lightmap::Sample (and GL_LINEAR with GL_CLAMP_TO_EDGE): texel centres at (i + 0.5) / W.
+  const float x = std::clamp(uv.x * width_ - 0.5f, 0.0f, static_cast<float>(width_ - 1));
+  const float y = std::clamp(uv.y * height_ - 0.5f, 0.0f, static_cast<float>(height_ - 1));
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const uint32_t t = (static_cast<uint32_t>(page) * height_ + y0) * width_ + x0;
+  const uint32_t dx = x0 + 1 < width_ ? 1 : 0;
+  const uint32_t dy = y0 + 1 < height_ ? static_cast<uint32_t>(width_) : 0;
+  const double tx = x - x0, ty = y - y0;
+  return {{t, t + dx, t + dy, t + dx + dy},
+          {(1 - ty) * (1 - tx), (1 - ty) * tx, ty * (1 - tx), ty * tx},
+          dx == 1};
+}
+
+inline void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group) {
+  RAD_CHECK_GE(group, 0);
+  const Lookup l = Bilinear(page, uv);
+  if (l.pairs) [[likely]] {
+    AddTapPair(l.texel[0], group, w * l.weight[0], w * l.weight[1]);
+    AddTapPair(l.texel[2], group, w * l.weight[2], w * l.weight[3]);
+    return;
+  }
+  for (int j = 0; j < 4; ++j) AddTap(l.texel[j], group, w * l.weight[j]);
+}
 
 // The direct term of a row with the emitters' Ke of `m`: per channel, with A, V, U the sums
 // of Ke x form factor, x visible and x unoccluded weight over the row's emitters,

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <map>
 #include <random>
 #include <thread>
 
@@ -153,6 +154,78 @@ TEST(Transport, PackedEntriesKeepTexelsInOrderAndWeightsTo17Bits) {
   // Texels 1024 (escape), 1027 (+3), 1028 (+1), 1283 (+255), 1284 (+1), 1539 (+255),
   // 1724 (+185), 2023 (+299: escape): 8 entries, 10 words.
   EXPECT_EQ(row.word_count, 10u);
+}
+
+// Each entry is its texel's sum, for its material, of the bilinear taps of every sample on
+// that material (computed here tap by tap, Lightmap::Sample's weights): samples of three
+// materials and textured ones, texels shared by materials across chart borders, lookups
+// clamped at the pages' edges, two pages, a builder reused over rounds; dense and keyed sums.
+TEST(Transport, EntriesAreTheirTexelsSumsOfBilinearTaps) {
+  for (const bool dense : {true, false}) {
+    SCOPED_TRACE(dense ? "dense" : "keyed");
+    const int w = 29, h = 17, pages = 2;
+    TransportRowBuilder b(w, h, pages, dense);
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u01(-0.05, 1.05);
+    for (int round = 0; round < 3; ++round) {
+      b.Clear();
+      std::map<std::pair<int, uint32_t>, double> scalar;  // (material, texel)
+      std::map<uint32_t, dvec3> rgb;
+      for (int s = 0; s < 3000; ++s) {
+        const int page = s % 2;
+        const vec2 uv(static_cast<float>(u01(rng)), static_cast<float>(u01(rng)));
+        const double weight = 1e-4 * (1 + s % 5);
+        const bool textured = s % 7 == 6;
+        const dvec3 albedo(0.2, 0.4, 0.6);
+        if (textured) {
+          b.AddRgbSample(page, uv, albedo * weight);
+        } else {
+          b.AddSample(page, uv, weight, s % 3);
+        }
+        // The taps, as Lightmap::Sample.
+        const float x = std::clamp(uv.x * w - 0.5f, 0.0f, w - 1.0f);
+        const float y = std::clamp(uv.y * h - 0.5f, 0.0f, h - 1.0f);
+        const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+        const double tx = x - x0, ty = y - y0;
+        for (int dy = 0; dy < 2; ++dy)
+          for (int dx = 0; dx < 2; ++dx) {
+            const int xx = std::min(x0 + dx, w - 1), yy = std::min(y0 + dy, h - 1);
+            const double tap = (dy ? ty : 1 - ty) * (dx ? tx : 1 - tx);
+            if (tap == 0) continue;
+            const auto texel = static_cast<uint32_t>((page * h + yy) * w + xx);
+            if (textured) {
+              rgb[texel] += albedo * weight * tap;
+            } else {
+              scalar[{s % 3, texel}] += weight * tap;
+            }
+          }
+      }
+      const TransportRowView row = b.Finish();
+      ASSERT_EQ(row.segment_count, 4u);
+      ASSERT_TRUE(row.segments[0].rgb());
+      ASSERT_EQ(row.segments[0].count, rgb.size());
+      size_t i = 0;
+      for (const auto& [texel, sum] : rgb) {
+        EXPECT_EQ(row.rgb_entries[i].texel, texel) << i;
+        for (int c = 0; c < 3; ++c)
+          EXPECT_NEAR(row.rgb_entries[i].weight[c], sum[c], 1e-6 * sum[c]) << i << " " << c;
+        ++i;
+      }
+      const std::vector<Unpacked> got = Unpack(row);
+      ASSERT_EQ(got.size(), scalar.size());
+      auto expect = scalar.begin();
+      double previous = 0;
+      for (size_t k = 0; k < got.size(); ++k, ++expect) {
+        const auto& [key, sum] = *expect;
+        EXPECT_EQ(row.segments[got[k].segment].material, static_cast<uint32_t>(key.first)) << k;
+        EXPECT_EQ(got[k].texel, key.second) << k;
+        if (k > 0 && got[k].segment != got[k - 1].segment) previous = 0;
+        // Packed: within 2^-17 of the larger of its own and the previous entry's sum.
+        EXPECT_NEAR(got[k].weight, sum, std::max(sum, previous) * std::ldexp(1.0, -17)) << k;
+        previous = sum;
+      }
+    }
+  }
 }
 
 // Dense and keyed sums build the same rows: the same words, entries and weights, bit for bit
