@@ -11,9 +11,13 @@
 namespace rad {
 
 TransportRowBuilder::TransportRowBuilder(int w, int h, int pages, bool dense)
-    : width_(w),
-      height_(h),
-      pages_(pages),
+    : grid_{w,
+            h,
+            pages,
+            static_cast<float>(w),
+            static_cast<float>(h),
+            static_cast<float>(w - 1),
+            static_cast<float>(h - 1)},
       dense_(dense),
       first_group_(dense ? static_cast<size_t>(w) * h * pages : 0, kUntouched),
       first_acc_(first_group_.size(), 0.0),
@@ -109,7 +113,7 @@ void TransportRowBuilder::AddOtherTap(uint32_t texel, int32_t group, double v) {
 }
 
 void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
-  const Lookup l = Bilinear(page, uv);
+  const Lookup l = Bilinear(grid_, page, uv);
   for (int j = 0; j < 4; ++j) rgb_acc_[Touch(l.texel[j], -1).acc] += w * l.weight[j];
 }
 
@@ -171,7 +175,8 @@ TransportRowView TransportRowBuilder::Finish() {
     last = texel;
     ++count;
   };
-  for (size_t i = 0; i < touched_words_.size(); ++i)
+  // The walk also clears the touched texels' sums and bits (what Clear() would walk them for).
+  for (size_t i = 0; i < touched_words_.size(); ++i) {
     for (uint64_t words = touched_words_[i]; words != 0; words &= words - 1) {
       const size_t word = i * 64 + static_cast<size_t>(__builtin_ctzll(words));
       for (uint64_t bits = touched_[word]; bits != 0; bits &= bits - 1) {
@@ -195,8 +200,14 @@ TransportRowView TransportRowBuilder::Finish() {
           for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(sum[c]);
           ++segments_[0].count;
         }
+        // Clear()'s work for this texel, while it is in cache.
+        if (dense_) first_group_[texel] = kUntouched;
+        slot_[texel] = -1;
       }
+      touched_[word] = 0;
     }
+    touched_words_[i] = 0;
+  }
   if (!packs_.empty()) packs_[s_cur] = {out, last, count, carry};
   RAD_CHECK_LT(largest, 2.0);  // weights sum to 1 (Weight24 packs those below 2)
   words_.clear();

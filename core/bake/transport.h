@@ -164,8 +164,65 @@ class TransportRowBuilder {
   void AddFormFactor(int material, double f);
   // The row: rgb segment first (float weights), then scalar segments by material (packed
   // weights), entries in texel order, emitters by material. Valid until the next call on the
-  // builder.
+  // builder. Empties the texels' sums as it packs them (Clear() before the next hemicube).
   TransportRowView Finish();
+
+  // AddSample for a loop over a hemicube's pixels: the lightmap's sizes and the dense sums'
+  // arrays in locals (registers; the builder's own members would be reloaded after every
+  // store). Those arrays never move: other calls on the builder may come in between.
+  class Samples;
+
+ private:
+  // The lightmap's sizes, and as floats for the bilinear lookup.
+  struct Grid {
+    int width, height, pages;
+    float widthf, heightf, xmax, ymax;  // width, height, width - 1, height - 1
+  };
+
+ public:
+  class Samples {
+   public:
+    explicit Samples(TransportRowBuilder* b)
+        : b_(b),
+          grid_(b->grid_),
+          first_group_(b->dense_ ? b->first_group_.data() : nullptr),
+          first_acc_(b->first_acc_.data()) {}
+    // As TransportRowBuilder::AddSample. Inline everywhere (it runs once a pixel).
+    [[gnu::always_inline]] void Add(int page, vec2 uv, double w, int material);
+
+   private:
+    // A tap: the dense sum of the texel's first group where that is `group`, else
+    // AddOtherTap (first touch, a second group, keyed sums).
+    void Tap(uint32_t t, int32_t group, double v) {
+      if (first_group_ && first_group_[t] == group) [[likely]] {
+        first_acc_[t] += v;
+        return;
+      }
+      b_->AddOtherTap(t, group, v);
+    }
+    // Taps v0 at texel t and v1 at t + 1: both dense sums in one vector add where both
+    // texels' first group is `group`, else tap by tap (the same sums in the same order).
+    void TapPair(uint32_t t, int32_t group, double v0, double v1) {
+      using Double2 = double __attribute__((vector_size(16)));
+      if (first_group_) {
+        int32_t g[2];
+        std::memcpy(g, first_group_ + t, sizeof g);
+        if (g[0] == group && g[1] == group) [[likely]] {
+          Double2 acc;
+          std::memcpy(&acc, first_acc_ + t, sizeof acc);
+          acc += Double2{v0, v1};
+          std::memcpy(first_acc_ + t, &acc, sizeof acc);
+          return;
+        }
+      }
+      Tap(t, group, v0);
+      Tap(t + 1, group, v1);
+    }
+    TransportRowBuilder* b_;
+    const Grid grid_;
+    int32_t* const first_group_;  // null: keyed sums
+    double* const first_acc_;
+  };
 
  private:
   // A texel's first scalar group sums in first_group_ / first_acc_ (dense, by texel: the
@@ -180,34 +237,8 @@ class TransportRowBuilder {
   };
   // The key of (texel, group), made on first touch.
   Key& Touch(uint32_t texel, int group);
-  // A tap: the dense sum of the texel's first group where that is `group` (inline), else
-  // AddOtherTap (first touch, a second group, keyed sums).
-  void AddTap(uint32_t texel, int32_t group, double v) {
-    if (dense_ && first_group_[texel] == group) [[likely]] {
-      first_acc_[texel] += v;
-      return;
-    }
-    AddOtherTap(texel, group, v);
-  }
+  // First touch, a second group, keyed sums (the taps Samples does not add inline).
   void AddOtherTap(uint32_t texel, int32_t group, double v);
-  // Taps v0 at texel t and v1 at t + 1: both dense sums in one vector add where both texels'
-  // first group is `group`, else tap by tap (the same sums, in the same order, either way).
-  void AddTapPair(uint32_t t, int32_t group, double v0, double v1) {
-    using Double2 = double __attribute__((vector_size(16)));
-    if (dense_) {
-      int32_t g[2];
-      std::memcpy(g, &first_group_[t], sizeof g);
-      if (g[0] == group && g[1] == group) [[likely]] {
-        Double2 acc;
-        std::memcpy(&acc, &first_acc_[t], sizeof acc);
-        acc += Double2{v0, v1};
-        std::memcpy(&first_acc_[t], &acc, sizeof acc);
-        return;
-      }
-    }
-    AddTap(t, group, v0);
-    AddTap(t + 1, group, v1);
-  }
   void Mark(uint32_t texel) {
     touched_[texel >> 6] |= uint64_t{1} << (texel & 63);
     touched_words_[texel >> 12] |= uint64_t{1} << ((texel >> 6) & 63);
@@ -233,8 +264,8 @@ class TransportRowBuilder {
     double weight[4];
     bool pairs;
   };
-  Lookup Bilinear(int page, vec2 uv) const;
-  int width_, height_, pages_;
+  static Lookup Bilinear(const Grid& g, int page, vec2 uv);
+  Grid grid_;
   bool dense_;
   std::vector<int32_t> first_group_;  // per lightmap texel (dense only)
   std::vector<double> first_acc_;     // per lightmap texel (dense only)
@@ -272,30 +303,34 @@ class TransportRowBuilder {
   std::vector<TransportRgbEntry> rgb_entries_;
 };
 
-inline TransportRowBuilder::Lookup TransportRowBuilder::Bilinear(int page, vec2 uv) const {
-  RAD_CHECK(page >= 0 && page < pages_);
+inline TransportRowBuilder::Lookup TransportRowBuilder::Bilinear(const Grid& g, int page, vec2 uv) {
+  RAD_CHECK(page >= 0 && page < g.pages);
   // As Lightmap::Sample (and GL_LINEAR with GL_CLAMP_TO_EDGE): texel centres at (i + 0.5) / W.
-  const float x = std::clamp(uv.x * width_ - 0.5f, 0.0f, static_cast<float>(width_ - 1));
-  const float y = std::clamp(uv.y * height_ - 0.5f, 0.0f, static_cast<float>(height_ - 1));
+  const float x = std::clamp(uv.x * g.widthf - 0.5f, 0.0f, g.xmax);
+  const float y = std::clamp(uv.y * g.heightf - 0.5f, 0.0f, g.ymax);
   const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const uint32_t t = (static_cast<uint32_t>(page) * height_ + y0) * width_ + x0;
-  const uint32_t dx = x0 + 1 < width_ ? 1 : 0;
-  const uint32_t dy = y0 + 1 < height_ ? static_cast<uint32_t>(width_) : 0;
+  const uint32_t t = (static_cast<uint32_t>(page) * g.height + y0) * g.width + x0;
+  const uint32_t dx = x0 + 1 < g.width ? 1 : 0;
+  const uint32_t dy = y0 + 1 < g.height ? static_cast<uint32_t>(g.width) : 0;
   const double tx = x - x0, ty = y - y0;
   return {{t, t + dx, t + dy, t + dx + dy},
           {(1 - ty) * (1 - tx), (1 - ty) * tx, ty * (1 - tx), ty * tx},
           dx == 1};
 }
 
-inline void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group) {
+inline void TransportRowBuilder::Samples::Add(int page, vec2 uv, double w, int group) {
   RAD_CHECK_GE(group, 0);
-  const Lookup l = Bilinear(page, uv);
+  const Lookup l = Bilinear(grid_, page, uv);
   if (l.pairs) [[likely]] {
-    AddTapPair(l.texel[0], group, w * l.weight[0], w * l.weight[1]);
-    AddTapPair(l.texel[2], group, w * l.weight[2], w * l.weight[3]);
+    TapPair(l.texel[0], group, w * l.weight[0], w * l.weight[1]);
+    TapPair(l.texel[2], group, w * l.weight[2], w * l.weight[3]);
     return;
   }
-  for (int j = 0; j < 4; ++j) AddTap(l.texel[j], group, w * l.weight[j]);
+  for (int j = 0; j < 4; ++j) Tap(l.texel[j], group, w * l.weight[j]);
+}
+
+inline void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group) {
+  Samples(this).Add(page, uv, w, group);
 }
 
 // The direct term of a row with the emitters' Ke of `m`: per channel, with A, V, U the sums

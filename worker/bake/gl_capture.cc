@@ -45,17 +45,21 @@ void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& poi
   const bool map = env_.kind == Environment::Kind::kMap;
   std::array<HemicubeFace, 5> faces;
   if (map) faces = HemicubeFaces(point.normal);
+  TransportRowBuilder::Samples samples(builder);
+  // The sky's and back faces' sums in locals (registers), added once: the same sums (the
+  // builder's start at 0).
+  dvec3 sky(0.0);
+  double backface = 0;
   for (size_t p = 0; p < per; ++p) {
     const uint32_t c = code[p];
     const double w = unit_weights_[p];
     if (c == 0) {  // no geometry: the sky
-      builder->AddSky(
-          map ? w * dvec3(env_.Basis(glm::normalize(HemicubePixelDirection(faces, n, p))))
-              : dvec3(w));
+      sky += map ? w * dvec3(env_.Basis(glm::normalize(HemicubePixelDirection(faces, n, p))))
+                 : dvec3(w);
       continue;
     }
     if (c == kBackFace) {
-      builder->AddBackface(w);
+      backface += w;
       continue;
     }
     const uint32_t page = (c - 1) % 256, mat = (c - 1) / 256;
@@ -65,9 +69,11 @@ void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& poi
       const dvec3 albedo(alb[4 * p], alb[4 * p + 1], alb[4 * p + 2]);
       if (albedo != dvec3(0.0)) builder->AddRgbSample(static_cast<int>(page), at, albedo * w);
     } else if (!mat_black_[mat]) {
-      builder->AddSample(static_cast<int>(page), at, w, static_cast<int>(mat));
+      samples.Add(static_cast<int>(page), at, w, static_cast<int>(mat));
     }
   }
+  builder->AddSky(sky);
+  builder->AddBackface(backface);
   if (emitter_half_) {
     // The emitters alone: the unoccluded emitter weight of the direct term's visibility.
     for (size_t p = 0; p < per; ++p)
