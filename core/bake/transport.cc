@@ -243,6 +243,18 @@ TransportRowView TransportRowBuilder::Finish() {
   return v;
 }
 
+void TransportRowBuilder::FinishInto(TransportRow* row) {
+  const TransportRowView v = Finish();
+  // The row takes the arrays; the builder takes the row's old ones (their capacity, for the
+  // next Finish: the same row structs come back batch after batch).
+  std::swap(row->segments, segments_);
+  std::swap(row->words, words_);
+  std::swap(row->rgb_entries, rgb_entries_);
+  std::swap(row->emitters, emitters_);
+  row->backface = v.backface;
+  row->sky = v.sky;
+}
+
 namespace {
 
 // Entries of a row's scalar and rgb segments.

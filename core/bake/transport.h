@@ -166,6 +166,9 @@ class TransportRowBuilder {
   // weights), entries in texel order, emitters by material. Valid until the next call on the
   // builder. Empties the texels' sums as it packs them (Clear() before the next hemicube).
   TransportRowView Finish();
+  // Finish into `row` (the same row as Finish's view, without copying it: the arrays change
+  // hands).
+  void FinishInto(TransportRow* row);
 
   // AddSample for a loop over a hemicube's pixels: the lightmap's sizes and the dense sums'
   // arrays in locals (registers; the builder's own members would be reloaded after every

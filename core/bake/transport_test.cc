@@ -229,9 +229,11 @@ TEST(Transport, EntriesAreTheirTexelsSumsOfBilinearTaps) {
 }
 
 // Dense and keyed sums build the same rows: the same words, entries and weights, bit for bit
-// (samples of three materials, textured ones, texels touched by two materials).
+// (samples of three materials, textured ones, texels touched by two materials); FinishInto
+// gives Finish's row.
 TEST(Transport, DenseAndKeyedSumsBuildTheSameRows) {
   TransportRowBuilder dense(29, 17, 2, true), keyed(29, 17, 2, false);
+  TransportRow b;
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u01(-0.05, 1.05);
   for (int round = 0; round < 3; ++round) {
@@ -250,7 +252,7 @@ TEST(Transport, DenseAndKeyedSumsBuildTheSameRows) {
       }
     }
     const TransportRow a = TransportRow::CopyOf(dense.Finish());
-    const TransportRow b = TransportRow::CopyOf(keyed.Finish());
+    keyed.FinishInto(&b);  // and FinishInto as Finish, its arrays going back and forth
     ASSERT_EQ(a.segments.size(), b.segments.size());
     for (size_t i = 0; i < a.segments.size(); ++i) {
       EXPECT_EQ(a.segments[i].material, b.segments[i].material);

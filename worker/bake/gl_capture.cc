@@ -97,7 +97,7 @@ void GlGatherer::CompleteCapture(const std::vector<GatherPoint>& points,
   ParallelFor(static_cast<size_t>(count), [&](size_t k, int thread) {
     const size_t i = which[base + k];
     BuildRow(buffers, static_cast<int>(k), points[i], builders_[thread].get());
-    rows[k].Assign(builders_[thread]->Finish());
+    builders_[thread]->FinishInto(&rows[k]);
     (*out)[i] = ApplyTransport(rows[k].view(), lightmap_, store_->materials());
   });
   // Which rows are kept is decided in point order; the copies run on all cores.
