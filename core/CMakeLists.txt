@@ -34,6 +34,10 @@ rad_library(rad_bake_core
 # so both kernels give bit-identical hits.
 set_source_files_properties(trace/octree.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi;-ffp-contract=off")
 set_source_files_properties(trace/octree_avx2.cc PROPERTIES COMPILE_OPTIONS "-O3;-Wno-psabi;-ffp-contract=off;-mavx2;-mfma")
+# The transport rows' builder and their application run once a hemicube pixel and once a row
+# entry: -O3 is 3-5% more captures/s on the demo (alternated runs); no FMA contraction, so the
+# rows' bits are those of -O2.
+set_source_files_properties(bake/transport.cc PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=off")
 
 # Unit tests next to the code (no GL): also built with ASan/UBSan by `make test`.
 rad_gtest(core_tests LABELS core

@@ -18,6 +18,8 @@ if(RAD_BUILD_GL)
   rad_library(rad_bake SOURCES bake/egl_context.cc bake/gl_gatherer.cc bake/gl_gatherer_setup.cc
     bake/gl_capture.cc bake/baker.cc
     DEPS rad_bake_core rad_trace_core OpenGL::EGL OpenGL::OpenGL spdlog::spdlog)
+  # The capture's per-pixel loop (BuildRow): -O3 as core/bake/transport.cc (same bits).
+  set_source_files_properties(bake/gl_capture.cc PROPERTIES COMPILE_OPTIONS "-O3;-ffp-contract=off")
   rad_library(rad_bake_task SOURCES bake/bake_task.cc DEPS rad_bake rad_worker_serve rad_rpc_tasks)
   rad_executable(rad-baker SOURCES bake/main.cc DEPS rad_bake_task CLI11::CLI11)
 endif()
