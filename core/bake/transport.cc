@@ -43,11 +43,13 @@ void TransportRowBuilder::Clear() {
     touched_[t >> 6] = 0;
     touched_words_[t >> 12] = 0;
   });
-  touched_count_ = 0;
   keys_.clear();
   acc_.clear();
   rgb_acc_.clear();
-  for (int32_t g : groups_) group_segment_[g] = -1;
+  for (int32_t g : groups_) {
+    group_segment_[g] = -1;
+    group_entries_[g] = 0;
+  }
   groups_.clear();
   last_group_ = -1;
   for (const EmitterSums& e : emitter_sums_) emitter_slot_[e.material] = -1;
@@ -91,8 +93,10 @@ TransportRowBuilder::Key& TransportRowBuilder::Touch(uint32_t texel, int group) 
   keys_.push_back({texel, group, slot_[texel], acc});
   slot_[texel] = static_cast<int32_t>(keys_.size() - 1);
   Mark(texel);
-  ++touched_count_;
-  if (group >= 0) NoteGroup(group);
+  if (group >= 0) {
+    NoteGroup(group);
+    ++group_entries_[group];
+  }
   return keys_.back();
 }
 
@@ -103,8 +107,8 @@ void TransportRowBuilder::AddOtherTap(uint32_t texel, int32_t group, double v) {
       first = group;
       first_acc_[texel] = v;
       Mark(texel);
-      ++touched_count_;
       NoteGroup(group);
+      ++group_entries_[group];
       return;
     }
   }
@@ -135,7 +139,8 @@ TransportRowView TransportRowBuilder::Finish() {
   packs_.clear();
   for (size_t s = 0; s < groups_.size(); ++s) {
     std::vector<uint32_t>& words = group_words_[s];
-    if (words.size() < 2 * touched_count_) words.resize(2 * touched_count_);
+    const size_t room = 2 * size_t{group_entries_[groups_[s]]};  // two words at most an entry
+    if (words.size() < room) words.resize(room);
     packs_.push_back({words.data(), 0, 0, 0.0});
   }
   rgb_entries_.clear();
@@ -213,6 +218,7 @@ TransportRowView TransportRowBuilder::Finish() {
   words_.clear();
   for (size_t s = 0; s < groups_.size(); ++s) {
     const uint32_t* begin = group_words_[s].data();
+    RAD_CHECK_LE(static_cast<size_t>(packs_[s].out - begin), group_words_[s].size());
     words_.insert(words_.end(), begin, static_cast<const uint32_t*>(packs_[s].out));
     segments_[first_scalar + s].count = packs_[s].count;
   }

@@ -250,7 +250,10 @@ class TransportRowBuilder {
   void NoteGroup(int32_t group) {
     if (group == last_group_) return;
     last_group_ = group;
-    if (static_cast<size_t>(group) >= group_segment_.size()) group_segment_.resize(group + 1, -1);
+    if (static_cast<size_t>(group) >= group_segment_.size()) {
+      group_segment_.resize(group + 1, -1);
+      group_entries_.resize(group + 1, 0);
+    }
     if (group_segment_[group] < 0) {
       group_segment_[group] = 0;
       groups_.push_back(group);
@@ -276,10 +279,11 @@ class TransportRowBuilder {
   // Texels touched: a bit each, and a bit per 64 of those bits that are not all 0.
   std::vector<uint64_t> touched_, touched_words_;
   std::vector<Key> keys_;
-  std::vector<double> acc_;             // scalar keys' sums
-  std::vector<dvec3> rgb_acc_;          // rgb keys' sums
-  std::vector<int32_t> groups_;         // the scalar groups touched
-  std::vector<int32_t> group_segment_;  // per group: >= 0 when touched (Finish: its segment)
+  std::vector<double> acc_;              // scalar keys' sums
+  std::vector<dvec3> rgb_acc_;           // rgb keys' sums
+  std::vector<int32_t> groups_;          // the scalar groups touched
+  std::vector<int32_t> group_segment_;   // per group: >= 0 when touched (Finish: its segment)
+  std::vector<uint32_t> group_entries_;  // per group: its first sums and keys (its entries at most)
   int32_t last_group_ = -1;
   struct EmitterSums {
     int material;
@@ -301,7 +305,6 @@ class TransportRowBuilder {
     double carry = 0;
   };
   std::vector<Pack> packs_;
-  size_t touched_count_ = 0;  // keys and first sums made (at least the texels touched)
   std::vector<uint32_t> words_;
   std::vector<TransportRgbEntry> rgb_entries_;
 };
