@@ -135,7 +135,8 @@ TransportRowView TransportRowBuilder::Finish() {
   // Truncation with error diffusion: what packing leaves out of a weight (>= 0) is added to the
   // segment's next one, so the packed weights of a segment sum to its exact sum less under one
   // unit of the last one, never more (packing gains no energy: a white furnace stays at or
-  // under its closed form). The state of the segment in use is kept in `cur` (registers).
+  // under its closed form). packs_ holds each segment's state (where its next word goes, its
+  // last texel, entries, carry).
   packs_.clear();
   for (size_t s = 0; s < groups_.size(); ++s) {
     std::vector<uint32_t>& words = group_words_[s];
@@ -145,14 +146,13 @@ TransportRowView TransportRowBuilder::Finish() {
   }
   rgb_entries_.clear();
   double largest = 0;  // of the weights packed
-  // The segment packed last is in locals (registers: most texels are touched by one material,
-  // whose dense sum is the texel's only one); the others in packs_.
+  // The state of the segment packed last is in locals (registers: most texels are touched by
+  // one material, whose dense sum is the texel's only one), the others' in packs_.
   size_t s_cur = 0;
   int32_t group_cur = groups_.empty() ? kUntouched : groups_[0];
-  Pack cur = packs_.empty() ? Pack{} : packs_[0];
-  uint32_t* out = cur.out;
-  uint32_t last = cur.last, count = cur.count;
-  double carry = cur.carry;
+  uint32_t* out = packs_.empty() ? nullptr : packs_[0].out;
+  uint32_t last = 0, count = 0;
+  double carry = 0;
   auto select = [&](int32_t group) {
     packs_[s_cur] = {out, last, count, carry};
     s_cur = static_cast<size_t>(group_segment_[group]);
