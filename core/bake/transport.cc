@@ -26,23 +26,24 @@ TransportRowBuilder::TransportRowBuilder(int w, int h, int pages, bool dense)
       touched_words_((touched_.size() + 63) / 64, 0) {}
 
 template <typename F>
-void TransportRowBuilder::ForEachTouched(F f) const {
-  for (size_t i = 0; i < touched_words_.size(); ++i)
+void TransportRowBuilder::TakeTouched(F f) {
+  for (size_t i = 0; i < touched_words_.size(); ++i) {
     for (uint64_t words = touched_words_[i]; words != 0; words &= words - 1) {
       const size_t word = i * 64 + static_cast<size_t>(__builtin_ctzll(words));
-      for (uint64_t bits = touched_[word]; bits != 0; bits &= bits - 1)
-        f(static_cast<uint32_t>(word * 64 + __builtin_ctzll(bits)));
+      for (uint64_t bits = touched_[word]; bits != 0; bits &= bits - 1) {
+        const auto texel = static_cast<uint32_t>(word * 64 + __builtin_ctzll(bits));
+        f(texel);
+        if (dense_) first_group_[texel] = kUntouched;
+        slot_[texel] = -1;
+      }
+      touched_[word] = 0;
     }
+    touched_words_[i] = 0;
+  }
 }
 
 void TransportRowBuilder::Clear() {
-  // ForEachTouched walks copies of the bitmap's words, so they may be zeroed as it goes.
-  ForEachTouched([&](uint32_t t) {
-    if (dense_) first_group_[t] = kUntouched;
-    slot_[t] = -1;
-    touched_[t >> 6] = 0;
-    touched_words_[t >> 12] = 0;
-  });
+  TakeTouched([](uint32_t) {});  // nothing after a Finish
   keys_.clear();
   acc_.clear();
   rgb_acc_.clear();
@@ -181,38 +182,27 @@ TransportRowView TransportRowBuilder::Finish() {
     ++count;
   };
   // The walk also clears the touched texels' sums and bits (what Clear() would walk them for).
-  for (size_t i = 0; i < touched_words_.size(); ++i) {
-    for (uint64_t words = touched_words_[i]; words != 0; words &= words - 1) {
-      const size_t word = i * 64 + static_cast<size_t>(__builtin_ctzll(words));
-      for (uint64_t bits = touched_[word]; bits != 0; bits &= bits - 1) {
-        const auto texel = static_cast<uint32_t>(word * 64 + __builtin_ctzll(bits));
-        if (dense_ && first_group_[texel] != kUntouched) {
-          if (first_group_[texel] != group_cur) [[unlikely]]
-            select(first_group_[texel]);
-          put(texel, first_acc_[texel]);
-        }
-        for (int32_t k = slot_[texel]; k >= 0; k = keys_[k].next) {
-          const Key& key = keys_[k];
-          if (key.group >= 0) {
-            if (key.group != group_cur) select(key.group);
-            put(texel, acc_[key.acc]);
-            continue;
-          }
-          const dvec3& sum = rgb_acc_[key.acc];
-          if (sum == dvec3(0.0)) continue;  // taps that weigh nothing
-          TransportRgbEntry& e = rgb_entries_.emplace_back();
-          e.texel = texel;
-          for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(sum[c]);
-          ++segments_[0].count;
-        }
-        // Clear()'s work for this texel, while it is in cache.
-        if (dense_) first_group_[texel] = kUntouched;
-        slot_[texel] = -1;
-      }
-      touched_[word] = 0;
+  TakeTouched([&](uint32_t texel) {
+    if (dense_ && first_group_[texel] != kUntouched) {
+      if (first_group_[texel] != group_cur) [[unlikely]]
+        select(first_group_[texel]);
+      put(texel, first_acc_[texel]);
     }
-    touched_words_[i] = 0;
-  }
+    for (int32_t k = slot_[texel]; k >= 0; k = keys_[k].next) {
+      const Key& key = keys_[k];
+      if (key.group >= 0) {
+        if (key.group != group_cur) select(key.group);
+        put(texel, acc_[key.acc]);
+        continue;
+      }
+      const dvec3& sum = rgb_acc_[key.acc];
+      if (sum == dvec3(0.0)) continue;  // taps that weigh nothing
+      TransportRgbEntry& e = rgb_entries_.emplace_back();
+      e.texel = texel;
+      for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(sum[c]);
+      ++segments_[0].count;
+    }
+  });
   if (!packs_.empty()) packs_[s_cur] = {out, last, count, carry};
   RAD_CHECK_LT(largest, 2.0);  // weights sum to 1 (Weight24 packs those below 2)
   words_.clear();
@@ -283,20 +273,16 @@ TransportMaterials TransportMaterials::Of(const Scene& scene) {
 }
 
 TransportRow TransportRow::CopyOf(const TransportRowView& v) {
-  TransportRow r;
-  r.Assign(v);
-  return r;
-}
-
-void TransportRow::Assign(const TransportRowView& v) {
-  segments.assign(v.segments, v.segments + v.segment_count);
   size_t scalar = 0, rgb = 0;
   CountEntries(v, &scalar, &rgb);
-  words.assign(v.words, v.words + v.word_count);
-  rgb_entries.assign(v.rgb_entries, v.rgb_entries + rgb);
-  emitters.assign(v.emitters, v.emitters + v.emitter_count);
-  backface = v.backface;
-  sky = v.sky;
+  TransportRow r;
+  r.segments.assign(v.segments, v.segments + v.segment_count);
+  r.words.assign(v.words, v.words + v.word_count);
+  r.rgb_entries.assign(v.rgb_entries, v.rgb_entries + rgb);
+  r.emitters.assign(v.emitters, v.emitters + v.emitter_count);
+  r.backface = v.backface;
+  r.sky = v.sky;
+  return r;
 }
 
 TransportRowView TransportRow::view() const {

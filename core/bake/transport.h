@@ -130,8 +130,6 @@ struct TransportRow {
   float backface = 0;
   vec3 sky{0.0f};
   static TransportRow CopyOf(const TransportRowView& v);
-  // Becomes a copy of v, reusing this row's capacity.
-  void Assign(const TransportRowView& v);
   TransportRowView view() const;
 };
 
@@ -259,9 +257,10 @@ class TransportRowBuilder {
       groups_.push_back(group);
     }
   }
-  // Calls f(texel) for the touched texels in increasing order.
+  // Calls f(texel) for the touched texels in increasing order, then clears the texel: its sums
+  // (first_group_, slot_) and its bits (Clear, and Finish as it packs).
   template <typename F>
-  void ForEachTouched(F f) const;
+  void TakeTouched(F f);
   // The texels and weights of a bilinear lookup (Lightmap::Sample's): (x0, y0), (x1, y0),
   // (x0, y1), (x1, y1). `pairs`: x1 = x0 + 1 (not clamped at the page's last column), so taps
   // 0 and 1, and 2 and 3, are adjacent texels.
