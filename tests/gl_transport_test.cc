@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -120,6 +121,33 @@ TEST(Transport, MemoryBudgetChangesTimeNotValues) {
   ASSERT_EQ(all.result.lightmap.texels.size(), some.result.lightmap.texels.size());
   EXPECT_EQ(std::memcmp(all.result.lightmap.texels.data(), some.result.lightmap.texels.data(),
                         all.result.lightmap.texels.size() * sizeof(vec3)),
+            0);
+}
+
+// The capture's codes are R16UI below 2^16 - 2 materials, R32UI from there on: with 70,000
+// unused materials ahead of the box's own (whose indices then need the wide codes) the bake
+// must give the same bits.
+TEST(Transport, WideMaterialCodesGiveTheSameBits) {
+  RAD_REQUIRE_GL();
+  const Scene s = Cornell();
+  constexpr uint32_t kUnused = 70000;
+  Scene wide = s;
+  wide.materials.clear();
+  Material unused = s.materials[0];
+  for (uint32_t i = 0; i < kUnused; ++i) {
+    unused.name = "unused " + std::to_string(i);
+    wide.materials.push_back(unused);
+  }
+  wide.materials.insert(wide.materials.end(), s.materials.begin(), s.materials.end());
+  for (uint32_t& m : wide.material) m += kUnused;
+  const Baked narrow_bake = Bake(s, Settings(4096));
+  const Baked wide_bake = Bake(wide, Settings(4096));
+  EXPECT_EQ(narrow_bake.stats.rows_kept, wide_bake.stats.rows_kept);
+  EXPECT_GT(wide_bake.stats.rows_kept, 0);
+  ASSERT_EQ(narrow_bake.result.lightmap.texels.size(), wide_bake.result.lightmap.texels.size());
+  EXPECT_EQ(std::memcmp(narrow_bake.result.lightmap.texels.data(),
+                        wide_bake.result.lightmap.texels.data(),
+                        narrow_bake.result.lightmap.texels.size() * sizeof(vec3)),
             0);
 }
 

@@ -27,7 +27,7 @@ struct BakeRendererInfo {
   int64_t triangles_hidden = 0, triangles_no_pixel = 0;
   // Transport rows (counted: the gatherer ran in this process and counted them).
   bool transport_counted = false;
-  bool transport_used = false;  // counted: the gatherer used rows (not: >= 256 atlas pages)
+  bool transport_used = false;  // counted: the gatherer used rows (not: > 2^30 page texels)
   int64_t transport_rows_kept = 0, transport_rows_not_kept = 0, transport_rows_applied = 0;
   int64_t transport_bytes = 0, transport_entries = 0;
   // Wall time of the captures in all, of their GL part and of their row building (the two

@@ -14,6 +14,7 @@ TransportRowBuilder::TransportRowBuilder(int w, int h, int pages, bool dense)
     : grid_{w,
             h,
             pages,
+            static_cast<uint32_t>(static_cast<uint64_t>(w) * h * pages),
             static_cast<float>(w),
             static_cast<float>(h),
             static_cast<float>(w - 1),
@@ -23,7 +24,9 @@ TransportRowBuilder::TransportRowBuilder(int w, int h, int pages, bool dense)
       first_acc_(first_group_.size(), 0.0),
       slot_(static_cast<size_t>(w) * h * pages, -1),
       touched_((slot_.size() + 63) / 64, 0),
-      touched_words_((touched_.size() + 63) / 64, 0) {}
+      touched_words_((touched_.size() + 63) / 64, 0) {
+  RAD_CHECK_LE(static_cast<uint64_t>(w) * h * pages, kMaxTexels);
+}
 
 template <typename F>
 void TransportRowBuilder::TakeTouched(F f) {
@@ -102,23 +105,13 @@ TransportRowBuilder::Key& TransportRowBuilder::Touch(uint32_t texel, int group) 
 }
 
 void TransportRowBuilder::AddOtherTap(uint32_t texel, int32_t group, double v) {
-  if (dense_) {
-    int32_t& first = first_group_[texel];
-    if (first == kUntouched) {
-      first = group;
-      first_acc_[texel] = v;
-      Mark(texel);
-      NoteGroup(group);
-      ++group_entries_[group];
-      return;
-    }
-  }
+  // (Samples::Tap made the dense sum on the texel's first touch.)
   const int32_t k = slot_[texel];
   acc_[k >= 0 && keys_[k].group == group ? keys_[k].acc : Touch(texel, group).acc] += v;
 }
 
-void TransportRowBuilder::AddRgbSample(int page, vec2 uv, const dvec3& w) {
-  const Lookup l = Bilinear(grid_, page, uv);
+void TransportRowBuilder::AddRgbSample(const Corner& corner, const dvec3& w) {
+  const Lookup l = Bilinear(grid_, corner);
   for (int j = 0; j < 4; ++j) rgb_acc_[Touch(l.texel[j], -1).acc] += w * l.weight[j];
 }
 
@@ -137,7 +130,7 @@ TransportRowView TransportRowBuilder::Finish() {
   // segment's next one, so the packed weights of a segment sum to its exact sum less under one
   // unit of the last one, never more (packing gains no energy: a white furnace stays at or
   // under its closed form). packs_ holds each segment's state (where its next word goes, its
-  // last texel, entries, carry).
+  // last texel, its escapes, carry).
   packs_.clear();
   for (size_t s = 0; s < groups_.size(); ++s) {
     std::vector<uint32_t>& words = group_words_[s];
@@ -146,40 +139,40 @@ TransportRowView TransportRowBuilder::Finish() {
     packs_.push_back({words.data(), 0, 0, 0.0});
   }
   rgb_entries_.clear();
-  double largest = 0;  // of the weights packed
   // The state of the segment packed last is in locals (registers: most texels are touched by
   // one material, whose dense sum is the texel's only one), the others' in packs_.
   size_t s_cur = 0;
   int32_t group_cur = groups_.empty() ? kUntouched : groups_[0];
   uint32_t* out = packs_.empty() ? nullptr : packs_[0].out;
-  uint32_t last = 0, count = 0;
+  uint32_t last = 0, escapes = 0;
   double carry = 0;
   auto select = [&](int32_t group) {
-    packs_[s_cur] = {out, last, count, carry};
+    packs_[s_cur] = {out, last, escapes, carry};
     s_cur = static_cast<size_t>(group_segment_[group]);
     group_cur = group;
     const Pack& p = packs_[s_cur];
     out = p.out;
     last = p.last;
-    count = p.count;
+    escapes = p.escapes;
     carry = p.carry;
   };
   auto put = [&](uint32_t texel, double sum) __attribute__((always_inline)) {
     if (!(sum > 0.0)) return;  // a tap that weighs nothing (sums are >= 0)
     const double target = sum + carry;
-    largest = std::max(largest, target);
+    if (!(target < 2.0)) [[unlikely]]  // weights sum to 1 (Weight24 packs those below 2)
+      RAD_CHECK_LT(target, 2.0);
     const double kept = transport_words::Truncate(target);
     carry = target - kept;
     const uint32_t step = texel - last;
     const uint32_t weight = transport_words::Weight24(kept);
-    if (step >= 1 && step <= 255) {
+    if (step >= 1 && step <= 255) [[likely]] {
       *out++ = step << 24 | weight;
     } else {
       *out++ = weight;
       *out++ = texel;
+      ++escapes;
     }
     last = texel;
-    ++count;
   };
   // The walk also clears the touched texels' sums and bits (what Clear() would walk them for).
   TakeTouched([&](uint32_t texel) {
@@ -203,14 +196,15 @@ TransportRowView TransportRowBuilder::Finish() {
       ++segments_[0].count;
     }
   });
-  if (!packs_.empty()) packs_[s_cur] = {out, last, count, carry};
-  RAD_CHECK_LT(largest, 2.0);  // weights sum to 1 (Weight24 packs those below 2)
+  if (!packs_.empty()) packs_[s_cur] = {out, last, escapes, carry};
   words_.clear();
   for (size_t s = 0; s < groups_.size(); ++s) {
     const uint32_t* begin = group_words_[s].data();
-    RAD_CHECK_LE(static_cast<size_t>(packs_[s].out - begin), group_words_[s].size());
+    const auto used = static_cast<size_t>(packs_[s].out - begin);
+    RAD_CHECK_LE(used, group_words_[s].size());
     words_.insert(words_.end(), begin, static_cast<const uint32_t*>(packs_[s].out));
-    segments_[first_scalar + s].count = packs_[s].count;
+    // An entry is a word, an escape two.
+    segments_[first_scalar + s].count = static_cast<uint32_t>(used) - packs_[s].escapes;
   }
   // Segments whose every entry weighed nothing.
   segments_.erase(std::remove_if(segments_.begin(), segments_.end(),

@@ -145,12 +145,32 @@ class TransportRowBuilder {
   TransportRowBuilder(int lightmap_width, int lightmap_height, int lightmap_pages,
                       bool dense = true);
   void Clear();
-  // A hemicube pixel that sees the lightmap at (page, uv) (atlas uv1 convention), spread over
-  // the 4 texels of the bilinear lookup (clamped to the page edge, Lightmap::Sample's weights).
-  // A pixel on untextured material `material` (>= 0): scalar weight `w`.
-  void AddSample(int page, vec2 uv, double w, int material);
+  // Where the bilinear lookup of the lightmap at (page, uv) (atlas uv1 convention) lands, as
+  // Lightmap::Sample (and GL_LINEAR with GL_CLAMP_TO_EDGE) computes it in float, texel centres
+  // at (i + 0.5) / W: x = clamp(u W - 0.5, 0, W - 1), x0 = int(x), fx = x - x0, the same for
+  // y. `bits`: the first texel (page H + y0) W + x0 in bits 29..0, kNextColumn where the
+  // lookup's second column is x0 + 1 (else x0: the page's last column), kNextRow where its
+  // second row is y0 + 1. The capture shader (worker/bake/gl_shaders.h) computes the same
+  // corner for each pixel, so the CPU reads it instead.
+  struct Corner {
+    uint32_t bits;
+    float fx, fy;
+  };
+  static constexpr uint32_t kNextColumn = 1u << 31, kNextRow = 1u << 30;
+  static constexpr uint32_t kCornerTexel = kNextRow - 1;
+  // The most lightmap texels (pages x W x H) a corner addresses.
+  static constexpr uint64_t kMaxTexels = uint64_t{1} << 30;
+  Corner Locate(int page, vec2 uv) const { return Locate(grid_, page, uv); }
+  // A hemicube pixel whose lookup lands at `corner` (one of this lightmap's), spread over the
+  // lookup's 4 texels with Lightmap::Sample's weights. A pixel on untextured material
+  // `material` (>= 0): scalar weight `w`.
+  void AddSample(const Corner& corner, double w, int material);
+  void AddSample(int page, vec2 uv, double w, int material) {
+    AddSample(Locate(page, uv), w, material);
+  }
   // A textured pixel: RGB weight (albedo folded in).
-  void AddRgbSample(int page, vec2 uv, const dvec3& w);
+  void AddRgbSample(const Corner& corner, const dvec3& w);
+  void AddRgbSample(int page, vec2 uv, const dvec3& w) { AddRgbSample(Locate(page, uv), w); }
   // A pixel showing a back face.
   void AddBackface(double w) { backface_ += w; }
   // A pixel that sees no geometry: weight x the sky's basis in its direction.
@@ -177,6 +197,7 @@ class TransportRowBuilder {
   // The lightmap's sizes, and as floats for the bilinear lookup.
   struct Grid {
     int width, height, pages;
+    uint32_t texels;                    // pages x width x height
     float widthf, heightf, xmax, ymax;  // width, height, width - 1, height - 1
   };
 
@@ -187,17 +208,40 @@ class TransportRowBuilder {
         : b_(b),
           grid_(b->grid_),
           first_group_(b->dense_ ? b->first_group_.data() : nullptr),
-          first_acc_(b->first_acc_.data()) {}
+          first_acc_(b->first_acc_.data()),
+          touched_(b->touched_.data()),
+          touched_words_(b->touched_words_.data()) {}
     // As TransportRowBuilder::AddSample. Inline everywhere (it runs once a pixel).
-    [[gnu::always_inline]] void Add(int page, vec2 uv, double w, int material);
+    [[gnu::always_inline]] void Add(const Corner& corner, double w, int material);
+    void Add(int page, vec2 uv, double w, int material) {
+      Add(Locate(grid_, page, uv), w, material);
+    }
 
    private:
-    // A tap: the dense sum of the texel's first group where that is `group`, else
-    // AddOtherTap (first touch, a second group, keyed sums).
-    void Tap(uint32_t t, int32_t group, double v) {
-      if (first_group_ && first_group_[t] == group) [[likely]] {
-        first_acc_[t] += v;
+    // The pixels' group from here on: one of the row's scalar segments.
+    void Group(int32_t group) {
+      if (group == group_) [[likely]]
         return;
+      b_->NoteGroup(group);
+      group_ = group;
+    }
+    // A tap: the dense sum of the texel's first group where that is `group` or where this is
+    // the texel's first touch, else AddOtherTap (a second group, keyed sums).
+    void Tap(uint32_t t, int32_t group, double v) {
+      if (first_group_) [[likely]] {
+        int32_t& first = first_group_[t];
+        if (first == group) [[likely]] {
+          first_acc_[t] += v;
+          return;
+        }
+        if (first == kUntouched) {
+          first = group;
+          first_acc_[t] = v;
+          touched_[t >> 6] |= uint64_t{1} << (t & 63);
+          touched_words_[t >> 12] |= uint64_t{1} << ((t >> 6) & 63);
+          ++b_->group_entries_[group];
+          return;
+        }
       }
       b_->AddOtherTap(t, group, v);
     }
@@ -223,6 +267,9 @@ class TransportRowBuilder {
     const Grid grid_;
     int32_t* const first_group_;  // null: keyed sums
     double* const first_acc_;
+    uint64_t* const touched_;  // the builder's bitmaps (Mark)
+    uint64_t* const touched_words_;
+    int32_t group_ = -1;  // Group's
   };
 
  private:
@@ -238,7 +285,7 @@ class TransportRowBuilder {
   };
   // The key of (texel, group), made on first touch.
   Key& Touch(uint32_t texel, int group);
-  // First touch, a second group, keyed sums (the taps Samples does not add inline).
+  // A second group, keyed sums (the taps Samples does not add inline).
   void AddOtherTap(uint32_t texel, int32_t group, double v);
   void Mark(uint32_t texel) {
     touched_[texel >> 6] |= uint64_t{1} << (texel & 63);
@@ -269,7 +316,8 @@ class TransportRowBuilder {
     double weight[4];
     bool pairs;
   };
-  static Lookup Bilinear(const Grid& g, int page, vec2 uv);
+  static Corner Locate(const Grid& g, int page, vec2 uv);
+  static Lookup Bilinear(const Grid& g, const Corner& c);
   Grid grid_;
   bool dense_;
   std::vector<int32_t> first_group_;  // per lightmap texel (dense only)
@@ -297,10 +345,11 @@ class TransportRowBuilder {
   std::vector<TransportSegment> segments_;
   std::vector<std::vector<uint32_t>> group_words_;  // per scalar segment of the row
   // Per scalar segment (Finish): where its next word goes (room for two words an entry), its
-  // last texel, its entries, what packing has left out of its weights so far.
+  // last texel, its escapes (entries of two words), what packing has left out of its weights
+  // so far.
   struct Pack {
     uint32_t* out = nullptr;
-    uint32_t last = 0, count = 0;
+    uint32_t last = 0, escapes = 0;
     double carry = 0;
   };
   std::vector<Pack> packs_;
@@ -308,24 +357,31 @@ class TransportRowBuilder {
   std::vector<TransportRgbEntry> rgb_entries_;
 };
 
-inline TransportRowBuilder::Lookup TransportRowBuilder::Bilinear(const Grid& g, int page, vec2 uv) {
+inline TransportRowBuilder::Corner TransportRowBuilder::Locate(const Grid& g, int page, vec2 uv) {
   RAD_CHECK(page >= 0 && page < g.pages);
-  // As Lightmap::Sample (and GL_LINEAR with GL_CLAMP_TO_EDGE): texel centres at (i + 0.5) / W.
   const float x = std::clamp(uv.x * g.widthf - 0.5f, 0.0f, g.xmax);
   const float y = std::clamp(uv.y * g.heightf - 0.5f, 0.0f, g.ymax);
   const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
   const uint32_t t = (static_cast<uint32_t>(page) * g.height + y0) * g.width + x0;
-  const uint32_t dx = x0 + 1 < g.width ? 1 : 0;
-  const uint32_t dy = y0 + 1 < g.height ? static_cast<uint32_t>(g.width) : 0;
-  const double tx = x - x0, ty = y - y0;
+  return {t | (x0 + 1 < g.width ? kNextColumn : 0) | (y0 + 1 < g.height ? kNextRow : 0),
+          x - static_cast<float>(x0), y - static_cast<float>(y0)};
+}
+
+inline TransportRowBuilder::Lookup TransportRowBuilder::Bilinear(const Grid& g, const Corner& c) {
+  const uint32_t t = c.bits & kCornerTexel;
+  const uint32_t dx = c.bits >> 31;
+  const uint32_t dy = c.bits & kNextRow ? static_cast<uint32_t>(g.width) : 0;
+  RAD_CHECK_LT(t + dx + dy, g.texels);  // a corner of this lightmap (the GPU's too)
+  const double tx = c.fx, ty = c.fy;
   return {{t, t + dx, t + dy, t + dx + dy},
           {(1 - ty) * (1 - tx), (1 - ty) * tx, ty * (1 - tx), ty * tx},
           dx == 1};
 }
 
-inline void TransportRowBuilder::Samples::Add(int page, vec2 uv, double w, int group) {
+inline void TransportRowBuilder::Samples::Add(const Corner& corner, double w, int group) {
   RAD_CHECK_GE(group, 0);
-  const Lookup l = Bilinear(grid_, page, uv);
+  Group(group);
+  const Lookup l = Bilinear(grid_, corner);
   if (l.pairs) [[likely]] {
     TapPair(l.texel[0], group, w * l.weight[0], w * l.weight[1]);
     TapPair(l.texel[2], group, w * l.weight[2], w * l.weight[3]);
@@ -334,8 +390,8 @@ inline void TransportRowBuilder::Samples::Add(int page, vec2 uv, double w, int g
   for (int j = 0; j < 4; ++j) Tap(l.texel[j], group, w * l.weight[j]);
 }
 
-inline void TransportRowBuilder::AddSample(int page, vec2 uv, double w, int group) {
-  Samples(this).Add(page, uv, w, group);
+inline void TransportRowBuilder::AddSample(const Corner& corner, double w, int group) {
+  Samples(this).Add(corner, w, group);
 }
 
 // The direct term of a row with the emitters' Ke of `m`: per channel, with A, V, U the sums

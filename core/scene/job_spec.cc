@@ -44,7 +44,8 @@ absl::Status IntRange(const std::string& field, int64_t v, int64_t lo, int64_t h
 
 int DefaultBatchSize(int n) {
   // A shade-mode hemicube layer is 3N x 2N texels of RGBA32F (twice) + DEPTH32F = 216 N^2
-  // bytes (a capture layer is smaller: R32UI + RG32F + DEPTH32F = 96 N^2, 192 N^2 textured).
+  // bytes; capture mode has two sets of layers of R16UI + R32UI + RG32F + DEPTH32F, 108 N^2
+  // each (204 N^2 textured: + RGBA32F).
   return std::max(1, static_cast<int>((128ll << 20) / (216ll * n * n)));
 }
 

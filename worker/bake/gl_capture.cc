@@ -2,45 +2,64 @@
 // CPU reduction of a capture to the direct term and its row, and the gathers that apply rows.
 #include <algorithm>
 #include <future>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "core/util/clock.h"
 #include "worker/bake/gl_gatherer.h"
 
 namespace rad {
-namespace {
-
-constexpr uint32_t kBackFace = 0xffffffffu;
-
-}  // namespace
-
-void GlGatherer::ReadCapture(int count, CaptureBuffers* b) {
+void GlGatherer::ReadCapture(int count, int targets, CaptureBuffers* b) {
+  const CaptureTargets& t = capture_targets_[targets];
   const int n = opt_.hemicube_resolution;
   const size_t px = static_cast<size_t>(3 * n) * n * count;  // scene half, all layers
   // Codes of both halves when the emitter-only half was drawn (layer by layer: the scene
   // half's rows, then the emitters').
   const int code_rows = emitter_half_ ? 2 * n : n;
-  b->code.resize(px * code_rows / n);
-  glGetTextureSubImage(code_tex_.get(), 0, 0, 0, 0, 3 * n, code_rows, count, GL_RED_INTEGER,
-                       GL_UNSIGNED_INT, static_cast<GLsizei>(b->code.size() * sizeof(uint32_t)),
-                       b->code.data());
-  b->uv.resize(px * 2);
-  glGetTextureSubImage(uv_tex_.get(), 0, 0, 0, 0, 3 * n, n, count, GL_RG, GL_FLOAT,
-                       static_cast<GLsizei>(b->uv.size() * sizeof(float)), b->uv.data());
+  if (code16_) {
+    b->code16.resize(px * code_rows / n);
+    glGetTextureSubImage(
+        t.code.get(), 0, 0, 0, 0, 3 * n, code_rows, count, GL_RED_INTEGER, GL_UNSIGNED_SHORT,
+        static_cast<GLsizei>(b->code16.size() * sizeof(uint16_t)), b->code16.data());
+  } else {
+    b->code.resize(px * code_rows / n);
+    glGetTextureSubImage(t.code.get(), 0, 0, 0, 0, 3 * n, code_rows, count, GL_RED_INTEGER,
+                         GL_UNSIGNED_INT, static_cast<GLsizei>(b->code.size() * sizeof(uint32_t)),
+                         b->code.data());
+  }
+  b->fraction.resize(px * 2);
+  glGetTextureSubImage(t.fraction.get(), 0, 0, 0, 0, 3 * n, n, count, GL_RG, GL_FLOAT,
+                       static_cast<GLsizei>(b->fraction.size() * sizeof(float)),
+                       b->fraction.data());
+  b->corner.resize(px);
+  glGetTextureSubImage(t.corner.get(), 0, 0, 0, 0, 3 * n, n, count, GL_RED_INTEGER, GL_UNSIGNED_INT,
+                       static_cast<GLsizei>(b->corner.size() * sizeof(uint32_t)), b->corner.data());
   if (textured_) {
     b->albedo.resize(px * 4);
-    glGetTextureSubImage(albedo_out_tex_.get(), 0, 0, 0, 0, 3 * n, n, count, GL_RGBA, GL_FLOAT,
+    glGetTextureSubImage(t.albedo.get(), 0, 0, 0, 0, 3 * n, n, count, GL_RGBA, GL_FLOAT,
                          static_cast<GLsizei>(b->albedo.size() * sizeof(float)), b->albedo.data());
   }
 }
 
 void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& point,
                           TransportRowBuilder* builder) const {
+  if (code16_) {
+    BuildRowOf(b.code16.data(), b, k, point, builder);
+  } else {
+    BuildRowOf(b.code.data(), b, k, point, builder);
+  }
+}
+
+template <typename Code>
+void GlGatherer::BuildRowOf(const Code* codes, const CaptureBuffers& b, int k,
+                            const GatherPoint& point, TransportRowBuilder* builder) const {
+  constexpr Code kBackFace = static_cast<Code>(~Code{0});
   const int n = opt_.hemicube_resolution;
   const size_t per = static_cast<size_t>(3 * n) * n;
   builder->Clear();
-  const uint32_t* code = b.code.data() + static_cast<size_t>(k) * per * (emitter_half_ ? 2 : 1);
-  const float* uv = b.uv.data() + static_cast<size_t>(k) * per * 2;
+  const Code* code = codes + static_cast<size_t>(k) * per * (emitter_half_ ? 2 : 1);
+  const float* fraction = b.fraction.data() + static_cast<size_t>(k) * per * 2;
+  const uint32_t* corner = b.corner.data() + static_cast<size_t>(k) * per;
   const float* alb = textured_ ? b.albedo.data() + static_cast<size_t>(k) * per * 4 : nullptr;
   const bool map = env_.kind == Environment::Kind::kMap;
   std::array<HemicubeFace, 5> faces;
@@ -62,14 +81,15 @@ void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& poi
       backface += w;
       continue;
     }
-    const uint32_t page = (c - 1) % 256, mat = (c - 1) / 256;
+    const uint32_t mat = c - 1;
+    RAD_CHECK_LT(mat, mat_black_.size());
     if (mat_emissive_[mat]) builder->AddEmitterPixel(static_cast<int>(mat), w, false);
-    const vec2 at(uv[2 * p], uv[2 * p + 1]);
+    const TransportRowBuilder::Corner at{corner[p], fraction[2 * p], fraction[2 * p + 1]};
     if (alb && mat_textured_[mat]) {
       const dvec3 albedo(alb[4 * p], alb[4 * p + 1], alb[4 * p + 2]);
-      if (albedo != dvec3(0.0)) builder->AddRgbSample(static_cast<int>(page), at, albedo * w);
+      if (albedo != dvec3(0.0)) builder->AddRgbSample(at, albedo * w);
     } else if (!mat_black_[mat]) {
-      samples.Add(static_cast<int>(page), at, w, static_cast<int>(mat));
+      samples.Add(at, w, static_cast<int>(mat));
     }
   }
   builder->AddSky(sky);
@@ -78,7 +98,7 @@ void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& poi
     // The emitters alone: the unoccluded emitter weight of the direct term's visibility.
     for (size_t p = 0; p < per; ++p)
       if (const uint32_t c = code[per + p]; c != 0)
-        builder->AddEmitterPixel(static_cast<int>((c - 1) / 256), unit_weights_[p], true);
+        builder->AddEmitterPixel(static_cast<int>(c - 1), unit_weights_[p], true);
   }
   if (stats_.analytic_direct) {
     thread_local std::vector<double> ff;
@@ -127,22 +147,45 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
   ParallelFor(kept.size(),
               [&](size_t k) { (*out)[kept[k]] = store_->Apply(points[kept[k]].texel, lightmap_); });
   stats_.rows_applied += static_cast<int64_t>(kept.size());
-  // The GL thread draws and reads batch b while the cores complete batch b - 1 (and another
-  // thread plans batch b + 1: ForEachBatch).
+  // The GL thread sets batch b up (draws it into one set of targets), then reads batch b - 1
+  // back from the other set while llvmpipe's threads rasterise b, while the cores complete
+  // batch b - 2 (and another thread plans batch b + 1: ForEachBatch).
   const auto t_capture = std::chrono::steady_clock::now();
   std::future<void> pending;
+  struct Drawn {
+    size_t base;
+    int count, targets;
+    GLsync done;
+  };
+  std::optional<Drawn> drawn;
   size_t b = 0;
-  ForEachBatch(points, capture, [&](size_t base, int count, const BatchPlan& plan) {
-    CaptureBuffers* buffers = &capture_buffers_[b++ % 2];
+  // Reads batch `d` back once its scene is rendered (waiting on its own fence: the readback
+  // alone would wait for the batch drawn after it as well) and hands it to the cores.
+  auto complete = [&](const Drawn& d) {
     const auto t0 = std::chrono::steady_clock::now();
-    DrawBatch(plan, /*capture=*/true);
-    ReadCapture(count, buffers);
+    // (Should the wait fail, the readback still waits for the drawing: GL's own order.)
+    glClientWaitSync(d.done, GL_SYNC_FLUSH_COMMANDS_BIT, GL_TIMEOUT_IGNORED);
+    glDeleteSync(d.done);
+    CaptureBuffers* buffers = &capture_buffers_[b++ % 2];
+    ReadCapture(d.count, d.targets, buffers);
     stats_.capture_gl_seconds += SecondsSince(t0);
     if (pending.valid()) pending.get();
-    pending = std::async(std::launch::async, [this, &points, &capture, base, count, buffers, out] {
-      CompleteCapture(points, capture, base, count, *buffers, out);
+    pending = std::async(std::launch::async, [this, &points, &capture, d, buffers, out] {
+      CompleteCapture(points, capture, d.base, d.count, *buffers, out);
     });
+  };
+  int targets = 0;
+  ForEachBatch(points, capture, [&](size_t base, int count, const BatchPlan& plan) {
+    const auto t0 = std::chrono::steady_clock::now();
+    DrawBatch(plan, /*capture=*/true, targets);
+    const Drawn now{base, count, targets, glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0)};
+    glFlush();
+    stats_.capture_gl_seconds += SecondsSince(t0);
+    if (drawn) complete(*drawn);
+    drawn = now;
+    targets ^= 1;
   });
+  if (drawn) complete(*drawn);
   if (pending.valid()) pending.get();
   if (!capture.empty()) stats_.capture_seconds += SecondsSince(t_capture);
   stats_.transport_bytes = store_->bytes();

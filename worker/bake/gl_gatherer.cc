@@ -229,20 +229,20 @@ void GlGatherer::UploadStream(const std::vector<uint32_t>& stream) {
                          static_cast<GLsizeiptr>(stream.size() * sizeof(uint32_t)), stream.data());
 }
 
-void GlGatherer::DrawBatch(const BatchPlan& plan, bool capture) {
+void GlGatherer::DrawBatch(const BatchPlan& plan, bool capture, int targets) {
   const int n = opt_.hemicube_resolution;
   const std::vector<Slot>& slots = plan.slots;
   const std::vector<DrawCommand>& commands = plan.commands;
   Upload(&slot_buffer_, &slot_capacity_, slots.data(), slots.size() * sizeof(Slot));
   Upload(&indirect_, &command_capacity_, commands.data(), commands.size() * sizeof(DrawCommand));
   UploadStream(plan.indices);
-  const GLuint fbo = capture ? capture_fbo_.get() : shade_fbo_.get();
+  const GLuint fbo = capture ? capture_targets_[targets].fbo.get() : shade_fbo_.get();
   glBindFramebuffer(GL_FRAMEBUFFER, fbo);
   glDisable(GL_SCISSOR_TEST);
   const float depth_clear = 0.0f;
   glClearNamedFramebufferfv(fbo, GL_DEPTH, 0, &depth_clear);
   if (capture) {
-    // The uv and albedo are read only where the code says a surface is seen.
+    // The fractions, corners and albedo are read only where the code says a surface is seen.
     const GLuint nothing[4] = {0, 0, 0, 0};
     glClearNamedFramebufferuiv(fbo, GL_COLOR, 1, nothing);
   } else {

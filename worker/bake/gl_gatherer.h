@@ -123,7 +123,7 @@ struct GlGathererStats {
   // Planning the batches' draw lists (selection, hidden and pixel tests; overlaps the drawing).
   double plan_seconds = 0;
   bool analytic_direct = false;   // whether the analytic direct term was in use
-  bool transport = false;         // whether transport rows were in use (off for >= 256 pages)
+  bool transport = false;         // whether transport rows were in use (off over 2^30 page texels)
   int64_t light_shadow_rays = 0;  // towards punctual lights (visibility is kept per texel)
 };
 
@@ -214,7 +214,7 @@ class GlGatherer final : public Gatherer {
   void UploadStream(const std::vector<uint32_t>& stream);
   // Draws a planned batch into the layers of the capture or the shade framebuffer (cleared
   // first), one multi-draw per viewport.
-  void DrawBatch(const BatchPlan& plan, bool capture);
+  void DrawBatch(const BatchPlan& plan, bool capture, int targets = 0);
   // draw(base, count, plan) on this (the GL) thread for each batch of points[which[...]], in
   // order, while other threads plan the next batch (PlanBatch).
   void ForEachBatch(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
@@ -222,13 +222,15 @@ class GlGatherer final : public Gatherer {
   // Shade mode: reduces the drawn batch; results: 12 doubles per hemicube (reduce shader).
   void ReduceBatch(int count, std::vector<double>* results);
   // A captured batch as read back: codes of both halves (the scene half's rows, then the
-  // emitters'), the uv and albedo of the scene half; layer by layer.
+  // emitters'), the lookup corners and fractions and the albedo of the scene half; layer by
+  // layer.
   struct CaptureBuffers {
-    std::vector<uint32_t> code;
-    std::vector<float> uv, albedo;
+    std::vector<uint32_t> code, corner;  // code: R32UI codes (code16: R16UI's)
+    std::vector<uint16_t> code16;
+    std::vector<float> fraction, albedo;
   };
-  // Capture mode: reads the drawn batch back.
-  void ReadCapture(int count, CaptureBuffers* buffers);
+  // Capture mode: reads the batch drawn into capture_targets_[targets] back.
+  void ReadCapture(int count, int targets, CaptureBuffers* buffers);
   // Capture mode, on the CPU (no GL; all cores): the rows, direct terms and values of the
   // captured hemicubes points[which[base .. base + count)], and keeps the rows that fit.
   void CompleteCapture(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
@@ -241,6 +243,9 @@ class GlGatherer final : public Gatherer {
   // weights (both halves) and exact emitter form factors, in pixel order.
   void BuildRow(const CaptureBuffers& buffers, int k, const GatherPoint& point,
                 TransportRowBuilder* builder) const;
+  template <typename Code>  // uint16_t (code16_) or uint32_t
+  void BuildRowOf(const Code* codes, const CaptureBuffers& buffers, int k, const GatherPoint& point,
+                  TransportRowBuilder* builder) const;
   // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i).
   void ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const;
   void ParallelFor(size_t n, const std::function<void(size_t)>& f) const;
@@ -266,6 +271,7 @@ class GlGatherer final : public Gatherer {
   bool emitter_half_ = false;
   double weight_sum_ = 1.0;  // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
+  int page_width_ = 1, page_height_ = 1;  // the atlas pages' size (the capture shader's)
   gl::VertexArray vao_;
   gl::Buffer vbo_, material_ssbo_, result_ssbo_, slot_buffer_, indirect_;
   size_t slot_capacity_ = 0, command_capacity_ = 0;
@@ -275,12 +281,20 @@ class GlGatherer final : public Gatherer {
   gl::Buffer elements_;
   size_t stream_capacity_ = 0;  // indices
   gl::Texture albedo_tex_, h_tex_, weight_tex_, depth_tex_;
-  gl::Texture color_tex_, emit_tex_;                // shade targets
-  gl::Texture uv_tex_, code_tex_, albedo_out_tex_;  // capture targets
-  gl::Framebuffer shade_fbo_, capture_fbo_;
+  gl::Texture color_tex_, emit_tex_;  // shade targets
+  // Capture targets, two sets: the GL draws a batch into one while the other is read back.
+  struct CaptureTargets {
+    gl::Texture depth, fraction, code, corner, albedo;
+    gl::Framebuffer fbo;
+  };
+  CaptureTargets capture_targets_[2];
+  gl::Framebuffer shade_fbo_;
   gl::Program shade_prog_, capture_prog_, reduce_prog_;
   // Transport (opt_.transport).
   bool transport_ = false;
+  // The capture's codes in R16UI (fewer than 2^16 - 2 materials: half the bytes to clear,
+  // write and read back), else R32UI.
+  bool code16_ = false;
   size_t atlas_texels_ = 0;
   std::unique_ptr<TransportStore> store_;
   std::vector<std::unique_ptr<TransportRowBuilder>> builders_;  // one per thread

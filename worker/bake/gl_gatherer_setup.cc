@@ -145,15 +145,22 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   g->emitter_half_ = g->emitter_count_ > 0 && g->stats_.analytic_direct;
   g->UploadMaterials(scene);
   g->UploadWeights();
-  // The capture's code packs page and material in 32 bits (1 + page + 256 * material).
-  g->transport_ = options.transport && atlas.page_count < 256 && scene.materials.size() < (1 << 23);
+  g->page_width_ = std::max(1, atlas.page_width);
+  g->page_height_ = std::max(1, atlas.page_height);
+  // The capture's corners address 2^30 page texels (TransportRowBuilder::Corner), its codes
+  // 2^32 - 2 materials.
+  const uint64_t page_texels = static_cast<uint64_t>(g->page_width_) * g->page_height_ *
+                               static_cast<uint64_t>(std::max(1, atlas.page_count));
+  g->transport_ = options.transport && page_texels <= TransportRowBuilder::kMaxTexels &&
+                  scene.materials.size() < (uint64_t{1} << 31);
   g->stats_.transport = g->transport_;
+  g->code16_ = scene.materials.size() < 0xfffe;
   g->env_ = scene.environment;
   if (g->env_.kind == Environment::Kind::kMap && !g->transport_)
     return absl::InvalidArgumentError(absl::StrCat(
-        "environment.map needs transport rows (bake.transport_memory_mb > 0 and fewer than 256 "
-        "lightmap pages; this bake has ",
-        atlas.page_count, " pages, transport ", options.transport ? "on" : "off", ")"));
+        "environment.map needs transport rows (bake.transport_memory_mb > 0 and at most 2^30 "
+        "lightmap page texels; this bake has ",
+        page_texels, ", transport ", options.transport ? "on" : "off", ")"));
   if (g->transport_) {
     g->atlas_texels_ = atlas.texels.size();
     g->store_ = std::make_unique<TransportStore>(
@@ -162,7 +169,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
     // with dense sums while they take at most 512 MiB together (12 bytes a texel a thread:
     // 22 M texels on 2 cores, 2.8 M on 16; keyed sums beyond, the same rows).
     const int cores = UsableCores();
-    const int width = std::max(1, atlas.page_width), height = std::max(1, atlas.page_height),
+    const int width = g->page_width_, height = g->page_height_,
               pages = std::max(1, atlas.page_count);
     const bool dense = 12.0 * width * height * pages * cores <= 512.0 * (1 << 20);
     for (int t = 0; t < cores; ++t)
@@ -349,22 +356,28 @@ void GlGatherer::CreateTargets() {
     glTextureStorage3D(t.get(), 1, format, w, height, layers);
     return t;
   };
-  depth_tex_ = layered(GL_DEPTH_COMPONENT32F);
-  const GLenum draw_buffers[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+  const GLenum draw_buffers[4] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                                  GL_COLOR_ATTACHMENT3};
   if (transport_) {
-    uv_tex_ = layered(GL_RG32F);
-    code_tex_ = layered(GL_R32UI);
-    capture_fbo_ = gl::CreateFramebuffer();
-    glNamedFramebufferTexture(capture_fbo_.get(), GL_COLOR_ATTACHMENT0, uv_tex_.get(), 0);
-    glNamedFramebufferTexture(capture_fbo_.get(), GL_COLOR_ATTACHMENT1, code_tex_.get(), 0);
-    if (textured_) {
-      albedo_out_tex_ = layered(GL_RGBA32F);
-      glNamedFramebufferTexture(capture_fbo_.get(), GL_COLOR_ATTACHMENT2, albedo_out_tex_.get(), 0);
+    for (CaptureTargets& t : capture_targets_) {
+      t.depth = layered(GL_DEPTH_COMPONENT32F);
+      t.fraction = layered(GL_RG32F);
+      t.code = layered(code16_ ? GL_R16UI : GL_R32UI);
+      t.corner = layered(GL_R32UI);
+      t.fbo = gl::CreateFramebuffer();
+      glNamedFramebufferTexture(t.fbo.get(), GL_COLOR_ATTACHMENT0, t.fraction.get(), 0);
+      glNamedFramebufferTexture(t.fbo.get(), GL_COLOR_ATTACHMENT1, t.code.get(), 0);
+      glNamedFramebufferTexture(t.fbo.get(), GL_COLOR_ATTACHMENT2, t.corner.get(), 0);
+      if (textured_) {
+        t.albedo = layered(GL_RGBA32F);
+        glNamedFramebufferTexture(t.fbo.get(), GL_COLOR_ATTACHMENT3, t.albedo.get(), 0);
+      }
+      glNamedFramebufferTexture(t.fbo.get(), GL_DEPTH_ATTACHMENT, t.depth.get(), 0);
+      glNamedFramebufferDrawBuffers(t.fbo.get(), textured_ ? 4 : 3, draw_buffers);
     }
-    glNamedFramebufferTexture(capture_fbo_.get(), GL_DEPTH_ATTACHMENT, depth_tex_.get(), 0);
-    glNamedFramebufferDrawBuffers(capture_fbo_.get(), textured_ ? 3 : 2, draw_buffers);
     return;
   }
+  depth_tex_ = layered(GL_DEPTH_COMPONENT32F);
   color_tex_ = layered(GL_RGBA32F);
   emit_tex_ = layered(GL_RGBA32F);
   shade_fbo_ = gl::CreateFramebuffer();
@@ -381,12 +394,17 @@ void GlGatherer::CreateTargets() {
 // The programs of the mode in use: capture (transport), or shade and its reduction.
 absl::Status GlGatherer::CompilePrograms() {
   // The fragment shaders' version line and what they leave out (gl_shaders.h, kFragmentPrelude).
-  const std::string header = absl::StrCat("#version 450 core\n#define RAD_MASKS ", masked_ ? 1 : 0,
-                                          "\n#define RAD_TEXTURED ", textured_ ? 1 : 0, "\n");
+  const std::string header = absl::StrCat(
+      "#version 450 core\n#define RAD_MASKS ", masked_ ? 1 : 0, "\n#define RAD_TEXTURED ",
+      textured_ ? 1 : 0, "\n#define RAD_LOD ", lod_.lod_triangles() > 0 ? 1 : 0, "\n");
   if (transport_) {
+    const std::string sizes = absl::StrCat(
+        "#define RAD_LIGHTMAP_W ", page_width_, "\n#define RAD_LIGHTMAP_H ", page_height_,
+        "\n#define RAD_BACK_FACE ", code16_ ? "0xffffu" : "0xffffffffu", "\n");
     auto capture =
         Link({{GL_VERTEX_SHADER, {kVertexShader}},
-              {GL_FRAGMENT_SHADER, {header.c_str(), kFragmentPrelude, kCaptureFragmentShader}}});
+              {GL_FRAGMENT_SHADER,
+               {header.c_str(), sizes.c_str(), kFragmentPrelude, kCaptureFragmentShader}}});
     if (!capture.ok()) return capture.status();
     capture_prog_ = *std::move(capture);
     return absl::OkStatus();

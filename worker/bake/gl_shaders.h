@@ -46,7 +46,7 @@ void main() {
 
 // What both fragment shaders see (compiled after FragmentHeader's version line and defines:
 // RAD_MASKS, some material is alpha-masked or double-sided; RAD_TEXTURED, some material has
-// an albedo texture).
+// an albedo texture; RAD_LOD, the level-of-detail tree has simplified triangles).
 inline const char* kFragmentPrelude = R"(
 in vec4 v_uv;
 in vec3 v_bary;
@@ -64,8 +64,12 @@ vec3 Albedo() {
   return albedo;
 }
 // The lightmap uv: interpolated on the scene's triangles; on a simplified one (which may span
-// charts) the uv of its nearest corner.
+// charts) the uv of its nearest corner. Without simplified triangles (RAD_LOD 0) the test is
+// left out: llvmpipe runs both sides of it for every pixel (3% of a capture's time).
 vec2 LightmapUv() {
+#if !RAD_LOD
+  return v_uv.zw;
+#endif
   if (v_tri_lm2.z == 0.0) return v_uv.zw;
   if (v_bary.x >= v_bary.y && v_bary.x >= v_bary.z) return v_tri_lm01.xy;
   return v_bary.y >= v_bary.z ? v_tri_lm01.zw : v_tri_lm2.xy;
@@ -112,26 +116,36 @@ void main() {
 }
 )";
 
-// Capture: location 0 = the lightmap uv the pixel sees (RG32F), location 1 = what it is
-// (R32UI: 0 nothing, 0xffffffff a back face, else 1 + page + 256 * material; the emitter-only
-// half writes 1 + 256 * material), location 2 = the albedo it sees (textured scenes only).
+// Capture: location 0 = the fractions (fx, fy) of the bilinear lookup of the lightmap at the
+// uv the pixel sees (RG32F), location 1 = what it is (R16UI or R32UI: 0 nothing, RAD_BACK_FACE
+// (0xffff or 0xffffffff) a back face, else 1 + material, the emitter-only half's too),
+// location 2 = the lookup's corner
+// (R32UI; TransportRowBuilder::Corner), location 3 = the albedo it sees (textured scenes
+// only). The lookup is TransportRowBuilder::Locate's, operation for operation in float
+// (`precise`: no fused multiply-add), so the CPU gets the same bits without computing it per
+// pixel. RAD_LIGHTMAP_W and RAD_LIGHTMAP_H: the lightmap pages' size in texels.
 inline const char* kCaptureFragmentShader = R"(
-layout(location = 0) out vec2 o_uv;
+layout(location = 0) out vec2 o_fraction;
 layout(location = 1) out uint o_code;
-layout(location = 2) out vec4 o_albedo;
+layout(location = 2) out uint o_corner;
+layout(location = 3) out vec4 o_albedo;
 void main() {
   if (Discarded()) discard;
-  o_uv = LightmapUv();
+  o_fraction = vec2(0.0);
+  o_corner = 0u;
   o_albedo = vec4(0.0);
   if (!gl_FrontFacing) {
-    o_code = v_ids.z != 0 ? 0u : 0xffffffffu;
+    o_code = v_ids.z != 0 ? 0u : RAD_BACK_FACE;
     return;
   }
-  if (v_ids.z != 0) {
-    o_code = 1u + 256u * uint(v_ids.x);
-    return;
-  }
-  o_code = 1u + uint(v_ids.y) + 256u * uint(v_ids.x);
+  o_code = 1u + uint(v_ids.x);
+  if (v_ids.z != 0) return;
+  const ivec2 size = ivec2(RAD_LIGHTMAP_W, RAD_LIGHTMAP_H);
+  precise vec2 x = clamp(LightmapUv() * vec2(size) - 0.5, vec2(0.0), vec2(size - 1));
+  ivec2 x0 = ivec2(x);
+  o_fraction = x - vec2(x0);
+  o_corner = uint((v_ids.y * size.y + x0.y) * size.x + x0.x) |
+             (x0.x + 1 < size.x ? 0x80000000u : 0u) | (x0.y + 1 < size.y ? 0x40000000u : 0u);
 #if RAD_TEXTURED
   o_albedo = vec4(Albedo(), 0.0);
 #endif
