@@ -155,17 +155,14 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
   struct Drawn {
     size_t base;
     int count, targets;
-    GLsync done;
   };
   std::optional<Drawn> drawn;
   size_t b = 0;
-  // Reads batch `d` back once its scene is rendered (waiting on its own fence: the readback
-  // alone would wait for the batch drawn after it as well) and hands it to the cores.
+  // Reads batch `d` back (GL waits for its drawing, not for the batch drawn after it into the
+  // other targets: llvmpipe waits on the scenes that use the texture read) and hands it to
+  // the cores.
   auto complete = [&](const Drawn& d) {
     const auto t0 = std::chrono::steady_clock::now();
-    // (Should the wait fail, the readback still waits for the drawing: GL's own order.)
-    glClientWaitSync(d.done, GL_SYNC_FLUSH_COMMANDS_BIT, GL_TIMEOUT_IGNORED);
-    glDeleteSync(d.done);
     CaptureBuffers* buffers = &capture_buffers_[b++ % 2];
     ReadCapture(d.count, d.targets, buffers);
     stats_.capture_gl_seconds += SecondsSince(t0);
@@ -178,8 +175,8 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
   ForEachBatch(points, capture, [&](size_t base, int count, const BatchPlan& plan) {
     const auto t0 = std::chrono::steady_clock::now();
     DrawBatch(plan, /*capture=*/true, targets);
-    const Drawn now{base, count, targets, glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0)};
-    glFlush();
+    const Drawn now{base, count, targets};
+    glFlush();  // rasterise it while the previous batch is read back
     stats_.capture_gl_seconds += SecondsSince(t0);
     if (drawn) complete(*drawn);
     drawn = now;
