@@ -125,53 +125,74 @@ TransportRowView TransportRowBuilder::Finish() {
     group_segment_[groups_[s]] = static_cast<int32_t>(s);
     segments_.push_back({static_cast<uint32_t>(groups_[s]), 0});
   }
-  if (group_words_.size() < groups_.size()) group_words_.resize(groups_.size());
+  if (group_weights_.size() < groups_.size()) {
+    group_weights_.resize(groups_.size());
+    group_steps_.resize(groups_.size());
+  }
   // Truncation with error diffusion: what packing leaves out of a weight (>= 0) is added to the
   // segment's next one, so the packed weights of a segment sum to its exact sum less under one
   // unit of the last one, never more (packing gains no energy: a white furnace stays at or
-  // under its closed form). packs_ holds each segment's state (where its next word goes, its
-  // last texel, its escapes, carry).
+  // under its closed form). packs_ holds each segment's state (where its next weight and step
+  // go, its last texel, carry).
   packs_.clear();
   for (size_t s = 0; s < groups_.size(); ++s) {
-    std::vector<uint32_t>& words = group_words_[s];
-    const size_t room = 2 * size_t{group_entries_[groups_[s]]};  // two words at most an entry
-    if (words.size() < room) words.resize(room);
-    packs_.push_back({words.data(), 0, 0, 0.0});
+    const size_t entries = group_entries_[groups_[s]];
+    // 3 bytes a weight, and the byte a weight's 4-byte store writes beyond it; 5 bytes a step.
+    std::vector<uint8_t>& weights = group_weights_[s];
+    std::vector<uint8_t>& steps = group_steps_[s];
+    if (weights.size() < 3 * entries + 1) weights.resize(3 * entries + 1);
+    if (steps.size() < 5 * entries) steps.resize(5 * entries);
+    packs_.push_back({weights.data(), steps.data(), 0, 0.0});
   }
   rgb_entries_.clear();
   // The state of the segment packed last is in locals (registers: most texels are touched by
   // one material, whose dense sum is the texel's only one), the others' in packs_.
   size_t s_cur = 0;
   int32_t group_cur = groups_.empty() ? kUntouched : groups_[0];
-  uint32_t* out = packs_.empty() ? nullptr : packs_[0].out;
-  uint32_t last = 0, escapes = 0;
+  uint8_t* out = packs_.empty() ? nullptr : packs_[0].out;
+  uint8_t* steps = packs_.empty() ? nullptr : packs_[0].steps;
+  uint32_t last = 0;
   double carry = 0;
   auto select = [&](int32_t group) {
-    packs_[s_cur] = {out, last, escapes, carry};
+    packs_[s_cur] = {out, steps, last, carry};
     s_cur = static_cast<size_t>(group_segment_[group]);
     group_cur = group;
     const Pack& p = packs_[s_cur];
     out = p.out;
     last = p.last;
-    escapes = p.escapes;
+    steps = p.steps;
     carry = p.carry;
   };
   auto put = [&](uint32_t texel, double sum) __attribute__((always_inline)) {
     if (!(sum > 0.0)) return;  // a tap that weighs nothing (sums are >= 0)
     const double target = sum + carry;
-    if (!(target < 2.0)) [[unlikely]]  // weights sum to 1 (Weight24 packs those below 2)
+    if (!(target < 2.0)) [[unlikely]]  // weights sum to 1 (Weight23 packs those below 2)
       RAD_CHECK_LT(target, 2.0);
     const double kept = transport_words::Truncate(target);
     carry = target - kept;
+    if (kept == 0.0) [[unlikely]]
+      return;  // below 2^-62: carried on
     const uint32_t step = texel - last;
-    const uint32_t weight = transport_words::Weight24(kept);
-    if (step >= 1 && step <= 255) [[likely]] {
-      *out++ = step << 24 | weight;
+    const uint32_t weight = transport_words::Weight23(kept);
+    // Little-endian 4-byte stores; a weight's fourth byte is the next weight's first.
+    auto store = [](uint8_t* at, uint32_t v) {
+      const uint8_t b[4] = {static_cast<uint8_t>(v), static_cast<uint8_t>(v >> 8),
+                            static_cast<uint8_t>(v >> 16), static_cast<uint8_t>(v >> 24)};
+      std::memcpy(at, b, 4);
+    };
+    if (step == 1) [[likely]] {
+      store(out, weight | transport_words::kNext);
     } else {
-      *out++ = weight;
-      *out++ = texel;
-      ++escapes;
+      store(out, weight);
+      if (step >= 2 && step <= 255) {
+        *steps++ = static_cast<uint8_t>(step);
+      } else {
+        *steps = 0;
+        store(steps + 1, texel);
+        steps += 5;
+      }
     }
+    out += 3;
     last = texel;
   };
   // The walk also clears the touched texels' sums and bits (what Clear() would walk them for).
@@ -196,16 +217,21 @@ TransportRowView TransportRowBuilder::Finish() {
       ++segments_[0].count;
     }
   });
-  if (!packs_.empty()) packs_[s_cur] = {out, last, escapes, carry};
-  words_.clear();
+  if (!packs_.empty()) packs_[s_cur] = {out, steps, last, carry};
+  packed_.clear();
   for (size_t s = 0; s < groups_.size(); ++s) {
-    const uint32_t* begin = group_words_[s].data();
-    const auto used = static_cast<size_t>(packs_[s].out - begin);
-    RAD_CHECK_LE(used, group_words_[s].size());
-    words_.insert(words_.end(), begin, static_cast<const uint32_t*>(packs_[s].out));
-    // An entry is a word, an escape two.
-    segments_[first_scalar + s].count = static_cast<uint32_t>(used) - packs_[s].escapes;
+    const uint8_t* weights_at = group_weights_[s].data();
+    const uint8_t* steps_at = group_steps_[s].data();
+    const auto weight_bytes = static_cast<size_t>(packs_[s].out - weights_at);
+    const auto step_bytes = static_cast<size_t>(packs_[s].steps - steps_at);
+    RAD_CHECK_LT(weight_bytes, group_weights_[s].size());
+    RAD_CHECK_LE(step_bytes, group_steps_[s].size());
+    packed_.insert(packed_.end(), weights_at, weights_at + weight_bytes);
+    packed_.insert(packed_.end(), steps_at, steps_at + step_bytes);
+    segments_[first_scalar + s].count = static_cast<uint32_t>(weight_bytes / 3);
   }
+  // The final 0: transport_words::Reader loads 4 bytes a weight and a step byte an entry.
+  if (!packed_.empty()) packed_.push_back(0);
   // Segments whose every entry weighed nothing.
   segments_.erase(std::remove_if(segments_.begin(), segments_.end(),
                                  [](const TransportSegment& x) { return x.count == 0; }),
@@ -223,8 +249,8 @@ TransportRowView TransportRowBuilder::Finish() {
   TransportRowView v;
   v.segments = segments_.data();
   v.segment_count = static_cast<uint32_t>(segments_.size());
-  v.words = words_.data();
-  v.word_count = static_cast<uint32_t>(words_.size());
+  v.packed = packed_.data();
+  v.packed_bytes = static_cast<uint32_t>(packed_.size());
   v.rgb_entries = rgb_entries_.data();
   v.emitters = emitters_.data();
   v.emitter_count = static_cast<uint32_t>(emitters_.size());
@@ -238,7 +264,7 @@ void TransportRowBuilder::FinishInto(TransportRow* row) {
   // The row takes the arrays; the builder takes the row's old ones (their capacity, for the
   // next Finish: the same row structs come back batch after batch).
   std::swap(row->segments, segments_);
-  std::swap(row->words, words_);
+  std::swap(row->packed, packed_);
   std::swap(row->rgb_entries, rgb_entries_);
   std::swap(row->emitters, emitters_);
   row->backface = v.backface;
@@ -271,7 +297,7 @@ TransportRow TransportRow::CopyOf(const TransportRowView& v) {
   CountEntries(v, &scalar, &rgb);
   TransportRow r;
   r.segments.assign(v.segments, v.segments + v.segment_count);
-  r.words.assign(v.words, v.words + v.word_count);
+  r.packed.assign(v.packed, v.packed + v.packed_bytes);
   r.rgb_entries.assign(v.rgb_entries, v.rgb_entries + rgb);
   r.emitters.assign(v.emitters, v.emitters + v.emitter_count);
   r.backface = v.backface;
@@ -282,8 +308,8 @@ TransportRow TransportRow::CopyOf(const TransportRowView& v) {
 TransportRowView TransportRow::view() const {
   return {segments.data(),
           static_cast<uint32_t>(segments.size()),
-          words.data(),
-          static_cast<uint32_t>(words.size()),
+          packed.data(),
+          static_cast<uint32_t>(packed.size()),
           rgb_entries.data(),
           emitters.data(),
           static_cast<uint32_t>(emitters.size()),
@@ -312,7 +338,7 @@ GatherValue ApplyTransport(const TransportRowView& row, const Lightmap& lm,
                            const TransportMaterials& m) {
   // Double accumulation in the row's fixed order: the same bits wherever it runs.
   double h[3] = {0, 0, 0};
-  const uint32_t* w = row.words;
+  const uint8_t* p = row.packed;
   const TransportRgbEntry* r = row.rgb_entries;
   for (uint32_t s = 0; s < row.segment_count; ++s) {
     const TransportSegment& seg = row.segments[s];
@@ -324,17 +350,15 @@ GatherValue ApplyTransport(const TransportRowView& row, const Lightmap& lm,
       continue;
     }
     double acc[3] = {0, 0, 0};
-    uint32_t texel = 0;
+    transport_words::Reader entries(p, seg.count);
     for (uint32_t k = 0; k < seg.count; ++k) {
-      const uint32_t word = *w++;
-      const uint32_t step = word >> 24;
-      texel = step != 0 ? texel + step : *w++;
-      const vec3& t = lm.texels[texel];
-      const double weight = transport_words::Weight(word);
+      const double weight = entries.Next();
+      const vec3& t = lm.texels[entries.texel()];
       acc[0] += weight * t.r;
       acc[1] += weight * t.g;
       acc[2] += weight * t.b;
     }
+    p = entries.end();
     const vec3& kd = m.kd[seg.material];
     for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(kd[c]) * acc[c];
   }
@@ -379,8 +403,8 @@ void TransportStore::SetMaterials(TransportMaterials materials) {
 int64_t TransportStore::RowBytes(const TransportRowView& row) {
   size_t scalar = 0, rgb = 0;
   CountEntries(row, &scalar, &rgb);
-  return static_cast<int64_t>(row.segment_count * sizeof(TransportSegment) +
-                              row.word_count * sizeof(uint32_t) + rgb * sizeof(TransportRgbEntry) +
+  return static_cast<int64_t>(row.segment_count * sizeof(TransportSegment) + row.packed_bytes +
+                              rgb * sizeof(TransportRgbEntry) +
                               row.emitter_count * sizeof(TransportEmitter));
 }
 
@@ -401,8 +425,8 @@ bool TransportStore::Reserve(uint32_t id, const TransportRowView& row) {
   Row& r = rows_.emplace_back();
   r.segments = segments_.Reserve(row.segment_count);
   r.segment_count = row.segment_count;
-  r.words = words_.Reserve(row.word_count);
-  r.word_count = row.word_count;
+  r.packed = packed_.Reserve(row.packed_bytes);
+  r.packed_bytes = row.packed_bytes;
   r.rgb_entries = rgb_entries_.Reserve(rgb);
   r.emitters = emitters_.Reserve(row.emitter_count);
   r.emitter_count = row.emitter_count;
@@ -419,14 +443,14 @@ void TransportStore::Fill(uint32_t id, const TransportRowView& row) {
   const Row& r = rows_[index_[id]];
   RAD_CHECK_EQ(r.segment_count, row.segment_count);
   RAD_CHECK_EQ(r.emitter_count, row.emitter_count);
-  RAD_CHECK_EQ(r.word_count, row.word_count);
+  RAD_CHECK_EQ(r.packed_bytes, row.packed_bytes);
   size_t scalar = 0, rgb = 0;
   CountEntries(row, &scalar, &rgb);
   auto copy = [](auto* dst, const auto* src, size_t n) {
     if (n) std::memcpy(dst, src, n * sizeof(*src));
   };
   copy(r.segments, row.segments, row.segment_count);
-  copy(r.words, row.words, row.word_count);
+  copy(r.packed, row.packed, row.packed_bytes);
   copy(r.rgb_entries, row.rgb_entries, rgb);
   copy(r.emitters, row.emitters, row.emitter_count);
 }

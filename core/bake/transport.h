@@ -39,27 +39,32 @@
 
 namespace rad {
 
-// A scalar segment's entries are packed in 32-bit words, in increasing texel order: per entry,
-// bits 31..24 its texel's distance from the previous entry's (1..255; the first entry's is
-// counted from texel 0) and bits 23..0 its weight, a float below 2 less its two top bits (sign
-// and the exponent's top bit, 0 below 2) and its 6 lowest mantissa bits (17 mantissa bits).
-// Weights are truncated, and what a truncation leaves out is added to the next entry's sum
-// before it is packed: a packed weight is within 2^-17 (7.6e-6) of the larger of its own and
-// the previous entry's, and a segment's packed weights sum to its exact sum less under 2^-17
-// of its last one, never more (no energy gained).
-// Distance 0 (an escape): the texel is the next word. Entries of weight 0 (bilinear taps that
-// weigh nothing) are not kept.
+// A scalar segment's entries are packed in bytes, in increasing texel order: first 3 bytes an
+// entry, a little-endian 24-bit value each: bit 23 set when its texel follows the previous
+// entry's (texel + 1; the first entry's previous is texel 0), bits 22..0 its weight, a float in
+// [2^-62, 2) less its sign, its exponent's top bit (0 below 2) and the next (1 at and above
+// 2^-62) and its 6 lowest mantissa bits (17 mantissa bits). Then, for each entry without bit 23
+// in turn, its texel's distance from the previous entry's in a byte (2..255), or 0 (an escape)
+// and the texel in 4 bytes (little-endian). 91% of the demo's entries follow their previous
+// one: 3.1 bytes an entry. (The weights at a fixed stride keep a reader's loads independent of
+// the steps.) Weights are truncated, and what a truncation leaves out is added to the next
+// entry's sum before it is packed: a packed weight is within 2^-17 (7.6e-6) of the larger of
+// its own and the previous entry's, and a segment's packed weights sum to its exact sum less
+// under 2^-17 of its last one, never more (no energy gained). Entries of weight 0 (bilinear
+// taps that weigh nothing, or weights below 2^-62 whose value carries on) are not kept. A
+// row's packed bytes end with one byte of 0 after its last segment, so that a reader may load
+// a step byte at the end of every segment.
 namespace transport_words {
-// The largest packed weight not above w (0 <= w < 2; 0 below 2^-126).
-inline uint32_t Weight24(double w) {
+constexpr uint32_t kNext = 1u << 23;  // the entry's texel is the previous one's + 1
+// The packed bits (22..0) of a weight Truncate kept (2^-62 <= w < 2).
+inline uint32_t Weight23(double w) {
   uint64_t bits;
   std::memcpy(&bits, &w, sizeof bits);
-  const int exponent = static_cast<int>(bits >> 52) - 1023;  // w in [2^e, 2^(e+1))
-  if (exponent < -126) return 0;
-  return static_cast<uint32_t>(exponent + 127) << 17 |
+  const int exponent = static_cast<int>(bits >> 52) - 1023;  // w in [2^e, 2^(e+1)), e >= -62
+  return static_cast<uint32_t>(exponent + 63) << 17 |
          static_cast<uint32_t>((bits >> (52 - 17)) & 0x1ffffu);
 }
-// w with the mantissa bits a packed weight drops cleared (0 below 2^-126): Weight24 packs it
+// w with the mantissa bits a packed weight drops cleared (0 below 2^-62): Weight23 packs it
 // exactly.
 inline double Truncate(double w) {
   // In vector registers (an and, no round trip through integer ones): this is on the
@@ -68,16 +73,50 @@ inline double Truncate(double w) {
   using Doubles = double __attribute__((vector_size(16)));
   const Doubles v = {w, 0.0};
   const Bits kept = std::bit_cast<Bits>(v) & Bits{~((uint64_t{1} << (52 - 17)) - 1), 0};
-  if (w < 0x1p-126) [[unlikely]]
+  if (w < 0x1p-62) [[unlikely]]
     return 0.0;
   return std::bit_cast<Doubles>(kept)[0];
 }
-inline float Weight(uint32_t word) {
-  const uint32_t bits = (word & 0xffffffu) << 6;
+// The weight of an entry's 24-bit value (bits 22..0 of `value`).
+inline float Weight(uint32_t value) {
+  const uint32_t bits = ((value << 6) & 0x1fffffc0u) + (64u << 23);
   float w;
   std::memcpy(&w, &bits, sizeof w);
   return w;
 }
+// Reads a segment's entries in order.
+class Reader {
+ public:
+  Reader(const uint8_t* segment, uint32_t count)
+      : weights_(segment), steps_(segment + size_t{3} * count) {}
+  // The next entry's weight; texel() is then its texel. (A branch on the step: predicted, the
+  // texel does not wait for the step's load; computed without one, applying a row took 1.3x
+  // as long.)
+  float Next() {
+    // 4 bytes (the fourth is the next weight's, a step's or the row's final 0): one load.
+    static_assert(std::endian::native == std::endian::little);
+    uint32_t v;
+    std::memcpy(&v, weights_, sizeof v);
+    weights_ += 3;
+    if (v & kNext) [[likely]] {
+      ++texel_;
+    } else if (const uint32_t step = *steps_++; step != 0) {
+      texel_ += step;
+    } else {  // an escape
+      std::memcpy(&texel_, steps_, sizeof texel_);
+      steps_ += 4;
+    }
+    return Weight(v);
+  }
+  uint32_t texel() const { return texel_; }
+  // After the last entry: the segment's end (the next segment's start).
+  const uint8_t* end() const { return steps_; }
+
+ private:
+  const uint8_t* weights_;
+  const uint8_t* steps_;
+  uint32_t texel_ = 0;
+};
 }  // namespace transport_words
 
 struct TransportRgbEntry {  // 16 bytes, for textured albedo
@@ -112,8 +151,8 @@ struct TransportMaterials {
 struct TransportRowView {
   const TransportSegment* segments = nullptr;
   uint32_t segment_count = 0;
-  const uint32_t* words = nullptr;  // the scalar segments' entries, packed (transport_words)
-  uint32_t word_count = 0;
+  const uint8_t* packed = nullptr;  // the scalar segments' entries (transport_words)
+  uint32_t packed_bytes = 0;
   const TransportRgbEntry* rgb_entries = nullptr;  // the rgb segments' entries, in order
   const TransportEmitter* emitters = nullptr;      // by material index
   uint32_t emitter_count = 0;
@@ -124,7 +163,7 @@ struct TransportRowView {
 // A row that owns its arrays (rows in flight between building and keeping).
 struct TransportRow {
   std::vector<TransportSegment> segments;
-  std::vector<uint32_t> words;
+  std::vector<uint8_t> packed;
   std::vector<TransportRgbEntry> rgb_entries;
   std::vector<TransportEmitter> emitters;
   float backface = 0;
@@ -343,17 +382,19 @@ class TransportRowBuilder {
   dvec3 sky_{0.0};
   std::vector<TransportEmitter> emitters_;
   std::vector<TransportSegment> segments_;
-  std::vector<std::vector<uint32_t>> group_words_;  // per scalar segment of the row
-  // Per scalar segment (Finish): where its next word goes (room for two words an entry), its
-  // last texel, its escapes (entries of two words), what packing has left out of its weights
-  // so far.
+  // Per scalar segment of the row: its weights and its steps (transport_words).
+  std::vector<std::vector<uint8_t>> group_weights_, group_steps_;
+  // Per scalar segment (Finish): where its next weight and step go (room for 3 bytes an
+  // entry and 1 more, and 5 bytes a step), its last texel, what packing has left out of its
+  // weights so far.
   struct Pack {
-    uint32_t* out = nullptr;
-    uint32_t last = 0, escapes = 0;
+    uint8_t* out = nullptr;
+    uint8_t* steps = nullptr;
+    uint32_t last = 0;
     double carry = 0;
   };
   std::vector<Pack> packs_;
-  std::vector<uint32_t> words_;
+  std::vector<uint8_t> packed_;
   std::vector<TransportRgbEntry> rgb_entries_;
 };
 
@@ -439,14 +480,14 @@ class TransportStore {
  private:
   struct Row {
     TransportSegment* segments = nullptr;  // in the arenas
-    uint32_t* words = nullptr;
+    uint8_t* packed = nullptr;
     TransportRgbEntry* rgb_entries = nullptr;
     TransportEmitter* emitters = nullptr;
-    uint32_t segment_count = 0, word_count = 0, emitter_count = 0;
+    uint32_t segment_count = 0, packed_bytes = 0, emitter_count = 0;
     float backface = 0;
     vec3 sky{0.0f};
     TransportRowView view() const {
-      return {segments, segment_count, words,    word_count, rgb_entries,
+      return {segments, segment_count, packed,   packed_bytes, rgb_entries,
               emitters, emitter_count, backface, sky};
     }
   };
@@ -461,7 +502,7 @@ class TransportStore {
   std::vector<int32_t> index_;  // per atlas texel: its row in rows_, or -1
   std::vector<Row> rows_;       // kept rows, in the order kept
   Arena<TransportSegment> segments_;
-  Arena<uint32_t> words_;
+  Arena<uint8_t> packed_;
   Arena<TransportRgbEntry> rgb_entries_;
   Arena<TransportEmitter> emitters_;
   TransportMaterials materials_;

@@ -36,19 +36,39 @@ struct Unpacked {
   uint32_t segment, texel;
   float weight;
 };
+// Decoded here from the format's description (core/bake/transport.h), byte by byte.
 std::vector<Unpacked> Unpack(const TransportRowView& row) {
   std::vector<Unpacked> out;
-  const uint32_t* w = row.words;
+  const uint8_t* p = row.packed;
   for (uint32_t s = 0; s < row.segment_count; ++s) {
     if (row.segments[s].rgb()) continue;
+    const uint32_t count = row.segments[s].count;
+    const uint8_t* steps = p + 3 * count;
     uint32_t texel = 0;
-    for (uint32_t k = 0; k < row.segments[s].count; ++k) {
-      const uint32_t word = *w++;
-      texel = (word >> 24) != 0 ? texel + (word >> 24) : *w++;
-      out.push_back({s, texel, transport_words::Weight(word)});
+    for (uint32_t k = 0; k < count; ++k, p += 3) {
+      const uint32_t v = p[0] + 256u * p[1] + 65536u * p[2];
+      if (v >= (1u << 23)) {
+        texel += 1;
+      } else if (*steps != 0) {
+        texel += *steps++;
+      } else {
+        ++steps;
+        texel = steps[0] + 256u * steps[1] + 65536u * steps[2] + 16777216u * steps[3];
+        steps += 4;
+      }
+      // Bits 22..17: the exponent e + 63 (w in [2^e, 2^(e+1))), 16..0: the mantissa's top 17.
+      const int exponent = static_cast<int>((v >> 17) & 63) - 63;
+      const double mantissa = 1.0 + static_cast<double>(v & 0x1ffff) / (1 << 17);
+      out.push_back({s, texel, static_cast<float>(std::ldexp(mantissa, exponent))});
     }
+    p = steps;
   }
-  EXPECT_EQ(w, row.words + row.word_count) << "every word read";
+  // Every byte read, and the 0 after the last segment.
+  if (!out.empty()) {
+    EXPECT_EQ(*p, 0);
+    ++p;
+  }
+  EXPECT_EQ(p, row.packed + row.packed_bytes) << "every byte read";
   return out;
 }
 
@@ -151,9 +171,10 @@ TEST(Transport, PackedEntriesKeepTexelsInOrderAndWeightsTo17Bits) {
   // 2^-17 of the last weight.
   EXPECT_LE(got_sum, exact_sum);
   EXPECT_LT(exact_sum - got_sum, expect.back().second * std::ldexp(1.0, -17));
-  // Texels 1024 (escape), 1027 (+3), 1028 (+1), 1283 (+255), 1284 (+1), 1539 (+255),
-  // 1724 (+185), 2023 (+299: escape): 8 entries, 10 words.
-  EXPECT_EQ(row.word_count, 10u);
+  // Texels 1024 (an escape: 5 step bytes), 1027 (+3: 1), 1028 (+1: 0), 1283 (+255: 1), 1284
+  // (+1: 0), 1539 (+255: 1), 1724 (+185: 1), 2023 (+299, an escape: 5): 8 entries of 3 bytes,
+  // 14 step bytes, and the 0 after them.
+  EXPECT_EQ(row.packed_bytes, 39u);
 }
 
 // Each entry is its texel's sum, for its material, of the bilinear taps of every sample on
@@ -228,7 +249,7 @@ TEST(Transport, EntriesAreTheirTexelsSumsOfBilinearTaps) {
   }
 }
 
-// Dense and keyed sums build the same rows: the same words, entries and weights, bit for bit
+// Dense and keyed sums build the same rows: the same packed bytes, entries and weights, bit for bit
 // (samples of three materials, textured ones, texels touched by two materials); FinishInto
 // gives Finish's row.
 TEST(Transport, DenseAndKeyedSumsBuildTheSameRows) {
@@ -258,11 +279,11 @@ TEST(Transport, DenseAndKeyedSumsBuildTheSameRows) {
       EXPECT_EQ(a.segments[i].material, b.segments[i].material);
       EXPECT_EQ(a.segments[i].count, b.segments[i].count);
     }
-    EXPECT_EQ(a.words, b.words);
+    EXPECT_EQ(a.packed, b.packed);
     ASSERT_EQ(a.rgb_entries.size(), b.rgb_entries.size());
     EXPECT_EQ(0, std::memcmp(a.rgb_entries.data(), b.rgb_entries.data(),
                              a.rgb_entries.size() * sizeof(TransportRgbEntry)));
-    EXPECT_GT(a.words.size(), 1000u);
+    EXPECT_GT(a.packed.size(), 3000u);
   }
 }
 
@@ -313,11 +334,12 @@ TEST(Transport, StoreKeepsRowsWithinTheBudgetAndAppliesThemExactly) {
   b.AddEmitterPixel(1, 0.1, false);
   b.AddBackface(0.25);
   const TransportRow row = TransportRow::CopyOf(b.Finish());
-  // Texels 148 (148 from texel 0), 149, 164, 165 of the 16 x 16 page: a word each.
-  EXPECT_EQ(row.words.size(), 4u);
+  // Texels 148 (148 from texel 0: 4 bytes), 149 (+1: 3), 164 (+15: 4), 165 (+1: 3) of the
+  // 16 x 16 page, and the 0 after them.
+  EXPECT_EQ(row.packed.size(), 15u);
   EXPECT_EQ(row.rgb_entries.size(), 4u);
   EXPECT_EQ(TransportStore::RowBytes(row.view()),
-            static_cast<int64_t>(2 * sizeof(TransportSegment) + 4 * 4 + 4 * 16 + 16));
+            static_cast<int64_t>(2 * sizeof(TransportSegment) + 15 + 4 * 16 + 16));
   const TransportMaterials m = ThreeMaterials(vec3(0.5f, 0.25f, 0.125f), vec3(2.0f));
   const int64_t base = TransportStore(10, 1 << 20, m).bytes();  // the per-texel index
   // Room for two rows (their entries, segments, emitters, sky and 64-byte index records).
