@@ -230,7 +230,7 @@ TransportRowView TransportRowBuilder::Finish() {
     packed_.insert(packed_.end(), steps_at, steps_at + step_bytes);
     segments_[first_scalar + s].count = static_cast<uint32_t>(weight_bytes / 3);
   }
-  // The final 0: transport_words::Reader loads 4 bytes a weight and a step byte an entry.
+  // The final 0: transport_words::Reader loads 4 bytes at a weight.
   if (!packed_.empty()) packed_.push_back(0);
   // Segments whose every entry weighed nothing.
   segments_.erase(std::remove_if(segments_.begin(), segments_.end(),

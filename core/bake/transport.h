@@ -53,7 +53,7 @@ namespace rad {
 // under 2^-17 of its last one, never more (no energy gained). Entries of weight 0 (bilinear
 // taps that weigh nothing, or weights below 2^-62 whose value carries on) are not kept. A
 // row's packed bytes end with one byte of 0 after its last segment, so that a reader may load
-// a step byte at the end of every segment.
+// 4 bytes at any weight.
 namespace transport_words {
 constexpr uint32_t kNext = 1u << 23;  // the entry's texel is the previous one's + 1
 // The packed bits (22..0) of a weight Truncate kept (2^-62 <= w < 2).
@@ -90,7 +90,7 @@ class Reader {
   Reader(const uint8_t* segment, uint32_t count)
       : weights_(segment), steps_(segment + size_t{3} * count) {}
   // The next entry's weight; texel() is then its texel. (A branch on the step: predicted, the
-  // texel does not wait for the step's load; computed without one, applying a row took 1.3x
+  // texel does not wait for the step's load; computed without one, applying a row took 1.4x
   // as long.)
   float Next() {
     // 4 bytes (the fourth is the next weight's, a step's or the row's final 0): one load.
@@ -229,7 +229,8 @@ class TransportRowBuilder {
 
   // AddSample for a loop over a hemicube's pixels: the lightmap's sizes and the dense sums'
   // arrays in locals (registers; the builder's own members would be reloaded after every
-  // store). Those arrays never move: other calls on the builder may come in between.
+  // store). Those arrays never move: other calls on the builder may come in between, except
+  // Clear and Finish (a Samples serves one hemicube, made after its Clear).
   class Samples;
 
  private:
