@@ -277,8 +277,7 @@ class TransportRowBuilder {
         if (first == kUntouched) {
           first = group;
           first_acc_[t] = v;
-          touched_[t >> 6] |= uint64_t{1} << (t & 63);
-          touched_words_[t >> 12] |= uint64_t{1} << ((t >> 6) & 63);
+          Mark(touched_, touched_words_, t);
           ++b_->group_entries_[group];
           return;
         }
@@ -327,10 +326,12 @@ class TransportRowBuilder {
   Key& Touch(uint32_t texel, int group);
   // A second group, keyed sums (the taps Samples does not add inline).
   void AddOtherTap(uint32_t texel, int32_t group, double v);
-  void Mark(uint32_t texel) {
-    touched_[texel >> 6] |= uint64_t{1} << (texel & 63);
-    touched_words_[texel >> 12] |= uint64_t{1} << ((texel >> 6) & 63);
+  // Sets the texel's bit, and its word's bit in `words` (touched_ and touched_words_).
+  static void Mark(uint64_t* touched, uint64_t* words, uint32_t texel) {
+    touched[texel >> 6] |= uint64_t{1} << (texel & 63);
+    words[texel >> 12] |= uint64_t{1} << ((texel >> 6) & 63);
   }
+  void Mark(uint32_t texel) { Mark(touched_.data(), touched_words_.data(), texel); }
   // Makes `group` (>= 0) one of the row's scalar segments.
   void NoteGroup(int32_t group) {
     if (group == last_group_) return;

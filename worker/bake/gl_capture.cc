@@ -16,29 +16,21 @@ void GlGatherer::ReadCapture(int count, int targets, CaptureBuffers* b) {
   // Codes of both halves when the emitter-only half was drawn (layer by layer: the scene
   // half's rows, then the emitters').
   const int code_rows = emitter_half_ ? 2 * n : n;
+  // `rows` rows of each layer of `texture`, `values` a pixel, into `v`.
+  auto read = [&](const gl::Texture& texture, int rows, GLenum format, GLenum type, size_t values,
+                  auto* v) {
+    v->resize(px / n * rows * values);
+    glGetTextureSubImage(texture.get(), 0, 0, 0, 0, 3 * n, rows, count, format, type,
+                         static_cast<GLsizei>(v->size() * sizeof(v->front())), v->data());
+  };
   if (code16_) {
-    b->code16.resize(px * code_rows / n);
-    glGetTextureSubImage(
-        t.code.get(), 0, 0, 0, 0, 3 * n, code_rows, count, GL_RED_INTEGER, GL_UNSIGNED_SHORT,
-        static_cast<GLsizei>(b->code16.size() * sizeof(uint16_t)), b->code16.data());
+    read(t.code, code_rows, GL_RED_INTEGER, GL_UNSIGNED_SHORT, 1, &b->code16);
   } else {
-    b->code.resize(px * code_rows / n);
-    glGetTextureSubImage(t.code.get(), 0, 0, 0, 0, 3 * n, code_rows, count, GL_RED_INTEGER,
-                         GL_UNSIGNED_INT, static_cast<GLsizei>(b->code.size() * sizeof(uint32_t)),
-                         b->code.data());
+    read(t.code, code_rows, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, &b->code);
   }
-  b->fraction.resize(px * 2);
-  glGetTextureSubImage(t.fraction.get(), 0, 0, 0, 0, 3 * n, n, count, GL_RG, GL_FLOAT,
-                       static_cast<GLsizei>(b->fraction.size() * sizeof(float)),
-                       b->fraction.data());
-  b->corner.resize(px);
-  glGetTextureSubImage(t.corner.get(), 0, 0, 0, 0, 3 * n, n, count, GL_RED_INTEGER, GL_UNSIGNED_INT,
-                       static_cast<GLsizei>(b->corner.size() * sizeof(uint32_t)), b->corner.data());
-  if (textured_) {
-    b->albedo.resize(px * 4);
-    glGetTextureSubImage(t.albedo.get(), 0, 0, 0, 0, 3 * n, n, count, GL_RGBA, GL_FLOAT,
-                         static_cast<GLsizei>(b->albedo.size() * sizeof(float)), b->albedo.data());
-  }
+  read(t.fraction, n, GL_RG, GL_FLOAT, 2, &b->fraction);
+  read(t.corner, n, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, &b->corner);
+  if (textured_) read(t.albedo, n, GL_RGBA, GL_FLOAT, 4, &b->albedo);
 }
 
 void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& point,
