@@ -9,6 +9,20 @@
 #include "core/util/sha256.h"
 
 namespace rad {
+namespace {
+
+// A row's value from its segments' sum `h`: + the direct term and the sky.
+GatherValue RowValue(const double h[3], const TransportRowView& row, const TransportMaterials& m) {
+  const vec3 direct = TransportDirect(row, m);
+  GatherValue v;
+  for (int c = 0; c < 3; ++c)
+    v.h[c] = static_cast<float>(h[c] + direct[c] +
+                                static_cast<double>(row.sky[c]) * static_cast<double>(m.sky[c]));
+  v.backface = row.backface;
+  return v;
+}
+
+}  // namespace
 
 TransportRowBuilder::TransportRowBuilder(int w, int h, int pages, bool dense)
     : grid_{w,
@@ -116,6 +130,17 @@ void TransportRowBuilder::AddRgbSample(const Corner& corner, const dvec3& w) {
 }
 
 TransportRowView TransportRowBuilder::Finish() {
+  return FinishRow<false>(nullptr, nullptr, nullptr);
+}
+
+TransportRowView TransportRowBuilder::Finish(const Lightmap& lightmap, const TransportMaterials& m,
+                                             GatherValue* value) {
+  return FinishRow<true>(&lightmap, &m, value);
+}
+
+template <bool kApply>
+TransportRowView TransportRowBuilder::FinishRow(const Lightmap* lightmap,
+                                                const TransportMaterials* m, GatherValue* value) {
   // Segments: rgb first, then the scalar groups by material, each packed in texel order.
   segments_.clear();
   if (!rgb_acc_.empty()) segments_.push_back({TransportSegment::kRgb, 0});
@@ -142,7 +167,7 @@ TransportRowView TransportRowBuilder::Finish() {
     std::vector<uint8_t>& steps = group_steps_[s];
     if (weights.size() < 3 * entries + 1) weights.resize(3 * entries + 1);
     if (steps.size() < 5 * entries) steps.resize(5 * entries);
-    packs_.push_back({weights.data(), steps.data(), 0, 0.0});
+    packs_.push_back({weights.data(), steps.data(), 0, 0.0, {0, 0, 0}});
   }
   rgb_entries_.clear();
   // The state of the segment packed last is in locals (registers: most texels are touched by
@@ -153,8 +178,11 @@ TransportRowView TransportRowBuilder::Finish() {
   uint8_t* steps = packs_.empty() ? nullptr : packs_[0].steps;
   uint32_t last = 0;
   double carry = 0;
+  // The value (kApply): as ApplyTransport sums it, the current segment's sums in locals.
+  double acc0 = 0, acc1 = 0, acc2 = 0;
+  double h[3] = {0, 0, 0};
   auto select = [&](int32_t group) {
-    packs_[s_cur] = {out, steps, last, carry};
+    packs_[s_cur] = {out, steps, last, carry, {acc0, acc1, acc2}};
     s_cur = static_cast<size_t>(group_segment_[group]);
     group_cur = group;
     const Pack& p = packs_[s_cur];
@@ -162,6 +190,9 @@ TransportRowView TransportRowBuilder::Finish() {
     last = p.last;
     steps = p.steps;
     carry = p.carry;
+    acc0 = p.acc[0];
+    acc1 = p.acc[1];
+    acc2 = p.acc[2];
   };
   auto put = [&](uint32_t texel, double sum) __attribute__((always_inline)) {
     if (!(sum > 0.0)) return;  // a tap that weighs nothing (sums are >= 0)
@@ -194,9 +225,16 @@ TransportRowView TransportRowBuilder::Finish() {
     }
     out += 3;
     last = texel;
+    if constexpr (kApply) {
+      // kept is the weight ApplyTransport decodes (17 mantissa bits: a float exactly).
+      const vec3& t = lightmap->texels[texel];
+      acc0 += kept * t.r;
+      acc1 += kept * t.g;
+      acc2 += kept * t.b;
+    }
   };
   // The walk also clears the touched texels' sums and bits (what Clear() would walk them for).
-  TakeTouched([&](uint32_t texel) {
+  TakeTouched([&](uint32_t texel) __attribute__((always_inline)) {
     if (dense_ && first_group_[texel] != kUntouched) {
       if (first_group_[texel] != group_cur) [[unlikely]]
         select(first_group_[texel]);
@@ -215,9 +253,13 @@ TransportRowView TransportRowBuilder::Finish() {
       e.texel = texel;
       for (int c = 0; c < 3; ++c) e.weight[c] = static_cast<float>(sum[c]);
       ++segments_[0].count;
+      if constexpr (kApply) {  // the rgb segment comes first: straight into h
+        const vec3& t = lightmap->texels[texel];
+        for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(e.weight[c]) * t[c];
+      }
     }
   });
-  if (!packs_.empty()) packs_[s_cur] = {out, steps, last, carry};
+  if (!packs_.empty()) packs_[s_cur] = {out, steps, last, carry, {acc0, acc1, acc2}};
   packed_.clear();
   for (size_t s = 0; s < groups_.size(); ++s) {
     const uint8_t* weights_at = group_weights_[s].data();
@@ -256,11 +298,22 @@ TransportRowView TransportRowBuilder::Finish() {
   v.emitter_count = static_cast<uint32_t>(emitters_.size());
   v.backface = static_cast<float>(backface_);
   v.sky = vec3(sky_);
+  if constexpr (kApply) {
+    // The scalar segments in order (groups_ sorted; one whose entries all weighed nothing,
+    // dropped from the row, adds kd x 0).
+    for (size_t s = 0; s < groups_.size(); ++s) {
+      const vec3& kd = m->kd[groups_[s]];
+      for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(kd[c]) * packs_[s].acc[c];
+    }
+    *value = RowValue(h, v, *m);
+  }
   return v;
 }
 
-void TransportRowBuilder::FinishInto(TransportRow* row) {
-  const TransportRowView v = Finish();
+void TransportRowBuilder::FinishInto(TransportRow* row, const Lightmap* lightmap,
+                                     const TransportMaterials* m, GatherValue* value) {
+  RAD_CHECK((lightmap == nullptr) == (value == nullptr) && (m == nullptr) == (value == nullptr));
+  const TransportRowView v = lightmap ? Finish(*lightmap, *m, value) : Finish();
   // The row takes the arrays; the builder takes the row's old ones (their capacity, for the
   // next Finish: the same row structs come back batch after batch).
   std::swap(row->segments, segments_);
@@ -362,23 +415,19 @@ GatherValue ApplyTransport(const TransportRowView& row, const Lightmap& lm,
     const vec3& kd = m.kd[seg.material];
     for (int c = 0; c < 3; ++c) h[c] += static_cast<double>(kd[c]) * acc[c];
   }
-  const vec3 direct = TransportDirect(row, m);
-  GatherValue v;
-  for (int c = 0; c < 3; ++c)
-    v.h[c] = static_cast<float>(h[c] + direct[c] +
-                                static_cast<double>(row.sky[c]) * static_cast<double>(m.sky[c]));
-  v.backface = row.backface;
-  return v;
+  return RowValue(h, row, m);
 }
 
 template <typename T>
-T* TransportStore::Arena<T>::Reserve(size_t n) {
-  constexpr size_t kBlock = (size_t{16} << 20) / sizeof(T);  // 16 MiB blocks
+T* TransportStore::Arena<T>::Reserve(size_t n, WarmBlocks* warm) {
+  constexpr size_t kBlockBytes = size_t{16} << 20;
+  constexpr size_t kBlock = kBlockBytes / sizeof(T);
   static_assert(std::is_trivially_copyable_v<T>);
   if (n == 0) return nullptr;
   if (blocks.empty() || used + n > size) {
     size = std::max(kBlock, n);
-    blocks.push_back(AllocateLarge(size * sizeof(T)));
+    RAD_CHECK(warm == nullptr || warm->block_bytes() == kBlockBytes);
+    blocks.push_back(warm && n <= kBlock ? warm->Take() : AllocateLarge(size * sizeof(T)));
     used = 0;
   }
   T* dst = reinterpret_cast<T*>(blocks.back().get()) + used;
@@ -388,11 +437,20 @@ T* TransportStore::Arena<T>::Reserve(size_t n) {
 
 TransportStore::TransportStore(size_t texels, int64_t budget_bytes, TransportMaterials materials)
     : index_(texels, -1), materials_(std::move(materials)), budget_(budget_bytes) {
+  warm_ = std::make_unique<WarmBlocks>(size_t{16} << 20, 0);  // the arenas' 16 MiB blocks
   RAD_CHECK_EQ(materials_.kd.size(), materials_.ke.size());
-  bytes_ = static_cast<int64_t>(texels * sizeof(int32_t));
+  index_bytes_ = bytes_ = static_cast<int64_t>(texels * sizeof(int32_t));
 }
 
 TransportStore::~TransportStore() = default;
+
+void TransportStore::ExpectRows(int64_t rows) {
+  const auto block = static_cast<int64_t>(warm_->block_bytes());
+  // Bytes a row took so far (a block before the first).
+  const int64_t per_row = row_count_ > 0 ? (bytes_ - index_bytes_) / row_count_ : block;
+  const int64_t bytes = std::min(rows * per_row, budget_ - bytes_);
+  warm_->SetAhead(static_cast<int>(std::clamp<int64_t>((bytes + block - 1) / block, 0, 2)));
+}
 
 void TransportStore::SetMaterials(TransportMaterials materials) {
   RAD_CHECK_EQ(materials.kd.size(), materials_.kd.size());
@@ -423,12 +481,12 @@ bool TransportStore::Reserve(uint32_t id, const TransportRowView& row) {
   CountEntries(row, &scalar, &rgb);
   index_[id] = static_cast<int32_t>(rows_.size());
   Row& r = rows_.emplace_back();
-  r.segments = segments_.Reserve(row.segment_count);
+  r.segments = segments_.Reserve(row.segment_count, nullptr);
   r.segment_count = row.segment_count;
-  r.packed = packed_.Reserve(row.packed_bytes);
+  r.packed = packed_.Reserve(row.packed_bytes, warm_.get());
   r.packed_bytes = row.packed_bytes;
-  r.rgb_entries = rgb_entries_.Reserve(rgb);
-  r.emitters = emitters_.Reserve(row.emitter_count);
+  r.rgb_entries = rgb_entries_.Reserve(rgb, warm_.get());
+  r.emitters = emitters_.Reserve(row.emitter_count, nullptr);
   r.emitter_count = row.emitter_count;
   r.backface = row.backface;
   r.sky = row.sky;

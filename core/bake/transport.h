@@ -36,6 +36,7 @@
 #include "core/util/check.h"
 #include "core/util/math.h"
 #include "core/util/sysinfo.h"
+#include "core/util/warm_blocks.h"
 
 namespace rad {
 
@@ -223,9 +224,15 @@ class TransportRowBuilder {
   // weights), entries in texel order, emitters by material. Valid until the next call on the
   // builder. Empties the texels' sums as it packs them (Clear() before the next hemicube).
   TransportRowView Finish();
+  // Finish, and the row's value on `lightmap` with `m`: exactly ApplyTransport(row, lightmap,
+  // m) (the same products summed in the same order), but summed as the entries are packed
+  // instead of reading the packed row again.
+  TransportRowView Finish(const Lightmap& lightmap, const TransportMaterials& m,
+                          GatherValue* value);
   // Finish into `row` (the same row as Finish's view, without copying it: the arrays change
-  // hands).
-  void FinishInto(TransportRow* row);
+  // hands), and where `lightmap` is given its value as Finish(lightmap, m, value).
+  void FinishInto(TransportRow* row, const Lightmap* lightmap = nullptr,
+                  const TransportMaterials* m = nullptr, GatherValue* value = nullptr);
 
   // AddSample for a loop over a hemicube's pixels: the lightmap's sizes and the dense sums'
   // arrays in locals (registers; the builder's own members would be reloaded after every
@@ -348,7 +355,11 @@ class TransportRowBuilder {
   // Calls f(texel) for the touched texels in increasing order, then clears the texel: its sums
   // (first_group_, slot_) and its bits (Clear, and Finish as it packs).
   template <typename F>
-  void TakeTouched(F f);
+  [[gnu::always_inline]] inline void TakeTouched(F f);
+  // Finish, with the value where kApply.
+  template <bool kApply>
+  TransportRowView FinishRow(const Lightmap* lightmap, const TransportMaterials* m,
+                             GatherValue* value);
   // The texels and weights of a bilinear lookup (Lightmap::Sample's): (x0, y0), (x1, y0),
   // (x0, y1), (x1, y1). `pairs`: x1 = x0 + 1 (not clamped at the page's last column), so taps
   // 0 and 1, and 2 and 3, are adjacent texels.
@@ -388,12 +399,13 @@ class TransportRowBuilder {
   std::vector<std::vector<uint8_t>> group_weights_, group_steps_;
   // Per scalar segment (Finish): where its next weight and step go (room for 3 bytes an
   // entry and 1 more, and 5 bytes a step), its last texel, what packing has left out of its
-  // weights so far.
+  // weights so far, its sums on the lightmap (Finish with a value).
   struct Pack {
     uint8_t* out = nullptr;
     uint8_t* steps = nullptr;
     uint32_t last = 0;
     double carry = 0;
+    double acc[3] = {0, 0, 0};
   };
   std::vector<Pack> packs_;
   std::vector<uint8_t> packed_;
@@ -471,6 +483,11 @@ class TransportStore {
   bool Reserve(uint32_t id, const TransportRowView& row);
   void Fill(uint32_t id, const TransportRowView& row);
   GatherValue Apply(uint32_t id, const Lightmap& lightmap) const;
+  // About `rows` more rows are coming soon (0: none for now). The store then touches up to
+  // two blocks of its row memory ahead of them in idle time (core/util/warm_blocks.h), within
+  // the budget, sized by the rows kept so far; told 0 it frees those not used. Rows and
+  // values do not depend on it.
+  void ExpectRows(int64_t rows);
 
   int64_t bytes() const { return bytes_; }
   int64_t rows() const { return row_count_; }
@@ -493,14 +510,17 @@ class TransportStore {
               emitters, emitter_count, backface, sky};
     }
   };
-  // Blocks that never move (no reallocation copies as rows arrive), uninitialised until
-  // copied into, on huge pages where the kernel gives them.
+  // Blocks of 16 MiB (or one row's size where larger) that never move (no reallocation
+  // copies as rows arrive), uninitialised until copied into, on huge pages where the kernel
+  // gives them. The two bulk arenas take their blocks from `warm` (touched ahead in idle time
+  // after ExpectRows), the others allocate them.
   template <typename T>
   struct Arena {
     std::vector<std::unique_ptr<std::byte[], FreeDeleter>> blocks;
-    size_t used = 0, size = 0;  // in T, of the last block
-    T* Reserve(size_t n);       // uninitialised room for n (nullptr for 0)
+    size_t used = 0, size = 0;               // in T, of the last block
+    T* Reserve(size_t n, WarmBlocks* warm);  // uninitialised room for n (nullptr for 0)
   };
+  std::unique_ptr<WarmBlocks> warm_;
   std::vector<int32_t> index_;  // per atlas texel: its row in rows_, or -1
   std::vector<Row> rows_;       // kept rows, in the order kept
   Arena<TransportSegment> segments_;
@@ -509,6 +529,7 @@ class TransportStore {
   Arena<TransportEmitter> emitters_;
   TransportMaterials materials_;
   int64_t budget_, bytes_ = 0, row_count_ = 0, entry_count_ = 0;
+  int64_t index_bytes_ = 0;  // of bytes_, the index's
 };
 
 // The transport key (hex SHA-256): equal for two bakes exactly when every row one of them

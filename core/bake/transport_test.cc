@@ -287,6 +287,58 @@ TEST(Transport, DenseAndKeyedSumsBuildTheSameRows) {
   }
 }
 
+// Finish with a value sums the row on the lightmap as it packs it: the same bits as
+// ApplyTransport on the finished row (the same products in the same order), with rgb entries,
+// several materials, a material whose every tap weighs less than a packed weight can hold
+// (its segment dropped), emitters, sky and back faces; dense and keyed sums.
+TEST(Transport, FinishWithValueIsApplyTransportToTheBit) {
+  const Lightmap lm = RandomLightmap(31, 19, 2, 8);
+  TransportMaterials m;
+  m.kd = {vec3(0.7f, 0.2f, 0.1f), vec3(0.5f), vec3(0.1f, 0.9f, 0.3f), vec3(0.3f), vec3(0.0f)};
+  m.ke = {vec3(0.0f), vec3(0.0f), vec3(0.0f), vec3(0.0f), vec3(4.0f, 2.0f, 1.0f)};
+  m.sky = vec3(0.25f, 0.5f, 1.0f);
+  for (const bool dense : {true, false}) {
+    TransportRowBuilder with(lm.width, lm.height, lm.pages, dense),
+        plain(lm.width, lm.height, lm.pages, dense);
+    std::uniform_real_distribution<double> u01(-0.05, 1.05);
+    for (int round = 0; round < 200; ++round) {  // many: a float result hides most slips
+      with.Clear();
+      plain.Clear();
+      for (TransportRowBuilder* b : {&with, &plain}) {
+        std::mt19937 r(round);
+        for (int s = 0; s < 600; ++s) {
+          const int page = s % 2;
+          const vec2 uv(static_cast<float>(u01(r)), static_cast<float>(u01(r)));
+          const double w = 1e-4 * (1 + s % 5);
+          if (s % 7 == 6) {
+            b->AddRgbSample(page, uv, dvec3(0.2, 0.4, 0.6) * w);
+          } else if (s % 11 == 10) {
+            b->AddSample(page, uv, 1e-24, 3);  // all under 2^-62: material 3 keeps no entry
+          } else {
+            b->AddSample(page, uv, w, s % 3);
+          }
+        }
+        b->AddEmitterPixel(4, 0.01, false);
+        b->AddEmitterPixel(4, 0.03, true);
+        b->AddFormFactor(4, 0.02);
+        b->AddSky(dvec3(0.01, 0.02, 0.03));
+        b->AddBackface(0.05);
+      }
+      GatherValue summed;
+      TransportRow a, b;
+      with.FinishInto(&a, &lm, &m, &summed);
+      plain.FinishInto(&b);
+      EXPECT_EQ(a.packed, b.packed);
+      ASSERT_EQ(a.segments.size(), 4u);  // rgb, materials 0..2 (not 3)
+      const GatherValue applied = ApplyTransport(b.view(), lm, m);
+      EXPECT_EQ(std::memcmp(&summed.h, &applied.h, sizeof applied.h), 0)
+          << "dense " << dense << " round " << round << ": " << summed.h.r << " " << applied.h.r;
+      EXPECT_EQ(summed.backface, applied.backface);
+      EXPECT_GT(applied.h.r, 0.0f);
+    }
+  }
+}
+
 // Two emitting materials of other colours: per channel (sum Ke F)(sum Ke V)/(sum Ke U), the
 // exact form factors of all emitters times their Ke-weighted visibility; without the
 // emitters-alone weights (U = 0) the plain hemicube's sum Ke V.

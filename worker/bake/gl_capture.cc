@@ -109,8 +109,8 @@ void GlGatherer::CompleteCapture(const std::vector<GatherPoint>& points,
   ParallelFor(static_cast<size_t>(count), [&](size_t k, int thread) {
     const size_t i = which[base + k];
     BuildRow(buffers, static_cast<int>(k), points[i], builders_[thread].get());
-    builders_[thread]->FinishInto(&rows[k]);
-    (*out)[i] = ApplyTransport(rows[k].view(), lightmap_, store_->materials());
+    // The row, and its value (as ApplyTransport on it) summed as it is packed.
+    builders_[thread]->FinishInto(&rows[k], &lightmap_, &store_->materials(), &(*out)[i]);
   });
   // Which rows are kept is decided in point order; the copies run on all cores.
   std::vector<uint8_t> keep(count, 0);
@@ -136,6 +136,7 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
     const uint32_t id = points[i].texel;
     (id != GatherPoint::kNoTexel && store_->Has(id) ? kept : capture).push_back(i);
   }
+  store_->ExpectRows(static_cast<int64_t>(capture.size()));  // its memory touched in idle time
   ParallelFor(kept.size(),
               [&](size_t k) { (*out)[kept[k]] = store_->Apply(points[kept[k]].texel, lightmap_); });
   stats_.rows_applied += static_cast<int64_t>(kept.size());
@@ -176,6 +177,7 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
   });
   if (drawn) complete(*drawn);
   if (pending.valid()) pending.get();
+  store_->ExpectRows(0);
   if (!capture.empty()) stats_.capture_seconds += SecondsSince(t_capture);
   stats_.transport_bytes = store_->bytes();
   stats_.transport_entries = store_->entries();
