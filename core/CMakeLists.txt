@@ -8,7 +8,7 @@ add_custom_target(rad_build_info
           -P ${PROJECT_SOURCE_DIR}/cmake/BuildInfo.cmake
   BYPRODUCTS ${RAD_BUILD_INFO} COMMENT "" VERBATIM)
 rad_library(rad_util
-  SOURCES util/crash.cc util/file_util.cc util/logging.cc util/sysinfo.cc util/sha256.cc util/warm_blocks.cc
+  SOURCES util/crash.cc util/file_util.cc util/logging.cc util/sysinfo.cc util/sha256.cc util/thread_pool.cc util/warm_blocks.cc
           ${RAD_BUILD_INFO}
   DEPS OpenSSL::Crypto absl::status absl::statusor absl::strings glm::glm spdlog::spdlog)
 add_dependencies(rad_util rad_build_info)
@@ -41,7 +41,7 @@ set_source_files_properties(bake/transport.cc PROPERTIES COMPILE_OPTIONS "-O3;-f
 
 # Unit tests next to the code (no GL): also built with ASan/UBSan by `make test`.
 rad_gtest(core_tests LABELS core
-  SOURCES util/check_test.cc util/sysinfo_test.cc util/warm_blocks_test.cc
+  SOURCES util/check_test.cc util/sysinfo_test.cc util/thread_pool_test.cc util/warm_blocks_test.cc
           scene/job_spec_test.cc scene/scene_loader_test.cc scene/texture_decode_test.cc scene/default_view_test.cc
           bake/atlas_test.cc bake/baked_scene_test.cc bake/hemicube_test.cc bake/lightmap_test.cc bake/transport_test.cc
           bake/radiosity_solver_test.cc

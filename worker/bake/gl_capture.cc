@@ -1,7 +1,9 @@
 // Transport mode of the hemicube gatherer (worker/bake/gl_gatherer.h): capture readback, the
 // CPU reduction of a capture to the direct term and its row, and the gathers that apply rows.
 #include <algorithm>
-#include <future>
+#include <condition_variable>
+#include <cstring>
+#include <mutex>
 #include <optional>
 
 #include "absl/strings/str_cat.h"
@@ -87,10 +89,23 @@ void GlGatherer::BuildRowOf(const Code* codes, const CaptureBuffers& b, int k,
   builder->AddSky(sky);
   builder->AddBackface(backface);
   if (emitter_half_) {
-    // The emitters alone: the unoccluded emitter weight of the direct term's visibility.
-    for (size_t p = 0; p < per; ++p)
-      if (const uint32_t c = code[per + p]; c != 0)
+    // The emitters alone: the unoccluded emitter weight of the direct term's visibility. Most
+    // of the half is empty: 16 bytes of codes at a time are skipped where all are 0 (the same
+    // pixels added in the same order).
+    const Code* emitters = code + per;
+    auto add = [&](size_t p) {
+      if (const uint32_t c = emitters[p]; c != 0)
         builder->AddEmitterPixel(static_cast<int>(c - 1), unit_weights_[p], true);
+    };
+    constexpr size_t kStep = 16 / sizeof(Code);
+    size_t p = 0;
+    for (; p + kStep <= per; p += kStep) {
+      uint64_t w[2];
+      std::memcpy(w, emitters + p, sizeof w);
+      if ((w[0] | w[1]) != 0)
+        for (size_t q = p; q < p + kStep; ++q) add(q);
+    }
+    for (; p < per; ++p) add(p);
   }
   if (stats_.analytic_direct) {
     thread_local std::vector<double> ff;
@@ -100,30 +115,21 @@ void GlGatherer::BuildRowOf(const Code* codes, const CaptureBuffers& b, int k,
   }
 }
 
-void GlGatherer::CompleteCapture(const std::vector<GatherPoint>& points,
-                                 const std::vector<size_t>& which, size_t base, int count,
-                                 const CaptureBuffers& buffers, std::vector<GatherValue>* out) {
-  const auto t0 = std::chrono::steady_clock::now();
-  std::vector<TransportRow>& rows = capture_rows_;
-  rows.resize(count);  // capacity reused from batch to batch
-  ParallelFor(static_cast<size_t>(count), [&](size_t k, int thread) {
-    const size_t i = which[base + k];
-    BuildRow(buffers, static_cast<int>(k), points[i], builders_[thread].get());
-    // The row, and its value (as ApplyTransport on it) summed as it is packed.
-    builders_[thread]->FinishInto(&rows[k], &lightmap_, &store_->materials(), &(*out)[i]);
-  });
-  // Which rows are kept is decided in point order; the copies run on all cores.
-  std::vector<uint8_t> keep(count, 0);
-  for (int k = 0; k < count; ++k) {
-    const uint32_t id = points[which[base + k]].texel;
-    keep[k] =
+void GlGatherer::KeepRows(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                          const CapturedBatch& batch,
+                          std::chrono::steady_clock::time_point* busy_until) {
+  const std::vector<TransportRow>& rows = capture_rows_[batch.slot];
+  for (int k = 0; k < batch.count; ++k) {
+    const uint32_t id = points[which[batch.base + k]].texel;
+    const bool keep =
         id != GatherPoint::kNoTexel && id < atlas_texels_ && store_->Reserve(id, rows[k].view());
-    ++(keep[k] ? stats_.rows_kept : stats_.rows_not_kept);
+    if (keep) store_->Fill(id, rows[k].view());
+    ++(keep ? stats_.rows_kept : stats_.rows_not_kept);
   }
-  ParallelFor(static_cast<size_t>(count), [&](size_t k) {
-    if (keep[k]) store_->Fill(points[which[base + k]].texel, rows[k].view());
-  });
-  stats_.capture_row_seconds += SecondsSince(t0);
+  const auto now = std::chrono::steady_clock::now();
+  stats_.capture_row_seconds +=
+      std::chrono::duration<double>(now - std::max(batch.submitted, *busy_until)).count();
+  *busy_until = now;
 }
 
 absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
@@ -141,28 +147,74 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
               [&](size_t k) { (*out)[kept[k]] = store_->Apply(points[kept[k]].texel, lightmap_); });
   stats_.rows_applied += static_cast<int64_t>(kept.size());
   // The GL thread sets batch b up (draws it into one set of targets), then reads batch b - 1
-  // back from the other set while llvmpipe's threads rasterise b, while the cores complete
-  // batch b - 2 (and another thread plans batch b + 1: ForEachBatch).
+  // back from the other set while llvmpipe's threads rasterise b, and hands its rows to the
+  // pool, whose threads go from one batch's rows to the next without waiting (another thread
+  // plans batch b + 1: ForEachBatch). The pool thread that builds a batch's last row keeps
+  // the batch's rows, batches in order (`flight`); batch b - 1 is read into the buffers and
+  // rows of batch b - 3 once those are kept.
   const auto t_capture = std::chrono::steady_clock::now();
-  std::future<void> pending;
+  struct Flight {
+    std::mutex mu;
+    std::condition_variable cv;
+    std::vector<CapturedBatch> batches;  // read back, in order
+    std::vector<char> built;             // per batch: its rows built
+    size_t kept = 0;                     // batches kept
+    bool keeping = false;                // a pool thread is keeping rows
+    std::chrono::steady_clock::time_point busy_until;
+  } flight;
+  // Batch j's rows built: keep every batch whose turn it is, unless a thread already does.
+  auto built = [&](size_t j) {
+    std::unique_lock<std::mutex> lock(flight.mu);
+    flight.built[j] = 1;
+    if (flight.keeping) return;
+    flight.keeping = true;
+    while (flight.kept < flight.built.size() && flight.built[flight.kept]) {
+      const CapturedBatch batch = flight.batches[flight.kept];
+      lock.unlock();
+      KeepRows(points, capture, batch, &flight.busy_until);
+      lock.lock();
+      ++flight.kept;
+    }
+    flight.keeping = false;
+    flight.cv.notify_all();
+  };
   struct Drawn {
     size_t base;
     int count, targets;
   };
   std::optional<Drawn> drawn;
-  size_t b = 0;
+  const TransportMaterials& materials = store_->materials();
   // Reads batch `d` back (GL waits for its drawing, not for the batch drawn after it into the
   // other targets: llvmpipe waits on the scenes that use the texture read) and hands it to
-  // the cores.
+  // the pool.
   auto complete = [&](const Drawn& d) {
     const auto t0 = std::chrono::steady_clock::now();
-    CaptureBuffers* buffers = &capture_buffers_[b++ % 2];
+    size_t j;
+    {
+      std::unique_lock<std::mutex> lock(flight.mu);
+      j = flight.batches.size();
+      flight.cv.wait(lock, [&] { return flight.kept + 2 > j; });  // slot j % 2 is free
+    }
+    const int slot = static_cast<int>(j % 2);
+    CaptureBuffers* buffers = &capture_buffers_[slot];
     ReadCapture(d.count, d.targets, buffers);
+    std::vector<TransportRow>* rows = &capture_rows_[slot];
+    rows->resize(d.count);  // capacity reused from batch to batch
     stats_.capture_gl_seconds += SecondsSince(t0);
-    if (pending.valid()) pending.get();
-    pending = std::async(std::launch::async, [this, &points, &capture, d, buffers, out] {
-      CompleteCapture(points, capture, d.base, d.count, *buffers, out);
-    });
+    {
+      std::lock_guard<std::mutex> lock(flight.mu);
+      flight.batches.push_back({d.base, d.count, slot, std::chrono::steady_clock::now()});
+      flight.built.push_back(0);
+    }
+    pool_->Submit(
+        static_cast<size_t>(d.count),
+        [this, &points, &capture, &materials, d, buffers, rows, out](size_t k, int thread) {
+          const size_t i = capture[d.base + k];
+          BuildRow(*buffers, static_cast<int>(k), points[i], builders_[thread].get());
+          // The row, and its value (as ApplyTransport on it) summed as it is packed.
+          builders_[thread]->FinishInto(&(*rows)[k], &lightmap_, &materials, &(*out)[i]);
+        },
+        [&built, j] { built(j); });
   };
   int targets = 0;
   ForEachBatch(points, capture, [&](size_t base, int count, const BatchPlan& plan) {
@@ -176,7 +228,10 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
     targets ^= 1;
   });
   if (drawn) complete(*drawn);
-  if (pending.valid()) pending.get();
+  {
+    std::unique_lock<std::mutex> lock(flight.mu);
+    flight.cv.wait(lock, [&] { return flight.kept == flight.batches.size() && !flight.keeping; });
+  }
   store_->ExpectRows(0);
   if (!capture.empty()) stats_.capture_seconds += SecondsSince(t_capture);
   stats_.transport_bytes = store_->bytes();

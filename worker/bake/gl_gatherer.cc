@@ -2,10 +2,8 @@
 
 #include <algorithm>
 #include <array>
-#include <atomic>
 #include <functional>
 #include <future>
-#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "core/util/check.h"
@@ -337,18 +335,11 @@ absl::Status GlGatherer::GatherShaded(const std::vector<GatherPoint>& points,
 }
 
 void GlGatherer::ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const {
-  const int threads = static_cast<int>(std::min<size_t>(builders_.size(), n));
-  if (threads <= 1) {
+  if (pool_ == nullptr || n <= 1) {
     for (size_t i = 0; i < n; ++i) f(i, 0);
     return;
   }
-  std::atomic<size_t> next{0};
-  std::vector<std::thread> pool;
-  for (int t = 0; t < threads; ++t)
-    pool.emplace_back([&, t] {
-      for (size_t i; (i = next.fetch_add(1)) < n;) f(i, t);
-    });
-  for (std::thread& t : pool) t.join();
+  pool_->Run(n, f);
 }
 
 void GlGatherer::ParallelFor(size_t n, const std::function<void(size_t)>& f) const {

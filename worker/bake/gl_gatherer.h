@@ -41,6 +41,7 @@
 #pragma once
 
 #include <array>
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <string>
@@ -56,6 +57,7 @@
 #include "core/bake/transport.h"
 #include "core/scene/job_spec.h"
 #include "core/scene/scene.h"
+#include "core/util/thread_pool.h"
 #include "worker/bake/gl_objects.h"
 
 namespace rad {
@@ -231,11 +233,19 @@ class GlGatherer final : public Gatherer {
   };
   // Capture mode: reads the batch drawn into capture_targets_[targets] back.
   void ReadCapture(int count, int targets, CaptureBuffers* buffers);
-  // Capture mode, on the CPU (no GL; all cores): the rows, direct terms and values of the
-  // captured hemicubes points[which[base .. base + count)], and keeps the rows that fit.
-  void CompleteCapture(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
-                       size_t base, int count, const CaptureBuffers& buffers,
-                       std::vector<GatherValue>* out);
+  // Capture mode: a batch read back, points[which[base .. base + count)] in capture_buffers_
+  // and capture_rows_[slot], and when it was handed to the cores.
+  struct CapturedBatch {
+    size_t base;
+    int count, slot;
+    std::chrono::steady_clock::time_point submitted;
+  };
+  // Keeps the batch's built rows that fit (which is decided in point order, batch after
+  // batch) and counts them: one thread at a time, batches in order (GatherTransport).
+  // `busy_until`: when the batch before was kept (capture_row_seconds counts the wall time
+  // the cores had rows in hand once).
+  void KeepRows(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
+                const CapturedBatch& batch, std::chrono::steady_clock::time_point* busy_until);
   absl::Status GatherShaded(const std::vector<GatherPoint>& points, std::vector<GatherValue>* out);
   absl::Status GatherTransport(const std::vector<GatherPoint>& points,
                                std::vector<GatherValue>* out);
@@ -246,7 +256,7 @@ class GlGatherer final : public Gatherer {
   template <typename Code>  // uint16_t (code16_) or uint32_t
   void BuildRowOf(const Code* codes, const CaptureBuffers& buffers, int k, const GatherPoint& point,
                   TransportRowBuilder* builder) const;
-  // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i).
+  // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i); waits.
   void ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const;
   void ParallelFor(size_t n, const std::function<void(size_t)>& f) const;
   // Appends to `part`, for `slot`, what `face` draws (what survives culling, the hidden test
@@ -297,15 +307,16 @@ class GlGatherer final : public Gatherer {
   bool code16_ = false;
   size_t atlas_texels_ = 0;
   std::unique_ptr<TransportStore> store_;
-  std::vector<std::unique_ptr<TransportRowBuilder>> builders_;  // one per thread
+  std::unique_ptr<ThreadPool> pool_;                            // one thread per core
+  std::vector<std::unique_ptr<TransportRowBuilder>> builders_;  // one per pool thread
   Lightmap lightmap_;                                           // the previous pass, on the CPU
   // Two batches in flight: the GL thread draws and reads one while the cores build the rows
   // of the other.
   CaptureBuffers capture_buffers_[2];
-  std::vector<TransportRow> capture_rows_;  // CompleteCapture's rows, capacity reused
-  std::vector<float> weights_;              // the weight map (3N x N), float
-  std::vector<double> unit_weights_;        // weights_[p] / weight_sum_ (capture rows)
-  bool textured_ = false;                   // some material has an albedo texture
+  std::vector<TransportRow> capture_rows_[2];  // their rows, capacity reused
+  std::vector<float> weights_;                 // the weight map (3N x N), float
+  std::vector<double> unit_weights_;           // weights_[p] / weight_sum_ (capture rows)
+  bool textured_ = false;                      // some material has an albedo texture
   bool masked_ = false;  // some material is alpha-masked or double-sided (shaders may discard)
   // Per material, what rows depend on (TransportKey): emits, Kd is black, is textured.
   std::vector<uint8_t> mat_emissive_, mat_black_, mat_textured_;

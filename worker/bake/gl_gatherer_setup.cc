@@ -174,6 +174,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
     const bool dense = 12.0 * width * height * pages * cores <= 512.0 * (1 << 20);
     for (int t = 0; t < cores; ++t)
       g->builders_.push_back(std::make_unique<TransportRowBuilder>(width, height, pages, dense));
+    g->pool_ = std::make_unique<ThreadPool>(cores);
     for (const Material& m : scene.materials) {
       g->mat_emissive_.push_back(m.Emissive());
       g->mat_black_.push_back(m.kd == vec3(0.0f));
