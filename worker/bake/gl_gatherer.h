@@ -307,8 +307,9 @@ class GlGatherer final : public Gatherer {
   bool code16_ = false;
   size_t atlas_texels_ = 0;
   std::unique_ptr<TransportStore> store_;
-  std::unique_ptr<ThreadPool> pool_;                            // one thread per core
   std::vector<std::unique_ptr<TransportRowBuilder>> builders_;  // one per pool thread
+  // One thread per core (after what its threads use: destroyed first).
+  std::unique_ptr<ThreadPool> pool_;
   Lightmap lightmap_;                                           // the previous pass, on the CPU
   // Two batches in flight: the GL thread draws and reads one while the cores build the rows
   // of the other.
