@@ -7,8 +7,9 @@
 // keeps hundreds of MB of transport rows paid that inside the capture, on the cores that build
 // rows, and two threads filling the same fresh huge page wait for each other. Touching the
 // next blocks in idle time (SCHED_IDLE; nice 19 where that is refused) moves the cost off the
-// critical path where the machine has idle time, and costs nothing where it has none: Take
-// never waits for the thread, it allocates a cold block itself when no warm one is ready.
+// critical path where the machine has idle time, and next to nothing where it has none (an
+// idle-priority thread gets a sliver of a busy core): Take never waits for the thread, it
+// allocates a cold block itself when no warm one is ready.
 #pragma once
 
 #include <atomic>
