@@ -308,8 +308,6 @@ class GlGatherer final : public Gatherer {
   size_t atlas_texels_ = 0;
   std::unique_ptr<TransportStore> store_;
   std::vector<std::unique_ptr<TransportRowBuilder>> builders_;  // one per pool thread
-  // One thread per core (after what its threads use: destroyed first).
-  std::unique_ptr<ThreadPool> pool_;
   Lightmap lightmap_;                                           // the previous pass, on the CPU
   // Two batches in flight: the GL thread draws and reads one while the cores build the rows
   // of the other.
@@ -322,6 +320,8 @@ class GlGatherer final : public Gatherer {
   // Per material, what rows depend on (TransportKey): emits, Kd is black, is textured.
   std::vector<uint8_t> mat_emissive_, mat_black_, mat_textured_;
   GlGathererStats stats_;
+  // The row threads, one per core: last, so that it stops before what its threads use goes.
+  std::unique_ptr<ThreadPool> pool_;
 };
 
 }  // namespace rad
