@@ -19,10 +19,11 @@ void LowerThisThread() {
   setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), 19);
 }
 
-// Every page of [p, p + bytes) written once. Not madvise(MADV_POPULATE_WRITE): it holds the
-// process's mmap lock for the whole block, and at idle priority the thread is preempted while
-// holding it, so every mmap and munmap of the other threads (llvmpipe's, the allocator's)
-// waits for it (measured: 8-10% slower captures). A page fault locks only its own mapping.
+// Every page of [p, p + bytes) written once. Not madvise(MADV_POPULATE_WRITE): with it the
+// captures of `rad-bench bake-transport` ran 5% (N = 64) and 9% (N = 32) slower than with
+// this loop, likely because it holds the process's mmap lock for the whole block, and at idle
+// priority the thread is preempted while holding it, so the other threads' mmap and munmap
+// (llvmpipe's, the allocator's) wait for it; a page fault locks only its own mapping.
 void Touch(std::byte* p, size_t bytes) {
   const size_t page = static_cast<size_t>(sysconf(_SC_PAGESIZE));
   for (size_t i = 0; i < bytes; i += page) reinterpret_cast<volatile std::byte*>(p)[i] = {};
