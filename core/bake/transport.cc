@@ -420,13 +420,11 @@ GatherValue ApplyTransport(const TransportRowView& row, const Lightmap& lm,
 
 template <typename T>
 T* TransportStore::Arena<T>::Reserve(size_t n, WarmBlocks* warm) {
-  constexpr size_t kBlockBytes = size_t{16} << 20;
   constexpr size_t kBlock = kBlockBytes / sizeof(T);
   static_assert(std::is_trivially_copyable_v<T>);
   if (n == 0) return nullptr;
   if (blocks.empty() || used + n > size) {
     size = std::max(kBlock, n);
-    RAD_CHECK(warm == nullptr || warm->block_bytes() == kBlockBytes);
     blocks.push_back(warm && n <= kBlock ? warm->Take() : AllocateLarge(size * sizeof(T)));
     used = 0;
   }
@@ -437,7 +435,7 @@ T* TransportStore::Arena<T>::Reserve(size_t n, WarmBlocks* warm) {
 
 TransportStore::TransportStore(size_t texels, int64_t budget_bytes, TransportMaterials materials)
     : index_(texels, -1), materials_(std::move(materials)), budget_(budget_bytes) {
-  warm_ = std::make_unique<WarmBlocks>(size_t{16} << 20, 0);  // the arenas' 16 MiB blocks
+  warm_ = std::make_unique<WarmBlocks>(kBlockBytes, 0);
   RAD_CHECK_EQ(materials_.kd.size(), materials_.ke.size());
   index_bytes_ = bytes_ = static_cast<int64_t>(texels * sizeof(int32_t));
 }
@@ -445,7 +443,7 @@ TransportStore::TransportStore(size_t texels, int64_t budget_bytes, TransportMat
 TransportStore::~TransportStore() = default;
 
 void TransportStore::ExpectRows(int64_t rows) {
-  const auto block = static_cast<int64_t>(warm_->block_bytes());
+  constexpr auto block = static_cast<int64_t>(kBlockBytes);
   // Bytes a row took so far (a block before the first).
   const int64_t per_row = row_count_ > 0 ? (bytes_ - index_bytes_) / row_count_ : block;
   const int64_t bytes = std::min(rows * per_row, budget_ - bytes_);

@@ -520,9 +520,10 @@ class TransportStore {
     size_t used = 0, size = 0;               // in T, of the last block
     T* Reserve(size_t n, WarmBlocks* warm);  // uninitialised room for n (nullptr for 0)
   };
-  std::unique_ptr<WarmBlocks> warm_;
-  std::vector<int32_t> index_;  // per atlas texel: its row in rows_, or -1
-  std::vector<Row> rows_;       // kept rows, in the order kept
+  static constexpr size_t kBlockBytes = size_t{16} << 20;
+  std::unique_ptr<WarmBlocks> warm_;  // blocks of kBlockBytes
+  std::vector<int32_t> index_;        // per atlas texel: its row in rows_, or -1
+  std::vector<Row> rows_;             // kept rows, in the order kept
   Arena<TransportSegment> segments_;
   Arena<uint8_t> packed_;
   Arena<TransportRgbEntry> rgb_entries_;

@@ -309,8 +309,8 @@ class GlGatherer final : public Gatherer {
   std::unique_ptr<TransportStore> store_;
   std::vector<std::unique_ptr<TransportRowBuilder>> builders_;  // one per pool thread
   Lightmap lightmap_;                                           // the previous pass, on the CPU
-  // Two batches in flight: the GL thread draws and reads one while the cores build the rows
-  // of the other.
+  // Two batches in flight (GatherTransport's slots): one read back while the pool builds or
+  // keeps the other's rows.
   CaptureBuffers capture_buffers_[2];
   std::vector<TransportRow> capture_rows_[2];  // their rows, capacity reused
   std::vector<float> weights_;                 // the weight map (3N x N), float
