@@ -124,31 +124,34 @@ TEST(Transport, MemoryBudgetChangesTimeNotValues) {
             0);
 }
 
-// The capture's codes are R16UI below 2^16 - 2 materials, R32UI from there on: with 70,000
-// unused materials ahead of the box's own (whose indices then need the wide codes) the bake
-// must give the same bits.
+// The capture's codes are R8UI below 2^8 - 2 materials, R16UI below 2^16 - 2, R32UI from there
+// on: with 300 or 70,000 unused materials ahead of the box's own (whose indices then need the
+// wider codes) the bake must give the same bits as the box's (R8UI codes).
 TEST(Transport, WideMaterialCodesGiveTheSameBits) {
   RAD_REQUIRE_GL();
   const Scene s = Cornell();
-  constexpr uint32_t kUnused = 70000;
-  Scene wide = s;
-  wide.materials.clear();
-  Material unused = s.materials[0];
-  for (uint32_t i = 0; i < kUnused; ++i) {
-    unused.name = "unused " + std::to_string(i);
-    wide.materials.push_back(unused);
-  }
-  wide.materials.insert(wide.materials.end(), s.materials.begin(), s.materials.end());
-  for (uint32_t& m : wide.material) m += kUnused;
+  ASSERT_LT(s.materials.size(), 0xfeu);
   const Baked narrow_bake = Bake(s, Settings(4096));
-  const Baked wide_bake = Bake(wide, Settings(4096));
-  EXPECT_EQ(narrow_bake.stats.rows_kept, wide_bake.stats.rows_kept);
-  EXPECT_GT(wide_bake.stats.rows_kept, 0);
-  ASSERT_EQ(narrow_bake.result.lightmap.texels.size(), wide_bake.result.lightmap.texels.size());
-  EXPECT_EQ(std::memcmp(narrow_bake.result.lightmap.texels.data(),
-                        wide_bake.result.lightmap.texels.data(),
-                        narrow_bake.result.lightmap.texels.size() * sizeof(vec3)),
-            0);
+  EXPECT_GT(narrow_bake.stats.rows_kept, 0);
+  for (const uint32_t unused_count : {300u, 70000u}) {
+    Scene wide = s;
+    wide.materials.clear();
+    Material unused = s.materials[0];
+    for (uint32_t i = 0; i < unused_count; ++i) {
+      unused.name = "unused " + std::to_string(i);
+      wide.materials.push_back(unused);
+    }
+    wide.materials.insert(wide.materials.end(), s.materials.begin(), s.materials.end());
+    for (uint32_t& m : wide.material) m += unused_count;
+    const Baked wide_bake = Bake(wide, Settings(4096));
+    EXPECT_EQ(narrow_bake.stats.rows_kept, wide_bake.stats.rows_kept) << unused_count;
+    ASSERT_EQ(narrow_bake.result.lightmap.texels.size(), wide_bake.result.lightmap.texels.size());
+    EXPECT_EQ(std::memcmp(narrow_bake.result.lightmap.texels.data(),
+                          wide_bake.result.lightmap.texels.data(),
+                          narrow_bake.result.lightmap.texels.size() * sizeof(vec3)),
+              0)
+        << unused_count << " unused materials";
+  }
 }
 
 // Mean relative L1 difference of two bakes (all channels), as the solve's error estimate.

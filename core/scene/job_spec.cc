@@ -44,7 +44,7 @@ absl::Status IntRange(const std::string& field, int64_t v, int64_t lo, int64_t h
 
 int DefaultBatchSize(int n) {
   // A shade-mode hemicube layer is 3N x 2N texels of RGBA32F (twice) + DEPTH32F = 216 N^2
-  // bytes; capture mode has two sets of layers of R16UI + R32UI + RG32F + DEPTH32F, 108 N^2
+  // bytes; capture mode has two sets of layers of R8UI + R32UI + RG32F + DEPTH32F, at most 108 N^2
   // each (204 N^2 textured: + RGBA32F).
   return std::max(1, static_cast<int>((128ll << 20) / (216ll * n * n)));
 }

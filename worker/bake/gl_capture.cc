@@ -25,7 +25,9 @@ void GlGatherer::ReadCapture(int count, int targets, CaptureBuffers* b) {
     glGetTextureSubImage(texture.get(), 0, 0, 0, 0, 3 * n, rows, count, format, type,
                          static_cast<GLsizei>(v->size() * sizeof(v->front())), v->data());
   };
-  if (code16_) {
+  if (code_bytes_ == 1) {
+    read(t.code, code_rows, GL_RED_INTEGER, GL_UNSIGNED_BYTE, 1, &b->code8);
+  } else if (code_bytes_ == 2) {
     read(t.code, code_rows, GL_RED_INTEGER, GL_UNSIGNED_SHORT, 1, &b->code16);
   } else {
     read(t.code, code_rows, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, &b->code);
@@ -37,7 +39,9 @@ void GlGatherer::ReadCapture(int count, int targets, CaptureBuffers* b) {
 
 void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& point,
                           TransportRowBuilder* builder) const {
-  if (code16_) {
+  if (code_bytes_ == 1) {
+    BuildRowOf(b.code8.data(), b, k, point, builder);
+  } else if (code_bytes_ == 2) {
     BuildRowOf(b.code16.data(), b, k, point, builder);
   } else {
     BuildRowOf(b.code.data(), b, k, point, builder);

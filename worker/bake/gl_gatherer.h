@@ -227,8 +227,9 @@ class GlGatherer final : public Gatherer {
   // emitters'), the lookup corners and fractions and the albedo of the scene half; layer by
   // layer.
   struct CaptureBuffers {
-    std::vector<uint32_t> code, corner;  // code: R32UI codes (code16: R16UI's)
-    std::vector<uint16_t> code16;
+    std::vector<uint32_t> code, corner;  // code: R32UI codes (code_bytes_ 4)
+    std::vector<uint16_t> code16;        // R16UI codes (code_bytes_ 2)
+    std::vector<uint8_t> code8;          // R8UI codes (code_bytes_ 1)
     std::vector<float> fraction, albedo;
   };
   // Capture mode: reads the batch drawn into capture_targets_[targets] back.
@@ -253,7 +254,7 @@ class GlGatherer final : public Gatherer {
   // weights (both halves) and exact emitter form factors, in pixel order.
   void BuildRow(const CaptureBuffers& buffers, int k, const GatherPoint& point,
                 TransportRowBuilder* builder) const;
-  template <typename Code>  // uint16_t (code16_) or uint32_t
+  template <typename Code>  // uint8_t, uint16_t or uint32_t (code_bytes_)
   void BuildRowOf(const Code* codes, const CaptureBuffers& buffers, int k, const GatherPoint& point,
                   TransportRowBuilder* builder) const;
   // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i); waits.
@@ -302,9 +303,10 @@ class GlGatherer final : public Gatherer {
   gl::Program shade_prog_, capture_prog_, reduce_prog_;
   // Transport (opt_.transport).
   bool transport_ = false;
-  // The capture's codes in R16UI (fewer than 2^16 - 2 materials: half the bytes to clear,
-  // write and read back), else R32UI.
-  bool code16_ = false;
+  // The bytes of the capture's codes: 1 (R8UI, fewer than 2^8 - 2 materials: a quarter of
+  // the bytes to clear, write and read back, and llvmpipe clears 8-bit targets with memset,
+  // 16-bit ones a pixel at a time), 2 (R16UI, fewer than 2^16 - 2), else 4 (R32UI).
+  int code_bytes_ = 4;
   size_t atlas_texels_ = 0;
   std::unique_ptr<TransportStore> store_;
   std::vector<std::unique_ptr<TransportRowBuilder>> builders_;  // one per pool thread

@@ -154,7 +154,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
   g->transport_ = options.transport && page_texels <= TransportRowBuilder::kMaxTexels &&
                   scene.materials.size() < (uint64_t{1} << 31);
   g->stats_.transport = g->transport_;
-  g->code16_ = scene.materials.size() < 0xfffe;
+  g->code_bytes_ = scene.materials.size() < 0xfe ? 1 : scene.materials.size() < 0xfffe ? 2 : 4;
   g->env_ = scene.environment;
   if (g->env_.kind == Environment::Kind::kMap && !g->transport_)
     return absl::InvalidArgumentError(absl::StrCat(
@@ -363,7 +363,7 @@ void GlGatherer::CreateTargets() {
     for (CaptureTargets& t : capture_targets_) {
       t.depth = layered(GL_DEPTH_COMPONENT32F);
       t.fraction = layered(GL_RG32F);
-      t.code = layered(code16_ ? GL_R16UI : GL_R32UI);
+      t.code = layered(code_bytes_ == 1 ? GL_R8UI : code_bytes_ == 2 ? GL_R16UI : GL_R32UI);
       t.corner = layered(GL_R32UI);
       t.fbo = gl::CreateFramebuffer();
       glNamedFramebufferTexture(t.fbo.get(), GL_COLOR_ATTACHMENT0, t.fraction.get(), 0);
@@ -399,9 +399,13 @@ absl::Status GlGatherer::CompilePrograms() {
       "#version 450 core\n#define RAD_MASKS ", masked_ ? 1 : 0, "\n#define RAD_TEXTURED ",
       textured_ ? 1 : 0, "\n#define RAD_LOD ", lod_.lod_triangles() > 0 ? 1 : 0, "\n");
   if (transport_) {
-    const std::string sizes = absl::StrCat(
-        "#define RAD_LIGHTMAP_W ", page_width_, "\n#define RAD_LIGHTMAP_H ", page_height_,
-        "\n#define RAD_BACK_FACE ", code16_ ? "0xffffu" : "0xffffffffu", "\n");
+    const std::string sizes =
+        absl::StrCat("#define RAD_LIGHTMAP_W ", page_width_, "\n#define RAD_LIGHTMAP_H ",
+                     page_height_, "\n#define RAD_BACK_FACE ",
+                     code_bytes_ == 1   ? "0xffu"
+                     : code_bytes_ == 2 ? "0xffffu"
+                                        : "0xffffffffu",
+                     "\n");
     auto capture =
         Link({{GL_VERTEX_SHADER, {kVertexShader}},
               {GL_FRAGMENT_SHADER,

@@ -117,13 +117,12 @@ void main() {
 )";
 
 // Capture: location 0 = the fractions (fx, fy) of the bilinear lookup of the lightmap at the
-// uv the pixel sees (RG32F), location 1 = what it is (R16UI or R32UI: 0 nothing, RAD_BACK_FACE
-// (0xffff or 0xffffffff) a back face, else 1 + material, the emitter-only half's too),
-// location 2 = the lookup's corner (R32UI; TransportRowBuilder::Corner), location 3 = the
-// albedo it sees (textured scenes only). The lookup is TransportRowBuilder::Locate's,
-// operation for operation in float (`precise`: no fused multiply-add), so the CPU gets the
-// same bits without computing it per pixel. RAD_LIGHTMAP_W and RAD_LIGHTMAP_H: the lightmap
-// pages' size in texels.
+// uv the pixel sees (RG32F), location 1 = what it is (R8UI, R16UI or R32UI: 0 nothing,
+// RAD_BACK_FACE (0xff, 0xffff or 0xffffffff) a back face, else 1 + material, the emitter-only
+// half's too), location 2 = the lookup's corner (R32UI; TransportRowBuilder::Corner), location 3 =
+// the albedo it sees (textured scenes only). The lookup is TransportRowBuilder::Locate's, operation
+// for operation in float (`precise`: no fused multiply-add), so the CPU gets the same bits without
+// computing it per pixel. RAD_LIGHTMAP_W and RAD_LIGHTMAP_H: the lightmap pages' size in texels.
 inline const char* kCaptureFragmentShader = R"(
 layout(location = 0) out vec2 o_fraction;
 layout(location = 1) out uint o_code;
