@@ -179,10 +179,14 @@ TransportRowView TransportRowBuilder::FinishRow(const Lightmap* lightmap,
   uint32_t last = 0;
   double carry = 0;
   // The value (kApply): as ApplyTransport sums it, the current segment's sums in locals.
-  double acc0 = 0, acc1 = 0, acc2 = 0;
+  // (r, g in one vector register: the same products and sums as three scalars.)
+  using Double2 = double __attribute__((vector_size(16)));
+  using Float2 = float __attribute__((vector_size(8)));
+  Double2 acc01 = {0, 0};
+  double acc2 = 0;
   double h[3] = {0, 0, 0};
   auto select = [&](int32_t group) {
-    packs_[s_cur] = {out, steps, last, carry, {acc0, acc1, acc2}};
+    packs_[s_cur] = {out, steps, last, carry, {acc01[0], acc01[1], acc2}};
     s_cur = static_cast<size_t>(group_segment_[group]);
     group_cur = group;
     const Pack& p = packs_[s_cur];
@@ -190,8 +194,7 @@ TransportRowView TransportRowBuilder::FinishRow(const Lightmap* lightmap,
     last = p.last;
     steps = p.steps;
     carry = p.carry;
-    acc0 = p.acc[0];
-    acc1 = p.acc[1];
+    acc01 = Double2{p.acc[0], p.acc[1]};
     acc2 = p.acc[2];
   };
   auto put = [&](uint32_t texel, double sum) __attribute__((always_inline)) {
@@ -228,8 +231,9 @@ TransportRowView TransportRowBuilder::FinishRow(const Lightmap* lightmap,
     if constexpr (kApply) {
       // kept is the weight ApplyTransport decodes (17 mantissa bits: a float exactly).
       const vec3& t = lightmap->texels[texel];
-      acc0 += kept * t.r;
-      acc1 += kept * t.g;
+      Float2 rg;
+      std::memcpy(&rg, &t.r, sizeof rg);
+      acc01 += kept * __builtin_convertvector(rg, Double2);
       acc2 += kept * t.b;
     }
   };
@@ -259,7 +263,7 @@ TransportRowView TransportRowBuilder::FinishRow(const Lightmap* lightmap,
       }
     }
   });
-  if (!packs_.empty()) packs_[s_cur] = {out, steps, last, carry, {acc0, acc1, acc2}};
+  if (!packs_.empty()) packs_[s_cur] = {out, steps, last, carry, {acc01[0], acc01[1], acc2}};
   packed_.clear();
   for (size_t s = 0; s < groups_.size(); ++s) {
     const uint8_t* weights_at = group_weights_[s].data();

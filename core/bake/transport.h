@@ -296,9 +296,11 @@ class TransportRowBuilder {
     void TapPair(uint32_t t, int32_t group, double v0, double v1) {
       using Double2 = double __attribute__((vector_size(16)));
       if (first_group_) {
-        int32_t g[2];
-        std::memcpy(g, first_group_ + t, sizeof g);
-        if (g[0] == group && g[1] == group) [[likely]] {
+        // Both texels' first group in one compare.
+        uint64_t g;
+        std::memcpy(&g, first_group_ + t, sizeof g);
+        const uint64_t both = static_cast<uint32_t>(group) * uint64_t{0x100000001};
+        if (g == both) [[likely]] {
           Double2 acc;
           std::memcpy(&acc, first_acc_ + t, sizeof acc);
           acc += Double2{v0, v1};
@@ -436,8 +438,18 @@ inline TransportRowBuilder::Lookup TransportRowBuilder::Bilinear(const Grid& g, 
 inline void TransportRowBuilder::Samples::Add(const Corner& corner, double w, int group) {
   RAD_CHECK_GE(group, 0);
   Group(group);
+  const uint32_t t = corner.bits & kCornerTexel;
+  if ((corner.bits & (kNextColumn | kNextRow)) == (kNextColumn | kNextRow)) [[likely]] {
+    // Bilinear's taps and weights, without its arrays: (t, t + 1) and (t + W, t + W + 1).
+    const uint32_t below = t + static_cast<uint32_t>(grid_.width);
+    RAD_CHECK_LT(below + 1, grid_.texels);
+    const double tx = corner.fx, ty = corner.fy;
+    TapPair(t, group, w * ((1 - ty) * (1 - tx)), w * ((1 - ty) * tx));
+    TapPair(below, group, w * (ty * (1 - tx)), w * (ty * tx));
+    return;
+  }
   const Lookup l = Bilinear(grid_, corner);
-  if (l.pairs) [[likely]] {
+  if (l.pairs) {
     TapPair(l.texel[0], group, w * l.weight[0], w * l.weight[1]);
     TapPair(l.texel[2], group, w * l.weight[2], w * l.weight[3]);
     return;

@@ -67,9 +67,13 @@ void GlGatherer::BuildRowOf(const Code* codes, const CaptureBuffers& b, int k,
   // builder's start at 0).
   dvec3 sky(0.0);
   double backface = 0;
+  // In locals: the members would be reloaded after every store to the builder's sums.
+  const double* unit = unit_weights_.data();
+  const uint8_t* kind = mat_kind_.data();
+  const size_t materials = mat_kind_.size();
   for (size_t p = 0; p < per; ++p) {
     const uint32_t c = code[p];
-    const double w = unit_weights_[p];
+    const double w = unit[p];
     if (c == 0) {  // no geometry: the sky
       sky += map ? w * dvec3(env_.Basis(glm::normalize(HemicubePixelDirection(faces, n, p))))
                  : dvec3(w);
@@ -80,13 +84,18 @@ void GlGatherer::BuildRowOf(const Code* codes, const CaptureBuffers& b, int k,
       continue;
     }
     const uint32_t mat = c - 1;
-    RAD_CHECK_LT(mat, mat_black_.size());
-    if (mat_emissive_[mat]) builder->AddEmitterPixel(static_cast<int>(mat), w, false);
+    RAD_CHECK_LT(mat, materials);
+    const uint8_t what = kind[mat];
     const TransportRowBuilder::Corner at{corner[p], fraction[2 * p], fraction[2 * p + 1]};
-    if (alb && mat_textured_[mat]) {
+    if (what == 0) [[likely]] {  // neither emissive, black nor textured
+      samples.Add(at, w, static_cast<int>(mat));
+      continue;
+    }
+    if (what & kMatEmissive) builder->AddEmitterPixel(static_cast<int>(mat), w, false);
+    if (what & kMatTextured) {
       const dvec3 albedo(alb[4 * p], alb[4 * p + 1], alb[4 * p + 2]);
       if (albedo != dvec3(0.0)) builder->AddRgbSample(at, albedo * w);
-    } else if (!mat_black_[mat]) {
+    } else if (!(what & kMatBlack)) {
       samples.Add(at, w, static_cast<int>(mat));
     }
   }

@@ -321,6 +321,9 @@ class GlGatherer final : public Gatherer {
   bool masked_ = false;  // some material is alpha-masked or double-sided (shaders may discard)
   // Per material, what rows depend on (TransportKey): emits, Kd is black, is textured.
   std::vector<uint8_t> mat_emissive_, mat_black_, mat_textured_;
+  // The same per material as bits of one byte (0: a plain scalar sample, the common case).
+  static constexpr uint8_t kMatEmissive = 1, kMatBlack = 2, kMatTextured = 4;
+  std::vector<uint8_t> mat_kind_;
   GlGathererStats stats_;
   // The row threads, one per core: last, so that it stops before what its threads use goes.
   std::unique_ptr<ThreadPool> pool_;

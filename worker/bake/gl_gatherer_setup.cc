@@ -179,6 +179,9 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
       g->mat_emissive_.push_back(m.Emissive());
       g->mat_black_.push_back(m.kd == vec3(0.0f));
       g->mat_textured_.push_back(m.kd_texture >= 0);
+      g->mat_kind_.push_back((m.Emissive() ? kMatEmissive : 0) |
+                             (m.kd == vec3(0.0f) ? kMatBlack : 0) |
+                             (m.kd_texture >= 0 ? kMatTextured : 0));
       g->textured_ |= m.kd_texture >= 0;
     }
   }
