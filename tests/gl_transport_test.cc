@@ -97,6 +97,41 @@ TEST(Transport, AgreesWithShadingEveryPassAndRendersOnlyInPassOne) {
   for (const PassStats& p : shaded.result.passes) EXPECT_EQ(p.rendered, p.gathered);
 }
 
+// Two emitting materials, the second a quad hung under the ceiling's light and facing down: from
+// the floor it hides part of the light, so the capture's pass of the emitters alone (which has a
+// depth buffer only with several emitting materials) must keep the nearest one at each pixel,
+// as the shading pass does, or their direct terms differ.
+TEST(Transport, TwoEmittingMaterialsAgreeWithShading) {
+  RAD_REQUIRE_GL();
+  Scene s = Cornell();
+  const uint32_t second = AddMaterial(&s, "second light", vec3(0.5f), vec3(3.0f, 6.0f, 9.0f));
+  AddQuadFacing(&s, {230, 500, 240}, {330, 500, 240}, {330, 500, 320}, {230, 500, 320},
+                {278, 0, 280}, second);
+  // The quad's triangles first: drawn before the light it hides, so that the last one drawn
+  // is not always the nearest (without the depth buffer the farther light would win).
+  ASSERT_TRUE(s.uv1.empty());
+  auto to_front = [](auto& v, size_t n) { std::rotate(v.rbegin(), v.rbegin() + n, v.rend()); };
+  to_front(s.positions, 6);
+  to_front(s.normals, 6);
+  to_front(s.uv0, 6);
+  to_front(s.material, 2);
+  Finish(&s);
+  int emitting = 0;
+  for (const Material& m : s.materials) emitting += m.Emissive() ? 1 : 0;
+  ASSERT_EQ(emitting, 2);
+  const Baked shaded = Bake(s, Settings(0));
+  const Baked rows = Bake(s, Settings(4096));
+  const double diff = MaxRelativeDifference(shaded.result, rows.result);
+  std::printf("two emitting materials: max relative difference %.3g\n", diff);
+  EXPECT_LT(diff, 2e-5);
+  // The second light shows: the bake differs from the same scene with the quad dark.
+  Scene dark = s;
+  dark.materials[second].ke = vec3(0.0f);
+  const Baked dark_bake = Bake(dark, Settings(4096));
+  ASSERT_EQ(dark_bake.result.h.size(), rows.result.h.size());
+  EXPECT_GT(MaxRelativeDifference(dark_bake.result, rows.result), 0.05);
+}
+
 TEST(Transport, TexturedAlbedoAgreesWithShading) {
   RAD_REQUIRE_GL();
   const Scene s = TexturedCornell();

@@ -15,9 +15,6 @@ void GlGatherer::ReadCapture(int count, int targets, CaptureBuffers* b) {
   const CaptureTargets& t = capture_targets_[targets];
   const int n = opt_.hemicube_resolution;
   const size_t px = static_cast<size_t>(3 * n) * n * count;  // scene half, all layers
-  // Codes of both halves when the emitter-only half was drawn (layer by layer: the scene
-  // half's rows, then the emitters').
-  const int code_rows = emitter_half_ ? 2 * n : n;
   // `rows` rows of each layer of `texture`, `values` a pixel, into `v`.
   auto read = [&](const gl::Texture& texture, int rows, GLenum format, GLenum type, size_t values,
                   auto* v) {
@@ -25,13 +22,17 @@ void GlGatherer::ReadCapture(int count, int targets, CaptureBuffers* b) {
     glGetTextureSubImage(texture.get(), 0, 0, 0, 0, 3 * n, rows, count, format, type,
                          static_cast<GLsizei>(v->size() * sizeof(v->front())), v->data());
   };
-  if (code_bytes_ == 1) {
-    read(t.code, code_rows, GL_RED_INTEGER, GL_UNSIGNED_BYTE, 1, &b->code8);
-  } else if (code_bytes_ == 2) {
-    read(t.code, code_rows, GL_RED_INTEGER, GL_UNSIGNED_SHORT, 1, &b->code16);
-  } else {
-    read(t.code, code_rows, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, &b->code);
-  }
+  auto codes = [&](const gl::Texture& texture, auto* c8, auto* c16, auto* c32) {
+    if (code_bytes_ == 1) {
+      read(texture, n, GL_RED_INTEGER, GL_UNSIGNED_BYTE, 1, c8);
+    } else if (code_bytes_ == 2) {
+      read(texture, n, GL_RED_INTEGER, GL_UNSIGNED_SHORT, 1, c16);
+    } else {
+      read(texture, n, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, c32);
+    }
+  };
+  codes(t.code, &b->code8, &b->code16, &b->code);
+  if (emitter_half_) codes(t.emitter_code, &b->emitter_code8, &b->emitter_code16, &b->emitter_code);
   read(t.fraction, n, GL_RG, GL_FLOAT, 2, &b->fraction);
   read(t.corner, n, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, &b->corner);
   if (textured_) read(t.albedo, n, GL_RGBA, GL_FLOAT, 4, &b->albedo);
@@ -40,22 +41,22 @@ void GlGatherer::ReadCapture(int count, int targets, CaptureBuffers* b) {
 void GlGatherer::BuildRow(const CaptureBuffers& b, int k, const GatherPoint& point,
                           TransportRowBuilder* builder) const {
   if (code_bytes_ == 1) {
-    BuildRowOf(b.code8.data(), b, k, point, builder);
+    BuildRowOf(b.code8.data(), b.emitter_code8.data(), b, k, point, builder);
   } else if (code_bytes_ == 2) {
-    BuildRowOf(b.code16.data(), b, k, point, builder);
+    BuildRowOf(b.code16.data(), b.emitter_code16.data(), b, k, point, builder);
   } else {
-    BuildRowOf(b.code.data(), b, k, point, builder);
+    BuildRowOf(b.code.data(), b.emitter_code.data(), b, k, point, builder);
   }
 }
 
 template <typename Code>
-void GlGatherer::BuildRowOf(const Code* codes, const CaptureBuffers& b, int k,
-                            const GatherPoint& point, TransportRowBuilder* builder) const {
+void GlGatherer::BuildRowOf(const Code* codes, const Code* emitter_codes, const CaptureBuffers& b,
+                            int k, const GatherPoint& point, TransportRowBuilder* builder) const {
   constexpr Code kBackFace = static_cast<Code>(~Code{0});
   const int n = opt_.hemicube_resolution;
   const size_t per = static_cast<size_t>(3 * n) * n;
   builder->Clear();
-  const Code* code = codes + static_cast<size_t>(k) * per * (emitter_half_ ? 2 : 1);
+  const Code* code = codes + static_cast<size_t>(k) * per;
   const float* fraction = b.fraction.data() + static_cast<size_t>(k) * per * 2;
   const uint32_t* corner = b.corner.data() + static_cast<size_t>(k) * per;
   const float* alb = textured_ ? b.albedo.data() + static_cast<size_t>(k) * per * 4 : nullptr;
@@ -105,7 +106,7 @@ void GlGatherer::BuildRowOf(const Code* codes, const CaptureBuffers& b, int k,
     // The emitters alone: the unoccluded emitter weight of the direct term's visibility. Most
     // of the half is empty: 16 bytes of codes at a time are skipped where all are 0 (the same
     // pixels added in the same order).
-    const Code* emitters = code + per;
+    const Code* emitters = emitter_codes + static_cast<size_t>(k) * per;
     auto add = [&](size_t p) {
       if (const uint32_t c = emitters[p]; c != 0)
         builder->AddEmitterPixel(static_cast<int>(c - 1), unit_weights_[p], true);

@@ -263,9 +263,26 @@ void GlGatherer::DrawBatch(const BatchPlan& plan, bool capture, int targets) {
   glDisable(GL_CULL_FACE);
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, indirect_.get());
   for (int v = 0; v < kViewports; ++v) {
+    if (capture && emitter_half_ && v == 5) {
+      // The emitters alone, into their own codes: cleared (their depth too where they have
+      // several materials). With one material every pixel they cover gets its code whatever
+      // is in front, so there is no depth buffer to clear and test, and back faces (code 0,
+      // as if not drawn) are culled.
+      const GLuint emitter_fbo = capture_targets_[targets].emitter_fbo.get();
+      glBindFramebuffer(GL_FRAMEBUFFER, emitter_fbo);
+      glDisable(GL_SCISSOR_TEST);
+      const GLuint nothing[4] = {0, 0, 0, 0};
+      glClearNamedFramebufferuiv(emitter_fbo, GL_COLOR, 1, nothing);
+      if (!one_emitter_material_) glClearNamedFramebufferfv(emitter_fbo, GL_DEPTH, 0, &depth_clear);
+      glEnable(GL_SCISSOR_TEST);
+      if (one_emitter_material_) {
+        glEnable(GL_CULL_FACE);
+        glCullFace(GL_BACK);
+      }
+    }
     const auto draws = static_cast<GLsizei>(plan.first_command[v + 1] - plan.first_command[v]);
     if (draws == 0) continue;
-    const int f = v % 5, half = v / 5;
+    const int f = v % 5, half = capture ? 0 : v / 5;  // capture: the emitters' own targets
     const int vx = f == 0 ? 0 : n + ((f - 1) / 2) * n;
     const int vy = (f == 0 ? 0 : ((f - 1) % 2) * (n / 2)) + half * n;
     const int vh = f == 0 ? n : n / 2;
@@ -276,6 +293,7 @@ void GlGatherer::DrawBatch(const BatchPlan& plan, bool capture, int targets) {
         reinterpret_cast<const void*>(plan.first_command[v] * sizeof(DrawCommand)), draws, 0);
   }
   glBindBuffer(GL_DRAW_INDIRECT_BUFFER, 0);
+  glDisable(GL_CULL_FACE);
   stats_.hemicubes += plan.count;
   ++stats_.batches;
 }

@@ -223,13 +223,16 @@ class GlGatherer final : public Gatherer {
                     const std::function<void(size_t base, int count, const BatchPlan&)>& draw);
   // Shade mode: reduces the drawn batch; results: 12 doubles per hemicube (reduce shader).
   void ReduceBatch(int count, std::vector<double>* results);
-  // A captured batch as read back: codes of both halves (the scene half's rows, then the
-  // emitters'), the lookup corners and fractions and the albedo of the scene half; layer by
-  // layer.
+  // A captured batch as read back, layer by layer: the scene's codes, lookup corners and
+  // fractions and albedo, and the codes of the emitters alone.
   struct CaptureBuffers {
     std::vector<uint32_t> code, corner;  // code: R32UI codes (code_bytes_ 4)
     std::vector<uint16_t> code16;        // R16UI codes (code_bytes_ 2)
     std::vector<uint8_t> code8;          // R8UI codes (code_bytes_ 1)
+    // The emitters' codes, in the same format (emitter_half_).
+    std::vector<uint32_t> emitter_code;
+    std::vector<uint16_t> emitter_code16;
+    std::vector<uint8_t> emitter_code8;
     std::vector<float> fraction, albedo;
   };
   // Capture mode: reads the batch drawn into capture_targets_[targets] back.
@@ -255,8 +258,8 @@ class GlGatherer final : public Gatherer {
   void BuildRow(const CaptureBuffers& buffers, int k, const GatherPoint& point,
                 TransportRowBuilder* builder) const;
   template <typename Code>  // uint8_t, uint16_t or uint32_t (code_bytes_)
-  void BuildRowOf(const Code* codes, const CaptureBuffers& buffers, int k, const GatherPoint& point,
-                  TransportRowBuilder* builder) const;
+  void BuildRowOf(const Code* codes, const Code* emitter_codes, const CaptureBuffers& buffers,
+                  int k, const GatherPoint& point, TransportRowBuilder* builder) const;
   // f(i[, thread]) for i in [0, n) on the row builders' threads (one call per i); waits.
   void ParallelFor(size_t n, const std::function<void(size_t, int)>& f) const;
   void ParallelFor(size_t n, const std::function<void(size_t)>& f) const;
@@ -277,9 +280,13 @@ class GlGatherer final : public Gatherer {
   std::unique_ptr<PunctualDirect> lights_;     // null without punctual lights
   Environment env_;                            // the sky: rows' sky sums, shade mode's clear
   int emitter_first_ = 0, emitter_count_ = 0;  // index range of the emitter-only pass
-  // The emitters alone are drawn (the upper half of each layer): there are emitters and the
-  // analytic direct term is in use. Decides the draw list and the capture's readback layout.
+  // The emitters alone are drawn (the upper half of each layer in shade mode, their own
+  // targets in capture mode): there are emitters and the analytic direct term is in use.
+  // Decides the draw list and the capture's readback.
   bool emitter_half_ = false;
+  // The emitting triangles have one material: the capture draws them alone without a depth
+  // buffer, back faces culled (every pixel they cover gets the same code).
+  bool one_emitter_material_ = false;
   double weight_sum_ = 1.0;  // double sum of the float weights
   int lm_width_ = 0, lm_height_ = 0, lm_pages_ = 0;
   int page_width_ = 1, page_height_ = 1;  // the atlas pages' size (the capture shader's)
@@ -297,6 +304,9 @@ class GlGatherer final : public Gatherer {
   struct CaptureTargets {
     gl::Texture depth, fraction, code, corner, albedo;
     gl::Framebuffer fbo;
+    // The emitters alone: their codes, and a depth buffer where they have several materials.
+    gl::Texture emitter_code, emitter_depth;
+    gl::Framebuffer emitter_fbo;
   };
   CaptureTargets capture_targets_[2];
   gl::Framebuffer shade_fbo_;

@@ -237,9 +237,14 @@ void GlGatherer::UploadGeometry(const Scene& scene, const Atlas& atlas) {
     v.corner = static_cast<float>(1 + i % 3);
   }
   emitter_first_ = static_cast<int>(verts.size());
+  int64_t emitter_material = -1;
+  one_emitter_material_ = true;
   for (size_t t = 0; t < ntri; ++t) {
     const Material& m = scene.materials[scene.material[t]];
     if (!m.Emissive()) continue;
+    if (emitter_material >= 0 && emitter_material != scene.material[t])
+      one_emitter_material_ = false;
+    emitter_material = scene.material[t];
     for (int k = 0; k < 3; ++k) {
       Vertex v{};
       std::memcpy(v.pos, &scene.positions[3 * t + k], sizeof(v.pos));
@@ -348,13 +353,13 @@ void GlGatherer::UploadWeights() {
                       w.weights.data());
 }
 
-// Layered render targets, one layer per hemicube of the batch (3N x 2N: the scene in the
-// lower half, the emitters alone in the upper half; a capture without the emitters' half is
-// 3N x N, clearing half as much), for the mode in use: capture (transport) or shade; and the
-// shade mode's result buffer.
+// Layered render targets, one layer per hemicube of the batch, for the mode in use: capture
+// (transport: 3N x N for the scene, and 3N x N of codes for the emitters alone, with a depth
+// buffer only where they have several materials) or shade (3N x 2N: the scene in the lower
+// half, the emitters alone in the upper half); and the shade mode's result buffer.
 void GlGatherer::CreateTargets() {
   const int n = opt_.hemicube_resolution, w = 3 * n, layers = opt_.batch_size;
-  const int height = transport_ && !emitter_half_ ? n : 2 * n;
+  const int height = transport_ ? n : 2 * n;
   auto layered = [&](GLenum format) {
     gl::Texture t = gl::CreateTexture(GL_TEXTURE_2D_ARRAY);
     glTextureStorage3D(t.get(), 1, format, w, height, layers);
@@ -366,7 +371,10 @@ void GlGatherer::CreateTargets() {
     for (CaptureTargets& t : capture_targets_) {
       t.depth = layered(GL_DEPTH_COMPONENT32F);
       t.fraction = layered(GL_RG32F);
-      t.code = layered(code_bytes_ == 1 ? GL_R8UI : code_bytes_ == 2 ? GL_R16UI : GL_R32UI);
+      const GLenum code_format = code_bytes_ == 1   ? GL_R8UI
+                                 : code_bytes_ == 2 ? GL_R16UI
+                                                    : GL_R32UI;
+      t.code = layered(code_format);
       t.corner = layered(GL_R32UI);
       t.fbo = gl::CreateFramebuffer();
       glNamedFramebufferTexture(t.fbo.get(), GL_COLOR_ATTACHMENT0, t.fraction.get(), 0);
@@ -378,6 +386,18 @@ void GlGatherer::CreateTargets() {
       }
       glNamedFramebufferTexture(t.fbo.get(), GL_DEPTH_ATTACHMENT, t.depth.get(), 0);
       glNamedFramebufferDrawBuffers(t.fbo.get(), textured_ ? 4 : 3, draw_buffers);
+      if (!emitter_half_) continue;
+      // The capture shader's code (location 1) into the emitters' codes; nothing else.
+      t.emitter_code = layered(code_format);
+      t.emitter_fbo = gl::CreateFramebuffer();
+      glNamedFramebufferTexture(t.emitter_fbo.get(), GL_COLOR_ATTACHMENT0, t.emitter_code.get(), 0);
+      if (!one_emitter_material_) {
+        t.emitter_depth = layered(GL_DEPTH_COMPONENT32F);
+        glNamedFramebufferTexture(t.emitter_fbo.get(), GL_DEPTH_ATTACHMENT, t.emitter_depth.get(),
+                                  0);
+      }
+      const GLenum code_only[2] = {GL_NONE, GL_COLOR_ATTACHMENT0};
+      glNamedFramebufferDrawBuffers(t.emitter_fbo.get(), 2, code_only);
     }
     return;
   }
