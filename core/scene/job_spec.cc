@@ -44,8 +44,9 @@ absl::Status IntRange(const std::string& field, int64_t v, int64_t lo, int64_t h
 
 int DefaultBatchSize(int n) {
   // A shade-mode hemicube layer is 3N x 2N texels of RGBA32F (twice) + DEPTH32F = 216 N^2
-  // bytes; capture mode has two sets of layers of R8UI + R32UI + RG32F + DEPTH32F, at most 108 N^2
-  // each (204 N^2 textured: + RGBA32F).
+  // bytes; capture mode has two sets of layers of 3N x N texels of R8UI + R32UI + RG32F +
+  // DEPTH32F, and the emitters' R8UI (+ DEPTH32F with several emitting materials): at most
+  // 66 N^2 bytes each with 8-bit codes, 84 N^2 with 32-bit ones (+ 48 N^2 textured: RGBA32F).
   return std::max(1, static_cast<int>((128ll << 20) / (216ll * n * n)));
 }
 

@@ -1,8 +1,9 @@
 // Hemicube gathering on OpenGL 4.5 (the Gatherer of core/bake/radiosity_solver.h).
 //
 // A batch of hemicubes renders in one multi-draw per face viewport: every hemicube has its own
-// layer of a layered framebuffer (3N x 2N: the front face N x N and four side half-faces
-// N x N/2 in the lower half, the emitters alone in the upper half), every (hemicube, face) is a
+// layer of a layered framebuffer (3N x 2N in shade mode: the front face N x N and four side
+// half-faces N x N/2 in the lower half, the emitters alone in the upper half; the capture draws
+// the emitters alone into their own 3N x N targets), every (hemicube, face) is a
 // slot (projection, eye, layer) the vertex shader reads as per-instance attributes, and the
 // draw list names, per slot, the triangles that survive culling, the hidden test
 // (core/bake/gather_cull.h) and the pixel test (core/bake/hemicube.h: those covering no pixel
