@@ -102,9 +102,9 @@ bool GlGatherer::AddVisibleDraws(const vec3& eye, const HemicubeFace& face, int 
 void GlGatherer::PlanShare(const std::vector<GatherPoint>& points, const std::vector<size_t>& which,
                            size_t base, int begin, int end, PlanPart* part) {
   // The draws by the viewport they go to: face f of the scene at f, of the emitters alone at
-  // 5 + f (the upper half, or the capture's emitter targets: the emitters' static indices). One
-  // multi-draw per viewport, so that
-  // the vertex shader need not write gl_ViewportIndex (docs/baker.md "Gathering").
+  // 5 + f (the upper half, or the capture's emitter targets: the emitters' static indices).
+  // One multi-draw per viewport, so that the vertex shader need not write gl_ViewportIndex
+  // (docs/baker.md "Gathering").
   part->slots.clear();
   part->indices.clear();
   for (auto& v : part->by_viewport) v.clear();
