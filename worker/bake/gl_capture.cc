@@ -109,7 +109,7 @@ void GlGatherer::BuildRowOf(const Code* codes, const Code* emitter_codes, const 
     const Code* emitters = emitter_codes + static_cast<size_t>(k) * per;
     auto add = [&](size_t p) {
       if (const uint32_t c = emitters[p]; c != 0)
-        builder->AddEmitterPixel(static_cast<int>(c - 1), unit_weights_[p], true);
+        builder->AddEmitterPixel(static_cast<int>(c - 1), unit[p], true);
     };
     constexpr size_t kStep = 16 / sizeof(Code);
     size_t p = 0;
