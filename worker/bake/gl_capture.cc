@@ -256,19 +256,17 @@ absl::Status GlGatherer::GatherTransport(const std::vector<GatherPoint>& points,
 absl::Status GlGatherer::Relight(const Scene& scene) {
   if (!transport_)
     return absl::FailedPreconditionError("relight: this gatherer keeps no transport rows");
-  if (scene.materials.size() != mat_black_.size())
+  if (scene.materials.size() != mat_kind_.size())
     return absl::FailedPreconditionError(absl::StrCat("relight: the scene has ",
                                                       scene.materials.size(),
-                                                      " materials, the rows ", mat_black_.size()));
+                                                      " materials, the rows ", mat_kind_.size()));
   for (size_t m = 0; m < scene.materials.size(); ++m) {
     const Material& mat = scene.materials[m];
-    if (mat.Emissive() != static_cast<bool>(mat_emissive_[m]) ||
-        (mat.kd == vec3(0.0f)) != static_cast<bool>(mat_black_[m]) ||
-        (mat.kd_texture >= 0) != static_cast<bool>(mat_textured_[m]))
+    if (MatKind(mat) != mat_kind_[m])
       return absl::FailedPreconditionError(
           absl::StrCat("relight: material ", m, " '", mat.name,
                        "' changed whether it emits, is black or is textured"));
-    if (mat_textured_[m] && mat.kd != store_->materials().kd[m])
+    if ((mat_kind_[m] & kMatTextured) && mat.kd != store_->materials().kd[m])
       return absl::FailedPreconditionError(absl::StrCat(
           "relight: textured material ", m, " '", mat.name, "' changed its Kd (in its rows)"));
   }

@@ -330,10 +330,13 @@ class GlGatherer final : public Gatherer {
   std::vector<double> unit_weights_;           // weights_[p] / weight_sum_ (capture rows)
   bool textured_ = false;                      // some material has an albedo texture
   bool masked_ = false;  // some material is alpha-masked or double-sided (shaders may discard)
-  // Per material, what rows depend on (TransportKey): emits, Kd is black, is textured.
-  std::vector<uint8_t> mat_emissive_, mat_black_, mat_textured_;
-  // The same per material as bits of one byte (0: a plain scalar sample, the common case).
+  // Per material, what rows depend on (TransportKey), as bits of one byte: emits, Kd is
+  // black, is textured (0: a plain scalar sample, the common case).
   static constexpr uint8_t kMatEmissive = 1, kMatBlack = 2, kMatTextured = 4;
+  static uint8_t MatKind(const Material& m) {
+    return (m.Emissive() ? kMatEmissive : 0) | (m.kd == vec3(0.0f) ? kMatBlack : 0) |
+           (m.kd_texture >= 0 ? kMatTextured : 0);
+  }
   std::vector<uint8_t> mat_kind_;
   GlGathererStats stats_;
   // The row threads, one per core: last, so that it stops before what its threads use goes.

@@ -176,12 +176,7 @@ absl::StatusOr<std::unique_ptr<GlGatherer>> GlGatherer::Create(const Scene& scen
       g->builders_.push_back(std::make_unique<TransportRowBuilder>(width, height, pages, dense));
     g->pool_ = std::make_unique<ThreadPool>(cores);
     for (const Material& m : scene.materials) {
-      g->mat_emissive_.push_back(m.Emissive());
-      g->mat_black_.push_back(m.kd == vec3(0.0f));
-      g->mat_textured_.push_back(m.kd_texture >= 0);
-      g->mat_kind_.push_back((m.Emissive() ? kMatEmissive : 0) |
-                             (m.kd == vec3(0.0f) ? kMatBlack : 0) |
-                             (m.kd_texture >= 0 ? kMatTextured : 0));
+      g->mat_kind_.push_back(MatKind(m));
       g->textured_ |= m.kd_texture >= 0;
     }
   }
